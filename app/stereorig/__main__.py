@@ -1,0 +1,3 @@
+from stereorig.cli import main
+
+raise SystemExit(main())

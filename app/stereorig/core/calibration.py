@@ -1,0 +1,318 @@
+"""Stereo calibration as a pure function of stored corner observations and options.
+
+``detect_pairs`` finds the board in image pairs (the slow part, done once); ``calibrate`` turns
+the observations into a calibration (per camera, then stereo). Both are job generators (see
+``stereorig.core.jobs``): they yield progress and can be cancelled between steps.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+from collections.abc import Iterable
+from dataclasses import dataclass, field, replace
+
+import cv2
+import numpy as np
+
+from stereorig.core.boards import BoardSpec, Detection, detect, orient_pair
+from stereorig.core.errors import CalibrationError, SourceError
+from stereorig.core.jobs import Progress
+from stereorig.core.model import CameraIntrinsics, StereoCalibration
+from stereorig.core.rectification import RectifyGeometry, epipolar_errors, stereo_rectify
+
+MIN_PAIRS = 3
+MIN_COMMON_CORNERS = 6
+MODELS = ("radial2", "radial3", "rational")
+_CRIT = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 200, 1e-9)
+
+
+@dataclass(frozen=True)
+class PairObservation:
+    """The board's corners seen in one pair: ``ids`` index ``BoardSpec.object_points()``;
+    ``left``/``right`` are (N, 2) pixels of those same corners."""
+
+    index: int
+    name: str
+    ids: np.ndarray
+    left: np.ndarray
+    right: np.ndarray
+
+
+@dataclass(frozen=True)
+class Rejected:
+    index: int
+    name: str
+    reason: str
+
+
+@dataclass(frozen=True)
+class Observations:
+    board: BoardSpec
+    image_size: tuple[int, int]
+    pairs: tuple[PairObservation, ...]
+    rejected: tuple[Rejected, ...] = ()
+
+    def without(self, indices: Iterable[int]) -> Observations:
+        drop = set(indices)
+        return replace(self, pairs=tuple(p for p in self.pairs if p.index not in drop))
+
+
+@dataclass(frozen=True)
+class CalibOptions:
+    model: str = "radial3"  # radial2 | radial3 | rational
+    tangential: bool = True
+    fix_principal_point: bool = False
+    fix_aspect_ratio: bool = False
+    alpha: float = 0.0  # rectification: 0 = valid pixels only, 1 = all pixels
+    joint: bool = True  # refine the intrinsics in the stereo step (else keep per-camera ones)
+    exclude: frozenset = frozenset()
+
+    def __post_init__(self):
+        if self.model not in MODELS:
+            raise CalibrationError(f"unknown lens model '{self.model}' (use {', '.join(MODELS)})")
+        if not -1.0 <= self.alpha <= 1.0:
+            raise CalibrationError("the rectification alpha must be between 0 and 1 (or -1)")
+
+    def flags(self) -> int:
+        f = 0
+        if self.model == "radial2":
+            f |= cv2.CALIB_FIX_K3
+        elif self.model == "rational":
+            f |= cv2.CALIB_RATIONAL_MODEL
+        if not self.tangential:
+            f |= cv2.CALIB_ZERO_TANGENT_DIST
+        if self.fix_principal_point:
+            f |= cv2.CALIB_FIX_PRINCIPAL_POINT
+        if self.fix_aspect_ratio:
+            f |= cv2.CALIB_FIX_ASPECT_RATIO
+        return f
+
+    def as_dict(self) -> dict:
+        return {
+            "model": self.model,
+            "tangential": self.tangential,
+            "fix_principal_point": self.fix_principal_point,
+            "fix_aspect_ratio": self.fix_aspect_ratio,
+            "alpha": self.alpha,
+            "joint": self.joint,
+        }
+
+
+@dataclass(frozen=True)
+class CalibrationResult:
+    calibration: StereoCalibration
+    rectification: RectifyGeometry
+    epipolar_rms_px: float
+    epipolar_max_px: float
+    per_pair_epipolar_px: np.ndarray  # RMS per used pair
+    observations: Observations
+    left_rms: float = float("nan")  # per-camera calibrations, before the stereo step
+    right_rms: float = float("nan")
+    notes: tuple[str, ...] = field(default_factory=tuple)
+
+    def summary(self) -> dict:
+        c = self.calibration
+        cams = {}
+        for side, cam in (("left", c.left), ("right", c.right)):
+            cams[side] = {"fx": cam.fx, "fy": cam.fy, "cx": cam.cx, "cy": cam.cy}
+        return {
+            "rms": c.rms,
+            "pairs_used": list(c.pairs_used),
+            "pairs_rejected": [
+                {"index": r.index, "name": r.name, "reason": r.reason} for r in self.observations.rejected
+            ],
+            "baseline_mm": c.baseline_mm,
+            "epipolar_error_px": self.epipolar_rms_px,
+            "epipolar_max_px": self.epipolar_max_px,
+            "per_view_errors": np.asarray(c.per_view_errors).tolist(),
+            "rotation_deg": list(c.rotation_angles_deg()),
+            "T_mm": np.asarray(c.T).ravel().tolist(),
+            **cams,
+        }
+
+
+# -- detection -----------------------------------------------------------------------------
+def _load(item) -> np.ndarray:
+    if isinstance(item, np.ndarray):
+        return item
+    from stereorig.core.sources import read_image
+
+    return read_image(item, cv2.IMREAD_GRAYSCALE)
+
+
+def observe_pair(index: int, name: str, left_img, right_img, spec: BoardSpec, fast: bool = False):
+    """Detect the board in both views: a PairObservation, or a Rejected with the reason."""
+    dl = detect(left_img, spec, fast)
+    dr = detect(right_img, spec, fast)
+    if not dl.found and not dr.found:
+        return Rejected(index, name, "board not found in either view")
+    if not dl.found:
+        return Rejected(index, name, "board not found in the left view")
+    if not dr.found:
+        return Rejected(index, name, "board not found in the right view")
+    dr = orient_pair(spec, dl, dr)
+    return _common(index, name, dl, dr)
+
+
+def _common(index: int, name: str, dl: Detection, dr: Detection):
+    ids, il, ir = np.intersect1d(dl.ids, dr.ids, assume_unique=True, return_indices=True)
+    if len(ids) < MIN_COMMON_CORNERS:
+        return Rejected(index, name, f"only {len(ids)} board corners seen in both views")
+    return PairObservation(index, name, ids.astype(np.int32), dl.corners[il], dr.corners[ir])
+
+
+def detect_pairs(items, spec: BoardSpec, fast: bool = False):
+    """Job: *items* is a sequence of (index, name, left, right) with images or paths. Returns
+    Observations (pairs where the board was found in both views, and the rejected ones)."""
+    items = list(items)
+    pairs, rejected = [], []
+    size = None
+    for k, (index, name, left, right) in enumerate(items):
+        yield Progress("detect", k / max(1, len(items)), f"finding the board in {name}")
+        try:
+            li, ri = _load(left), _load(right)
+        except SourceError as e:
+            rejected.append(Rejected(index, name, str(e)))
+            continue
+        if li.shape[:2] != ri.shape[:2]:
+            rejected.append(Rejected(index, name, "the left and right images differ in size"))
+            continue
+        s = (li.shape[1], li.shape[0])
+        if size is None:
+            size = s
+        elif s != size:
+            rejected.append(Rejected(index, name, f"image size {s[0]}x{s[1]} differs from {size[0]}x{size[1]}"))
+            continue
+        r = observe_pair(index, name, li, ri, spec, fast)
+        (pairs if isinstance(r, PairObservation) else rejected).append(r)
+    yield Progress("detect", 1.0, f"board found in {len(pairs)} of {len(items)} pairs")
+    if size is None:
+        raise CalibrationError("no readable image pairs")
+    return Observations(spec, size, tuple(pairs), tuple(rejected))
+
+
+# -- calibration ---------------------------------------------------------------------------
+def _check_finite(name: str, *arrays):
+    for a in arrays:
+        if a is None or not np.all(np.isfinite(np.asarray(a, float))):
+            raise CalibrationError(f"the {name} solution did not converge (non-finite values)")
+
+
+def _intrinsic_std(std: np.ndarray, n_dist: int) -> dict:
+    s = np.asarray(std, float).ravel()
+    names = ["fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6"]
+    return {n: float(s[i]) for i, n in enumerate(names[: 4 + n_dist]) if i < len(s)}
+
+
+def calibrate(obs: Observations, options: CalibOptions | None = None):
+    """Job: calibrate each camera, then the pair. Returns a CalibrationResult."""
+    options = options or CalibOptions()
+    used = [p for p in obs.pairs if p.index not in options.exclude]
+    if len(used) < MIN_PAIRS:
+        why = "; ".join(f"{r.name}: {r.reason}" for r in obs.rejected[:5])
+        raise CalibrationError(
+            f"too few pairs: {len(used)} usable pair(s), at least {MIN_PAIRS} needed"
+            + (f" (rejected: {why})" if why else "")
+        )
+    size = tuple(int(v) for v in obs.image_size)
+    allobj = obs.board.object_points()
+    objp = [allobj[p.ids].astype(np.float32).reshape(-1, 1, 3) for p in used]
+    ipl = [p.left.astype(np.float32).reshape(-1, 1, 2) for p in used]
+    ipr = [p.right.astype(np.float32).reshape(-1, 1, 2) for p in used]
+    flags = options.flags()
+
+    per_cam = []
+    for k, (side, ip) in enumerate((("left", ipl), ("right", ipr))):
+        yield Progress("calibrate", 0.05 + 0.3 * k, f"calibrating the {side} camera")
+        K0 = np.eye(3)
+        try:
+            rms, K, D, rv, tv, std_i, _, _ = cv2.calibrateCameraExtended(
+                objp, ip, size, K0, None, flags=flags, criteria=_CRIT
+            )
+        except cv2.error as e:
+            raise CalibrationError(f"the {side} camera could not be calibrated: {e.err}") from None
+        _check_finite(f"{side} camera", K, D, rms)
+        if K[0, 0] <= 0 or K[1, 1] <= 0:
+            raise CalibrationError(f"the {side} camera solution did not converge (negative focal length)")
+        per_cam.append((rms, K, D, rv, tv, std_i))
+
+    yield Progress("calibrate", 0.7, "calibrating the stereo pair")
+    (rms_l, K1, D1, rv1, tv1, std1), (rms_r, K2, D2, rv2, tv2, std2) = per_cam
+    sflags = flags | (cv2.CALIB_USE_INTRINSIC_GUESS if options.joint else cv2.CALIB_FIX_INTRINSIC)
+    try:
+        rms, K1, D1, K2, D2, R, T, E, F, _, _, pve = cv2.stereoCalibrateExtended(
+            objp, ipl, ipr, K1, D1, K2, D2, size, None, None, flags=sflags, criteria=_CRIT
+        )
+    except cv2.error as e:
+        raise CalibrationError(f"the stereo calibration failed: {e.err}") from None
+    _check_finite("stereo", K1, D1, K2, D2, R, T, rms, pve)
+    if rms > 20:
+        raise CalibrationError(
+            f"the stereo solution did not converge (RMS {rms:.1f} px); are left and right swapped "
+            "or the board spec wrong?"
+        )
+
+    std = {f"left.{k}": v for k, v in _intrinsic_std(std1, D1.size).items()}
+    std.update({f"right.{k}": v for k, v in _intrinsic_std(std2, D2.size).items()})
+    std.update(_relative_pose_std(rv1, tv1, rv2, tv2))
+    calib = StereoCalibration(
+        CameraIntrinsics(K1, D1.reshape(1, -1), size),
+        CameraIntrinsics(K2, D2.reshape(1, -1), size),
+        R, T.reshape(3, 1), E, F, float(rms), np.asarray(pve, float).reshape(-1, 2),
+        tuple(p.index for p in used), obs.board.square_mm, obs.board.to_spec(),
+        options.as_dict(), std, _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+    )  # fmt: skip
+    yield Progress("rectify", 0.9, "computing the rectification")
+    geom = stereo_rectify(calib, options.alpha)
+    errs = epipolar_errors(calib, geom, [(p.left, p.right) for p in used])
+    allerr = np.concatenate(errs)
+    per_pair = np.array([float(np.sqrt(np.mean(e**2))) for e in errs])
+    notes = []
+    if options.joint and rms > max(rms_l, rms_r) * 1.5:
+        notes.append("the stereo RMS is much larger than the per-camera ones: check the pairing")
+    yield Progress("done", 1.0, f"RMS {rms:.3f} px from {len(used)} pairs")
+    return CalibrationResult(
+        calib, geom, float(np.sqrt(np.mean(allerr**2))), float(np.max(np.abs(allerr))), per_pair, obs,
+        float(rms_l), float(rms_r), tuple(notes),
+    )  # fmt: skip
+
+
+def _relative_pose_std(rv1, tv1, rv2, tv2) -> dict:
+    """Standard errors of R (rotation vector, degrees) and T (mm) from the spread of the
+    per-view relative poses of the two separately calibrated cameras."""
+    rs, ts = [], []
+    for a, b, c, d in zip(rv1, tv1, rv2, tv2):
+        Rl, _ = cv2.Rodrigues(a)
+        Rr, _ = cv2.Rodrigues(c)
+        Rrel = Rr @ Rl.T
+        ts.append((d.reshape(3) - Rrel @ b.reshape(3)))
+        rs.append(np.degrees(cv2.Rodrigues(Rrel)[0].ravel()))
+    n = len(rs)
+    if n < 2:
+        return {}
+    rsd = np.std(rs, axis=0, ddof=1) / np.sqrt(n)
+    tsd = np.std(ts, axis=0, ddof=1) / np.sqrt(n)
+    t_mean = np.mean(ts, axis=0)
+    base = np.linalg.norm(ts, axis=1)
+    out = {f"R.{a}_deg": float(v) for a, v in zip("xyz", rsd)}
+    out.update({f"T.{a}_mm": float(v) for a, v in zip("xyz", tsd)})
+    out["baseline_mm"] = float(np.std(base, ddof=1) / np.sqrt(n))
+    _ = t_mean
+    return out
+
+
+def calibrate_images(pairs, spec: BoardSpec, options: CalibOptions | None = None):
+    """Job: detection then calibration, for a list of (left_path, right_path)."""
+    items = [(i, f"pair {i + 1} ({lp.name if hasattr(lp, 'name') else i})", lp, rp) for i, (lp, rp) in enumerate(pairs)]
+    obs = yield from _scaled(detect_pairs(items, spec), 0.0, 0.7)
+    result = yield from _scaled(calibrate(obs, options), 0.7, 1.0)
+    return result
+
+
+def _scaled(job, a: float, b: float):
+    try:
+        while True:
+            p = next(job)
+            yield Progress(p.stage, a + (b - a) * p.fraction, p.message)
+    except StopIteration as stop:
+        return stop.value

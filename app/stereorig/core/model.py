@@ -1,0 +1,89 @@
+"""Plain data describing cameras and a calibrated stereo rig (units: pixels and millimetres)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class CameraIntrinsics:
+    """Pinhole camera with OpenCV distortion. K is 3x3 (pixels), D is 1xN (N = 4, 5, 8, 12, 14)."""
+
+    K: np.ndarray
+    D: np.ndarray
+    size: tuple[int, int]  # (width, height) in pixels
+
+    @property
+    def fx(self) -> float:
+        return float(self.K[0, 0])
+
+    @property
+    def fy(self) -> float:
+        return float(self.K[1, 1])
+
+    @property
+    def cx(self) -> float:
+        return float(self.K[0, 2])
+
+    @property
+    def cy(self) -> float:
+        return float(self.K[1, 2])
+
+    def fov_deg(self) -> tuple[float, float]:
+        """Horizontal and vertical field of view in degrees, from f and the image size."""
+        w, h = self.size
+        return (
+            math.degrees(2 * math.atan(w / (2 * self.fx))),
+            math.degrees(2 * math.atan(h / (2 * self.fy))),
+        )
+
+
+@dataclass(frozen=True)
+class StereoCalibration:
+    """A calibrated stereo rig. R, T map left-camera coordinates to right-camera coordinates
+    (X_r = R X_l + T, T in millimetres), as cv2.stereoCalibrate returns them."""
+
+    left: CameraIntrinsics
+    right: CameraIntrinsics
+    R: np.ndarray
+    T: np.ndarray  # 3x1, mm
+    E: np.ndarray | None = None
+    F: np.ndarray | None = None
+    rms: float = float("nan")
+    per_view_errors: np.ndarray | None = None  # N x 2 (left, right) RMS in pixels
+    pairs_used: tuple[int, ...] = ()
+    square_size_mm: float = float("nan")
+    board: str = ""
+    options: dict = field(default_factory=dict)
+    std: dict = field(default_factory=dict)  # parameter standard deviations by name
+    created: str = ""
+
+    @property
+    def image_size(self) -> tuple[int, int]:
+        return self.left.size
+
+    @property
+    def baseline_mm(self) -> float:
+        return float(np.linalg.norm(self.T))
+
+    def with_essential(self) -> StereoCalibration:
+        """Fill E and F from R, T and the intrinsics if they are missing."""
+        if self.E is not None and self.F is not None:
+            return self
+        t = np.asarray(self.T, float).reshape(3)
+        tx = np.array([[0, -t[2], t[1]], [t[2], 0, -t[0]], [-t[1], t[0], 0]])
+        E = tx @ self.R
+        F = np.linalg.inv(self.right.K).T @ E @ np.linalg.inv(self.left.K)
+        if abs(F[2, 2]) > 1e-12:
+            F = F / F[2, 2]
+        return replace(self, E=E, F=F)
+
+    def rotation_angles_deg(self) -> tuple[float, float, float]:
+        """R as rotation-vector components in degrees (about x, y, z of the left camera)."""
+        import cv2
+
+        rvec, _ = cv2.Rodrigues(np.asarray(self.R, float))
+        return tuple(float(math.degrees(v)) for v in rvec.ravel())

@@ -1,0 +1,116 @@
+"""Rectification: geometry from a calibration, fixed-point remap tables, the epipolar error."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from stereorig.core.model import StereoCalibration
+
+
+@dataclass(frozen=True)
+class RectifyGeometry:
+    """cv2.stereoRectify's result. P1/P2 are 3x4 projections of the rectified cameras, Q maps
+    (x, y, disparity, 1) to homogeneous XYZ in mm (rectified left camera frame)."""
+
+    R1: np.ndarray
+    R2: np.ndarray
+    P1: np.ndarray
+    P2: np.ndarray
+    Q: np.ndarray
+    roi_left: tuple[int, int, int, int]
+    roi_right: tuple[int, int, int, int]
+    alpha: float
+    size: tuple[int, int]
+
+    @property
+    def focal_px(self) -> float:
+        return float(self.P1[0, 0])
+
+    @property
+    def baseline_mm(self) -> float:
+        return float(abs(self.P2[0, 3] / self.P2[0, 0]))
+
+    @property
+    def horizontal(self) -> bool:
+        return abs(self.P2[0, 3]) >= abs(self.P2[1, 3])
+
+    @property
+    def valid_roi(self) -> tuple[int, int, int, int]:
+        """Intersection of the two valid regions (x, y, w, h)."""
+        ax, ay, aw, ah = self.roi_left
+        bx, by, bw, bh = self.roi_right
+        x0, y0 = max(ax, bx), max(ay, by)
+        x1, y1 = min(ax + aw, bx + bw), min(ay + ah, by + bh)
+        return (x0, y0, max(0, x1 - x0), max(0, y1 - y0))
+
+
+def stereo_rectify(calib: StereoCalibration, alpha: float = 0.0) -> RectifyGeometry:
+    """alpha = 0 crops to valid pixels only, 1 keeps every source pixel (black borders), -1 is
+    OpenCV's default scaling."""
+    size = tuple(int(v) for v in calib.image_size)
+    R1, R2, P1, P2, Q, roi1, roi2 = cv2.stereoRectify(
+        calib.left.K, calib.left.D, calib.right.K, calib.right.D, size,
+        np.asarray(calib.R, float), np.asarray(calib.T, float).reshape(3, 1),
+        flags=cv2.CALIB_ZERO_DISPARITY, alpha=float(alpha),
+    )  # fmt: skip
+    return RectifyGeometry(R1, R2, P1, P2, Q, tuple(roi1), tuple(roi2), float(alpha), size)
+
+
+class RectifyMaps:
+    """Fixed-point remap tables (CV_16SC2 + CV_16UC1) for both cameras: fast to apply."""
+
+    def __init__(self, calib: StereoCalibration, geometry: RectifyGeometry):
+        self.calib = calib
+        self.geometry = geometry
+        size = geometry.size
+        self.left = cv2.initUndistortRectifyMap(
+            calib.left.K, calib.left.D, geometry.R1, geometry.P1, size, cv2.CV_16SC2
+        )
+        self.right = cv2.initUndistortRectifyMap(
+            calib.right.K, calib.right.D, geometry.R2, geometry.P2, size, cv2.CV_16SC2
+        )
+
+    @classmethod
+    def from_calibration(cls, calib: StereoCalibration, alpha: float = 0.0) -> RectifyMaps:
+        return cls(calib, stereo_rectify(calib, alpha))
+
+    def rectify(self, left: np.ndarray, right: np.ndarray, out=None):
+        ol = or_ = None
+        if out is not None:
+            ol, or_ = out
+        rl = cv2.remap(left, self.left[0], self.left[1], cv2.INTER_LINEAR, dst=ol)
+        rr = cv2.remap(right, self.right[0], self.right[1], cv2.INTER_LINEAR, dst=or_)
+        return rl, rr
+
+
+_CRIT = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 40, 1e-10)
+
+
+def rectify_points(calib: StereoCalibration, geom: RectifyGeometry, pts: np.ndarray, side: str) -> np.ndarray:
+    cam, R, P = (calib.left, geom.R1, geom.P1) if side == "left" else (calib.right, geom.R2, geom.P2)
+    return cv2.undistortPoints(
+        np.asarray(pts, np.float64).reshape(-1, 1, 2), cam.K, cam.D, R=R, P=P, criteria=_CRIT
+    ).reshape(-1, 2)
+
+
+def epipolar_errors(calib: StereoCalibration, geom: RectifyGeometry, pairs) -> list[np.ndarray]:
+    """For each (left_pts, right_pts) of corresponding points: their vertical mismatch in pixels
+    after rectification (for a vertical rig: the horizontal mismatch)."""
+    out = []
+    axis = 1 if geom.horizontal else 0
+    for lp, rp in pairs:
+        a = rectify_points(calib, geom, lp, "left")
+        b = rectify_points(calib, geom, rp, "right")
+        out.append(a[:, axis] - b[:, axis])
+    return out
+
+
+def draw_lines(image: np.ndarray, spacing: int = 32, colour=(0, 255, 0)) -> np.ndarray:
+    """Horizontal guide lines every *spacing* pixels (to check rectification by eye)."""
+    out = image.copy() if image.ndim == 3 else cv2.cvtColor(image, cv2.COLOR_GRAY2BGR)
+    for y in range(spacing // 2, out.shape[0], spacing):
+        cv2.line(out, (0, y), (out.shape[1] - 1, y), colour, 1)
+    return out

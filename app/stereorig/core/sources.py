@@ -1,0 +1,594 @@
+"""Frame sources behind one interface: two USB cameras, one side-by-side camera, replay of
+folders or videos, and the synthetic rig (``stereorig.core.synthetic``).
+
+``read()`` returns a :class:`StereoFrame` (BGR uint8 images, timestamps in seconds on the
+monotonic clock) or raises :class:`SourceError` with a sentence for the technician.
+"""
+
+from __future__ import annotations
+
+import abc
+import glob
+import os
+import re
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from stereorig.core.errors import SourceError
+
+RESOLUTION_PRESETS: dict[str, tuple[int, int]] = {
+    "640x360": (640, 360),
+    "640x480": (640, 480),
+    "800x600": (800, 600),
+    "1280x720": (1280, 720),
+    "1280x960": (1280, 960),
+    "1920x1080": (1920, 1080),
+}
+
+BACKENDS = {
+    "any": cv2.CAP_ANY,
+    "v4l2": cv2.CAP_V4L2,
+    "dshow": cv2.CAP_DSHOW,
+    "msmf": cv2.CAP_MSMF,
+    "ffmpeg": cv2.CAP_FFMPEG,
+}
+
+IMAGE_EXTS = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm", ".ppm")
+
+
+@dataclass
+class StereoFrame:
+    """One synchronised pair. ``skew_s`` is how far apart the two grabs were."""
+
+    left: np.ndarray
+    right: np.ndarray
+    t_left: float
+    t_right: float
+    index: int
+    truth_depth: tuple | None = field(default=None, repr=False)  # synthetic rig only
+
+    @property
+    def skew_s(self) -> float:
+        return abs(self.t_right - self.t_left)
+
+    @property
+    def timestamp(self) -> float:
+        return 0.5 * (self.t_left + self.t_right)
+
+
+class FrameSource(abc.ABC):
+    """open() -> read() ... -> close(). Sources are context managers."""
+
+    kind = "source"
+
+    @abc.abstractmethod
+    def open(self) -> FrameSource: ...
+
+    @abc.abstractmethod
+    def read(self) -> StereoFrame: ...
+
+    @abc.abstractmethod
+    def close(self) -> None: ...
+
+    @property
+    @abc.abstractmethod
+    def size(self) -> tuple[int, int]: ...
+
+    @property
+    def fps(self) -> float:
+        return 0.0
+
+    @property
+    def name(self) -> str:
+        return self.kind
+
+    @property
+    def is_open(self) -> bool:
+        return False
+
+    def properties(self) -> dict:
+        return {"kind": self.kind, "name": self.name, "size": list(self.size), "fps": self.fps}
+
+    def __enter__(self):
+        self.open()
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def __iter__(self):
+        while True:
+            try:
+                yield self.read()
+            except EndOfStream:
+                return
+
+
+class EndOfStream(SourceError):
+    """A replay source has no more frames."""
+
+
+def _check_pair(left: np.ndarray, right: np.ndarray, what: str):
+    if left.shape[:2] != right.shape[:2]:
+        raise SourceError(
+            f"{what}: the left image is {left.shape[1]}x{left.shape[0]} but the right one is "
+            f"{right.shape[1]}x{right.shape[0]}; both cameras must use the same resolution"
+        )
+
+
+def _as_bgr(img: np.ndarray) -> np.ndarray:
+    if img.ndim == 2:
+        return cv2.cvtColor(img, cv2.COLOR_GRAY2BGR)
+    if img.shape[2] == 4:
+        return cv2.cvtColor(img, cv2.COLOR_BGRA2BGR)
+    return img
+
+
+# -- cameras ----------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class CameraSettings:
+    """How to open one USB camera."""
+
+    index: int
+    backend: str = "any"
+    size: tuple[int, int] = (640, 480)
+    fps: float = 30.0
+    fourcc: str = "MJPG"
+    autofocus: bool = False
+    exposure: float | None = None
+    gain: float | None = None
+
+
+def default_backend() -> str:
+    if sys.platform.startswith("linux"):
+        return "v4l2"
+    if sys.platform == "win32":
+        return "dshow"
+    return "any"
+
+
+def open_capture(settings: CameraSettings, capture_factory=cv2.VideoCapture):
+    """Open and configure one camera; raise SourceError if it cannot deliver a frame."""
+    if settings.backend not in BACKENDS:
+        raise SourceError(f"unknown camera backend '{settings.backend}' (use {', '.join(BACKENDS)})")
+    cap = capture_factory(settings.index, BACKENDS[settings.backend])
+    if cap is None or not cap.isOpened():
+        raise SourceError(
+            f"camera {settings.index} could not be opened ({settings.backend}); is it plugged in "
+            "and not used by another program?"
+        )
+    w, h = settings.size
+    if settings.fourcc:
+        cap.set(cv2.CAP_PROP_FOURCC, cv2.VideoWriter_fourcc(*settings.fourcc[:4].ljust(4)))
+    cap.set(cv2.CAP_PROP_FRAME_WIDTH, w)
+    cap.set(cv2.CAP_PROP_FRAME_HEIGHT, h)
+    cap.set(cv2.CAP_PROP_FPS, settings.fps)
+    cap.set(cv2.CAP_PROP_BUFFERSIZE, 1)
+    if not settings.autofocus:
+        cap.set(cv2.CAP_PROP_AUTOFOCUS, 0)  # ignored where the driver has no autofocus
+    if settings.exposure is not None:
+        cap.set(cv2.CAP_PROP_AUTO_EXPOSURE, 1)
+        cap.set(cv2.CAP_PROP_EXPOSURE, settings.exposure)
+    if settings.gain is not None:
+        cap.set(cv2.CAP_PROP_GAIN, settings.gain)
+    return cap
+
+
+class UsbStereoSource(FrameSource):
+    """Two USB cameras through cv2.VideoCapture. Both are grabbed, then both retrieved, so the
+    pair is as close in time as the hardware allows; the skew between the grabs is reported."""
+
+    kind = "usb"
+
+    def __init__(self, left: CameraSettings, right: CameraSettings, capture_factory=cv2.VideoCapture):
+        if left.index == right.index:
+            raise SourceError("the left and right camera are the same device; pick two cameras")
+        self.settings = (left, right)
+        self._factory = capture_factory
+        self._caps = None
+        self._index = 0
+        self._size = left.size
+
+    def open(self):
+        self.close()
+        caps = []
+        try:
+            for s in self.settings:
+                caps.append(open_capture(s, self._factory))
+        except SourceError:
+            for c in caps:
+                c.release()
+            raise
+        self._caps = caps
+        w = int(caps[0].get(cv2.CAP_PROP_FRAME_WIDTH)) or self.settings[0].size[0]
+        h = int(caps[0].get(cv2.CAP_PROP_FRAME_HEIGHT)) or self.settings[0].size[1]
+        self._size = (w, h)
+        self._index = 0
+        return self
+
+    def read(self) -> StereoFrame:
+        if self._caps is None:
+            raise SourceError("the cameras are not open")
+        lcap, rcap = self._caps
+        ok_l = lcap.grab()
+        t_l = time.monotonic()
+        ok_r = rcap.grab()
+        t_r = time.monotonic()
+        if not (ok_l and ok_r):
+            which = "left" if not ok_l else "right"
+            idx = self.settings[0 if not ok_l else 1].index
+            raise SourceError(f"the {which} camera (device {idx}) stopped delivering frames; was it unplugged?")
+        ok_l, left = lcap.retrieve()
+        ok_r, right = rcap.retrieve()
+        if not ok_l or left is None or not ok_r or right is None:
+            raise SourceError("a camera delivered an empty frame; check the cable and the USB bandwidth")
+        _check_pair(left, right, "cameras")
+        i = self._index
+        self._index += 1
+        return StereoFrame(_as_bgr(left), _as_bgr(right), t_l, t_r, i)
+
+    def close(self):
+        if self._caps:
+            for c in self._caps:
+                c.release()
+        self._caps = None
+
+    @property
+    def is_open(self) -> bool:
+        return self._caps is not None
+
+    @property
+    def size(self):
+        return self._size
+
+    @property
+    def fps(self):
+        if self._caps:
+            return float(self._caps[0].get(cv2.CAP_PROP_FPS) or self.settings[0].fps)
+        return self.settings[0].fps
+
+    @property
+    def name(self):
+        return f"USB cameras {self.settings[0].index} (left) and {self.settings[1].index} (right)"
+
+
+class SideBySideSource(FrameSource):
+    """One device or video whose frames hold the left view in the left half and the right view
+    in the right half."""
+
+    kind = "sbs"
+
+    def __init__(self, device: int | str, settings: CameraSettings | None = None, capture_factory=cv2.VideoCapture):
+        self.device = device
+        self.settings = settings
+        self._factory = capture_factory
+        self._cap = None
+        self._index = 0
+        self._size = (0, 0)
+
+    def open(self):
+        self.close()
+        if isinstance(self.device, int):
+            s = self.settings or CameraSettings(self.device, size=(1280, 480))
+            self._cap = open_capture(s, self._factory)
+        else:
+            if not Path(self.device).is_file():
+                raise SourceError(f"no video file at {self.device}")
+            self._cap = self._factory(str(self.device))
+            if not self._cap.isOpened():
+                raise SourceError(f"cannot read the video {self.device} (unknown or damaged format)")
+        self._index = 0
+        return self
+
+    def read(self):
+        if self._cap is None:
+            raise SourceError("the side-by-side source is not open")
+        ok, frame = self._cap.read()
+        t = time.monotonic()
+        if not ok or frame is None:
+            if isinstance(self.device, str):
+                raise EndOfStream("end of the side-by-side video")
+            raise SourceError("the side-by-side camera stopped delivering frames; was it unplugged?")
+        if frame.shape[1] % 2:
+            raise SourceError("a side-by-side frame must have an even width")
+        half = frame.shape[1] // 2
+        left, right = frame[:, :half], frame[:, half:]
+        self._size = (half, frame.shape[0])
+        i = self._index
+        self._index += 1
+        return StereoFrame(_as_bgr(np.ascontiguousarray(left)), _as_bgr(np.ascontiguousarray(right)), t, t, i)
+
+    def close(self):
+        if self._cap is not None:
+            self._cap.release()
+        self._cap = None
+
+    @property
+    def is_open(self):
+        return self._cap is not None
+
+    @property
+    def size(self):
+        return self._size
+
+    @property
+    def name(self):
+        return f"side-by-side {self.device}"
+
+
+# -- replay ------------------------------------------------------------------------------------
+def natural_key(path: str | Path):
+    s = Path(path).name
+    return [int(t) if t.isdigit() else t.lower() for t in re.split(r"(\d+)", s)]
+
+
+def list_images(spec: str | Path) -> list[Path]:
+    """Images in a folder, or matching a glob, in natural sorted order."""
+    spec = str(spec)
+    if os.path.isdir(spec):
+        files = [p for p in Path(spec).iterdir() if p.suffix.lower() in IMAGE_EXTS]
+    else:
+        files = [Path(p) for p in glob.glob(spec) if Path(p).suffix.lower() in IMAGE_EXTS]
+    return sorted(files, key=natural_key)
+
+
+def read_image(path: str | Path, flags=cv2.IMREAD_COLOR) -> np.ndarray:
+    """Read an image; SourceError with the file name if it is missing or not an image."""
+    path = Path(path)
+    try:
+        data = np.fromfile(str(path), np.uint8)
+    except OSError as e:
+        raise SourceError(f"cannot read {path}: {e.strerror or e}") from None
+    img = cv2.imdecode(data, flags) if data.size else None
+    if img is None:
+        raise SourceError(f"{path} is not a readable image (empty, damaged or not an image)")
+    return img
+
+
+def image_pairs(left: str | Path, right: str | Path) -> list[tuple[Path, Path]]:
+    """Pair the images of two folders (or globs) in sorted order; their counts must match."""
+    lf, rf = list_images(left), list_images(right)
+    if not lf:
+        raise SourceError(f"no images found in {left}")
+    if not rf:
+        raise SourceError(f"no images found in {right}")
+    if len(lf) != len(rf):
+        raise SourceError(
+            f"{len(lf)} left images but {len(rf)} right images: the folders must hold the same "
+            "number of images, paired in sorted order"
+        )
+    return list(zip(lf, rf))
+
+
+class ImageFolderSource(FrameSource):
+    """Replay two folders (or globs) of images, paired in sorted order."""
+
+    kind = "folders"
+
+    def __init__(self, left: str | Path, right: str | Path, loop: bool = False, fps: float = 0.0):
+        self.left, self.right = left, right
+        self.loop = loop
+        self._fps = fps
+        self._pairs: list = []
+        self._pos = 0
+        self._index = 0
+        self._size = (0, 0)
+        self._open = False
+
+    def open(self):
+        self._pairs = image_pairs(self.left, self.right)
+        first = read_image(self._pairs[0][0])
+        self._size = (first.shape[1], first.shape[0])
+        self._pos = 0
+        self._index = 0
+        self._open = True
+        return self
+
+    def __len__(self):
+        return len(self._pairs)
+
+    def read(self):
+        if not self._open:
+            raise SourceError("the replay source is not open")
+        if self._pos >= len(self._pairs):
+            if not self.loop:
+                raise EndOfStream("end of the recorded pairs")
+            self._pos = 0
+        lp, rp = self._pairs[self._pos]
+        self._pos += 1
+        left, right = _as_bgr(read_image(lp)), _as_bgr(read_image(rp))
+        _check_pair(left, right, f"pair {lp.name} / {rp.name}")
+        t = time.monotonic()
+        i = self._index
+        self._index += 1
+        return StereoFrame(left, right, t, t, i)
+
+    def close(self):
+        self._open = False
+
+    @property
+    def is_open(self):
+        return self._open
+
+    @property
+    def size(self):
+        return self._size
+
+    @property
+    def fps(self):
+        return self._fps
+
+    @property
+    def name(self):
+        return f"images {self.left} + {self.right}"
+
+
+class VideoPairSource(FrameSource):
+    """Replay two video files frame by frame."""
+
+    kind = "videos"
+
+    def __init__(self, left: str | Path, right: str | Path, capture_factory=cv2.VideoCapture):
+        self.paths = (Path(left), Path(right))
+        self._factory = capture_factory
+        self._caps = None
+        self._index = 0
+        self._size = (0, 0)
+
+    def open(self):
+        self.close()
+        caps = []
+        for p in self.paths:
+            if not p.is_file():
+                raise SourceError(f"no video file at {p}")
+            c = self._factory(str(p))
+            if not c.isOpened():
+                for o in caps:
+                    o.release()
+                raise SourceError(f"cannot read the video {p} (unknown or damaged format)")
+            caps.append(c)
+        self._caps = caps
+        self._size = (int(caps[0].get(cv2.CAP_PROP_FRAME_WIDTH)), int(caps[0].get(cv2.CAP_PROP_FRAME_HEIGHT)))
+        self._index = 0
+        return self
+
+    def read(self):
+        if self._caps is None:
+            raise SourceError("the videos are not open")
+        ok_l, left = self._caps[0].read()
+        ok_r, right = self._caps[1].read()
+        if not (ok_l and ok_r):
+            raise EndOfStream("end of the videos")
+        _check_pair(left, right, "videos")
+        t = time.monotonic()
+        i = self._index
+        self._index += 1
+        return StereoFrame(_as_bgr(left), _as_bgr(right), t, t, i)
+
+    def close(self):
+        if self._caps:
+            for c in self._caps:
+                c.release()
+        self._caps = None
+
+    @property
+    def is_open(self):
+        return self._caps is not None
+
+    @property
+    def size(self):
+        return self._size
+
+    @property
+    def fps(self):
+        return float(self._caps[0].get(cv2.CAP_PROP_FPS)) if self._caps else 0.0
+
+    @property
+    def name(self):
+        return f"videos {self.paths[0].name} + {self.paths[1].name}"
+
+
+# -- listing and specs ----------------------------------------------------------------------
+@dataclass(frozen=True)
+class CameraInfo:
+    index: int
+    name: str
+    backend: str
+    path: str = ""
+
+
+def list_cameras(backend: str = "any") -> list[CameraInfo]:
+    """Cameras the OS reports, with names where it gives them (cv2-enumerate-cameras)."""
+    try:
+        from cv2_enumerate_cameras import enumerate_cameras
+    except ImportError:  # pragma: no cover - dependency missing
+        return []
+    try:
+        found = enumerate_cameras(BACKENDS.get(backend, cv2.CAP_ANY))
+    except Exception:  # the OS layer can fail on exotic systems; no cameras is the answer
+        return []
+    out, seen = [], set()
+    for c in found:
+        if c.index in seen:
+            continue
+        seen.add(c.index)
+        out.append(CameraInfo(int(c.index), str(c.name or f"camera {c.index}"), backend, str(c.path or "")))
+    return out
+
+
+SOURCE_SPEC_HELP = (
+    "synthetic[:key=value,...] (keys: width, height, fps, seed, board, baseline, roll, pitch, "
+    "toe_in, voffset, noise, paced); usb:LEFT,RIGHT[:WxH[@FPS]][:backend]; sbs:DEVICE[:WxH[@FPS]] "
+    "(WxH is the whole side-by-side frame); sbsvideo:FILE; folders:LEFT_DIR,RIGHT_DIR; "
+    "videos:LEFT_FILE,RIGHT_FILE"
+)
+
+
+def _parse_mode(text: str) -> tuple[tuple[int, int], float | None]:
+    m = re.fullmatch(r"(\d+)x(\d+)(?:@(\d+(?:\.\d+)?))?", text)
+    if not m:
+        raise SourceError(f"cannot read the mode '{text}': use WIDTHxHEIGHT or WIDTHxHEIGHT@FPS")
+    return (int(m[1]), int(m[2])), (float(m[3]) if m[3] else None)
+
+
+def open_source(spec: str) -> FrameSource:
+    """Build (not open) a source from a command-line spec; see SOURCE_SPEC_HELP."""
+    kind, _, rest = spec.partition(":")
+    kind = kind.strip().lower()
+    try:
+        if kind == "synthetic":
+            from stereorig.core.synthetic import RigConfig, SyntheticRig
+
+            keys = {
+                "width": ("width", int), "height": ("height", int), "fps": ("fps", float),
+                "seed": ("seed", int), "board": ("board", str), "baseline": ("baseline_mm", float),
+                "roll": ("roll_deg", float), "pitch": ("pitch_deg", float),
+                "toe_in": ("toe_in_deg", float), "voffset": ("vertical_offset_mm", float),
+                "noise": ("noise_sigma", float), "period": ("board_period", int),
+                "paced": ("paced", lambda v: v.lower() in ("1", "true", "yes")),
+            }  # fmt: skip
+            kw = {}
+            for item in filter(None, rest.split(",")) if rest else []:
+                k, _, v = item.partition("=")
+                if k not in keys:
+                    raise SourceError(f"unknown synthetic rig option '{k}'; {SOURCE_SPEC_HELP}")
+                name, conv = keys[k]
+                kw[name] = conv(v.replace(";", ":")) if name == "board" else conv(v)
+            return SyntheticRig(RigConfig(**kw))
+        if kind == "usb":
+            parts = rest.split(":")
+            ids = [int(x) for x in parts[0].split(",")]
+            if len(ids) != 2:
+                raise SourceError("usb: give two device numbers, e.g. usb:0,1")
+            size, fps, backend = (640, 480), 30.0, default_backend()
+            for p in parts[1:]:
+                if p in BACKENDS:
+                    backend = p
+                else:
+                    size, f = _parse_mode(p)
+                    fps = f or fps
+            mk = lambda i: CameraSettings(i, backend, size, fps)  # noqa: E731
+            return UsbStereoSource(mk(ids[0]), mk(ids[1]))
+        if kind == "sbs":
+            parts = rest.split(":")
+            size, fps = ((1280, 480), 30.0)
+            if len(parts) > 1:
+                size, f = _parse_mode(parts[1])
+                fps = f or fps
+            dev = int(parts[0])
+            return SideBySideSource(dev, CameraSettings(dev, default_backend(), size, fps))
+        if kind == "sbsvideo":
+            return SideBySideSource(rest)
+        if kind in ("folders", "videos"):
+            a, sep, b = rest.partition(",")
+            if not sep:
+                raise SourceError(f"{kind}: give two paths separated by a comma")
+            return ImageFolderSource(a, b) if kind == "folders" else VideoPairSource(a, b)
+    except ValueError as e:
+        raise SourceError(f"cannot read the source '{spec}' ({e}); {SOURCE_SPEC_HELP}") from None
+    raise SourceError(f"unknown source '{spec}'; {SOURCE_SPEC_HELP}")

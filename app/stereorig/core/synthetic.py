@@ -1,0 +1,458 @@
+"""The synthetic rig: a virtual stereo pair with known intrinsics, distortion, baseline and an
+adjustable misalignment, ray-traced through the true lens model.
+
+World frame = the left camera's frame (x right, y down, z forward), millimetres. Each output
+pixel is supersampled (default 2x2); its rays come from inverting the exact OpenCV distortion,
+so the images carry the distortion the calibration must recover. The scene is a set of textured
+planes (walls, floor, cards at known distances) plus, on request, a checkerboard that jumps
+through varied poses, or a range-check target at a chosen distance. Deterministic given a seed.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, replace
+
+import cv2
+import numpy as np
+
+from stereorig.core.boards import BoardSpec, parse_board_spec
+from stereorig.core.model import CameraIntrinsics, StereoCalibration
+from stereorig.core.sources import FrameSource, StereoFrame
+
+_UNDISTORT_CRIT = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 60, 1e-12)
+
+
+def rot_x(deg: float) -> np.ndarray:
+    a = math.radians(deg)
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def rot_y(deg: float) -> np.ndarray:
+    a = math.radians(deg)
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+def rot_z(deg: float) -> np.ndarray:
+    a = math.radians(deg)
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+@dataclass(frozen=True)
+class RigConfig:
+    """Everything that defines the virtual rig. Misalignment is of the right camera relative to
+    the left: roll (about z), pitch (about x), toe-in (turned towards the left camera, about y),
+    and a vertical offset of its centre in mm (positive = lower)."""
+
+    width: int = 640
+    height: int = 480
+    fps: float = 30.0
+    baseline_mm: float = 80.0
+    roll_deg: float = 0.0
+    pitch_deg: float = 0.0
+    toe_in_deg: float = 0.0
+    vertical_offset_mm: float = 0.0
+    focal_scale: float = 0.97  # fx = focal_scale * width
+    dist_left: tuple = (-0.11, 0.08, 0.0006, -0.0004, 0.0)
+    dist_right: tuple = (-0.095, 0.06, -0.0003, 0.0005, 0.0)
+    noise_sigma: float = 1.0  # grey levels
+    exposure_ratio: float = 1.0  # right brightness / left brightness
+    supersample: int = 2
+    seed: int = 0
+    board: str | None = None  # board spec; when set, a board moves through varied poses
+    board_period: int = 30  # frames a board pose is held
+    paced: bool = False  # sleep so frames arrive at fps, like a camera
+
+    def intrinsics(self) -> tuple[CameraIntrinsics, CameraIntrinsics]:
+        w, h = self.width, self.height
+        f = self.focal_scale * w
+        s = w / 640.0
+        kl = np.array([[f, 0, w / 2 + 3.2 * s], [0, f, h / 2 - 2.4 * s], [0, 0, 1]])
+        kr = np.array([[f * 1.004, 0, w / 2 - 2.1 * s], [0, f * 1.004, h / 2 + 1.7 * s], [0, 0, 1]])
+        dl = np.array(self.dist_left, float).reshape(1, -1)
+        dr = np.array(self.dist_right, float).reshape(1, -1)
+        return CameraIntrinsics(kl, dl, (w, h)), CameraIntrinsics(kr, dr, (w, h))
+
+    def right_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Right camera-to-world rotation and centre (mm)."""
+        r_wc = rot_y(-self.toe_in_deg) @ rot_x(self.pitch_deg) @ rot_z(self.roll_deg)
+        c = np.array([self.baseline_mm, self.vertical_offset_mm, 0.0])
+        return r_wc, c
+
+
+@dataclass
+class Plane:
+    """A textured rectangle: ``origin`` is the texture's top-left corner, ``u``/``v`` unit axes
+    along texture x/y, ``texel_mm`` the size of one texel."""
+
+    name: str
+    origin: np.ndarray
+    u: np.ndarray
+    v: np.ndarray
+    texture: np.ndarray  # H x W x 3 uint8
+    texel_mm: float
+    size_mm: tuple[float, float] = field(init=False)
+
+    def __post_init__(self):
+        self.origin = np.asarray(self.origin, float)
+        self.u = np.asarray(self.u, float) / np.linalg.norm(self.u)
+        self.v = np.asarray(self.v, float) / np.linalg.norm(self.v)
+        h, w = self.texture.shape[:2]
+        self.size_mm = (w * self.texel_mm, h * self.texel_mm)
+
+    @property
+    def normal(self) -> np.ndarray:
+        return np.cross(self.u, self.v)
+
+    def corners(self) -> np.ndarray:
+        w, h = self.size_mm
+        o, u, v = self.origin, self.u, self.v
+        return np.array([o, o + w * u, o + w * u + h * v, o + h * v])
+
+
+def noise_texture(rng: np.random.Generator, w: int, h: int, tint=(1.0, 1.0, 1.0)) -> np.ndarray:
+    """Multi-scale colour noise: texture at every scale from 3 to 48 texels, so stereo matching
+    finds detail near and far."""
+    acc = np.zeros((h, w), np.float32)
+    for scale, weight in ((3, 0.6), (6, 0.8), (12, 1.0), (24, 0.8), (48, 0.6)):
+        small = rng.standard_normal((max(2, h // scale), max(2, w // scale))).astype(np.float32)
+        acc += weight * cv2.resize(small, (w, h), interpolation=cv2.INTER_CUBIC)
+    acc = (acc - acc.mean()) / (acc.std() + 1e-6)
+    grey = 128 + 38 * acc
+    chroma = rng.standard_normal(3) * 10
+    img = np.stack([grey * tint[i] + chroma[i] for i in range(3)], axis=-1)
+    return np.clip(img, 10, 245).astype(np.uint8)
+
+
+class _Camera:
+    """Ray directions (world frame, z-component scaled so camera z = 1) for every supersample."""
+
+    def __init__(self, intr: CameraIntrinsics, ss: int):
+        w, h = intr.size
+        xs = (np.arange(w * ss, dtype=np.float64) + 0.5) / ss - 0.5
+        ys = (np.arange(h * ss, dtype=np.float64) + 0.5) / ss - 0.5
+        gx, gy = np.meshgrid(xs, ys)
+        pts = np.stack([gx, gy], -1).reshape(-1, 1, 2)
+        und = cv2.undistortPoints(pts, intr.K, intr.D, criteria=_UNDISTORT_CRIT).reshape(h * ss, w * ss, 2)
+        self.nx = und[..., 0].astype(np.float32)
+        self.ny = und[..., 1].astype(np.float32)
+        self.shape = (h * ss, w * ss)
+        self.set_pose(np.eye(3), np.zeros(3))
+
+    def set_pose(self, r_wc: np.ndarray, centre: np.ndarray):
+        self.r_wc = np.asarray(r_wc, float)
+        self.centre = np.asarray(centre, float)
+
+    def _dirs_dot(self, vec: np.ndarray, ys: slice, xs: slice, step: int = 1):
+        """(R_wc [nx, ny, 1]) . vec over a window, as float32."""
+        a = self.r_wc.T @ vec  # dot(R d, vec) = dot(d, R^T vec)
+        nx = self.nx[ys, xs][::step, ::step]
+        ny = self.ny[ys, xs][::step, ::step]
+        return nx * np.float32(a[0]) + ny * np.float32(a[1]) + np.float32(a[2])
+
+    def trace(self, plane: Plane, ys: slice, xs: slice, step: int = 1):
+        """Camera-frame depth t and texture coordinates of the plane over a window."""
+        n = plane.normal
+        denom = self._dirs_dot(n, ys, xs, step)
+        num = float(np.dot(plane.origin - self.centre, n))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.float32(num) / denom
+        cu = float(np.dot(self.centre - plane.origin, plane.u))
+        cv_ = float(np.dot(self.centre - plane.origin, plane.v))
+        s = np.float32(cu) + t * self._dirs_dot(plane.u, ys, xs, step)
+        q = np.float32(cv_) + t * self._dirs_dot(plane.v, ys, xs, step)
+        w, h = plane.size_mm
+        hit = (t > 1.0) & (s >= 0) & (s < w) & (q >= 0) & (q < h)
+        return t, s, q, hit
+
+    def window(self, plane: Plane, step: int = 8):
+        """The window of supersamples the plane can cover, from a coarse trace."""
+        full = (slice(0, self.shape[0]), slice(0, self.shape[1]))
+        _, _, _, hit = self.trace(plane, *full, step=step)
+        if not hit.any():
+            return None
+        rows = np.flatnonzero(hit.any(axis=1))
+        cols = np.flatnonzero(hit.any(axis=0))
+        y0 = max(0, (rows[0] - 1) * step)
+        y1 = min(self.shape[0], (rows[-1] + 2) * step)
+        x0 = max(0, (cols[0] - 1) * step)
+        x1 = min(self.shape[1], (cols[-1] + 2) * step)
+        return slice(y0, y1), slice(x0, x1)
+
+
+class _Layer:
+    """Supersampled colour and depth for one camera."""
+
+    def __init__(self, shape):
+        self.colour = np.zeros(shape + (3,), np.uint8)
+        self.depth = np.full(shape, np.inf, np.float32)
+
+    def copy(self):
+        out = _Layer.__new__(_Layer)
+        out.colour = self.colour.copy()
+        out.depth = self.depth.copy()
+        return out
+
+    def draw(self, cam: _Camera, plane: Plane, region=None, gain: float = 1.0):
+        region = region or cam.window(plane)
+        if region is None:
+            return
+        ys, xs = region
+        t, s, q, hit = cam.trace(plane, ys, xs)
+        zb = self.depth[ys, xs]
+        m = hit & (t < zb)
+        if not m.any():
+            return
+        mapx = (s / np.float32(plane.texel_mm) - 0.5).astype(np.float32)
+        mapy = (q / np.float32(plane.texel_mm) - 0.5).astype(np.float32)
+        col = cv2.remap(plane.texture, mapx, mapy, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        if gain != 1.0:
+            col = cv2.convertScaleAbs(col, alpha=gain)
+        self.colour[ys, xs][m] = col[m]
+        zb[m] = t[m]
+
+
+class SyntheticRig(FrameSource):
+    """A deterministic virtual stereo rig; see the module docstring."""
+
+    kind = "synthetic"
+
+    def __init__(self, config: RigConfig | None = None, **overrides):
+        self.config = replace(config or RigConfig(), **overrides)
+        self._opened = False
+        self._index = 0
+        self._t0 = 0.0
+        self._target_mm: float | None = None
+        self._board_spec: BoardSpec | None = (
+            parse_board_spec(self.config.board) if self.config.board else None
+        )
+        self._build()
+
+    # -- construction -------------------------------------------------------------------------
+    def _build(self):
+        cfg = self.config
+        self.left_intr, self.right_intr = cfg.intrinsics()
+        ss = cfg.supersample
+        self._cams = (_Camera(self.left_intr, ss), _Camera(self.right_intr, ss))
+        self._cams[1].set_pose(*cfg.right_pose())
+        self.static_planes = self._scene()
+        self._render_static()
+        self._noise = self._noise_bank()
+        self._dynamic_key = None
+        self._board_pose = None
+
+    def _scene(self) -> list[Plane]:
+        rng = np.random.default_rng([self.config.seed, 7])
+        ex, ey, ez = np.eye(3)
+        planes = [
+            Plane("back wall", (-6000, -4000, 6000), ex, ey, noise_texture(rng, 1500, 650, (1, 0.95, 0.9)), 8.0),
+            Plane("floor", (-6000, 1200, 400), ex, ez, noise_texture(rng, 1500, 700, (0.9, 1.0, 1.05)), 8.0),
+            Plane("box", (-950, -250, 1500), ex, ey, noise_texture(rng, 300, 500, (1.1, 0.9, 0.8)), 1.6),
+            Plane("card 400 mm", (250, -300, 2500), ex, ey, noise_texture(rng, 200, 300, (0.8, 1.0, 1.2)), 2.0),
+            Plane(
+                "slanted panel",
+                (-300, -900, 3300),
+                rot_y(35) @ ex,
+                ey,
+                noise_texture(rng, 320, 240, (1.0, 1.1, 0.9)),
+                3.0,
+            ),
+        ]
+        return planes
+
+    def objects(self) -> dict[str, np.ndarray]:
+        """The scene's planes and their four corners (mm, left camera frame)."""
+        return {p.name: p.corners() for p in self.static_planes}
+
+    def _render_static(self):
+        self._static = []
+        for i, cam in enumerate(self._cams):
+            layer = _Layer(cam.shape)
+            gain = self.config.exposure_ratio if i == 1 else 1.0
+            for plane in self.static_planes:
+                layer.draw(cam, plane, gain=gain)
+            self._static.append(layer)
+        self._static_small = [self._downsample(layer) for layer in self._static]
+
+    def _downsample(self, layer: _Layer):
+        ss = self.config.supersample
+        w, h = self.config.width, self.config.height
+        col = cv2.resize(layer.colour, (w, h), interpolation=cv2.INTER_AREA) if ss > 1 else layer.colour.copy()
+        depth = layer.depth[ss // 2 :: ss, ss // 2 :: ss].copy()
+        return col, depth
+
+    def _noise_bank(self, n: int = 4):
+        if self.config.noise_sigma <= 0:
+            return None
+        rng = np.random.default_rng([self.config.seed, 11])
+        shape = (self.config.height, self.config.width, 3)
+        return [
+            [np.round(rng.standard_normal(shape) * self.config.noise_sigma).astype(np.int16) for _ in range(2)]
+            for _ in range(n)
+        ]
+
+    # -- misalignment and scene control -------------------------------------------------------
+    def set_misalignment(self, roll_deg=None, pitch_deg=None, toe_in_deg=None, vertical_offset_mm=None):
+        """Move the right camera; re-renders the scene (a few hundred ms at 640x480)."""
+        changes = {
+            k: float(v)
+            for k, v in dict(
+                roll_deg=roll_deg, pitch_deg=pitch_deg, toe_in_deg=toe_in_deg, vertical_offset_mm=vertical_offset_mm
+            ).items()
+            if v is not None
+        }
+        self.config = replace(self.config, **changes)
+        self._cams[1].set_pose(*self.config.right_pose())
+        self._render_static()
+        self._dynamic_key = None
+
+    def set_target(self, distance_mm: float | None):
+        """Place (or remove, with None) the range-check target: a 600 x 450 mm textured card,
+        fronto-parallel to the left camera, centred on its optical axis at this depth."""
+        self._target_mm = None if distance_mm is None else float(distance_mm)
+        self._dynamic_key = None
+
+    def _target_plane(self) -> Plane | None:
+        if self._target_mm is None:
+            return None
+        rng = np.random.default_rng([self.config.seed, 23])
+        tex = noise_texture(rng, 400, 300, (1.0, 1.0, 1.0))
+        z = self._target_mm
+        return Plane("target", (-300 + 20, -225, z), (1, 0, 0), (0, 1, 0), tex, 1.5)
+
+    def target_roi(self, shrink: float = 0.25) -> tuple[int, int, int, int]:
+        """The target's inner region (x, y, w, h) in raw left-image pixels."""
+        plane = self._target_plane()
+        if plane is None:
+            raise ValueError("no target placed")
+        c = plane.corners()
+        centre = c.mean(axis=0)
+        c = centre + (c - centre) * (1 - shrink)
+        pts, _ = cv2.projectPoints(c, np.zeros(3), np.zeros(3), self.left_intr.K, self.left_intr.D)
+        pts = pts.reshape(-1, 2)
+        x0, y0 = np.ceil(pts.min(axis=0)).astype(int)
+        x1, y1 = np.floor(pts.max(axis=0)).astype(int)
+        return int(x0), int(y0), int(x1 - x0), int(y1 - y0)
+
+    def board_pose(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """The k-th board pose: rotation and translation (board mm -> left camera mm)."""
+        spec = self._board_spec
+        cfg = self.config
+        rng = np.random.default_rng([cfg.seed, 1000 + k])
+        bw, bh = spec.size_mm
+        frac = rng.uniform(0.3, 0.6)  # of the image width the board spans
+        fx = self.left_intr.fx
+        z = fx * bw / (frac * cfg.width)
+        r = rot_z(rng.uniform(-20, 20)) @ rot_y(rng.uniform(-38, 38)) @ rot_x(rng.uniform(-38, 38))
+        half = 0.5 - frac / 2 - 0.04
+        u = cfg.width * (0.5 + rng.uniform(-half, half))
+        hfrac = frac * bh / bw * cfg.width / cfg.height
+        vhalf = max(0.0, 0.5 - hfrac / 2 - 0.04)
+        v = cfg.height * (0.5 + rng.uniform(-vhalf, vhalf))
+        ray = np.linalg.inv(self.left_intr.K) @ np.array([u, v, 1.0])
+        centre = ray * z + np.array([cfg.baseline_mm / 2 * 0.5, 0, 0])
+        t = centre - r @ np.array([bw / 2, bh / 2, 0.0])
+        return r, t
+
+    def _board_plane(self, k: int) -> Plane:
+        spec = self._board_spec
+        r, t = self.board_pose(k)
+        px = 24
+        margin = 0.5
+        img = spec.image(px, margin)
+        texel = spec.square_mm / px
+        m = int(round(margin * px)) * texel
+        origin = t + r @ np.array([-m, -m, 0.0])
+        tex = cv2.cvtColor(img, cv2.COLOR_GRAY2BGR)
+        tex = cv2.convertScaleAbs(tex, alpha=0.8, beta=25)  # paper white and toner black
+        return Plane("board", origin, r[:, 0], r[:, 1], tex, texel)
+
+    # -- FrameSource ---------------------------------------------------------------------------
+    @property
+    def size(self) -> tuple[int, int]:
+        return self.config.width, self.config.height
+
+    @property
+    def fps(self) -> float:
+        return self.config.fps
+
+    @property
+    def name(self) -> str:
+        b = f", board {self._board_spec.to_spec()}" if self._board_spec else ""
+        return f"synthetic rig {self.config.width}x{self.config.height}{b} (seed {self.config.seed})"
+
+    def open(self):
+        self._opened = True
+        self._index = 0
+        self._t0 = time.monotonic()
+        return self
+
+    def close(self):
+        self._opened = False
+
+    @property
+    def is_open(self) -> bool:
+        return self._opened
+
+    def true_calibration(self) -> StereoCalibration:
+        """The rig's exact calibration (what a perfect calibration would find)."""
+        r_wc, c = self.config.right_pose()
+        R = r_wc.T
+        T = (-R @ c).reshape(3, 1)
+        return StereoCalibration(
+            self.left_intr, self.right_intr, R, T, rms=0.0, board=self.config.board or "", created="synthetic truth"
+        ).with_essential()
+
+    def render(self, index: int):
+        """Colour images and camera-frame depth (mm) for frame *index*, without noise."""
+        planes, key = [], None
+        if self._board_spec is not None:
+            k = index // max(1, self.config.board_period)
+            key = ("board", k)
+            planes.append(self._board_plane(k))
+            self._board_pose = self.board_pose(k)
+        target = self._target_plane()
+        if target is not None:
+            key = (key, "target", self._target_mm)
+            planes.append(target)
+        if key is None:
+            return self._static_small
+        if key == self._dynamic_key:
+            return self._dynamic
+        out = []
+        for i, cam in enumerate(self._cams):
+            layer = self._static[i].copy()
+            gain = self.config.exposure_ratio if i == 1 else 1.0
+            for plane in planes:
+                layer.draw(cam, plane, gain=gain)
+            out.append(self._downsample(layer))
+        self._dynamic_key, self._dynamic = key, out
+        return out
+
+    @property
+    def current_board_pose(self):
+        return self._board_pose
+
+    def read(self) -> StereoFrame:
+        if not self._opened:
+            self.open()
+        i = self._index
+        self._index += 1
+        t = i / self.config.fps
+        if self.config.paced:
+            delay = self._t0 + t - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+        (lc, ld), (rc, rd) = self.render(i)
+        if self._noise is not None:
+            nl, nr = self._noise[i % len(self._noise)]
+            lc = cv2.add(lc, nl, dtype=cv2.CV_8U)
+            rc = cv2.add(rc, nr, dtype=cv2.CV_8U)
+        else:
+            lc, rc = lc.copy(), rc.copy()
+        now = self._t0 + t
+        return StereoFrame(lc, rc, now, now, i, truth_depth=(ld, rd))
