@@ -1,0 +1,279 @@
+"""Disparity to 3D, point clouds and measurements.
+
+Frames: the *rectified left* camera frame (what Q gives, x right, y down, z forward) and the
+*raw left* camera frame (what a user means by "distance from the camera"): X_raw = R1^T X_rect.
+Units: metres for clouds and measurements, millimetres inside calibrations.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from stereorig.core.rectification import RectifyGeometry, rectify_points
+
+
+@dataclass(frozen=True)
+class PointCloud:
+    """xyz (N, 3) float32 metres in the rectified left camera frame; rgb (N, 3) uint8."""
+
+    xyz: np.ndarray
+    rgb: np.ndarray | None = None
+
+    def __len__(self) -> int:
+        return len(self.xyz)
+
+
+def depth_from_disparity(disp: np.ndarray, geom: RectifyGeometry) -> np.ndarray:
+    """Z in mm of the rectified left frame; NaN where the disparity is invalid or <= 0."""
+    Q = geom.Q
+    # Z = f / (d*Q32 + Q33) for Q of OpenCV's stereoRectify
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w = disp * np.float32(Q[3, 2]) + np.float32(Q[3, 3])
+        z = np.float32(Q[2, 3]) / w
+    z[~(z > 0)] = np.nan
+    return z
+
+
+def make_cloud(
+    disp: np.ndarray,
+    geom: RectifyGeometry,
+    colour: np.ndarray | None = None,
+    max_depth_m: float = 5.0,
+    min_depth_m: float = 0.05,
+    step: int = 1,
+    x_range_m: tuple[float, float] | None = None,
+    y_range_m: tuple[float, float] | None = None,
+) -> PointCloud:
+    """Points from a disparity map: depth cut, optional x/y crop, decimation by *step*,
+    colours from the rectified left view (BGR in, RGB out)."""
+    d = disp[::step, ::step]
+    h, w = d.shape
+    ys, xs = np.mgrid[0:h, 0:w].astype(np.float32)
+    xs *= step
+    ys *= step
+    Q = geom.Q.astype(np.float32)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        W = d * Q[3, 2] + Q[3, 3]
+        X = (xs + Q[0, 3]) / W
+        Y = (ys + Q[1, 3]) / W
+        Z = Q[2, 3] / W
+    X *= 1e-3
+    Y *= 1e-3
+    Z *= 1e-3
+    with np.errstate(invalid="ignore"):
+        keep = np.isfinite(Z) & (Z > min_depth_m) & (Z <= max_depth_m)
+        if x_range_m is not None:
+            keep &= (X >= x_range_m[0]) & (X <= x_range_m[1])
+        if y_range_m is not None:
+            keep &= (Y >= y_range_m[0]) & (Y <= y_range_m[1])
+    xyz = np.stack([X[keep], Y[keep], Z[keep]], -1).astype(np.float32)
+    rgb = None
+    if colour is not None:
+        c = colour[::step, ::step]
+        if c.ndim == 2:
+            c = np.repeat(c[..., None], 3, axis=2)
+        rgb = c[keep][:, ::-1].copy()
+    return PointCloud(xyz, rgb)
+
+
+def depth_uncertainty(z_m, focal_px: float, baseline_m: float, sigma_d_px: float = 0.25):
+    """Expected depth error sigma_Z = Z^2 * sigma_d / (f * B) in metres."""
+    z = np.asarray(z_m, float)
+    return z * z * sigma_d_px / (focal_px * baseline_m)
+
+
+@dataclass(frozen=True)
+class RegionMeasurement:
+    """A region's distance. ``point_rect_m`` is the region's centre in the rectified left
+    frame, ``point_raw_m`` the same point in the raw left camera frame."""
+
+    distance_m: float
+    depth_m: float
+    disparity_px: float
+    median_disparity_px: float
+    valid_fraction: float
+    uncertainty_m: float
+    point_rect_m: np.ndarray
+    point_raw_m: np.ndarray
+    refined: bool
+    roi_rect: tuple[int, int, int, int]
+
+    def as_dict(self) -> dict:
+        return {
+            "distance_m": self.distance_m,
+            "depth_m": self.depth_m,
+            "disparity_px": self.disparity_px,
+            "median_disparity_px": self.median_disparity_px,
+            "valid_fraction": self.valid_fraction,
+            "uncertainty_m": self.uncertainty_m,
+            "point_m": self.point_raw_m.tolist(),
+            "refined": self.refined,
+            "roi_rectified": list(self.roi_rect),
+        }
+
+
+def roi_to_rectified(calib, geom: RectifyGeometry, roi: tuple[int, int, int, int]) -> tuple[int, int, int, int]:
+    """Map a box in raw left-image pixels to the rectified left image (bounding box of its
+    rectified outline), clipped to the image."""
+    x, y, w, h = roi
+    n = 8
+    t = np.linspace(0, 1, n)
+    outline = np.concatenate(
+        [np.stack([x + t * w, np.full(n, y)], 1), np.stack([np.full(n, x + w), y + t * h], 1),
+         np.stack([x + w - t * w, np.full(n, y + h)], 1), np.stack([np.full(n, x), y + h - t * h], 1)]
+    )  # fmt: skip
+    r = rectify_points(calib, geom, outline, "left")
+    W, H = geom.size
+    x0, y0 = np.clip(np.floor(r.min(0)), 0, [W - 1, H - 1]).astype(int)
+    x1, y1 = np.clip(np.ceil(r.max(0)), 0, [W, H]).astype(int)
+    return int(x0), int(y0), int(max(1, x1 - x0)), int(max(1, y1 - y0))
+
+
+def _point_from(geom: RectifyGeometry, x: float, y: float, d: float) -> np.ndarray:
+    v = geom.Q @ np.array([x, y, d, 1.0])
+    return v[:3] / v[3] * 1e-3
+
+
+def measure_region(
+    geom: RectifyGeometry,
+    disp: np.ndarray,
+    roi_rect: tuple[int, int, int, int],
+    rect_left: np.ndarray | None = None,
+    rect_right: np.ndarray | None = None,
+    refine: bool = True,
+    sigma_floor_px: float = 0.02,
+) -> RegionMeasurement | None:
+    """Distance to a region of the rectified left view: the median disparity of the region's
+    valid pixels, then (given the rectified images) a sub-pixel refinement that fits a plane
+    d = a + b*dx + c*dy with photometric gain and offset to the image intensities of the
+    inlier pixels. Returns None when the region has too few valid pixels."""
+    x, y, w, h = (int(v) for v in roi_rect)
+    sub = disp[y : y + h, x : x + w]
+    valid = np.isfinite(sub) & (sub > 0)
+    n = int(valid.sum())
+    frac = n / max(1, sub.size)
+    if n < 8:
+        return None
+    vals = sub[valid]
+    med = float(np.median(vals))
+    mad = float(np.median(np.abs(vals - med))) * 1.4826
+    tol = max(1.0, 3 * mad, 0.05 * med)
+    inl = valid & (np.abs(sub - med) <= tol)
+    ys, xs = np.nonzero(inl)
+    xc, yc = x + (w - 1) / 2.0, y + (h - 1) / 2.0
+    d_centre, refined, sigma_fit = med, False, None
+    if refine and rect_left is not None and rect_right is not None and len(xs) >= 30:
+        out = refine_plane(rect_left, rect_right, xs + x, ys + y, med, (xc, yc))
+        if out is not None:
+            d_centre, sigma_fit = out
+            refined = True
+    if sigma_fit is None:
+        sigma_fit = mad / np.sqrt(max(1, len(xs)))
+    sigma_d = float(np.hypot(sigma_fit, sigma_floor_px))
+    p_rect = _point_from(geom, xc, yc, d_centre)
+    p_raw = geom.R1.T @ p_rect
+    f, b = geom.focal_px, geom.baseline_mm * 1e-3
+    z = float(p_raw[2])
+    return RegionMeasurement(
+        float(np.linalg.norm(p_raw)), z, float(d_centre), med, float(frac),
+        float(depth_uncertainty(p_rect[2], f, b, sigma_d)), p_rect, p_raw, refined, (x, y, w, h),
+    )  # fmt: skip
+
+
+def _grey_f(img: np.ndarray) -> np.ndarray:
+    g = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY) if img.ndim == 3 else img
+    return cv2.GaussianBlur(g.astype(np.float32), (0, 0), 1.0)
+
+
+def refine_plane(left, right, xs, ys, d0: float, centre, iters: int = 15):
+    """Gauss-Newton fit of d(x, y) = a + b (x - xc) + c (y - yc) and R' = g R + o minimising
+    sum (L(x, y) - g R(x - d, y) - o)^2 over the given pixels (Huber-weighted). Returns the
+    disparity at the centre and its standard error, or None if the fit fails."""
+    xs = np.asarray(xs, np.float32)
+    ys = np.asarray(ys, np.float32)
+    x0 = int(max(0, xs.min() - d0 - 40))
+    x1 = int(min(left.shape[1], xs.max() + 3))
+    y0 = int(max(0, ys.min() - 3))
+    y1 = int(min(left.shape[0], ys.max() + 3))
+    L = _grey_f(left[y0:y1, x0:x1])
+    R = _grey_f(right[y0:y1, x0:x1])
+    Rx = cv2.Sobel(R, cv2.CV_32F, 1, 0, ksize=3, scale=1 / 8.0)
+    lx, ly = xs - x0, ys - y0
+    lv = L[ly.astype(int), lx.astype(int)]
+    dx = (xs - centre[0]).astype(np.float64)
+    dy = (ys - centre[1]).astype(np.float64)
+    p = np.array([d0, 0.0, 0.0, 1.0, 0.0])  # a, b, c, gain, offset
+    for _ in range(iters):
+        d = p[0] + p[1] * dx + p[2] * dy
+        mx = (lx - d).astype(np.float32)
+        rv = _sample(R, mx, ly)
+        gx = _sample(Rx, mx, ly)
+        ok = np.isfinite(rv) & np.isfinite(gx)
+        if ok.sum() < 30:
+            return None
+        r = lv[ok] - (p[3] * rv[ok] + p[4])
+        gxd = p[3] * gx[ok]  # d r / d a  (r = L - g R(x - d) - o)
+        J = np.stack([gxd, gxd * dx[ok], gxd * dy[ok], -rv[ok], -np.ones(ok.sum())], 1)
+        s = 1.4826 * np.median(np.abs(r)) + 1e-6
+        k = 1.5 * s
+        wts = np.where(np.abs(r) <= k, 1.0, k / np.abs(r))
+        JW = J * wts[:, None]
+        A = JW.T @ J
+        try:
+            step = np.linalg.solve(A, -(JW.T @ r))
+        except np.linalg.LinAlgError:
+            return None
+        p = p + step
+        if abs(step[0]) < 1e-5:
+            break
+    if not np.isfinite(p).all() or abs(p[0] - d0) > max(2.0, 0.2 * d0):
+        return None
+    dof = max(1, ok.sum() - 5)
+    sigma2 = float(np.sum(wts * r * r) / dof)
+    try:
+        cov = np.linalg.inv(A) * sigma2
+    except np.linalg.LinAlgError:
+        return None
+    return float(p[0]), float(np.sqrt(max(0.0, cov[0, 0])))
+
+
+def _sample(img: np.ndarray, mx: np.ndarray, my: np.ndarray) -> np.ndarray:
+    """Bilinear samples of *img* at float coordinates (NaN outside); remap wants 2D maps
+    smaller than 32767 a side, so the points are laid out in rows of 1024."""
+    n = len(mx)
+    cols = 1024
+    rows = -(-n // cols)
+    bx = np.full(rows * cols, -10, np.float32)
+    by = np.full(rows * cols, -10, np.float32)
+    bx[:n], by[:n] = mx, my
+    out = cv2.remap(
+        img, bx.reshape(rows, cols), by.reshape(rows, cols), cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan,
+    )  # fmt: skip
+    return out.ravel()[:n]
+
+
+def point_3d(geom: RectifyGeometry, disp: np.ndarray, xy, rect_left=None, rect_right=None, radius: int = 7):
+    """3D point (metres, rectified left frame) at a pixel of the rectified left view, from a
+    small refined region around it; None where there is no valid disparity."""
+    x, y = float(xy[0]), float(xy[1])
+    H, W = disp.shape
+    x0, y0 = int(max(0, round(x) - radius)), int(max(0, round(y) - radius))
+    x1, y1 = int(min(W, round(x) + radius + 1)), int(min(H, round(y) + radius + 1))
+    m = measure_region(geom, disp, (x0, y0, x1 - x0, y1 - y0), rect_left, rect_right)
+    if m is None:
+        return None
+    # evaluate at the exact pixel (the region's centre is within half a pixel of it)
+    return _point_from(geom, x, y, m.disparity_px)
+
+
+def point_distance(geom, disp, p1, p2, rect_left=None, rect_right=None) -> float | None:
+    """3D distance in metres between two pixels of the rectified left view (object size)."""
+    a = point_3d(geom, disp, p1, rect_left, rect_right)
+    b = point_3d(geom, disp, p2, rect_left, rect_right)
+    if a is None or b is None:
+        return None
+    return float(np.linalg.norm(a - b))
