@@ -267,8 +267,8 @@ def _layout(spec: BoardSpec, paper: str) -> tuple[float, float, float, float, bo
         raise BoardError(f"unknown paper '{paper}' (use {', '.join(PAPER_MM)})")
     pw, ph = PAPER_MM[paper]
     bw, bh = spec.size_mm
-    margin = 12.0
-    text_h = 18.0
+    margin = 8.0  # inside most printers' unprintable border
+    text_h = 14.0
     for landscape in (False, True):
         w, h = (ph, pw) if landscape else (pw, ph)
         if bw + 2 * margin <= w and bh + 2 * margin + text_h <= h:
@@ -339,13 +339,17 @@ def _cells(spec: BoardSpec) -> list[tuple[float, float, float, float]]:
 def _render_png(spec, path, dpi, w, h, ox, oy) -> Path:
     import io
 
-    from PIL import Image, ImageDraw
+    from PIL import Image, ImageDraw, ImageFont
 
     if not (50 <= dpi <= 2400):
         raise BoardError("the DPI must be between 50 and 2400")
     px = dpi / 25.4
     img = Image.new("L", (int(round(w * px)), int(round(h * px))), 255)
     draw = ImageDraw.Draw(img)
+    try:
+        font = ImageFont.load_default(size=max(8, int(3 * px)))
+    except TypeError:  # Pillow < 10.1
+        font = ImageFont.load_default()
     for x, y, rw, rh in _cells(spec):
         x0, y0 = (ox + x) * px, (oy + y) * px
         draw.rectangle(
@@ -353,7 +357,7 @@ def _render_png(spec, path, dpi, w, h, ox, oy) -> Path:
         )
     ty = (oy + spec.size_mm[1] + 4) * px
     for i, line in enumerate(_caption(spec)):
-        draw.text((ox * px, ty + i * 4.5 * px), line, fill=0)
+        draw.text((ox * px, ty + i * 4.5 * px), line, fill=0, font=font)
     by = ty + 14 * px
     draw.rectangle([round(ox * px), round(by), round((ox + 100) * px) - 1, round(by + 1.5 * px)], 0)
     buf = io.BytesIO()
@@ -373,7 +377,7 @@ def _render_pdf(spec, path, w, h, ox, oy) -> Path:
     c.setFillColorRGB(0, 0, 0)
     for x, y, rw, rh in _cells(spec):  # PDF y axis points up
         c.rect((ox + x) * mm, (h - oy - y - rh) * mm, rw * mm, rh * mm, stroke=0, fill=1)
-    ty = h - (oy + spec.size_mm[1] + 6)
+    ty = h - (oy + spec.size_mm[1] + 5)
     c.setFont("Helvetica", 8)
     for i, line in enumerate(_caption(spec)):
         c.drawString(ox * mm, (ty - i * 4) * mm, line)

@@ -394,21 +394,42 @@ def read_depth_png(path: str | Path) -> np.ndarray:
     return d
 
 
-def colourise(disp: np.ndarray, dmin: float | None = None, dmax: float | None = None, cmap: int = cv2.COLORMAP_TURBO):
-    """Colour image of a disparity map; invalid pixels black. Range automatic if not given."""
-    valid = np.isfinite(disp)
+_LUTS: dict[int, np.ndarray] = {}
+
+
+def colour_lut(cmap: int = cv2.COLORMAP_TURBO) -> np.ndarray:
+    """256-entry BGR table: entry 0 is black (invalid), 1..255 the colour map."""
+    if cmap not in _LUTS:
+        ramp = np.linspace(0, 255, 255).astype(np.uint8).reshape(-1, 1)
+        lut = np.zeros((256, 1, 3), np.uint8)
+        lut[1:] = cv2.applyColorMap(ramp, cmap)
+        _LUTS[cmap] = lut
+    return _LUTS[cmap]
+
+
+def auto_range(disp: np.ndarray) -> tuple[float, float]:
+    """1st and 99th percentile of the valid disparities (a subsample, for speed)."""
+    v = disp[::4, ::4]
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return 0.0, 1.0
+    lo, hi = np.percentile(v, [1, 99])
+    return float(lo), float(max(hi, lo + 1e-3))
+
+
+def colourise(disp: np.ndarray, dmin: float | None = None, dmax: float | None = None,
+              cmap: int = cv2.COLORMAP_TURBO) -> np.ndarray:
+    """BGR colour image of a disparity map; invalid (NaN) pixels black, values outside the range
+    clamp to its ends. The range is automatic where not given."""
     if dmin is None or dmax is None:
-        if valid.any():
-            lo, hi = np.percentile(disp[valid], [1, 99])
-        else:
-            lo, hi = 0.0, 1.0
+        lo, hi = auto_range(disp)
         dmin = lo if dmin is None else dmin
         dmax = hi if dmax is None else dmax
-    scale = 255.0 / max(1e-6, dmax - dmin)
-    u8 = cv2.convertScaleAbs(np.nan_to_num(disp, nan=dmin), alpha=scale, beta=-dmin * scale)
-    out = cv2.applyColorMap(u8, cmap)
-    out[~valid] = 0
-    return out
+    alpha = 254.0 / max(1e-6, dmax - dmin)
+    work = np.clip(disp, dmin, dmax)  # NaN stays NaN
+    cv2.patchNaNs(work, dmin - 1.0 / alpha)  # below the range: maps to entry 0 (black)
+    u8 = cv2.convertScaleAbs(work, alpha=alpha, beta=1.0 - dmin * alpha)
+    return cv2.applyColorMap(u8, colour_lut(cmap))
 
 
 # -- point clouds ----------------------------------------------------------------------------

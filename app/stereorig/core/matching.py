@@ -5,6 +5,7 @@ hole filling. Output: float32 disparity in pixels of the rectified left view, Na
 from __future__ import annotations
 
 import json
+import time
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 
@@ -198,8 +199,10 @@ class Matcher:
             mode=SGBM_MODES[p.mode],
         )  # fmt: skip
 
-    def compute(self, left: np.ndarray, right: np.ndarray) -> np.ndarray:
-        """Float32 disparity (pixels, rectified left view, full input size); NaN where invalid."""
+    def compute(self, left: np.ndarray, right: np.ndarray, timings: dict | None = None) -> np.ndarray:
+        """Float32 disparity (pixels, rectified left view, full input size); NaN where invalid.
+        If *timings* is given, 'match' and 'filter' milliseconds are stored in it."""
+        t0 = time.perf_counter()
         p, w = self.params, self._work
         gl, gr = _grey(left), _grey(right)
         if gl.shape != gr.shape:
@@ -213,9 +216,10 @@ class Matcher:
             gl = cv2.GaussianBlur(gl, (3, 3), 0)
             gr = cv2.GaussianBlur(gr, (3, 3), 0)
         raw = self._left.compute(gl, gr)
+        rraw = self._right.compute(cv2.flip(gr, 1), cv2.flip(gl, 1)) if self._right is not None else None
+        t1 = time.perf_counter()
         disp = _to_float(raw, w.min_disparity)
-        if self._right is not None:
-            rraw = self._right.compute(cv2.flip(gr, 1), cv2.flip(gl, 1))
+        if rraw is not None:
             dr = cv2.flip(_to_float(rraw, w.min_disparity), 1)
             disp = lr_check(disp, dr, p.lr_tolerance * (w.num_disparities / p.num_disparities))
         if p.fill_holes:
@@ -223,6 +227,9 @@ class Matcher:
         if p.scale != 1.0:
             disp = cv2.resize(disp, (full[1], full[0]), interpolation=cv2.INTER_NEAREST)
             disp *= np.float32(full[1] / gl.shape[1])
+        if timings is not None:
+            timings["match"] = (t1 - t0) * 1e3
+            timings["filter"] = (time.perf_counter() - t1) * 1e3
         return disp
 
 

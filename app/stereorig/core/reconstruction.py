@@ -37,6 +37,19 @@ def depth_from_disparity(disp: np.ndarray, geom: RectifyGeometry) -> np.ndarray:
     return z
 
 
+_GRIDS: dict = {}
+
+
+def _grid(shape, step):
+    key = (shape, step)
+    if key not in _GRIDS:
+        h, w = shape
+        ys, xs = np.mgrid[0:h, 0:w].astype(np.float32)
+        _GRIDS.clear()
+        _GRIDS[key] = (xs * step, ys * step)
+    return _GRIDS[key]
+
+
 def make_cloud(
     disp: np.ndarray,
     geom: RectifyGeometry,
@@ -50,26 +63,25 @@ def make_cloud(
     """Points from a disparity map: depth cut, optional x/y crop, decimation by *step*,
     colours from the rectified left view (BGR in, RGB out)."""
     d = disp[::step, ::step]
-    h, w = d.shape
-    ys, xs = np.mgrid[0:h, 0:w].astype(np.float32)
-    xs *= step
-    ys *= step
-    Q = geom.Q.astype(np.float32)
+    xs, ys = _grid(d.shape, step)
+    Q = geom.Q
     with np.errstate(divide="ignore", invalid="ignore"):
-        W = d * Q[3, 2] + Q[3, 3]
-        X = (xs + Q[0, 3]) / W
-        Y = (ys + Q[1, 3]) / W
-        Z = Q[2, 3] / W
-    X *= 1e-3
-    Y *= 1e-3
-    Z *= 1e-3
-    with np.errstate(invalid="ignore"):
-        keep = np.isfinite(Z) & (Z > min_depth_m) & (Z <= max_depth_m)
-        if x_range_m is not None:
-            keep &= (X >= x_range_m[0]) & (X <= x_range_m[1])
-        if y_range_m is not None:
-            keep &= (Y >= y_range_m[0]) & (Y <= y_range_m[1])
-    xyz = np.stack([X[keep], Y[keep], Z[keep]], -1).astype(np.float32)
+        W = d * np.float32(Q[3, 2] * 1e3) + np.float32(Q[3, 3] * 1e3)  # mm -> m
+        Z = np.float32(Q[2, 3]) / W
+        keep = (Z > min_depth_m) & (Z <= max_depth_m)
+        Wk = W[keep]
+        X = (xs[keep] + np.float32(Q[0, 3])) / Wk
+        Y = (ys[keep] + np.float32(Q[1, 3])) / Wk
+        Zk = Z[keep]
+        if x_range_m is not None or y_range_m is not None:
+            sel = np.ones(len(Zk), bool)
+            if x_range_m is not None:
+                sel &= (X >= x_range_m[0]) & (X <= x_range_m[1])
+            if y_range_m is not None:
+                sel &= (Y >= y_range_m[0]) & (Y <= y_range_m[1])
+            X, Y, Zk = X[sel], Y[sel], Zk[sel]
+            keep[keep] = sel
+    xyz = np.stack([X, Y, Zk], -1).astype(np.float32, copy=False)
     rgb = None
     if colour is not None:
         c = colour[::step, ::step]

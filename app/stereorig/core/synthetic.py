@@ -242,6 +242,7 @@ class SyntheticRig(FrameSource):
         self.static_planes = self._scene()
         self._render_static()
         self._noise = self._noise_bank()
+        self._noisy: dict = {}  # noisy frames of the current render, by noise-bank slot
         self._dynamic_key = None
         self._board_pose = None
 
@@ -269,6 +270,7 @@ class SyntheticRig(FrameSource):
         return {p.name: p.corners() for p in self.static_planes}
 
     def _render_static(self):
+        self._generation = getattr(self, "_generation", 0) + 1
         self._static = []
         for i, cam in enumerate(self._cams):
             layer = _Layer(cam.shape)
@@ -420,7 +422,9 @@ class SyntheticRig(FrameSource):
             key = (key, "target", self._target_mm)
             planes.append(target)
         if key is None:
+            self._render_key = ("static", self._generation)
             return self._static_small
+        self._render_key = (key, self._generation)
         if key == self._dynamic_key:
             return self._dynamic
         out = []
@@ -449,10 +453,16 @@ class SyntheticRig(FrameSource):
                 time.sleep(delay)
         (lc, ld), (rc, rd) = self.render(i)
         if self._noise is not None:
-            nl, nr = self._noise[i % len(self._noise)]
-            lc = cv2.add(lc, nl, dtype=cv2.CV_8U)
-            rc = cv2.add(rc, nr, dtype=cv2.CV_8U)
-        else:
-            lc, rc = lc.copy(), rc.copy()
+            k = i % len(self._noise)
+            key = (self._render_key, k)
+            cached = self._noisy.get(key)
+            if cached is None:
+                nl, nr = self._noise[k]
+                cached = (cv2.add(lc, nl, dtype=cv2.CV_8U), cv2.add(rc, nr, dtype=cv2.CV_8U))
+                if len(self._noisy) >= 2 * len(self._noise):
+                    self._noisy.clear()
+                self._noisy[key] = cached
+            lc, rc = cached
+        lc, rc = lc.copy(), rc.copy()
         now = self._t0 + t
         return StereoFrame(lc, rc, now, now, i, truth_depth=(ld, rd))

@@ -1,0 +1,531 @@
+"""The ``stereorig`` command line: the same core as the GUI, headless.
+
+Errors a user can cause print one line on stderr and exit with status 2; ``--json`` prints
+exactly one JSON object on stdout."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from stereorig import __version__
+from stereorig.core.errors import Cancelled, StereorigError
+
+EXIT_USER = 2
+
+
+def _progress(args):
+    if getattr(args, "quiet", False):
+        return None
+    last = [""]
+
+    def show(p):
+        msg = f"[{100 * p.fraction:5.1f}%] {p.message}"
+        if msg != last[0]:
+            print(msg, file=sys.stderr)
+            last[0] = msg
+
+    return show
+
+
+def _emit(args, data: dict, text: str):
+    if getattr(args, "json", False):
+        print(json.dumps(_jsonable(data)))
+    else:
+        print(text)
+
+
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, (np.floating, float)):
+        v = float(x)
+        return v if math.isfinite(v) else None
+    if isinstance(x, np.integer):
+        return int(x)
+    return x
+
+
+def _size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+        if w < 16 or h < 16:
+            raise ValueError
+        return w, h
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a size like 640x360") from None
+
+
+def _roi(text: str) -> tuple[int, int, int, int]:
+    try:
+        x, y, w, h = (int(round(float(v))) for v in text.split(","))
+        if w <= 0 or h <= 0:
+            raise ValueError
+        return x, y, w, h
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a region X,Y,W,H with W, H > 0") from None
+
+
+def _matcher_params(args, num_disparities=None):
+    from stereorig.core.matching import MatcherParams, preset
+
+    over = {}
+    if getattr(args, "num_disparities", None) is not None:
+        over["num_disparities"] = args.num_disparities
+    elif num_disparities is not None:
+        over["num_disparities"] = num_disparities
+    if getattr(args, "min_disparity", None) is not None:
+        over["min_disparity"] = args.min_disparity
+    if getattr(args, "block_size", None) is not None:
+        over["block_size"] = args.block_size
+    if getattr(args, "matcher_file", None):
+        base = MatcherParams.load(args.matcher_file).to_dict()
+        base.update(over)
+        return MatcherParams.from_dict(base)
+    return preset(args.preset, **over)
+
+
+# -- commands ---------------------------------------------------------------------------------
+def cmd_calibrate(args):
+    from stereorig.core.boards import parse_board_spec
+    from stereorig.core.calibration import CalibOptions, calibrate, detect_pairs
+    from stereorig.core.formats import save_calibration, save_ros
+    from stereorig.core.jobs import run_job
+    from stereorig.core.sources import image_pairs
+
+    spec = parse_board_spec(args.board)
+    pairs = image_pairs(args.left, args.right)
+    items = [(i, f"pair {i} ({lp.name}, {rp.name})", lp, rp) for i, (lp, rp) in enumerate(pairs)]
+    prog = _progress(args)
+    obs = run_job(detect_pairs(items, spec), prog)
+    opts = CalibOptions(
+        model=args.model, tangential=not args.no_tangential, fix_principal_point=args.fix_principal_point,
+        fix_aspect_ratio=args.fix_aspect_ratio, alpha=args.alpha, exclude=frozenset(args.exclude or ()),
+    )  # fmt: skip
+    res = run_job(calibrate(obs, opts), prog)
+    save_calibration(args.output, res.calibration, res.rectification)
+    if args.ros_dir:
+        save_ros(args.ros_dir, res.calibration, res.rectification)
+    s = res.summary()
+    s["output"] = str(args.output)
+    s["files"] = {str(i): (str(lp), str(rp)) for i, (lp, rp) in enumerate(pairs)}
+    c = res.calibration
+    text = "\n".join(
+        [
+            f"calibrated from {len(c.pairs_used)} of {len(pairs)} pairs; stereo RMS {c.rms:.4f} px",
+            f"baseline {c.baseline_mm:.3f} (units of the square size, mm)",
+            f"epipolar error {res.epipolar_rms_px:.3f} px RMS, {res.epipolar_max_px:.3f} px max",
+            f"left  fx {c.left.fx:.2f} fy {c.left.fy:.2f} cx {c.left.cx:.2f} cy {c.left.cy:.2f}",
+            f"right fx {c.right.fx:.2f} fy {c.right.fy:.2f} cx {c.right.cx:.2f} cy {c.right.cy:.2f}",
+            *[f"rejected {r.name}: {r.reason}" for r in obs.rejected],
+            *res.notes,
+            f"written {args.output}",
+        ]
+    )
+    _emit(args, s, text)
+
+
+def _pairs_or_files(left: str, right: str):
+    from stereorig.core.sources import image_pairs
+
+    lp, rp = Path(left), Path(right)
+    if lp.is_file() and rp.is_file():
+        return [(lp, rp)]
+    return image_pairs(left, right)
+
+
+def cmd_rectify(args):
+    import cv2
+
+    from stereorig.core.atomic import atomic_write_image
+    from stereorig.core.formats import load_calibration
+    from stereorig.core.rectification import RectifyMaps, draw_lines
+    from stereorig.core.sources import read_image
+
+    calib, geom = load_calibration(args.calib)
+    maps = RectifyMaps(calib, geom)
+    out = Path(args.output)
+    written = []
+    for lp, rp in _pairs_or_files(args.left, args.right):
+        li, ri = read_image(lp), read_image(rp)
+        _check_size(calib, li, lp)
+        rl, rr = maps.rectify(li, ri)
+        if args.lines:
+            rl, rr = draw_lines(rl), draw_lines(rr)
+        for img, src, tag in ((rl, lp, "left"), (rr, rp, "right")):
+            p = out / f"{Path(src).stem}_rect.png"
+            if p.exists() and tag == "right" and Path(lp).stem == Path(rp).stem:
+                p = out / f"{Path(src).stem}_{tag}_rect.png"
+            atomic_write_image(p, img)
+            written.append(str(p))
+        if args.side_by_side:
+            sbs = np.hstack([rl, rr])
+            p = out / f"{Path(lp).stem}_sbs.png"
+            atomic_write_image(p, draw_lines(sbs) if not args.lines else sbs)
+            written.append(str(p))
+    _ = cv2
+    _emit(args, {"written": written, "valid_roi": list(geom.valid_roi)}, "\n".join(f"written {w}" for w in written))
+
+
+def _check_size(calib, img, path):
+    from stereorig.core.errors import FormatError
+
+    if (img.shape[1], img.shape[0]) != tuple(calib.image_size):
+        w, h = calib.image_size
+        raise FormatError(
+            f"{path} is {img.shape[1]}x{img.shape[0]} but the calibration is for {w}x{h} images"
+        )
+
+
+def cmd_disparity(args):
+    from stereorig.core.errors import FormatError
+    from stereorig.core.formats import (
+        colourise, load_calibration, read_middlebury_calib, write_depth_png, write_pcd, write_pfm, write_ply,
+    )  # fmt: skip
+    from stereorig.core.matching import Matcher, round_disparities
+    from stereorig.core.reconstruction import depth_from_disparity, make_cloud
+    from stereorig.core.rectification import RectifyGeometry, RectifyMaps
+    from stereorig.core.sources import read_image
+
+    li, ri = read_image(args.left), read_image(args.right)
+    if li.shape[:2] != ri.shape[:2]:
+        raise FormatError("the left and right images differ in size")
+    geom = None
+    nd = None
+    if args.rectified:
+        rl, rr = li, ri
+        if args.middlebury:
+            mc = read_middlebury_calib(args.middlebury)
+            f, cx, cy = mc["cam0"][0, 0], mc["cam0"][0, 2], mc["cam0"][1, 2]
+            b, doffs = mc["baseline"], mc["doffs"]
+            # Q such that Z = f*B/(d + doffs), X = (x - cx) Z / f
+            Q = np.array([[1, 0, 0, -cx], [0, 1, 0, -cy], [0, 0, 0, f], [0, 0, 1 / b, doffs / b]], float)
+            P1 = np.array([[f, 0, cx, 0], [0, f, cy, 0], [0, 0, 1, 0]], float)
+            P2 = P1.copy()
+            P2[0, 3] = -f * b
+            size = (li.shape[1], li.shape[0])
+            geom = RectifyGeometry(np.eye(3), np.eye(3), P1, P2, Q, (0, 0, *size), (0, 0, *size), 0.0, size)
+            if "ndisp" in mc:
+                nd = round_disparities(mc["ndisp"])
+    else:
+        if not args.calib:
+            raise FormatError("give --calib CALIB.yaml, or --rectified for an already rectified pair")
+        calib, geom = load_calibration(args.calib)
+        _check_size(calib, li, args.left)
+        rl, rr = RectifyMaps(calib, geom).rectify(li, ri)
+    params = _matcher_params(args, nd)
+    disp = Matcher(params).compute(rl, rr)
+    write_pfm(args.output, disp)
+    out = {"output": str(args.output), "size": [disp.shape[1], disp.shape[0]],
+           "valid_fraction": float(np.isfinite(disp).mean()), "matcher": params.to_dict()}  # fmt: skip
+    if args.colour:
+        from stereorig.core.atomic import atomic_write_image
+
+        atomic_write_image(args.colour, colourise(disp, params.min_disparity, params.max_disparity))
+        out["colour"] = str(args.colour)
+    if args.depth or args.ply or args.pcd:
+        if geom is None:
+            raise FormatError("depth and clouds need a calibration (--calib, or --middlebury calib.txt)")
+        if args.depth:
+            write_depth_png(args.depth, depth_from_disparity(disp, geom))
+            out["depth"] = str(args.depth)
+        if args.ply or args.pcd:
+            cloud = make_cloud(disp, geom, rl, args.max_depth, step=args.step)
+            if args.ply:
+                write_ply(args.ply, cloud.xyz, cloud.rgb, binary=not args.ascii)
+                out["ply"] = str(args.ply)
+            if args.pcd:
+                write_pcd(args.pcd, cloud.xyz, cloud.rgb, binary=not args.ascii)
+                out["pcd"] = str(args.pcd)
+            out["points"] = len(cloud)
+    _emit(args, out, "\n".join(f"{k}: {v}" for k, v in out.items() if k != "matcher"))
+
+
+def cmd_measure(args):
+    from stereorig.core.errors import StereorigError as _E
+    from stereorig.core.formats import load_calibration
+    from stereorig.core.matching import Matcher
+    from stereorig.core.reconstruction import measure_region, roi_to_rectified
+    from stereorig.core.rectification import RectifyMaps
+    from stereorig.core.sources import read_image
+
+    calib, geom = load_calibration(args.calib)
+    li, ri = read_image(args.left), read_image(args.right)
+    _check_size(calib, li, args.left)
+    x, y, w, h = args.roi
+    W, H = calib.image_size
+    if x < 0 or y < 0 or x + w > W or y + h > H:
+        raise _E(f"the region {x},{y},{w},{h} is not inside the {W}x{H} image")
+    rl, rr = RectifyMaps(calib, geom).rectify(li, ri)
+    disp = Matcher(_matcher_params(args)).compute(rl, rr)
+    roi_r = roi_to_rectified(calib, geom, args.roi)
+    m = measure_region(geom, disp, roi_r, rl, rr, refine=not args.no_refine)
+    if m is None:
+        raise _E("no valid disparity in that region: too little texture, too close, or not in both views")
+    d = m.as_dict()
+    _emit(args, d, f"distance {m.distance_m:.4f} m (depth {m.depth_m:.4f} m, +/- {m.uncertainty_m:.4f} m), "
+                   f"{100 * m.valid_fraction:.0f}% valid pixels")  # fmt: skip
+
+
+def cmd_board(args):
+    from stereorig.core.boards import parse_board_spec, render_board
+
+    spec = parse_board_spec(args.spec)
+    p = render_board(spec, args.output, dpi=args.dpi, paper=args.paper)
+    _emit(args, {"output": str(p), "board": spec.to_spec(), "size_mm": list(spec.size_mm)},
+          f"written {p} ({spec.describe()}, print at 100 %)")  # fmt: skip
+
+
+def cmd_capture(args):
+    from stereorig.core.boards import parse_board_spec
+    from stereorig.core.capture import timed_capture
+    from stereorig.core.session import Session
+    from stereorig.core.sources import open_source
+
+    source = open_source(args.source)
+    board = args.board or getattr(getattr(source, "config", None), "board", None) or "checkerboard:9x6:25"
+    spec = parse_board_spec(board)
+    session = Session.create(args.output, spec, source=source.name)
+    before = len(session.pairs)
+    rejected = []
+    kept = 0
+    try:
+        source.open()
+        job = timed_capture(source, session, args.count, args.interval, check_quality=not args.no_quality)
+        try:
+            while True:
+                ev = next(job)
+                if ev.kind == "kept" and not args.quiet:
+                    print(f"kept pair {ev.result.record.index:02d} ({ev.kept}/{ev.wanted})", file=sys.stderr)
+                elif ev.kind == "rejected":
+                    rejected.append(ev.result.reason)
+                    if not args.quiet:
+                        print(f"shot {ev.shot} rejected: {ev.result.reason}", file=sys.stderr)
+        except StopIteration as stop:
+            kept = stop.value
+    except StereorigError as e:
+        raise StereorigError(f"{e} ({len(session.pairs) - before} pair(s) kept in {args.output})") from None
+    finally:
+        source.close()
+    data = {"output": str(args.output), "kept": kept, "total_pairs": len(session.pairs), "rejected": rejected,
+            "coverage": session.coverage(), "board": spec.to_spec()}  # fmt: skip
+    _emit(args, data, f"kept {kept} pairs in {args.output} (left/, right/, session.json)")
+    if kept < args.count:
+        print(f"stereorig: only {kept} of {args.count} pairs were kept", file=sys.stderr)
+        return 1
+    return 0
+
+
+def cmd_bench(args):
+    from stereorig.core.bench import run_bench
+    from stereorig.core.formats import load_calibration
+    from stereorig.core.pipeline import PipelineOptions
+    from stereorig.core.sources import open_source
+
+    w, h = args.size
+    spec = args.source
+    if spec == "synthetic":
+        spec = f"synthetic:width={w},height={h}"
+    source = open_source(spec)
+    if args.calib:
+        calib, _ = load_calibration(args.calib)
+    elif hasattr(source, "true_calibration"):
+        calib = source.true_calibration()
+    else:
+        raise StereorigError("a camera or replay source needs --calib CALIB.yaml")
+    params = _matcher_params(args)
+    opts = PipelineOptions(make_cloud=not args.no_cloud, cloud_step=args.cloud_step)
+    r = run_bench(source, calib, params, frames=args.frames, options=opts)
+    st = ", ".join(f"{k} {v:.2f}" for k, v in r["stages_ms"].items())
+    _emit(args, r, f"{r['size']}, {r['num_disparities']} disparities, {args.preset}: {r['fps']:.1f} fps "
+                   f"(matcher alone {r['matcher_only_fps']:.1f} fps, ratio {r['ratio']:.2f})\nstages ms: {st}")
+
+
+def cmd_rangecheck(args):
+    from stereorig.core.formats import load_calibration
+    from stereorig.core.jobs import run_job
+    from stereorig.core.rangecheck import summarise, synthetic_range_check
+    from stereorig.core.sources import open_source
+
+    rig = open_source(f"synthetic:width={args.size[0]},height={args.size[1]},baseline={args.baseline}")
+    calib = load_calibration(args.calib)[0] if args.calib else None
+    rows = run_job(synthetic_range_check(rig, calib, _matcher_params(args), frames_per_step=args.frames), _progress(args))
+    s = summarise(rows)
+    lines = [f"{'real m':>7} {'measured m':>10} {'error %':>8} {'valid':>6}"]
+    lines += [f"{r.real_m:7.2f} {r.measured_m:10.4f} {100 * r.rel_error:8.3f} {r.valid_fraction:6.2f}" for r in rows]
+    lines.append(f"max relative error {s.get('max_rel_error_pct', float('nan')):.3f} %, "
+                 f"mean {s.get('mean_rel_error_pct', float('nan')):.3f} %")  # fmt: skip
+    if args.csv:
+        from stereorig.core.atomic import atomic_write_text
+
+        csv = "real_m,measured_m,abs_error_m,rel_error_pct,valid_fraction,uncertainty_m\n" + "".join(
+            f"{r.real_m},{r.measured_m:.6f},{r.abs_error_m:.6f},{100 * r.rel_error:.4f},{r.valid_fraction:.4f},"
+            f"{r.uncertainty_m:.6f}\n" for r in rows
+        )  # fmt: skip
+        atomic_write_text(args.csv, csv)
+    _emit(args, {"rows": [r.as_dict() for r in rows], **s}, "\n".join(lines))
+
+
+def cmd_cameras(args):
+    from stereorig.core.sources import list_cameras
+
+    cams = list_cameras(args.backend)
+    _emit(args, {"cameras": [c.__dict__ for c in cams]},
+          "\n".join(f"{c.index}: {c.name} {c.path}" for c in cams) or "no cameras found (use the synthetic rig)")
+
+
+def cmd_gui(args):
+    try:
+        from stereorig.gui.app import run
+    except ImportError as e:
+        raise StereorigError(
+            f"the desktop window is not available ({e}); install with the [gui] extra, or use the "
+            "command line (stereorig --help)"
+        ) from None
+    return run(args)
+
+
+# -- parser ----------------------------------------------------------------------------------
+def _add_matcher_args(p, default="balanced"):
+    g = p.add_argument_group("matcher")
+    g.add_argument("--preset", default=default, choices=["fast", "balanced", "quality"])
+    g.add_argument("--num-disparities", type=int, help="multiple of 16")
+    g.add_argument("--min-disparity", type=int)
+    g.add_argument("--block-size", type=int, help="odd")
+    g.add_argument("--matcher-file", help="matcher settings JSON saved by the GUI")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from stereorig.core.sources import SOURCE_SPEC_HELP
+
+    ap = argparse.ArgumentParser(prog="stereorig", description="Two USB webcams as a calibrated depth camera.")
+    ap.add_argument("--version", action="version", version=f"stereorig {__version__}")
+    sub = ap.add_subparsers(dest="command", metavar="COMMAND")
+
+    def add(name, fn, help_):
+        p = sub.add_parser(name, help=help_, description=help_)
+        p.set_defaults(func=fn)
+        p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+        p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+        return p
+
+    p = add("calibrate", cmd_calibrate, "calibrate a stereo rig from checkerboard image pairs")
+    p.add_argument("--left", required=True, help="folder or glob of left images")
+    p.add_argument("--right", required=True, help="folder or glob of right images (paired in sorted order)")
+    p.add_argument("--board", required=True, help="checkerboard:COLSxROWS:SQUARE_MM or charuco:...")
+    p.add_argument("--model", default="radial3", choices=["radial2", "radial3", "rational"])
+    p.add_argument("--no-tangential", action="store_true")
+    p.add_argument("--fix-principal-point", action="store_true")
+    p.add_argument("--fix-aspect-ratio", action="store_true")
+    p.add_argument("--alpha", type=float, default=0.0, help="rectification: 0 valid pixels only .. 1 all pixels")
+    p.add_argument("--exclude", type=int, nargs="*", help="pair numbers (0-based, sorted order) to leave out")
+    p.add_argument("--ros-dir", help="also write ROS left.yaml/right.yaml here")
+    p.add_argument("-o", "--output", required=True)
+
+    p = add("rectify", cmd_rectify, "rectify image pairs with a calibration")
+    p.add_argument("--calib", required=True)
+    p.add_argument("left")
+    p.add_argument("right")
+    p.add_argument("-o", "--output", required=True, help="output folder")
+    p.add_argument("--lines", action="store_true", help="draw horizontal guide lines")
+    p.add_argument("--side-by-side", action="store_true", help="also write both views side by side")
+
+    p = add("disparity", cmd_disparity, "compute a disparity map (PFM) and optional colour/depth/cloud")
+    g = p.add_mutually_exclusive_group(required=True)
+    g.add_argument("--calib")
+    g.add_argument("--rectified", action="store_true", help="the pair is already rectified")
+    p.add_argument("--middlebury", help="with --rectified: a Middlebury calib.txt for depth and clouds")
+    p.add_argument("left")
+    p.add_argument("right")
+    p.add_argument("-o", "--output", required=True, help="disparity .pfm")
+    _add_matcher_args(p)
+    p.add_argument("--colour", help="colour disparity PNG")
+    p.add_argument("--depth", help="16-bit depth PNG in mm")
+    p.add_argument("--ply", help="point cloud PLY (binary unless --ascii)")
+    p.add_argument("--pcd", help="point cloud PCD")
+    p.add_argument("--ascii", action="store_true")
+    p.add_argument("--max-depth", type=float, default=5.0, help="metres (default 5)")
+    p.add_argument("--step", type=int, default=1, help="cloud decimation")
+
+    p = add("measure", cmd_measure, "distance to a region of the left image")
+    p.add_argument("--calib", required=True)
+    p.add_argument("left")
+    p.add_argument("right")
+    p.add_argument("--roi", required=True, type=_roi, help="X,Y,W,H in raw left-image pixels")
+    p.add_argument("--no-refine", action="store_true", help="median disparity only")
+    _add_matcher_args(p)
+
+    p = add("board", cmd_board, "write a printable calibration board at exact scale")
+    p.add_argument("spec")
+    p.add_argument("-o", "--output", required=True, help=".pdf, .png or .svg")
+    p.add_argument("--dpi", type=int, default=300)
+    p.add_argument("--paper", default="a4", choices=["a4", "letter", "a3"])
+
+    p = add("capture", cmd_capture, "timed checkerboard capture into DIR/left and DIR/right")
+    p.add_argument("--source", default="synthetic:board=checkerboard;9x6;25,paced=1", help=SOURCE_SPEC_HELP)
+    p.add_argument("--board", help="board spec (default: the synthetic rig's, else checkerboard:9x6:25)")
+    p.add_argument("--count", type=int, default=50)
+    p.add_argument("--interval", type=float, default=2.0, help="seconds between shots")
+    p.add_argument("--no-quality", action="store_true", help="keep every pair where the board is found")
+    p.add_argument("-o", "--output", required=True)
+
+    p = add("bench", cmd_bench, "benchmark the live depth loop")
+    p.add_argument("--source", default="synthetic", help=SOURCE_SPEC_HELP)
+    p.add_argument("--calib")
+    p.add_argument("--size", type=_size, default=(640, 360))
+    p.add_argument("--frames", type=int, default=200)
+    p.add_argument("--no-cloud", action="store_true")
+    p.add_argument("--cloud-step", type=int, default=2)
+    _add_matcher_args(p, default="fast")
+    p.set_defaults(num_disparities=64)
+
+    p = add("rangecheck", cmd_rangecheck, "range check on the synthetic rig (targets 1.0-4.0 m)")
+    p.add_argument("--calib", help="calibration to measure with (default: the rig's true one)")
+    p.add_argument("--size", type=_size, default=(640, 480))
+    p.add_argument("--baseline", type=float, default=80.0, help="mm")
+    p.add_argument("--frames", type=int, default=3, help="frames averaged per distance")
+    p.add_argument("--csv")
+    _add_matcher_args(p)
+
+    p = add("cameras", cmd_cameras, "list the cameras the system reports")
+    p.add_argument("--backend", default="any")
+
+    p = sub.add_parser("gui", help="open the desktop window (the default)")
+    p.set_defaults(func=cmd_gui)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "command", None):
+        args.func = cmd_gui
+    try:
+        rc = args.func(args)
+        return int(rc or 0)
+    except Cancelled:
+        print("stereorig: cancelled", file=sys.stderr)
+        return 130
+    except StereorigError as e:
+        print(f"stereorig: error: {e}", file=sys.stderr)
+        return EXIT_USER
+    except KeyboardInterrupt:
+        print("stereorig: interrupted", file=sys.stderr)
+        return 130
+    except OSError as e:
+        print(f"stereorig: error: {e.strerror or e}{f': {e.filename}' if e.filename else ''}", file=sys.stderr)
+        return EXIT_USER
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,87 @@
+"""The live depth loop on one pair: rectify -> match -> filter -> reconstruct -> colourise,
+with per-stage timings in milliseconds. Used by the GUI worker, ``stereorig bench`` and the
+range check."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from stereorig.core.boards import to_gray
+
+from stereorig.core.formats import colourise
+from stereorig.core.matching import Matcher, MatcherParams
+from stereorig.core.model import StereoCalibration
+from stereorig.core.reconstruction import PointCloud, depth_from_disparity, make_cloud
+from stereorig.core.rectification import RectifyMaps
+
+STAGES = ("grab", "rectify", "match", "filter", "reconstruct", "colourise")
+
+
+@dataclass
+class DepthResult:
+    index: int
+    rect_left: np.ndarray
+    rect_right: np.ndarray  # grey
+    disparity: np.ndarray  # float32 px, NaN invalid
+    depth_mm: np.ndarray | None
+    colour: np.ndarray | None
+    cloud: PointCloud | None
+    stages_ms: dict = field(default_factory=dict)
+
+
+@dataclass
+class PipelineOptions:
+    max_depth_m: float = 5.0
+    cloud_step: int = 2
+    make_cloud: bool = True
+    make_depth: bool = False  # depth can be derived from the disparity on demand
+    disparity_range: tuple[float, float] | None = None  # colour map range; None = automatic
+
+
+class DepthPipeline:
+    def __init__(self, calib: StereoCalibration, params: MatcherParams | None = None,
+                 options: PipelineOptions | None = None, alpha: float = 0.0, maps: RectifyMaps | None = None):
+        self.calib = calib
+        self.maps = maps or RectifyMaps.from_calibration(calib, alpha)
+        self.options = options or PipelineOptions()
+        self.set_params(params or MatcherParams())
+
+    @property
+    def geometry(self):
+        return self.maps.geometry
+
+    def set_params(self, params: MatcherParams):
+        self.params = params
+        self.matcher = Matcher(params)
+
+    def process(self, left: np.ndarray, right: np.ndarray, index: int = 0, grab_ms: float = 0.0) -> DepthResult:
+        t = time.perf_counter()
+        st = {"grab": grab_ms}
+        # The left view is rectified in colour (display, cloud colours), the right one in grey
+        # (only matched): the cheapest order measured at 640x360.
+        ml, mr = self.maps.left, self.maps.right
+        rl = cv2.remap(left, ml[0], ml[1], cv2.INTER_LINEAR)
+        rgl = to_gray(rl)
+        rgr = cv2.remap(to_gray(right), mr[0], mr[1], cv2.INTER_LINEAR)
+        t1 = time.perf_counter()
+        st["rectify"] = (t1 - t) * 1e3
+        timing: dict = {}
+        disp = self.matcher.compute(rgl, rgr, timings=timing)
+        st["match"] = timing.get("match", 0.0)
+        st["filter"] = timing.get("filter", 0.0)
+        t2 = time.perf_counter()
+        o = self.options
+        depth = depth_from_disparity(disp, self.geometry) if o.make_depth else None
+        cloud = (
+            make_cloud(disp, self.geometry, rl, o.max_depth_m, step=o.cloud_step) if o.make_cloud else None
+        )
+        t3 = time.perf_counter()
+        st["reconstruct"] = (t3 - t2) * 1e3
+        lo, hi = o.disparity_range or (self.params.min_disparity, self.params.max_disparity)
+        colour = colourise(disp, lo, hi)
+        st["colourise"] = (time.perf_counter() - t3) * 1e3
+        return DepthResult(index, rl, rgr, disp, depth, colour, cloud, st)

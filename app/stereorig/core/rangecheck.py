@@ -1,0 +1,92 @@
+"""Range check (the thesis' Table 4.1): measured against true distance for a target at known
+distances. ``synthetic_range_check`` runs the experiment on the synthetic rig by itself."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from stereorig.core.jobs import Progress
+from stereorig.core.matching import MatcherParams
+from stereorig.core.pipeline import DepthPipeline, PipelineOptions
+from stereorig.core.reconstruction import measure_region, roi_to_rectified
+
+
+@dataclass(frozen=True)
+class RangeRow:
+    real_m: float
+    measured_m: float
+    valid_fraction: float
+    uncertainty_m: float
+    frames: int
+
+    @property
+    def abs_error_m(self) -> float:
+        return self.measured_m - self.real_m
+
+    @property
+    def rel_error(self) -> float:
+        return self.abs_error_m / self.real_m
+
+    def as_dict(self) -> dict:
+        return {
+            "real_m": self.real_m,
+            "measured_m": self.measured_m,
+            "abs_error_m": self.abs_error_m,
+            "rel_error_pct": 100 * self.rel_error,
+            "valid_fraction": self.valid_fraction,
+            "uncertainty_m": self.uncertainty_m,
+            "frames": self.frames,
+        }
+
+
+def summarise(rows: list[RangeRow]) -> dict:
+    if not rows:
+        return {"rows": 0}
+    rel = np.abs([r.rel_error for r in rows]) * 100
+    return {"rows": len(rows), "max_rel_error_pct": float(rel.max()), "mean_rel_error_pct": float(rel.mean())}
+
+
+def measure_target(pipe: DepthPipeline, frames, roi_raw) -> RangeRow | None:
+    """Average the refined region depth over several frames (each a StereoFrame)."""
+    vals, fracs, unc = [], [], []
+    for f in frames:
+        r = pipe.process(f.left, f.right)
+        roi = roi_to_rectified(pipe.calib, pipe.geometry, roi_raw)
+        m = measure_region(pipe.geometry, r.disparity, roi, r.rect_left, r.rect_right)
+        if m is not None:
+            vals.append(m.depth_m)
+            fracs.append(m.valid_fraction)
+            unc.append(m.uncertainty_m)
+    if not vals:
+        return None
+    n = len(vals)
+    return RangeRow(float("nan"), float(np.mean(vals)), float(np.mean(fracs)), float(np.mean(unc) / np.sqrt(n)), n)
+
+
+def synthetic_range_check(rig, calib=None, params: MatcherParams | None = None,
+                          distances_m=None, frames_per_step: int = 3):
+    """Job: move the rig's target through *distances_m* (default 1.0-4.0 m in 0.2 m steps, as
+    in the thesis), measure each with *calib* (default: the rig's true calibration). Returns a
+    list of RangeRow; 'real' is the target's true depth (z in the left camera frame)."""
+    from dataclasses import replace
+
+    if distances_m is None:
+        distances_m = np.round(np.arange(1.0, 4.0001, 0.2), 3)
+    calib = calib or rig.true_calibration()
+    pipe = DepthPipeline(calib, params, PipelineOptions(make_cloud=False))
+    rig.open()
+    rows = []
+    try:
+        for k, z in enumerate(distances_m):
+            yield Progress("range", k / len(distances_m), f"target at {z:.2f} m")
+            rig.set_target(z * 1000.0)
+            roi = rig.target_roi()
+            row = measure_target(pipe, [rig.read() for _ in range(frames_per_step)], roi)
+            if row is not None:
+                rows.append(replace(row, real_m=float(z)))
+    finally:
+        rig.set_target(None)
+    yield Progress("range", 1.0, "done")
+    return rows
