@@ -255,9 +255,11 @@ def calibrate(obs: Observations, options: CalibOptions | None = None):
     std = {f"left.{k}": v for k, v in _intrinsic_std(std1, D1.size).items()}
     std.update({f"right.{k}": v for k, v in _intrinsic_std(std2, D2.size).items()})
     std.update(_relative_pose_std(rv1, tv1, rv2, tv2))
+    n_dist = 8 if options.model == "rational" else 5  # OpenCV may return 14, the rest fixed at 0
+    D1, D2 = D1.ravel()[:n_dist].reshape(1, -1), D2.ravel()[:n_dist].reshape(1, -1)
     calib = StereoCalibration(
-        CameraIntrinsics(K1, D1.reshape(1, -1), size),
-        CameraIntrinsics(K2, D2.reshape(1, -1), size),
+        CameraIntrinsics(K1, D1, size),
+        CameraIntrinsics(K2, D2, size),
         R, T.reshape(3, 1), E, F, float(rms), np.asarray(pve, float).reshape(-1, 2),
         tuple(p.index for p in used), obs.board.square_mm, obs.board.to_spec(),
         options.as_dict(), std, _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),

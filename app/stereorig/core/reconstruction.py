@@ -231,7 +231,8 @@ def refine_plane(left, right, xs, ys, d0: float, centre, iters: int = 15):
         J = np.stack([gxd, gxd * dx[ok], gxd * dy[ok], -rv[ok], -np.ones(ok.sum())], 1)
         s = 1.4826 * np.median(np.abs(r)) + 1e-6
         k = 1.5 * s
-        wts = np.where(np.abs(r) <= k, 1.0, k / np.abs(r))
+        ar = np.maximum(np.abs(r), 1e-12)
+        wts = np.where(ar <= k, 1.0, k / ar)
         JW = J * wts[:, None]
         A = JW.T @ J
         try:

@@ -1,0 +1,77 @@
+"""The core imports no Qt; resources are found from an installed wheel."""
+
+import ast
+import os
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+from conftest import ROOT
+
+CORE = ROOT / "app" / "stereorig" / "core"
+FORBIDDEN = ("PySide6", "PyQt5", "PyQt6", "pyqtgraph", "shiboken6", "superqt", "qtpy")
+
+
+def test_core_sources_import_no_qt():
+    offenders = []
+    for path in CORE.rglob("*.py"):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        for node in ast.walk(tree):
+            names = []
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.module:
+                names = [node.module]
+            for n in names:
+                if n.split(".")[0] in FORBIDDEN:
+                    offenders.append(f"{path.name}: {n}")
+    assert offenders == []
+
+
+def test_importing_every_core_module_loads_no_qt():
+    mods = [f"stereorig.core.{p.stem}" for p in CORE.glob("*.py") if p.stem != "__init__"]
+    code = (
+        "import importlib, sys\n"
+        f"for m in {mods!r}: importlib.import_module(m)\n"
+        "import stereorig.cli\n"
+        f"bad = [m for m in sys.modules if m.split('.')[0] in {FORBIDDEN!r}]\n"
+        "print(bad); sys.exit(1 if bad else 0)\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_wheel_contains_resources_and_finds_them_when_installed(tmp_path):
+    wheel_dir = tmp_path / "wheel"
+    r = subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-w", str(wheel_dir), str(ROOT)],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    if r.returncode != 0:  # hatchling not in this environment: build with isolation
+        r = subprocess.run(
+            [sys.executable, "-m", "pip", "wheel", "--no-deps", "-w", str(wheel_dir), str(ROOT)],
+            capture_output=True, text=True,
+        )  # fmt: skip
+    assert r.returncode == 0, r.stderr[-2000:]
+    (whl,) = wheel_dir.glob("stereorig-*.whl")
+    names = zipfile.ZipFile(whl).namelist()
+    assert "stereorig/resources/presets/matcher.json" in names
+    assert not any(n.startswith("tests/") for n in names)
+    target = tmp_path / "site"
+    r = subprocess.run(
+        [sys.executable, "-m", "pip", "install", "--no-deps", "--target", str(target), str(whl)],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr[-2000:]
+    code = (
+        "import stereorig, stereorig.core.resources as r, stereorig.core.matching as m\n"
+        "print(stereorig.__file__); print(r.resources_dir()); print(sorted(m.presets()))\n"
+    )
+    env = dict(os.environ, PYTHONPATH=str(target))
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, env=env)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert Path(lines[0]).is_relative_to(target)
+    assert Path(lines[1]).is_relative_to(target)
+    assert lines[2] == "['balanced', 'fast', 'quality']"

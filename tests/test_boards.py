@@ -1,0 +1,131 @@
+import io
+import xml.etree.ElementTree as ET
+
+import cv2
+import numpy as np
+import pytest
+from PIL import Image
+
+from stereorig.core.boards import BoardSpec, detect, orient_pair, parse_board_spec, render_board
+from stereorig.core.errors import BoardError
+
+
+def test_parse_specs():
+    b = parse_board_spec("checkerboard:9x6:25")
+    assert (b.kind, b.cols, b.rows, b.square_mm) == ("checkerboard", 9, 6, 25.0)
+    assert b.inner_corners == (9, 6) and b.squares == (10, 7) and b.corner_count == 54
+    c = parse_board_spec("charuco:5x7:40:30:DICT_5X5_100")
+    assert (c.cols, c.rows, c.marker_mm, c.dictionary) == (5, 7, 30.0, "DICT_5X5_100")
+    assert c.inner_corners == (4, 6)
+    assert parse_board_spec(b.to_spec()) == b and parse_board_spec(c.to_spec()) == c
+
+
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ("checkerboard:9x6", "cannot read the board"),
+        ("checkerboard:9x6:-3", "positive"),
+        ("checkerboard:6x6:25", "square checkerboard"),
+        ("charuco:5x7:40:45:DICT_5X5_100", "smaller than its square"),
+        ("charuco:5x7:40:30:DICT_NOPE", "dictionary"),
+        ("hexagon:3x3:1", "cannot read"),
+        ("checkerboard:axb:25", "cannot read"),
+    ],
+)
+def test_bad_specs_have_clear_messages(text, words):
+    with pytest.raises(BoardError, match=words):
+        parse_board_spec(text)
+
+
+def test_object_points_checkerboard_order():
+    b = BoardSpec("checkerboard", 4, 3, 10.0)
+    p = b.object_points()
+    assert p.shape == (12, 3)
+    np.testing.assert_allclose(p[0], [10, 10, 0])
+    np.testing.assert_allclose(p[1], [20, 10, 0])
+    np.testing.assert_allclose(p[4], [10, 20, 0])
+
+
+def test_detect_synthetic_board_subpixel(board_rig_frames):
+    rig, frames = board_rig_frames
+    spec = parse_board_spec("checkerboard:9x6:30")
+    errs = []
+    for k, f in enumerate(frames[:8]):
+        d = detect(f.left, spec)
+        if not d.found:
+            continue
+        r, t = rig.board_pose(k)
+        obj = spec.object_points().astype(np.float64)
+        proj, _ = cv2.projectPoints(obj, cv2.Rodrigues(r)[0], t, rig.left_intr.K, rig.left_intr.D)
+        proj = proj.reshape(-1, 2)
+        e = np.linalg.norm(d.corners - proj, axis=1)
+        e2 = np.linalg.norm(d.corners[::-1] - proj, axis=1)
+        errs.append(min(e.mean(), e2.mean()))
+    assert len(errs) >= 6
+    # measured: mean corner error 0.02-0.05 px on the rendered boards
+    assert max(errs) < 0.1
+
+
+def test_fast_detection_finds_board_and_reports_absence(board_rig_frames):
+    _, frames = board_rig_frames
+    spec = parse_board_spec("checkerboard:9x6:30")
+    full = detect(frames[0].left, spec)
+    fast = detect(frames[0].left, spec, fast=True)
+    assert full.found and fast.found
+    fix = orient_pair(spec, full, fast)
+    assert np.abs(fix.corners - full.corners).max() < 0.5
+    blank = np.full((480, 640), 128, np.uint8)
+    none = detect(blank, spec, fast=True)
+    assert not none.found and none.reason
+
+
+def test_orient_pair_flips_reversed_detection(board_rig_frames):
+    _, frames = board_rig_frames
+    spec = parse_board_spec("checkerboard:9x6:30")
+    a = detect(frames[0].left, spec)
+    rev = type(a)(True, a.corners[::-1].copy(), a.ids)
+    np.testing.assert_allclose(orient_pair(spec, a, rev).corners, a.corners)
+
+
+def test_png_board_exact_scale_and_detectable(tmp_path):
+    spec = parse_board_spec("checkerboard:9x6:20")
+    p = render_board(spec, tmp_path / "b.png", dpi=200)
+    img = Image.open(p)
+    assert img.info["dpi"][0] == pytest.approx(200, abs=0.5)
+    g = np.array(img)
+    d = detect(g, spec)
+    assert d.found
+    spacing = np.linalg.norm(np.diff(d.corners.reshape(6, 9, 2), axis=1), axis=2).mean()
+    assert spacing == pytest.approx(20 / 25.4 * 200, abs=0.3)  # 157.5 px per 20 mm square
+
+
+def test_charuco_png_is_detected_fully(tmp_path):
+    spec = parse_board_spec("charuco:5x7:30:22:DICT_5X5_100")
+    p = render_board(spec, tmp_path / "c.png", dpi=150)
+    g = np.array(Image.open(p))
+    d = detect(g, spec)
+    assert d.found and len(d) == spec.corner_count == 24
+
+
+def test_pdf_and_svg_boards(tmp_path):
+    spec = parse_board_spec("checkerboard:9x6:20")
+    pdf = render_board(spec, tmp_path / "b.pdf").read_bytes()
+    assert pdf.startswith(b"%PDF")
+    # reportlab writes the MediaBox in points: A4 portrait or landscape
+    assert b"595.2756" in pdf and b"841.8898" in pdf
+    svg = render_board(spec, tmp_path / "b.svg")
+    root = ET.parse(svg).getroot()
+    assert root.get("width").endswith("mm")
+    rects = [e for e in root.iter() if e.tag.endswith("rect")]
+    assert len(rects) == 1 + 35 + 1  # page, black squares of 10x7, the 100 mm bar
+    texts = "".join(e.text or "" for e in root.iter() if e.tag.endswith("text"))
+    assert "checkerboard:9x6:20" in texts and "100 mm" in texts
+
+
+def test_board_too_large_for_paper(tmp_path):
+    with pytest.raises(BoardError, match="does not fit"):
+        render_board(parse_board_spec("checkerboard:9x6:60"), tmp_path / "b.pdf")
+    with pytest.raises(BoardError, match="png, .pdf or .svg"):
+        render_board(parse_board_spec("checkerboard:9x6:10"), tmp_path / "b.gif")
+    assert not list(tmp_path.iterdir())
+    _ = io

@@ -1,0 +1,124 @@
+import json
+
+import cv2
+import numpy as np
+import pytest
+
+from stereorig.core.errors import FormatError, MatcherError
+from stereorig.core.formats import read_middlebury_calib, read_pfm
+from stereorig.core.matching import (
+    Matcher, MatcherParams, bad_pixel_rate, fill_holes, lr_check, preset, presets, round_disparities,
+)  # fmt: skip
+from stereorig.core.rectification import RectifyMaps
+from stereorig.core.synthetic import SyntheticRig
+
+
+@pytest.mark.parametrize(
+    "kw, words",
+    [
+        ({"num_disparities": 50}, "multiple of 16"),
+        ({"block_size": 4}, "odd"),
+        ({"algorithm": "bm", "block_size": 3}, "between 5 and 255"),
+        ({"p1": 100, "p2": 50}, "P1 < P2"),
+        ({"mode": "fastest"}, "unknown SGBM mode"),
+        ({"uniqueness_ratio": 150}, "percentage"),
+        ({"scale": 2.0}, "scale"),
+    ],
+)
+def test_params_validate_themselves(kw, words):
+    with pytest.raises(MatcherError, match=words):
+        MatcherParams(**kw)
+
+
+def test_presets_and_settings_file(tmp_path):
+    assert set(presets()) == {"fast", "balanced", "quality"}
+    q = preset("quality", num_disparities=96)
+    assert q.num_disparities == 96 and q.lr_check and q.fill_holes
+    q.save(tmp_path / "m.json")
+    assert MatcherParams.load(tmp_path / "m.json") == q
+    (tmp_path / "bad.json").write_text(json.dumps({"version": 1, "matcher": {"warp": 9}}))
+    with pytest.raises(MatcherError, match="unknown matcher parameter"):
+        MatcherParams.load(tmp_path / "bad.json")
+    (tmp_path / "junk.json").write_text("{not json")
+    with pytest.raises(FormatError):
+        MatcherParams.load(tmp_path / "junk.json")
+    with pytest.raises(MatcherError, match="unknown preset"):
+        preset("ultra")
+    assert round_disparities(70) == 80
+
+
+@pytest.fixture(scope="module")
+def rectified_synthetic():
+    rig = SyntheticRig(width=640, height=480, noise_sigma=1.0)
+    calib = rig.true_calibration()
+    maps = RectifyMaps.from_calibration(calib)
+    f = rig.read()
+    rl, rr = maps.rectify(f.left, f.right)
+    # true disparity of the rectified left view, from the truth depth through the rectification
+    ld = f.truth_depth[0]
+    g = maps.geometry
+    mx, my = cv2.convertMaps(maps.left[0], maps.left[1], cv2.CV_32FC1)
+    z_raw = cv2.remap(ld, mx, my, cv2.INTER_NEAREST)
+    h, w = z_raw.shape
+    ys, xs = np.mgrid[0:h, 0:w]
+    # rectified-frame depth differs from raw depth by R1 (tiny here); d = f*B/Z_rect
+    ray = np.stack([(xs - g.P1[0, 2]) / g.P1[0, 0], (ys - g.P1[1, 2]) / g.P1[1, 1], np.ones_like(xs, float)], -1)
+    raw_dir = ray @ g.R1  # R1^T applied to each ray
+    z_rect = z_raw / raw_dir[..., 2]
+    gt = g.P1[0, 0] * g.baseline_mm / z_rect
+    return rl, rr, gt.astype(np.float32)
+
+
+@pytest.mark.parametrize("name", ["fast", "balanced", "quality"])
+def test_disparity_matches_truth_on_synthetic(rectified_synthetic, name):
+    rl, rr, gt = rectified_synthetic
+    d = Matcher(preset(name, num_disparities=64)).compute(rl, rr)
+    assert d.dtype == np.float32 and d.shape == gt.shape
+    m = np.isfinite(d) & np.isfinite(gt)
+    m[:, :70] = False  # left band without a match in the right view
+    assert m.mean() > 0.6
+    err = np.abs(d - gt)[m]
+    # measured: median error 0.05-0.1 px, fewer than 3 % beyond 1 px
+    assert np.median(err) < 0.2
+    assert np.mean(err > 1.0) < 0.05
+
+
+def test_lr_check_and_fill_holes():
+    dl = np.full((1, 8), 5, np.float32)
+    dr = np.array([[5, 5, 9, 5, 5, 5, 5, 5]], np.float32)
+    out = lr_check(dl, dr, 1.0)
+    assert np.isnan(out[0, :5]).all()  # x - 5 falls outside the right image
+    assert np.isfinite(out[0, 5:7]).all()  # right view agrees
+    assert np.isnan(out[0, 7])  # right view says 9 at x - 5 = 2: inconsistent
+    d = np.array([[np.nan, 4, np.nan, np.nan, 9, np.nan]], np.float32)
+    np.testing.assert_array_equal(fill_holes(d), [[4, 4, 4, 4, 9, 9]])
+    assert np.isnan(fill_holes(np.full((1, 3), np.nan, np.float32))).all()
+
+
+def test_half_resolution_option(rectified_synthetic):
+    rl, rr, gt = rectified_synthetic
+    d = Matcher(preset("fast", num_disparities=64, scale=0.5)).compute(rl, rr)
+    assert d.shape == gt.shape
+    m = np.isfinite(d) & np.isfinite(gt)
+    m[:, :70] = False
+    assert np.median(np.abs(d - gt)[m]) < 0.5
+
+
+def test_middlebury_quality_beats_plain_sgbm(shared):
+    scores = {}
+    for scene in ("Adirondack", "Motorcycle", "Piano", "Playroom"):
+        d = shared / "middlebury2014-quarter" / scene
+        L, R = cv2.imread(str(d / "im0.png")), cv2.imread(str(d / "im1.png"))
+        gt = read_pfm(d / "disp0GT.pfm")
+        gt[~np.isfinite(gt)] = np.nan
+        mask = cv2.imread(str(d / "mask0nocc.png"), 0) == 255
+        nd = round_disparities(read_middlebury_calib(d / "calib.txt")["ndisp"])
+        plain = cv2.StereoSGBM_create(0, nd, 5, P1=8 * 3 * 25, P2=32 * 3 * 25).compute(L, R).astype(np.float32) / 16
+        plain[plain < 0] = np.nan
+        ours = Matcher(preset("quality", num_disparities=nd)).compute(L, R)
+        scores[scene] = (bad_pixel_rate(plain, gt, mask), bad_pixel_rate(ours, gt, mask))
+    # measured bad-2.0 (% of non-occluded pixels, invalid = bad): plain 16.4/12.5/25.4/20.1,
+    # quality 12.1/7.5/18.3/17.4
+    for scene, (p, q) in scores.items():
+        assert q < p - 1.5, (scene, p, q)
+    assert np.mean([q for _, q in scores.values()]) < np.mean([p for p, _ in scores.values()]) - 3
