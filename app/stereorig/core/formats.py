@@ -130,12 +130,12 @@ def _dist(fs, key, path) -> np.ndarray:
 
 
 def load_calibration(path: str | Path) -> tuple[StereoCalibration, RectifyGeometry]:
-    """Read a calibration written by stereorig or OpenCV's stereo_calib sample (which has no image
-    size; then the size is taken from the rectification ROIs, if present)."""
+    """Read a stereorig calibration (OpenCV YAML or XML). The rectification is recomputed from
+    the calibration so that the two always agree."""
     text = _read_text(path, "calibration file")
     try:
         fs = cv2.FileStorage(text, cv2.FILE_STORAGE_READ | cv2.FILE_STORAGE_MEMORY)
-    except cv2.error:
+    except (cv2.error, SystemError):  # OpenCV's parser error surfaces as either
         raise FormatError(f"{path} is not a readable OpenCV YAML/XML calibration file") from None
     try:
         if not fs.isOpened():

@@ -25,6 +25,10 @@ def outside_corners(corners: np.ndarray, spec: BoardSpec) -> np.ndarray | None:
     return np.array([c[0, 0], c[0, -1], c[-1, -1], c[-1, 0]], np.float64)
 
 
+def _cross2(u, v) -> float:
+    return float(u[0] * v[1] - u[1] * v[0])
+
+
 def sample_params(corners: np.ndarray, spec: BoardSpec, image_size) -> tuple[float, float, float, float]:
     """(x, y, size, skew) of one board view, each in 0..1."""
     w, h = image_size
@@ -36,7 +40,7 @@ def sample_params(corners: np.ndarray, spec: BoardSpec, image_size) -> tuple[flo
         skew = 0.0
     else:
         a, b, c, d = quad
-        area = 0.5 * abs(np.cross(b - a, c - a)) + 0.5 * abs(np.cross(c - a, d - a))
+        area = 0.5 * abs(_cross2(b - a, c - a)) + 0.5 * abs(_cross2(c - a, d - a))
         ab, cb = a - b, c - b
         angle = math.acos(np.clip(np.dot(ab, cb) / (np.linalg.norm(ab) * np.linalg.norm(cb) + 1e-12), -1, 1))
         skew = min(1.0, 2.0 * abs(math.pi / 2 - angle))
@@ -105,6 +109,6 @@ def motion_px(a: np.ndarray | None, b: np.ndarray | None) -> float:
 
 @dataclass(frozen=True)
 class QualityLimits:
-    min_edge_sharpness: float = 0.12  # below: blurred board
+    min_edge_sharpness: float = 0.2  # below: blurred (measured: sharp real boards 0.25-0.44, Gaussian sigma 2 blur 0.18)
     max_motion_px: float = 2.0  # corner motion between the last two frames
     duplicate_distance: float = DUPLICATE_DISTANCE

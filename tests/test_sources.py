@@ -1,0 +1,170 @@
+import cv2
+import numpy as np
+import pytest
+
+from stereorig.core.errors import SourceError
+from stereorig.core.sources import (
+    CameraSettings, EndOfStream, ImageFolderSource, SideBySideSource, UsbStereoSource, VideoPairSource,
+    image_pairs, list_cameras, open_source,
+)  # fmt: skip
+from stereorig.core.synthetic import SyntheticRig
+
+
+class FakeCapture:
+    """Stands in for cv2.VideoCapture; can be told to fail."""
+
+    registry: dict = {}
+
+    def __init__(self, index, backend=None, *, opens=True, frames=1000, size=(64, 48)):
+        self.index, self.opened, self.left, self.size, self.props = index, opens, frames, size, {}
+        FakeCapture.registry[index] = self
+
+    def isOpened(self):
+        return self.opened
+
+    def set(self, prop, value):
+        self.props[prop] = value
+        return True
+
+    def get(self, prop):
+        if prop == cv2.CAP_PROP_FRAME_WIDTH:
+            return self.size[0]
+        if prop == cv2.CAP_PROP_FRAME_HEIGHT:
+            return self.size[1]
+        return self.props.get(prop, 0)
+
+    def grab(self):
+        if self.left <= 0:
+            return False
+        self.left -= 1
+        return True
+
+    def retrieve(self):
+        w, h = self.size
+        return True, np.full((h, w, 3), self.index * 10, np.uint8)
+
+    def read(self):
+        return (self.grab() and self.retrieve()) or (False, None)
+
+    def release(self):
+        self.opened = False
+
+
+def factory(**per_index):
+    def make(index, backend=None):
+        return FakeCapture(index, backend, **per_index.get(index, {}))
+
+    return make
+
+
+def test_usb_pair_grabs_both_then_retrieves_and_reports_skew():
+    src = UsbStereoSource(CameraSettings(1), CameraSettings(3), capture_factory=factory())
+    with src:
+        f = src.read()
+        assert f.left[0, 0, 0] == 10 and f.right[0, 0, 0] == 30
+        assert 0 <= f.skew_s < 0.1 and f.t_right >= f.t_left
+        cap = FakeCapture.registry[1]
+        assert cap.props[cv2.CAP_PROP_FOURCC] == cv2.VideoWriter_fourcc(*"MJPG")
+        assert cap.props[cv2.CAP_PROP_AUTOFOCUS] == 0 and cap.props[cv2.CAP_PROP_BUFFERSIZE] == 1
+    assert not FakeCapture.registry[1].opened and not FakeCapture.registry[3].opened
+
+
+def test_camera_that_cannot_open():
+    src = UsbStereoSource(CameraSettings(0), CameraSettings(1), capture_factory=factory(**{"1": {}}, **{}))
+    src = UsbStereoSource(CameraSettings(0), CameraSettings(1), capture_factory=lambda i, b=None: FakeCapture(i, b, opens=i == 0))
+    with pytest.raises(SourceError, match="camera 1 could not be opened"):
+        src.open()
+    assert not FakeCapture.registry[0].opened  # the one that opened was released
+
+
+def test_camera_disappearing_mid_stream_and_reconnect():
+    frames = {0: 1000, 1: 2}
+    src = UsbStereoSource(CameraSettings(0), CameraSettings(1),
+                          capture_factory=lambda i, b=None: FakeCapture(i, b, frames=frames[i]))  # fmt: skip
+    src.open()
+    src.read()
+    src.read()
+    with pytest.raises(SourceError, match="right camera \\(device 1\\) stopped delivering"):
+        src.read()
+    frames[1] = 1000
+    src.open()  # reconnect without restarting anything
+    assert src.read().right[0, 0, 0] == 10
+
+
+def test_mismatched_camera_sizes():
+    sizes = {0: (64, 48), 1: (32, 24)}
+    src = UsbStereoSource(CameraSettings(0), CameraSettings(1),
+                          capture_factory=lambda i, b=None: FakeCapture(i, b, size=sizes[i]))  # fmt: skip
+    src.open()
+    with pytest.raises(SourceError, match="64x48 but the right one is 32x24"):
+        src.read()
+
+
+def test_same_device_twice_refused():
+    with pytest.raises(SourceError, match="same device"):
+        UsbStereoSource(CameraSettings(2), CameraSettings(2))
+
+
+def test_side_by_side_split(tmp_path):
+    rig = SyntheticRig(width=160, height=120)
+    f = rig.read()
+    path = str(tmp_path / "sbs.avi")
+    w = cv2.VideoWriter(path, cv2.VideoWriter_fourcc(*"MJPG"), 10, (320, 120))
+    if not w.isOpened():
+        pytest.skip("this OpenCV build cannot write MJPG AVI")
+    for _ in range(3):
+        w.write(np.hstack([f.left, f.right]))
+    w.release()
+    src = SideBySideSource(path)
+    with src:
+        g = src.read()
+        assert g.left.shape == (120, 160, 3) and src.size == (160, 120)
+        assert np.abs(g.left.astype(int) - f.left).mean() < 12 and np.abs(g.right.astype(int) - f.right).mean() < 12
+        src.read()
+        src.read()
+        with pytest.raises(EndOfStream):
+            src.read()
+
+
+def test_image_folders(tmp_path):
+    (tmp_path / "L").mkdir()
+    (tmp_path / "R").mkdir()
+    rig = SyntheticRig(width=160, height=120)
+    for i in (1, 2, 10):
+        f = rig.read()
+        cv2.imwrite(str(tmp_path / "L" / f"left{i}.png"), f.left)
+        cv2.imwrite(str(tmp_path / "R" / f"right{i}.png"), f.right)
+    pairs = image_pairs(tmp_path / "L", tmp_path / "R")
+    assert [p[0].name for p in pairs] == ["left1.png", "left2.png", "left10.png"]  # natural order
+    src = open_source(f"folders:{tmp_path / 'L'},{tmp_path / 'R'}")
+    with src:
+        assert len(list(src)) == 3
+    (tmp_path / "R" / "right10.png").unlink()
+    with pytest.raises(SourceError, match="3 left images but 2 right images"):
+        ImageFolderSource(tmp_path / "L", tmp_path / "R").open()
+    (tmp_path / "R" / "right10.png").write_bytes(b"")
+    src = ImageFolderSource(tmp_path / "L", tmp_path / "R").open()
+    src.read()
+    src.read()
+    with pytest.raises(SourceError, match="right10.png is not a readable image"):
+        src.read()
+
+
+def test_video_pair_missing_file(tmp_path):
+    with pytest.raises(SourceError, match="no video file"):
+        VideoPairSource(tmp_path / "a.avi", tmp_path / "b.avi").open()
+
+
+def test_source_specs():
+    s = open_source("synthetic:width=320,height=240,seed=4,board=checkerboard;9x6;25,roll=1.5")
+    assert s.size == (320, 240) and s.config.board == "checkerboard:9x6:25" and s.config.roll_deg == 1.5
+    u = open_source("usb:0,2:1280x720@15:v4l2")
+    assert u.settings[1].index == 2 and u.settings[0].size == (1280, 720) and u.settings[0].fps == 15
+    for bad in ("nothing", "usb:0", "synthetic:warp=3", "usb:a,b"):
+        with pytest.raises(SourceError):
+            open_source(bad)
+
+
+def test_list_cameras_returns_a_list():
+    cams = list_cameras()
+    assert isinstance(cams, list)  # no camera on CI machines; must not raise
