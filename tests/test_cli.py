@@ -1,0 +1,185 @@
+"""The command line: the contract of issue 2, through main() and through the installed entry point."""
+
+import json
+import shutil
+import subprocess
+
+import cv2
+import numpy as np
+import pytest
+
+from stereorig.cli import main
+from stereorig.core.formats import load_calibration, read_pfm
+from stereorig.core.synthetic import SyntheticRig
+
+
+def run(capsys, *argv):
+    rc = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def run_json(capsys, *argv):
+    rc, out, err = run(capsys, *argv, "--json")
+    assert rc == 0, err
+    lines = out.strip().splitlines()
+    assert len(lines) == 1, out  # exactly one JSON object on stdout
+    return json.loads(lines[0])
+
+
+@pytest.fixture(scope="module")
+def synthetic_pairs(tmp_path_factory):
+    """Board pairs from the synthetic rig on disk, and a scene pair with a target."""
+    d = tmp_path_factory.mktemp("pairs")
+    rig = SyntheticRig(board="checkerboard:9x6:30", board_period=1, seed=8)
+    (d / "L").mkdir()
+    (d / "R").mkdir()
+    for i in range(24):
+        f = rig.read()
+        cv2.imwrite(str(d / "L" / f"l{i:02d}.png"), f.left)
+        cv2.imwrite(str(d / "R" / f"r{i:02d}.png"), f.right)
+    scene = SyntheticRig(seed=8)
+    scene.set_target(2400.0)
+    f = scene.read()
+    cv2.imwrite(str(d / "sceneL.png"), f.left)
+    cv2.imwrite(str(d / "sceneR.png"), f.right)
+    return d, scene
+
+
+@pytest.fixture(scope="module")
+def calib_file(synthetic_pairs, tmp_path_factory):
+    d, _ = synthetic_pairs
+    out = tmp_path_factory.mktemp("cal") / "calib.yaml"
+    assert main(["calibrate", "--left", str(d / "L"), "--right", str(d / "R"), "--board", "checkerboard:9x6:30",
+                 "-o", str(out), "-q", "--ros-dir", str(out.parent / "ros")]) == 0  # fmt: skip
+    return out
+
+
+def test_calibrate_json(capsys, synthetic_pairs, tmp_path):
+    d, scene = synthetic_pairs
+    j = run_json(capsys, "calibrate", "--left", f"{d / 'L'}/*.png", "--right", f"{d / 'R'}/*.png",
+                 "--board", "checkerboard:9x6:30", "-o", tmp_path / "c.yaml", "-q")  # fmt: skip
+    for k in ("rms", "pairs_used", "pairs_rejected", "baseline_mm", "epipolar_error_px", "left", "right"):
+        assert k in j
+    assert set(j["left"]) == {"fx", "fy", "cx", "cy"}
+    assert j["baseline_mm"] == pytest.approx(80.0, rel=1e-3)
+    assert j["left"]["fx"] == pytest.approx(scene.left_intr.fx, rel=5e-4)
+    assert len(j["pairs_used"]) + len(j["pairs_rejected"]) == 24
+    fs = cv2.FileStorage(str(tmp_path / "c.yaml"), cv2.FILE_STORAGE_READ)
+    assert fs.getNode("Q").mat().shape == (4, 4)
+
+
+def test_calibrate_user_errors(capsys, synthetic_pairs, tmp_path):
+    d, _ = synthetic_pairs
+    rc, out, err = run(capsys, "calibrate", "--left", d / "L", "--right", tmp_path, "--board", "checkerboard:9x6:30",
+                       "-o", tmp_path / "c.yaml")  # fmt: skip
+    assert rc == 2 and out == "" and err.count("\n") == 1 and "no images found" in err
+    rc, _, err = run(capsys, "calibrate", "--left", d / "L", "--right", d / "R", "--board", "checkerboard:7x5:30",
+                     "-o", tmp_path / "c.yaml", "-q")  # fmt: skip
+    assert rc == 2 and "too few pairs" in err and "Traceback" not in err
+    assert not (tmp_path / "c.yaml").exists()
+    rc, _, err = run(capsys, "calibrate", "--left", d / "L", "--right", d / "R", "--board", "chess", "-o", "x.yaml")
+    assert rc == 2 and "cannot read the board" in err
+
+
+def test_rectify(capsys, synthetic_pairs, calib_file, tmp_path):
+    d, _ = synthetic_pairs
+    j = run_json(capsys, "rectify", "--calib", calib_file, d / "sceneL.png", d / "sceneR.png", "-o", tmp_path,
+                 "--lines", "--side-by-side")  # fmt: skip
+    assert len(j["written"]) == 3
+    img = cv2.imread(j["written"][0])
+    assert img.shape == (480, 640, 3)
+
+
+def test_disparity_with_calibration_and_outputs(capsys, synthetic_pairs, calib_file, tmp_path):
+    d, _ = synthetic_pairs
+    j = run_json(capsys, "disparity", "--calib", calib_file, d / "sceneL.png", d / "sceneR.png", "-o", tmp_path / "d.pfm",
+                 "--colour", tmp_path / "d.png", "--depth", tmp_path / "z.png", "--ply", tmp_path / "c.ply",
+                 "--pcd", tmp_path / "c.pcd", "--preset", "fast", "--num-disparities", "64")  # fmt: skip
+    disp = read_pfm(tmp_path / "d.pfm")
+    assert disp.shape == (480, 640)  # rectified left frame, left image size
+    assert j["points"] > 10000
+    z = cv2.imread(str(tmp_path / "z.png"), cv2.IMREAD_UNCHANGED)
+    assert z.dtype == np.uint16 and np.median(z[z > 0]) > 1000
+    from plyfile import PlyData
+
+    assert PlyData.read(str(tmp_path / "c.ply"))["vertex"].count == j["points"]
+
+
+def test_disparity_on_middlebury_rectified(capsys, shared, tmp_path):
+    d = shared / "middlebury2014-quarter" / "Adirondack"
+    j = run_json(capsys, "disparity", "--rectified", "--middlebury", d / "calib.txt", d / "im0.png", d / "im1.png",
+                 "-o", tmp_path / "d.pfm", "--ply", tmp_path / "c.ply", "--max-depth", "10")  # fmt: skip
+    assert j["matcher"]["num_disparities"] == 80
+    assert read_pfm(tmp_path / "d.pfm").shape == cv2.imread(str(d / "im0.png")).shape[:2]
+
+
+def test_measure_roi_in_raw_pixels(capsys, synthetic_pairs, calib_file):
+    d, scene = synthetic_pairs
+    x, y, w, h = scene.target_roi()
+    j = run_json(capsys, "measure", "--calib", calib_file, d / "sceneL.png", d / "sceneR.png", "--roi", f"{x},{y},{w},{h}")
+    assert set(j) >= {"distance_m", "depth_m", "valid_fraction", "uncertainty_m"}
+    assert j["depth_m"] == pytest.approx(2.4, rel=0.005)
+    assert j["distance_m"] > j["depth_m"] and j["valid_fraction"] > 0.8 and 0 < j["uncertainty_m"] < 0.02
+    rc, _, err = run(capsys, "measure", "--calib", calib_file, d / "sceneL.png", d / "sceneR.png", "--roi", "600,400,100,100")
+    assert rc == 2 and "not inside" in err
+
+
+def test_measure_refuses_wrong_image_size(capsys, calib_file, tmp_path):
+    cv2.imwrite(str(tmp_path / "a.png"), np.zeros((100, 100, 3), np.uint8))
+    rc, _, err = run(capsys, "measure", "--calib", calib_file, tmp_path / "a.png", tmp_path / "a.png", "--roi", "1,1,5,5")
+    assert rc == 2 and "100x100 but the calibration is for 640x480" in err
+
+
+def test_board(capsys, tmp_path):
+    j = run_json(capsys, "board", "checkerboard:9x6:20", "-o", tmp_path / "b.svg")
+    assert (tmp_path / "b.svg").exists() and j["size_mm"] == [200, 140]
+    rc, _, err = run(capsys, "board", "checkerboard:9x6:20", "-o", tmp_path / "b.png", "--dpi", "5")
+    assert rc == 2 and "DPI" in err
+
+
+def test_capture_then_calibrate_the_session(capsys, tmp_path):
+    j = run_json(capsys, "capture", "--source", "synthetic:board=checkerboard;9x6;30,period=8,seed=9", "--count", "8",
+                 "--interval", "0.05", "-o", tmp_path / "s", "-q")  # fmt: skip
+    assert j["kept"] == 8 and set(j["coverage"]) == {"x", "y", "size", "skew"}
+    assert len(list((tmp_path / "s" / "left").glob("*.png"))) == 8
+    k = run_json(capsys, "calibrate", "--left", tmp_path / "s" / "left", "--right", tmp_path / "s" / "right",
+                 "--board", "checkerboard:9x6:30", "-o", tmp_path / "c.yaml", "-q")  # fmt: skip
+    assert k["rms"] < 0.2
+
+
+def test_capture_bad_source(capsys, tmp_path):
+    rc, _, err = run(capsys, "capture", "--source", "usb:7,8", "--count", "2", "-o", tmp_path / "s")
+    assert rc == 2 and "could not be opened" in err and "0 pair(s) kept" in err
+
+
+def test_bench_json(capsys):
+    j = run_json(capsys, "bench", "--frames", "15", "--size", "320x240", "--num-disparities", "32")
+    assert set(j) >= {"fps", "matcher_only_fps", "stages_ms", "size", "num_disparities", "frames"}
+    assert j["size"] == "320x240" and j["num_disparities"] == 32 and j["frames"] == 15
+    assert set(j["stages_ms"]) == {"grab", "rectify", "match", "filter", "reconstruct", "colourise"}
+    assert j["fps"] > 0 and j["matcher_only_fps"] > 0
+
+
+def test_rangecheck_csv(capsys, tmp_path):
+    j = run_json(capsys, "rangecheck", "--frames", "1", "--csv", tmp_path / "r.csv", "-q")
+    assert j["rows"] and j["max_rel_error_pct"] <= 0.5
+    lines = (tmp_path / "r.csv").read_text().splitlines()
+    assert lines[0].startswith("real_m,measured_m") and len(lines) == 17
+
+
+def test_loaded_calibration_round_trips(calib_file):
+    c, g = load_calibration(calib_file)
+    assert c.image_size == (640, 480) and g.baseline_mm == pytest.approx(80, rel=1e-3)
+
+
+def test_entry_point_installed():
+    exe = shutil.which("stereorig")
+    if exe is None:
+        pytest.skip("stereorig entry point not on PATH")
+    r = subprocess.run([exe, "--help"], capture_output=True, text=True)
+    assert r.returncode == 0
+    for cmd in ("calibrate", "rectify", "disparity", "measure", "board", "capture", "bench"):
+        assert cmd in r.stdout
+    r = subprocess.run([exe, "measure", "--calib", "nope.yaml", "a", "b", "--roi", "1,2,3,4"], capture_output=True, text=True)
+    assert r.returncode == 2 and r.stdout == "" and r.stderr.strip() == "stereorig: error: no calibration file at nope.yaml"
