@@ -25,6 +25,7 @@ PY=${PYTHON:-python3}
 .venv/bin/python -m pip install -q --upgrade pip >/dev/null
 .venv/bin/python -m pip install -q -e '.[test]'
 
+export PATH="$PWD/.venv/bin:$PATH"  # the installed stereorig entry point
 export QT_QPA_PLATFORM=${QT_QPA_PLATFORM:-xcb}
 if command -v xvfb-run >/dev/null 2>&1 && [ -z "${DISPLAY:-}" ]; then
   exec xvfb-run -a -s "-screen 0 1920x1080x24 +extension GLX" .venv/bin/python -m pytest "$@"

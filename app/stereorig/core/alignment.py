@@ -1,0 +1,181 @@
+"""Alignment gauges for lining the cameras up (the thesis' Appendix A): vertical offset, roll
+and relative scale from feature matches between the two views, sharpness from Sobel gradient
+energy, a brightness comparison, and an edge view that shows where texture is missing."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from stereorig.core.boards import to_gray
+from stereorig.core.quality import sharpness
+
+
+@dataclass(frozen=True)
+class AlignTolerance:
+    vertical_px: float = 2.0
+    roll_deg: float = 0.3
+    scale: float = 0.01  # relative
+    sharpness_ratio: float = 0.7  # the softer camera must reach this fraction of the sharper
+    brightness_ratio: float = 0.85
+    min_sharpness: float = 150.0  # Sobel energy below which a view is out of focus / textureless
+
+
+@dataclass(frozen=True)
+class AlignmentReport:
+    matches: int
+    vertical_offset_px: float  # right minus left at the image centre (+ = right view lower)
+    roll_deg: float  # roll of the right camera relative to the left (+ = clockwise seen from behind)
+    scale: float  # right / left (vertical)
+    sharpness_left: float
+    sharpness_right: float
+    brightness_left: float
+    brightness_right: float
+    ok_vertical: bool
+    ok_roll: bool
+    ok_scale: bool
+    ok_focus: bool
+    ok_brightness: bool
+    advice: tuple[str, ...]
+
+    @property
+    def aligned(self) -> bool:
+        return self.ok_vertical and self.ok_roll and self.ok_scale
+
+    @property
+    def valid(self) -> bool:
+        return self.matches >= 12
+
+
+_orb = None
+
+
+def _detector():
+    global _orb
+    if _orb is None:
+        _orb = cv2.ORB_create(nfeatures=1500, fastThreshold=10)
+    return _orb
+
+
+def analyse(left: np.ndarray, right: np.ndarray, tol: AlignTolerance | None = None,
+            max_width: int = 640) -> AlignmentReport:
+    """Compare the two raw views. Feature matches (ORB, cross-checked) and a robust fit of their
+    vertical mismatch give roll, vertical scale and the vertical offset at the image centre."""
+    tol = tol or AlignTolerance()
+    gl, gr = to_gray(left), to_gray(right)
+    s = min(1.0, max_width / gl.shape[1])
+    if s < 1.0:
+        gl = cv2.resize(gl, None, fx=s, fy=s, interpolation=cv2.INTER_AREA)
+        gr = cv2.resize(gr, None, fx=s, fy=s, interpolation=cv2.INTER_AREA)
+    sh_l, sh_r = sharpness(gl), sharpness(gr)
+    b_l, b_r = float(gl.mean()), float(gr.mean())
+    orb = _detector()
+    kl, dl = orb.detectAndCompute(gl, None)
+    kr, dr = orb.detectAndCompute(gr, None)
+    n, dy, roll, scale = 0, float("nan"), float("nan"), float("nan")
+    if dl is not None and dr is not None and len(kl) >= 8 and len(kr) >= 8:
+        bf = cv2.BFMatcher(cv2.NORM_HAMMING, crossCheck=True)
+        m = bf.match(dl, dr)
+        if len(m) >= 8:
+            pl = np.float32([kl[x.queryIdx].pt for x in m])
+            pr = np.float32([kr[x.trainIdx].pt for x in m])
+            # a stereo pair: corresponding points lie right of each other, never far vertically
+            keep = (pl[:, 0] - pr[:, 0] > -2) & (np.abs(pl[:, 1] - pr[:, 1]) < 0.15 * gl.shape[0])
+            pl, pr = pl[keep], pr[keep]
+            if len(pl) >= 8:
+                h, w = gl.shape
+                fit = _fit_vertical(pl, pr, w / 2, h / 2)
+                if fit is not None:
+                    n, t, sin_t, c = fit
+                    roll = -math.degrees(math.asin(float(np.clip(sin_t, -1, 1))))
+                    scale = (1 + c) / math.cos(math.radians(roll))
+                    dy = t / s
+    ok_v = bool(abs(dy) <= tol.vertical_px) if math.isfinite(dy) else False
+    ok_r = bool(abs(roll) <= tol.roll_deg) if math.isfinite(roll) else False
+    ok_s = bool(abs(scale - 1) <= tol.scale) if math.isfinite(scale) else False
+    soft, sharp_ = min(sh_l, sh_r), max(sh_l, sh_r)
+    ok_f = soft >= tol.min_sharpness and soft >= tol.sharpness_ratio * sharp_
+    ok_b = min(b_l, b_r) >= tol.brightness_ratio * max(b_l, b_r)
+    advice = _advice(n, dy, roll, scale, ok_v, ok_r, ok_s, sh_l, sh_r, b_l, b_r, ok_f, ok_b, tol)
+    return AlignmentReport(n, dy, roll, scale, sh_l, sh_r, b_l, b_r, ok_v, ok_r, ok_s, ok_f, ok_b, advice)
+
+
+def _fit_vertical(pl, pr, cx, cy, iters: int = 10):
+    """Robust fit of the vertical mismatch dy = y_r - y_l = t + sin(a) (x - cx) + c (y - cy).
+    Only the vertical component is used: the horizontal one carries the disparity, which
+    depends on depth. Returns (inliers, t, sin a, c) or None."""
+    x = pl[:, 0].astype(np.float64) - cx
+    y = pl[:, 1].astype(np.float64) - cy
+    dy = (pr[:, 1] - pl[:, 1]).astype(np.float64)
+    A = np.stack([np.ones_like(x), x, y], 1)
+    p = np.array([np.median(dy), 0.0, 0.0])
+    k = 3.0
+    for _ in range(iters):
+        r = dy - A @ p
+        wts = np.where(np.abs(r) < k, (1 - (r / k) ** 2) ** 2, 0.0)  # Tukey biweight
+        if wts.sum() < 8:
+            return None
+        Aw = A * wts[:, None]
+        try:
+            p = np.linalg.solve(Aw.T @ A, Aw.T @ dy)
+        except np.linalg.LinAlgError:
+            return None
+        k = max(1.0, 3.0 * 1.4826 * float(np.median(np.abs(r[wts > 0]))))
+    inl = int(np.sum(np.abs(dy - A @ p) < k))
+    return inl, float(p[0]), float(p[1]), float(p[2])
+
+
+def _advice(n, dy, roll, scale, ok_v, ok_r, ok_s, sh_l, sh_r, b_l, b_r, ok_f, ok_b, tol) -> tuple[str, ...]:
+    out = []
+    if n < 12:
+        return ("Too few features match between the views: point the rig at a textured scene.",)
+    if not ok_r:
+        way = "anticlockwise" if roll > 0 else "clockwise"  # undo the measured roll
+        out.append(f"Roll the right camera {abs(roll):.2f}° {way} (as seen from behind the rig).")
+    if not ok_v:
+        # content lower in the right view = the right camera sits (or points) too high
+        way, tilt = ("Lower", "down") if dy > 0 else ("Raise", "up")
+        out.append(f"{way} the right camera or tilt it {tilt}: the scene sits {abs(dy):.1f} px "
+                   f"{'lower' if dy > 0 else 'higher'} in its view.")  # fmt: skip
+    if not ok_s:
+        out.append(f"The right view is {100 * (scale - 1):+.1f} % in scale: match the zoom/focus or the distance.")
+    if not ok_f:
+        if min(sh_l, sh_r) < tol.min_sharpness:
+            which = "left" if sh_l < sh_r else "right"
+            out.append(f"The {which} camera looks out of focus (or the scene lacks texture).")
+        else:
+            which = "left" if sh_l < sh_r else "right"
+            out.append(f"The {which} camera is less sharp than the other: refocus it.")
+    if not ok_b:
+        which = "left" if b_l < b_r else "right"
+        out.append(f"The {which} view is darker ({min(b_l, b_r):.0f} vs {max(b_l, b_r):.0f}): match exposure and gain.")
+    if not out:
+        out.append("Aligned: vertical offset, roll and scale are within tolerance.")
+    return tuple(out)
+
+
+def edge_view(image: np.ndarray, threshold: float = 40.0) -> tuple[np.ndarray, np.ndarray, float]:
+    """Sobel gradient magnitude (8-bit, scaled), the thresholded edge map, and the fraction of
+    16x16 cells with too little texture for stereo matching."""
+    g = to_gray(image).astype(np.float32)
+    gx = cv2.Sobel(g, cv2.CV_32F, 1, 0, ksize=3)
+    gy = cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3)
+    mag = cv2.magnitude(gx, gy)
+    edges = (mag > threshold).astype(np.uint8) * 255
+    h, w = g.shape
+    cells = cv2.resize(mag, (max(1, w // 16), max(1, h // 16)), interpolation=cv2.INTER_AREA)
+    poor = float(np.mean(cells < threshold * 0.5))
+    return cv2.convertScaleAbs(mag, alpha=255.0 / max(1.0, float(np.percentile(mag, 99)))), edges, poor
+
+
+def anaglyph(left: np.ndarray, right: np.ndarray) -> np.ndarray:
+    """Red-cyan anaglyph (left in red, right in cyan), BGR."""
+    gl, gr = to_gray(left), to_gray(right)
+    return cv2.merge([gr, gr, gl])
+
+
+def blend(left: np.ndarray, right: np.ndarray, alpha: float = 0.5) -> np.ndarray:
+    return cv2.addWeighted(left, alpha, right, 1 - alpha, 0)

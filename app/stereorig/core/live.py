@@ -1,0 +1,217 @@
+"""Live streaming without Qt: a one-slot buffer (latest wins, stale items dropped), a reader
+thread that keeps the latest pair from a source, and a processor thread that works on the
+latest pair and drops what it cannot keep up with. The GUI polls both on a timer."""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from stereorig.core.errors import StereorigError
+from stereorig.core.sources import EndOfStream, FrameSource
+
+
+class LatestSlot:
+    """Holds one item; put() replaces it (counting the one dropped), get() takes the newest."""
+
+    def __init__(self):
+        self._lock = threading.Condition()
+        self._item = None
+        self._seq = 0
+        self.dropped = 0
+
+    def put(self, item):
+        with self._lock:
+            if self._item is not None:
+                self.dropped += 1
+            self._item = item
+            self._seq += 1
+            self._lock.notify_all()
+
+    def peek(self):
+        """(sequence number, item) without taking it."""
+        with self._lock:
+            return self._seq, self._item
+
+    def take(self, timeout: float | None = None, after_seq: int = -1):
+        """Wait for an item newer than *after_seq*; return (seq, item) or (seq, None)."""
+        with self._lock:
+            if not self._lock.wait_for(lambda: self._item is not None and self._seq > after_seq, timeout):
+                return self._seq, None
+            item, self._item = self._item, None
+            return self._seq, item
+
+    def clear(self):
+        with self._lock:
+            self._item = None
+
+
+class RateMeter:
+    """Events per second over the last *window* seconds."""
+
+    def __init__(self, window: float = 2.0):
+        self.window = window
+        self._t: deque = deque()
+        self._lock = threading.Lock()
+
+    def tick(self, now: float | None = None):
+        now = time.monotonic() if now is None else now
+        with self._lock:
+            self._t.append(now)
+            while self._t and now - self._t[0] > self.window:
+                self._t.popleft()
+
+    def rate(self) -> float:
+        with self._lock:
+            if len(self._t) < 2:
+                return 0.0
+            span = self._t[-1] - self._t[0]
+            return (len(self._t) - 1) / span if span > 0 else 0.0
+
+
+@dataclass
+class ReaderState:
+    running: bool = False
+    error: str = ""
+    frames: int = 0
+    last_skew_s: float = 0.0
+
+
+class SourceReader:
+    """A thread that reads frames from *source* into ``slot`` as fast as the source delivers.
+    A SourceError stops it with ``state.error`` set; ``restart()`` reconnects."""
+
+    def __init__(self, source: FrameSource, slot: LatestSlot | None = None, name: str = "stereorig-capture"):
+        self.source = source
+        self.slot = slot or LatestSlot()
+        self.state = ReaderState()
+        self.fps = RateMeter()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._name = name
+
+    def start(self):
+        if self._thread and self._thread.is_alive():
+            return self
+        self._stop.clear()
+        self.state = ReaderState(running=True)
+        self._thread = threading.Thread(target=self._run, name=self._name, daemon=True)
+        self._thread.start()
+        return self
+
+    def _run(self):
+        try:
+            if not self.source.is_open:
+                self.source.open()
+            while not self._stop.is_set():
+                frame = self.source.read()
+                self.state.frames += 1
+                self.state.last_skew_s = frame.skew_s
+                self.fps.tick()
+                self.slot.put(frame)
+                if not self.source.fps or getattr(self.source, "kind", "") in ("folders",):
+                    time.sleep(1.0 / 30)  # replay of still images: play at about 30 fps
+        except EndOfStream as e:
+            self.state.error = str(e)
+        except StereorigError as e:
+            self.state.error = str(e)
+        except Exception as e:  # a driver can fail in unexpected ways: report, never kill the app
+            self.state.error = f"the source failed: {e}"
+        finally:
+            self.state.running = False
+            try:
+                self.source.close()
+            except Exception:
+                pass
+
+    def stop(self, timeout: float = 2.0) -> bool:
+        """Stop reading and release the source; True if the thread ended within *timeout*."""
+        self._stop.set()
+        t = self._thread
+        if t is not None:
+            t.join(timeout)
+            return not t.is_alive()
+        return True
+
+    def restart(self):
+        self.stop()
+        return self.start()
+
+    @property
+    def alive(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
+
+class Processor:
+    """A thread applying *fn* to the newest item of *inbox*; results go to ``outbox``. Items
+    arriving while it works replace each other (never queued)."""
+
+    def __init__(self, inbox: LatestSlot, fn: Callable, name: str = "stereorig-process"):
+        self.inbox = inbox
+        self.fn = fn
+        self.outbox = LatestSlot()
+        self.fps = RateMeter()
+        self.error = ""
+        self.busy_ms = 0.0
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._name = name
+        self._seq = -1
+
+    def set_function(self, fn: Callable):
+        self.fn = fn
+
+    def start(self):
+        if self._thread and self._thread.is_alive():
+            return self
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._run, name=self._name, daemon=True)
+        self._thread.start()
+        return self
+
+    def _run(self):
+        while not self._stop.is_set():
+            seq, item = self.inbox.take(timeout=0.1, after_seq=self._seq)
+            if item is None:
+                continue
+            self._seq = seq
+            t = time.perf_counter()
+            try:
+                out = self.fn(item)
+                self.error = ""
+            except StereorigError as e:
+                self.error = str(e)
+                continue
+            except Exception as e:  # keep the live view alive; the GUI shows the message
+                self.error = f"processing failed: {e}"
+                continue
+            self.busy_ms = (time.perf_counter() - t) * 1e3
+            self.fps.tick()
+            self.outbox.put(out)
+
+    def stop(self, timeout: float = 2.0) -> bool:
+        self._stop.set()
+        t = self._thread
+        if t is not None:
+            t.join(timeout)
+            return not t.is_alive()
+        return True
+
+
+class Tee:
+    """Feeds one reader slot to several processors: each gets its own one-slot inbox."""
+
+    def __init__(self):
+        self.outputs: list[LatestSlot] = []
+
+    def add(self) -> LatestSlot:
+        s = LatestSlot()
+        self.outputs.append(s)
+        return s
+
+    def put(self, item):
+        for s in self.outputs:
+            s.put(item)
