@@ -45,14 +45,26 @@ def test_importing_every_core_module_loads_no_qt():
 def test_wheel_contains_resources_and_finds_them_when_installed(tmp_path):
     wheel_dir = tmp_path / "wheel"
     r = subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-w", str(wheel_dir), str(ROOT)],
-        capture_output=True, text=True,
-    )  # fmt: skip
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            "--no-deps",
+            "--no-build-isolation",
+            "-w",
+            str(wheel_dir),
+            str(ROOT),
+        ],
+        capture_output=True,
+        text=True,
+    )
     if r.returncode != 0:  # hatchling not in this environment: build with isolation
         r = subprocess.run(
             [sys.executable, "-m", "pip", "wheel", "--no-deps", "-w", str(wheel_dir), str(ROOT)],
-            capture_output=True, text=True,
-        )  # fmt: skip
+            capture_output=True,
+            text=True,
+        )
     assert r.returncode == 0, r.stderr[-2000:]
     (whl,) = wheel_dir.glob("stereorig-*.whl")
     names = zipfile.ZipFile(whl).namelist()
@@ -61,8 +73,9 @@ def test_wheel_contains_resources_and_finds_them_when_installed(tmp_path):
     target = tmp_path / "site"
     r = subprocess.run(
         [sys.executable, "-m", "pip", "install", "--no-deps", "--target", str(target), str(whl)],
-        capture_output=True, text=True,
-    )  # fmt: skip
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr[-2000:]
     code = (
         "import stereorig, stereorig.core.resources as r, stereorig.core.matching as m\n"

@@ -6,8 +6,12 @@ import pytest
 
 from stereorig.core.boards import parse_board_spec
 from stereorig.core.calibration import (
-    CalibOptions, Observations, calibrate, calibrate_images, detect_pairs,
-)  # fmt: skip
+    CalibOptions,
+    Observations,
+    calibrate,
+    calibrate_images,
+    detect_pairs,
+)
 from stereorig.core.errors import CalibrationError, Cancelled
 from stereorig.core.jobs import run_job
 
@@ -106,7 +110,9 @@ def test_opencv_sample_pairs_match_plain_opencv(shared):
     ipr = [p.right for p in obs.pairs]
     _, K1, D1, _, _ = cv2.calibrateCamera(objp, ipl, obs.image_size, None, None)
     _, K2, D2, _, _ = cv2.calibrateCamera(objp, ipr, obs.image_size, None, None)
-    plain = cv2.stereoCalibrate(objp, ipl, ipr, K1, D1, K2, D2, obs.image_size, flags=cv2.CALIB_FIX_INTRINSIC)[0]
+    plain = cv2.stereoCalibrate(
+        objp, ipl, ipr, K1, D1, K2, D2, obs.image_size, flags=cv2.CALIB_FIX_INTRINSIC
+    )[0]
     # quality bar: at least as good as plain OpenCV on the same corners (measured 0.2151 vs 0.2168)
     assert res.calibration.rms <= plain + 1e-9
     assert res.calibration.rms < 0.3

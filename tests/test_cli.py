@@ -50,15 +50,43 @@ def synthetic_pairs(tmp_path_factory):
 def calib_file(synthetic_pairs, tmp_path_factory):
     d, _ = synthetic_pairs
     out = tmp_path_factory.mktemp("cal") / "calib.yaml"
-    assert main(["calibrate", "--left", str(d / "L"), "--right", str(d / "R"), "--board", "checkerboard:9x6:30",
-                 "-o", str(out), "-q", "--ros-dir", str(out.parent / "ros")]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "calibrate",
+                "--left",
+                str(d / "L"),
+                "--right",
+                str(d / "R"),
+                "--board",
+                "checkerboard:9x6:30",
+                "-o",
+                str(out),
+                "-q",
+                "--ros-dir",
+                str(out.parent / "ros"),
+            ]
+        )
+        == 0
+    )
     return out
 
 
 def test_calibrate_json(capsys, synthetic_pairs, tmp_path):
     d, scene = synthetic_pairs
-    j = run_json(capsys, "calibrate", "--left", f"{d / 'L'}/*.png", "--right", f"{d / 'R'}/*.png",
-                 "--board", "checkerboard:9x6:30", "-o", tmp_path / "c.yaml", "-q")  # fmt: skip
+    j = run_json(
+        capsys,
+        "calibrate",
+        "--left",
+        f"{d / 'L'}/*.png",
+        "--right",
+        f"{d / 'R'}/*.png",
+        "--board",
+        "checkerboard:9x6:30",
+        "-o",
+        tmp_path / "c.yaml",
+        "-q",
+    )
     for k in ("rms", "pairs_used", "pairs_rejected", "baseline_mm", "epipolar_error_px", "left", "right"):
         assert k in j
     assert set(j["left"]) == {"fx", "fy", "cx", "cy"}
@@ -71,21 +99,54 @@ def test_calibrate_json(capsys, synthetic_pairs, tmp_path):
 
 def test_calibrate_user_errors(capsys, synthetic_pairs, tmp_path):
     d, _ = synthetic_pairs
-    rc, out, err = run(capsys, "calibrate", "--left", d / "L", "--right", tmp_path, "--board", "checkerboard:9x6:30",
-                       "-o", tmp_path / "c.yaml")  # fmt: skip
+    rc, out, err = run(
+        capsys,
+        "calibrate",
+        "--left",
+        d / "L",
+        "--right",
+        tmp_path,
+        "--board",
+        "checkerboard:9x6:30",
+        "-o",
+        tmp_path / "c.yaml",
+    )
     assert rc == 2 and out == "" and err.count("\n") == 1 and "no images found" in err
-    rc, _, err = run(capsys, "calibrate", "--left", d / "L", "--right", d / "R", "--board", "checkerboard:7x5:30",
-                     "-o", tmp_path / "c.yaml", "-q")  # fmt: skip
+    rc, _, err = run(
+        capsys,
+        "calibrate",
+        "--left",
+        d / "L",
+        "--right",
+        d / "R",
+        "--board",
+        "checkerboard:7x5:30",
+        "-o",
+        tmp_path / "c.yaml",
+        "-q",
+    )
     assert rc == 2 and "too few pairs" in err and "Traceback" not in err
     assert not (tmp_path / "c.yaml").exists()
-    rc, _, err = run(capsys, "calibrate", "--left", d / "L", "--right", d / "R", "--board", "chess", "-o", "x.yaml")
+    rc, _, err = run(
+        capsys, "calibrate", "--left", d / "L", "--right", d / "R", "--board", "chess", "-o", "x.yaml"
+    )
     assert rc == 2 and "cannot read the board" in err
 
 
 def test_rectify(capsys, synthetic_pairs, calib_file, tmp_path):
     d, _ = synthetic_pairs
-    j = run_json(capsys, "rectify", "--calib", calib_file, d / "sceneL.png", d / "sceneR.png", "-o", tmp_path,
-                 "--lines", "--side-by-side")  # fmt: skip
+    j = run_json(
+        capsys,
+        "rectify",
+        "--calib",
+        calib_file,
+        d / "sceneL.png",
+        d / "sceneR.png",
+        "-o",
+        tmp_path,
+        "--lines",
+        "--side-by-side",
+    )
     assert len(j["written"]) == 3
     img = cv2.imread(j["written"][0])
     assert img.shape == (480, 640, 3)
@@ -93,9 +154,28 @@ def test_rectify(capsys, synthetic_pairs, calib_file, tmp_path):
 
 def test_disparity_with_calibration_and_outputs(capsys, synthetic_pairs, calib_file, tmp_path):
     d, _ = synthetic_pairs
-    j = run_json(capsys, "disparity", "--calib", calib_file, d / "sceneL.png", d / "sceneR.png", "-o", tmp_path / "d.pfm",
-                 "--colour", tmp_path / "d.png", "--depth", tmp_path / "z.png", "--ply", tmp_path / "c.ply",
-                 "--pcd", tmp_path / "c.pcd", "--preset", "fast", "--num-disparities", "64")  # fmt: skip
+    j = run_json(
+        capsys,
+        "disparity",
+        "--calib",
+        calib_file,
+        d / "sceneL.png",
+        d / "sceneR.png",
+        "-o",
+        tmp_path / "d.pfm",
+        "--colour",
+        tmp_path / "d.png",
+        "--depth",
+        tmp_path / "z.png",
+        "--ply",
+        tmp_path / "c.ply",
+        "--pcd",
+        tmp_path / "c.pcd",
+        "--preset",
+        "fast",
+        "--num-disparities",
+        "64",
+    )
     disp = read_pfm(tmp_path / "d.pfm")
     assert disp.shape == (480, 640)  # rectified left frame, left image size
     assert j["points"] > 10000
@@ -108,8 +188,21 @@ def test_disparity_with_calibration_and_outputs(capsys, synthetic_pairs, calib_f
 
 def test_disparity_on_middlebury_rectified(capsys, shared, tmp_path):
     d = shared / "middlebury2014-quarter" / "Adirondack"
-    j = run_json(capsys, "disparity", "--rectified", "--middlebury", d / "calib.txt", d / "im0.png", d / "im1.png",
-                 "-o", tmp_path / "d.pfm", "--ply", tmp_path / "c.ply", "--max-depth", "10")  # fmt: skip
+    j = run_json(
+        capsys,
+        "disparity",
+        "--rectified",
+        "--middlebury",
+        d / "calib.txt",
+        d / "im0.png",
+        d / "im1.png",
+        "-o",
+        tmp_path / "d.pfm",
+        "--ply",
+        tmp_path / "c.ply",
+        "--max-depth",
+        "10",
+    )
     assert j["matcher"]["num_disparities"] == 80
     assert read_pfm(tmp_path / "d.pfm").shape == cv2.imread(str(d / "im0.png")).shape[:2]
 
@@ -117,17 +210,37 @@ def test_disparity_on_middlebury_rectified(capsys, shared, tmp_path):
 def test_measure_roi_in_raw_pixels(capsys, synthetic_pairs, calib_file):
     d, scene = synthetic_pairs
     x, y, w, h = scene.target_roi()
-    j = run_json(capsys, "measure", "--calib", calib_file, d / "sceneL.png", d / "sceneR.png", "--roi", f"{x},{y},{w},{h}")
+    j = run_json(
+        capsys,
+        "measure",
+        "--calib",
+        calib_file,
+        d / "sceneL.png",
+        d / "sceneR.png",
+        "--roi",
+        f"{x},{y},{w},{h}",
+    )
     assert set(j) >= {"distance_m", "depth_m", "valid_fraction", "uncertainty_m"}
     assert j["depth_m"] == pytest.approx(2.4, rel=0.005)
     assert j["distance_m"] > j["depth_m"] and j["valid_fraction"] > 0.8 and 0 < j["uncertainty_m"] < 0.02
-    rc, _, err = run(capsys, "measure", "--calib", calib_file, d / "sceneL.png", d / "sceneR.png", "--roi", "600,400,100,100")
+    rc, _, err = run(
+        capsys,
+        "measure",
+        "--calib",
+        calib_file,
+        d / "sceneL.png",
+        d / "sceneR.png",
+        "--roi",
+        "600,400,100,100",
+    )
     assert rc == 2 and "not inside" in err
 
 
 def test_measure_refuses_wrong_image_size(capsys, calib_file, tmp_path):
     cv2.imwrite(str(tmp_path / "a.png"), np.zeros((100, 100, 3), np.uint8))
-    rc, _, err = run(capsys, "measure", "--calib", calib_file, tmp_path / "a.png", tmp_path / "a.png", "--roi", "1,1,5,5")
+    rc, _, err = run(
+        capsys, "measure", "--calib", calib_file, tmp_path / "a.png", tmp_path / "a.png", "--roi", "1,1,5,5"
+    )
     assert rc == 2 and "100x100 but the calibration is for 640x480" in err
 
 
@@ -139,12 +252,34 @@ def test_board(capsys, tmp_path):
 
 
 def test_capture_then_calibrate_the_session(capsys, tmp_path):
-    j = run_json(capsys, "capture", "--source", "synthetic:board=checkerboard;9x6;30,period=8,seed=9", "--count", "8",
-                 "--interval", "0.05", "-o", tmp_path / "s", "-q")  # fmt: skip
+    j = run_json(
+        capsys,
+        "capture",
+        "--source",
+        "synthetic:board=checkerboard;9x6;30,period=8,seed=9",
+        "--count",
+        "8",
+        "--interval",
+        "0.05",
+        "-o",
+        tmp_path / "s",
+        "-q",
+    )
     assert j["kept"] == 8 and set(j["coverage"]) == {"x", "y", "size", "skew"}
     assert len(list((tmp_path / "s" / "left").glob("*.png"))) == 8
-    k = run_json(capsys, "calibrate", "--left", tmp_path / "s" / "left", "--right", tmp_path / "s" / "right",
-                 "--board", "checkerboard:9x6:30", "-o", tmp_path / "c.yaml", "-q")  # fmt: skip
+    k = run_json(
+        capsys,
+        "calibrate",
+        "--left",
+        tmp_path / "s" / "left",
+        "--right",
+        tmp_path / "s" / "right",
+        "--board",
+        "checkerboard:9x6:30",
+        "-o",
+        tmp_path / "c.yaml",
+        "-q",
+    )
     assert k["rms"] < 0.2
 
 
@@ -181,5 +316,11 @@ def test_entry_point_installed():
     assert r.returncode == 0
     for cmd in ("calibrate", "rectify", "disparity", "measure", "board", "capture", "bench"):
         assert cmd in r.stdout
-    r = subprocess.run([exe, "measure", "--calib", "nope.yaml", "a", "b", "--roi", "1,2,3,4"], capture_output=True, text=True)
-    assert r.returncode == 2 and r.stdout == "" and r.stderr.strip() == "stereorig: error: no calibration file at nope.yaml"
+    r = subprocess.run(
+        [exe, "measure", "--calib", "nope.yaml", "a", "b", "--roi", "1,2,3,4"], capture_output=True, text=True
+    )
+    assert (
+        r.returncode == 2
+        and r.stdout == ""
+        and r.stderr.strip() == "stereorig: error: no calibration file at nope.yaml"
+    )

@@ -6,10 +6,22 @@ from plyfile import PlyData
 
 from stereorig.core.errors import FormatError
 from stereorig.core.formats import (
-    load_calibration, load_ros, parse_pfm, read_depth_png, read_middlebury_calib, read_pcd, read_pfm,
-    read_ply, read_ros_camera_info, save_calibration, save_ros, write_depth_png, write_pcd, write_pfm,
+    load_calibration,
+    load_ros,
+    parse_pfm,
+    read_depth_png,
+    read_middlebury_calib,
+    read_pcd,
+    read_pfm,
+    read_ply,
+    read_ros_camera_info,
+    save_calibration,
+    save_ros,
+    write_depth_png,
+    write_pcd,
+    write_pfm,
     write_ply,
-)  # fmt: skip
+)
 from stereorig.core.rectification import stereo_rectify
 
 KEYS = "M1 D1 M2 D2 R T E F R1 R2 P1 P2 Q".split()
@@ -58,7 +70,10 @@ def test_xml_calibration_too(tmp_path, calib_result):
         (lambda t: t[: len(t) // 2], "no '|not a readable"),
         (lambda t: t.replace("M1:", "M9:"), "no 'M1'"),
         (lambda t: t.replace("image_width: 640", "image_width: 0"), "implausible image size"),
-        (lambda t: t.replace("format_version", "x_version").replace("image_height:", "no_height:"), "image_height"),
+        (
+            lambda t: t.replace("format_version", "x_version").replace("image_height:", "no_height:"),
+            "image_height",
+        ),
     ],
 )
 def test_damaged_calibration_files(tmp_path, calib_result, edit, words):
@@ -74,7 +89,9 @@ def test_calibration_values_are_checked(tmp_path, calib_result):
     c = calib_result.calibration
     bad_k = c.left.K.copy()
     bad_k[0, 0] = -5
-    p = save_calibration(tmp_path / "neg.yaml", replace(c, left=replace(c.left, K=bad_k)), calib_result.rectification)
+    p = save_calibration(
+        tmp_path / "neg.yaml", replace(c, left=replace(c.left, K=bad_k)), calib_result.rectification
+    )
     with pytest.raises(FormatError, match="negative focal length"):
         load_calibration(p)
     skewed = c.R.copy()
@@ -138,7 +155,7 @@ def test_ros_importer_errors(tmp_path, shared):
     (tmp_path / "bomb.yaml").write_text("a: &a [1, 2]\nb: [*a, *a]\n")
     with pytest.raises(FormatError, match="aliases"):
         read_ros_camera_info(tmp_path / "bomb.yaml")
-    other = (shared / "ros-camera-info" / "b" / "right.yaml")
+    other = shared / "ros-camera-info" / "b" / "right.yaml"
     with pytest.raises(FormatError, match="same image size"):
         load_ros(d / "left.yaml", other)
 
@@ -168,10 +185,14 @@ def test_pfm_round_trip_and_middlebury_conventions(tmp_path, shared):
 
 
 def test_middlebury_calib_with_and_without_spaces(tmp_path):
-    (tmp_path / "a.txt").write_text("cam0=[100 0 50; 0 100 40; 0 0 1]\ncam1=[100 0 60; 0 100 40; 0 0 1]\n"
-                                    "doffs=10.5\nbaseline=170\nwidth=200\nheight=100\nndisp=64\n")
-    (tmp_path / "b.txt").write_text("cam0 = [100 0 50; 0 100 40; 0 0 1]\ncam1= [100 0 60; 0 100 40; 0 0 1]\n"
-                                    " doffs= 10.5\nbaseline = 170\nwidth= 200\nheight =100\nndisp= 64\n")
+    (tmp_path / "a.txt").write_text(
+        "cam0=[100 0 50; 0 100 40; 0 0 1]\ncam1=[100 0 60; 0 100 40; 0 0 1]\n"
+        "doffs=10.5\nbaseline=170\nwidth=200\nheight=100\nndisp=64\n"
+    )
+    (tmp_path / "b.txt").write_text(
+        "cam0 = [100 0 50; 0 100 40; 0 0 1]\ncam1= [100 0 60; 0 100 40; 0 0 1]\n"
+        " doffs= 10.5\nbaseline = 170\nwidth= 200\nheight =100\nndisp= 64\n"
+    )
     a, b = read_middlebury_calib(tmp_path / "a.txt"), read_middlebury_calib(tmp_path / "b.txt")
     for k in ("doffs", "baseline", "width", "height", "ndisp"):
         assert a[k] == b[k]
@@ -214,7 +235,8 @@ def test_pcd_round_trip(tmp_path, binary):
 
 
 def test_damaged_ply(tmp_path):
-    (tmp_path / "bad.ply").write_bytes(b"ply\nformat binary_little_endian 1.0\nelement vertex 10\n"
-                                       b"property float x\nend_header\n\x00\x00")
+    (tmp_path / "bad.ply").write_bytes(
+        b"ply\nformat binary_little_endian 1.0\nelement vertex 10\nproperty float x\nend_header\n\x00\x00"
+    )
     with pytest.raises(FormatError):
         read_ply(tmp_path / "bad.ply")

@@ -7,8 +7,15 @@ import pytest
 from stereorig.core.errors import FormatError, MatcherError
 from stereorig.core.formats import read_middlebury_calib, read_pfm
 from stereorig.core.matching import (
-    Matcher, MatcherParams, bad_pixel_rate, fill_holes, lr_check, preset, presets, round_disparities,
-)  # fmt: skip
+    Matcher,
+    MatcherParams,
+    bad_pixel_rate,
+    fill_holes,
+    lr_check,
+    preset,
+    presets,
+    round_disparities,
+)
 from stereorig.core.rectification import RectifyMaps
 from stereorig.core.synthetic import SyntheticRig
 
@@ -62,7 +69,9 @@ def rectified_synthetic():
     h, w = z_raw.shape
     ys, xs = np.mgrid[0:h, 0:w]
     # rectified-frame depth differs from raw depth by R1 (tiny here); d = f*B/Z_rect
-    ray = np.stack([(xs - g.P1[0, 2]) / g.P1[0, 0], (ys - g.P1[1, 2]) / g.P1[1, 1], np.ones_like(xs, float)], -1)
+    ray = np.stack(
+        [(xs - g.P1[0, 2]) / g.P1[0, 0], (ys - g.P1[1, 2]) / g.P1[1, 1], np.ones_like(xs, float)], -1
+    )
     raw_dir = ray @ g.R1  # R1^T applied to each ray
     z_rect = z_raw / raw_dir[..., 2]
     gt = g.P1[0, 0] * g.baseline_mm / z_rect
@@ -113,7 +122,10 @@ def test_middlebury_quality_beats_plain_sgbm(shared):
         gt[~np.isfinite(gt)] = np.nan
         mask = cv2.imread(str(d / "mask0nocc.png"), 0) == 255
         nd = round_disparities(read_middlebury_calib(d / "calib.txt")["ndisp"])
-        plain = cv2.StereoSGBM_create(0, nd, 5, P1=8 * 3 * 25, P2=32 * 3 * 25).compute(L, R).astype(np.float32) / 16
+        plain = (
+            cv2.StereoSGBM_create(0, nd, 5, P1=8 * 3 * 25, P2=32 * 3 * 25).compute(L, R).astype(np.float32)
+            / 16
+        )
         plain[plain < 0] = np.nan
         ours = Matcher(preset("quality", num_disparities=nd)).compute(L, R)
         scores[scene] = (bad_pixel_rate(plain, gt, mask), bad_pixel_rate(ours, gt, mask))

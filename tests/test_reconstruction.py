@@ -6,8 +6,12 @@ from stereorig.core.matching import preset
 from stereorig.core.pipeline import DepthPipeline
 from stereorig.core.rangecheck import summarise, synthetic_range_check
 from stereorig.core.reconstruction import (
-    depth_from_disparity, depth_uncertainty, make_cloud, point_distance, roi_to_rectified,
-)  # fmt: skip
+    depth_from_disparity,
+    depth_uncertainty,
+    make_cloud,
+    point_distance,
+    roi_to_rectified,
+)
 from stereorig.core.rectification import epipolar_errors, rectify_points
 from stereorig.core.synthetic import SyntheticRig
 

@@ -70,7 +70,9 @@ def test_near_duplicates_and_blur_are_rejected(tmp_path):
     s2 = Session.create(tmp_path / "s2", parse_board_spec(SPEC))
     r = s2.add_pair(*blurred)
     assert not r.accepted and ("blurred" in r.reason or "not found" in r.reason)
-    moved = s2.add_pair(f.left, f.right, prev_left_corners=r.corners_left if r.corners_left is not None else None)
+    moved = s2.add_pair(
+        f.left, f.right, prev_left_corners=r.corners_left if r.corners_left is not None else None
+    )
     assert moved.accepted or "moved" in moved.reason
 
 
@@ -95,7 +97,11 @@ def test_sample_params_and_coverage(board_rig_frames):
 
     _, frames = board_rig_frames
     spec = parse_board_spec(SPEC)
-    params = [sample_params(detect(f.left, spec).corners, spec, (640, 480)) for f in frames[:10] if detect(f.left, spec).found]
+    params = [
+        sample_params(detect(f.left, spec).corners, spec, (640, 480))
+        for f in frames[:10]
+        if detect(f.left, spec).found
+    ]
     assert all(0 <= v <= 1 for p in params for v in p)
     cov = coverage(params)
     assert cov["x"] > 0.5 and cov["size"] > 0.2
@@ -105,8 +111,14 @@ def test_manifest_defences(tmp_path):
     s = Session.create(tmp_path / "s", parse_board_spec(SPEC))
     path = tmp_path / "s" / "session.json"
     data = json.loads(path.read_text())
-    pair = {"index": 1, "left": "../../etc/passwd", "right": "right/01.png", "ids": [0], "corners_left": [[1, 2]],
-            "corners_right": [[1, 2]]}  # fmt: skip
+    pair = {
+        "index": 1,
+        "left": "../../etc/passwd",
+        "right": "right/01.png",
+        "ids": [0],
+        "corners_left": [[1, 2]],
+        "corners_right": [[1, 2]],
+    }
     path.write_text(json.dumps({**data, "pairs": [pair]}))
     with pytest.raises(SessionError, match="outside the session folder"):
         Session.open(tmp_path / "s")
@@ -148,8 +160,20 @@ def test_import_pairs_from_folders(tmp_path, shared):
 @pytest.mark.slow
 def test_killed_capture_loses_no_reported_pair(tmp_path):
     out = tmp_path / "kill"
-    cmd = [sys.executable, "-m", "stereorig", "capture", "--source",
-           "synthetic:board=checkerboard;9x6;30,period=8,seed=5", "--count", "200", "--interval", "0.05", "-o", str(out)]  # fmt: skip
+    cmd = [
+        sys.executable,
+        "-m",
+        "stereorig",
+        "capture",
+        "--source",
+        "synthetic:board=checkerboard;9x6;30,period=8,seed=5",
+        "--count",
+        "200",
+        "--interval",
+        "0.05",
+        "-o",
+        str(out),
+    ]
     p = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True, env=dict(os.environ, PYTHONUNBUFFERED="1"))
     reported = []
     deadline = time.monotonic() + 120

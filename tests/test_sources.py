@@ -4,9 +4,16 @@ import pytest
 
 from stereorig.core.errors import SourceError
 from stereorig.core.sources import (
-    CameraSettings, EndOfStream, ImageFolderSource, SideBySideSource, UsbStereoSource, VideoPairSource,
-    image_pairs, list_cameras, open_source,
-)  # fmt: skip
+    CameraSettings,
+    EndOfStream,
+    ImageFolderSource,
+    SideBySideSource,
+    UsbStereoSource,
+    VideoPairSource,
+    image_pairs,
+    list_cameras,
+    open_source,
+)
 from stereorig.core.synthetic import SyntheticRig
 
 
@@ -70,8 +77,11 @@ def test_usb_pair_grabs_both_then_retrieves_and_reports_skew():
 
 
 def test_camera_that_cannot_open():
-    src = UsbStereoSource(CameraSettings(0), CameraSettings(1), capture_factory=factory(**{"1": {}}, **{}))
-    src = UsbStereoSource(CameraSettings(0), CameraSettings(1), capture_factory=lambda i, b=None: FakeCapture(i, b, opens=i == 0))
+    src = UsbStereoSource(
+        CameraSettings(0),
+        CameraSettings(1),
+        capture_factory=lambda i, b=None: FakeCapture(i, b, opens=i == 0),
+    )
     with pytest.raises(SourceError, match="camera 1 could not be opened"):
         src.open()
     assert not FakeCapture.registry[0].opened  # the one that opened was released
@@ -79,8 +89,11 @@ def test_camera_that_cannot_open():
 
 def test_camera_disappearing_mid_stream_and_reconnect():
     frames = {0: 1000, 1: 2}
-    src = UsbStereoSource(CameraSettings(0), CameraSettings(1),
-                          capture_factory=lambda i, b=None: FakeCapture(i, b, frames=frames[i]))  # fmt: skip
+    src = UsbStereoSource(
+        CameraSettings(0),
+        CameraSettings(1),
+        capture_factory=lambda i, b=None: FakeCapture(i, b, frames=frames[i]),
+    )
     src.open()
     src.read()
     src.read()
@@ -93,8 +106,11 @@ def test_camera_disappearing_mid_stream_and_reconnect():
 
 def test_mismatched_camera_sizes():
     sizes = {0: (64, 48), 1: (32, 24)}
-    src = UsbStereoSource(CameraSettings(0), CameraSettings(1),
-                          capture_factory=lambda i, b=None: FakeCapture(i, b, size=sizes[i]))  # fmt: skip
+    src = UsbStereoSource(
+        CameraSettings(0),
+        CameraSettings(1),
+        capture_factory=lambda i, b=None: FakeCapture(i, b, size=sizes[i]),
+    )
     src.open()
     with pytest.raises(SourceError, match="64x48 but the right one is 32x24"):
         src.read()
@@ -119,7 +135,10 @@ def test_side_by_side_split(tmp_path):
     with src:
         g = src.read()
         assert g.left.shape == (120, 160, 3) and src.size == (160, 120)
-        assert np.abs(g.left.astype(int) - f.left).mean() < 12 and np.abs(g.right.astype(int) - f.right).mean() < 12
+        assert (
+            np.abs(g.left.astype(int) - f.left).mean() < 12
+            and np.abs(g.right.astype(int) - f.right).mean() < 12
+        )
         src.read()
         src.read()
         with pytest.raises(EndOfStream):

@@ -108,9 +108,13 @@ def cmd_calibrate(args):
     prog = _progress(args)
     obs = run_job(detect_pairs(items, spec), prog)
     opts = CalibOptions(
-        model=args.model, tangential=not args.no_tangential, fix_principal_point=args.fix_principal_point,
-        fix_aspect_ratio=args.fix_aspect_ratio, alpha=args.alpha, exclude=frozenset(args.exclude or ()),
-    )  # fmt: skip
+        model=args.model,
+        tangential=not args.no_tangential,
+        fix_principal_point=args.fix_principal_point,
+        fix_aspect_ratio=args.fix_aspect_ratio,
+        alpha=args.alpha,
+        exclude=frozenset(args.exclude or ()),
+    )
     res = run_job(calibrate(obs, opts), prog)
     save_calibration(args.output, res.calibration, res.rectification)
     if args.ros_dir:
@@ -144,8 +148,6 @@ def _pairs_or_files(left: str, right: str):
 
 
 def cmd_rectify(args):
-    import cv2
-
     from stereorig.core.atomic import atomic_write_image
     from stereorig.core.formats import load_calibration
     from stereorig.core.rectification import RectifyMaps, draw_lines
@@ -172,8 +174,11 @@ def cmd_rectify(args):
             p = out / f"{Path(lp).stem}_sbs.png"
             atomic_write_image(p, draw_lines(sbs) if not args.lines else sbs)
             written.append(str(p))
-    _ = cv2
-    _emit(args, {"written": written, "valid_roi": list(geom.valid_roi)}, "\n".join(f"written {w}" for w in written))
+    _emit(
+        args,
+        {"written": written, "valid_roi": list(geom.valid_roi)},
+        "\n".join(f"written {w}" for w in written),
+    )
 
 
 def _check_size(calib, img, path):
@@ -189,8 +194,14 @@ def _check_size(calib, img, path):
 def cmd_disparity(args):
     from stereorig.core.errors import FormatError
     from stereorig.core.formats import (
-        colourise, load_calibration, read_middlebury_calib, write_depth_png, write_pcd, write_pfm, write_ply,
-    )  # fmt: skip
+        colourise,
+        load_calibration,
+        read_middlebury_calib,
+        write_depth_png,
+        write_pcd,
+        write_pfm,
+        write_ply,
+    )
     from stereorig.core.matching import Matcher, round_disparities
     from stereorig.core.reconstruction import depth_from_disparity, make_cloud
     from stereorig.core.rectification import RectifyGeometry, RectifyMaps
@@ -225,8 +236,12 @@ def cmd_disparity(args):
     params = _matcher_params(args, nd)
     disp = Matcher(params).compute(rl, rr)
     write_pfm(args.output, disp)
-    out = {"output": str(args.output), "size": [disp.shape[1], disp.shape[0]],
-           "valid_fraction": float(np.isfinite(disp).mean()), "matcher": params.to_dict()}  # fmt: skip
+    out = {
+        "output": str(args.output),
+        "size": [disp.shape[1], disp.shape[0]],
+        "valid_fraction": float(np.isfinite(disp).mean()),
+        "matcher": params.to_dict(),
+    }
     if args.colour:
         from stereorig.core.atomic import atomic_write_image
 
@@ -272,8 +287,12 @@ def cmd_measure(args):
     if m is None:
         raise _E("no valid disparity in that region: too little texture, too close, or not in both views")
     d = m.as_dict()
-    _emit(args, d, f"distance {m.distance_m:.4f} m (depth {m.depth_m:.4f} m, +/- {m.uncertainty_m:.4f} m), "
-                   f"{100 * m.valid_fraction:.0f}% valid pixels")  # fmt: skip
+    _emit(
+        args,
+        d,
+        f"distance {m.distance_m:.4f} m (depth {m.depth_m:.4f} m, +/- {m.uncertainty_m:.4f} m), "
+        f"{100 * m.valid_fraction:.0f}% valid pixels",
+    )
 
 
 def cmd_board(args):
@@ -281,8 +300,11 @@ def cmd_board(args):
 
     spec = parse_board_spec(args.spec)
     p = render_board(spec, args.output, dpi=args.dpi, paper=args.paper)
-    _emit(args, {"output": str(p), "board": spec.to_spec(), "size_mm": list(spec.size_mm)},
-          f"written {p} ({spec.describe()}, print at 100 %)")  # fmt: skip
+    _emit(
+        args,
+        {"output": str(p), "board": spec.to_spec(), "size_mm": list(spec.size_mm)},
+        f"written {p} ({spec.describe()}, print at 100 %)",
+    )
 
 
 def cmd_capture(args):
@@ -316,8 +338,14 @@ def cmd_capture(args):
         raise StereorigError(f"{e} ({len(session.pairs) - before} pair(s) kept in {args.output})") from None
     finally:
         source.close()
-    data = {"output": str(args.output), "kept": kept, "total_pairs": len(session.pairs), "rejected": rejected,
-            "coverage": session.coverage(), "board": spec.to_spec()}  # fmt: skip
+    data = {
+        "output": str(args.output),
+        "kept": kept,
+        "total_pairs": len(session.pairs),
+        "rejected": rejected,
+        "coverage": session.coverage(),
+        "board": spec.to_spec(),
+    }
     _emit(args, data, f"kept {kept} pairs in {args.output} (left/, right/, session.json)")
     if kept < args.count:
         print(f"stereorig: only {kept} of {args.count} pairs were kept", file=sys.stderr)
@@ -346,8 +374,12 @@ def cmd_bench(args):
     opts = PipelineOptions(make_cloud=not args.no_cloud, cloud_step=args.cloud_step)
     r = run_bench(source, calib, params, frames=args.frames, options=opts)
     st = ", ".join(f"{k} {v:.2f}" for k, v in r["stages_ms"].items())
-    _emit(args, r, f"{r['size']}, {r['num_disparities']} disparities, {args.preset}: {r['fps']:.1f} fps "
-                   f"(matcher alone {r['matcher_only_fps']:.1f} fps, ratio {r['ratio']:.2f})\nstages ms: {st}")
+    _emit(
+        args,
+        r,
+        f"{r['size']}, {r['num_disparities']} disparities, {args.preset}: {r['fps']:.1f} fps "
+        f"(matcher alone {r['matcher_only_fps']:.1f} fps, ratio {r['ratio']:.2f})\nstages ms: {st}",
+    )
 
 
 def cmd_rangecheck(args):
@@ -358,19 +390,26 @@ def cmd_rangecheck(args):
 
     rig = open_source(f"synthetic:width={args.size[0]},height={args.size[1]},baseline={args.baseline}")
     calib = load_calibration(args.calib)[0] if args.calib else None
-    rows = run_job(synthetic_range_check(rig, calib, _matcher_params(args), frames_per_step=args.frames), _progress(args))
+    rows = run_job(
+        synthetic_range_check(rig, calib, _matcher_params(args), frames_per_step=args.frames), _progress(args)
+    )
     s = summarise(rows)
     lines = [f"{'real m':>7} {'measured m':>10} {'error %':>8} {'valid':>6}"]
-    lines += [f"{r.real_m:7.2f} {r.measured_m:10.4f} {100 * r.rel_error:8.3f} {r.valid_fraction:6.2f}" for r in rows]
-    lines.append(f"max relative error {s.get('max_rel_error_pct', float('nan')):.3f} %, "
-                 f"mean {s.get('mean_rel_error_pct', float('nan')):.3f} %")  # fmt: skip
+    lines += [
+        f"{r.real_m:7.2f} {r.measured_m:10.4f} {100 * r.rel_error:8.3f} {r.valid_fraction:6.2f}" for r in rows
+    ]
+    lines.append(
+        f"max relative error {s.get('max_rel_error_pct', float('nan')):.3f} %, "
+        f"mean {s.get('mean_rel_error_pct', float('nan')):.3f} %"
+    )
     if args.csv:
         from stereorig.core.atomic import atomic_write_text
 
         csv = "real_m,measured_m,abs_error_m,rel_error_pct,valid_fraction,uncertainty_m\n" + "".join(
-            f"{r.real_m},{r.measured_m:.6f},{r.abs_error_m:.6f},{100 * r.rel_error:.4f},{r.valid_fraction:.4f},"
-            f"{r.uncertainty_m:.6f}\n" for r in rows
-        )  # fmt: skip
+            f"{r.real_m},{r.measured_m:.6f},{r.abs_error_m:.6f},{100 * r.rel_error:.4f},"
+            f"{r.valid_fraction:.4f},{r.uncertainty_m:.6f}\n"
+            for r in rows
+        )
         atomic_write_text(args.csv, csv)
     _emit(args, {"rows": [r.as_dict() for r in rows], **s}, "\n".join(lines))
 
@@ -379,8 +418,12 @@ def cmd_cameras(args):
     from stereorig.core.sources import list_cameras
 
     cams = list_cameras(args.backend)
-    _emit(args, {"cameras": [c.__dict__ for c in cams]},
-          "\n".join(f"{c.index}: {c.name} {c.path}" for c in cams) or "no cameras found (use the synthetic rig)")
+    _emit(
+        args,
+        {"cameras": [c.__dict__ for c in cams]},
+        "\n".join(f"{c.index}: {c.name} {c.path}" for c in cams)
+        or "no cameras found (use the synthetic rig)",
+    )
 
 
 def cmd_gui(args):
@@ -407,7 +450,9 @@ def _add_matcher_args(p, default="balanced"):
 def build_parser() -> argparse.ArgumentParser:
     from stereorig.core.sources import SOURCE_SPEC_HELP
 
-    ap = argparse.ArgumentParser(prog="stereorig", description="Two USB webcams as a calibrated depth camera.")
+    ap = argparse.ArgumentParser(
+        prog="stereorig", description="Two USB webcams as a calibrated depth camera."
+    )
     ap.add_argument("--version", action="version", version=f"stereorig {__version__}")
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
 
@@ -426,7 +471,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-tangential", action="store_true")
     p.add_argument("--fix-principal-point", action="store_true")
     p.add_argument("--fix-aspect-ratio", action="store_true")
-    p.add_argument("--alpha", type=float, default=0.0, help="rectification: 0 valid pixels only .. 1 all pixels")
+    p.add_argument(
+        "--alpha", type=float, default=0.0, help="rectification: 0 valid pixels only .. 1 all pixels"
+    )
     p.add_argument("--exclude", type=int, nargs="*", help="pair numbers (0-based, sorted order) to leave out")
     p.add_argument("--ros-dir", help="also write ROS left.yaml/right.yaml here")
     p.add_argument("-o", "--output", required=True)
@@ -523,7 +570,9 @@ def main(argv: list[str] | None = None) -> int:
         print("stereorig: interrupted", file=sys.stderr)
         return 130
     except OSError as e:
-        print(f"stereorig: error: {e.strerror or e}{f': {e.filename}' if e.filename else ''}", file=sys.stderr)
+        print(
+            f"stereorig: error: {e.strerror or e}{f': {e.filename}' if e.filename else ''}", file=sys.stderr
+        )
         return EXIT_USER
 
 

@@ -60,8 +60,9 @@ def _detector():
     return _orb
 
 
-def analyse(left: np.ndarray, right: np.ndarray, tol: AlignTolerance | None = None,
-            max_width: int = 640) -> AlignmentReport:
+def analyse(
+    left: np.ndarray, right: np.ndarray, tol: AlignTolerance | None = None, max_width: int = 640
+) -> AlignmentReport:
     """Compare the two raw views. Feature matches (ORB, cross-checked) and a robust fit of their
     vertical mismatch give roll, vertical scale and the vertical offset at the image centre."""
     tol = tol or AlignTolerance()
@@ -138,10 +139,14 @@ def _advice(n, dy, roll, scale, ok_v, ok_r, ok_s, sh_l, sh_r, b_l, b_r, ok_f, ok
     if not ok_v:
         # content lower in the right view = the right camera sits (or points) too high
         way, tilt = ("Lower", "down") if dy > 0 else ("Raise", "up")
-        out.append(f"{way} the right camera or tilt it {tilt}: the scene sits {abs(dy):.1f} px "
-                   f"{'lower' if dy > 0 else 'higher'} in its view.")  # fmt: skip
+        out.append(
+            f"{way} the right camera or tilt it {tilt}: the scene sits {abs(dy):.1f} px "
+            f"{'lower' if dy > 0 else 'higher'} in its view."
+        )
     if not ok_s:
-        out.append(f"The right view is {100 * (scale - 1):+.1f} % in scale: match the zoom/focus or the distance.")
+        out.append(
+            f"The right view is {100 * (scale - 1):+.1f} % in scale: match the zoom/focus or the distance."
+        )
     if not ok_f:
         if min(sh_l, sh_r) < tol.min_sharpness:
             which = "left" if sh_l < sh_r else "right"
@@ -151,7 +156,10 @@ def _advice(n, dy, roll, scale, ok_v, ok_r, ok_s, sh_l, sh_r, b_l, b_r, ok_f, ok
             out.append(f"The {which} camera is less sharp than the other: refocus it.")
     if not ok_b:
         which = "left" if b_l < b_r else "right"
-        out.append(f"The {which} view is darker ({min(b_l, b_r):.0f} vs {max(b_l, b_r):.0f}): match exposure and gain.")
+        out.append(
+            f"The {which} view is darker ({min(b_l, b_r):.0f} vs {max(b_l, b_r):.0f}): "
+            "match exposure and gain."
+        )
     if not out:
         out.append("Aligned: vertical offset, roll and scale are within tolerance.")
     return tuple(out)

@@ -15,8 +15,15 @@ from stereorig.core.pipeline import STAGES, DepthPipeline, PipelineOptions
 from stereorig.core.sources import FrameSource
 
 
-def run_bench(source: FrameSource, calib, params: MatcherParams, frames: int = 200, warmup: int = 10,
-              options: PipelineOptions | None = None, progress=None) -> dict:
+def run_bench(
+    source: FrameSource,
+    calib,
+    params: MatcherParams,
+    frames: int = 200,
+    warmup: int = 10,
+    options: PipelineOptions | None = None,
+    progress=None,
+) -> dict:
     pipe = DepthPipeline(calib, params, options)
     source.open()
     try:

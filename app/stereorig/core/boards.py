@@ -97,24 +97,16 @@ class BoardSpec:
 
     def charuco_board(self):
         d = cv2.aruco.getPredefinedDictionary(ARUCO_DICTS[self.dictionary])
-        return cv2.aruco.CharucoBoard(
-            (self.cols, self.rows), float(self.square_mm), float(self.marker_mm), d
-        )
+        return cv2.aruco.CharucoBoard((self.cols, self.rows), float(self.square_mm), float(self.marker_mm), d)
 
     def to_spec(self) -> str:
         if self.kind == "checkerboard":
             return f"checkerboard:{self.cols}x{self.rows}:{self.square_mm:g}"
-        return (
-            f"charuco:{self.cols}x{self.rows}:{self.square_mm:g}:{self.marker_mm:g}:"
-            f"{self.dictionary}"
-        )
+        return f"charuco:{self.cols}x{self.rows}:{self.square_mm:g}:{self.marker_mm:g}:{self.dictionary}"
 
     def describe(self) -> str:
         if self.kind == "checkerboard":
-            return (
-                f"checkerboard, {self.cols}x{self.rows} inner corners, "
-                f"{self.square_mm:g} mm squares"
-            )
+            return f"checkerboard, {self.cols}x{self.rows} inner corners, {self.square_mm:g} mm squares"
         return (
             f"ChArUco, {self.cols}x{self.rows} squares, {self.square_mm:g} mm squares, "
             f"{self.marker_mm:g} mm markers, {self.dictionary}"
@@ -274,8 +266,7 @@ def _layout(spec: BoardSpec, paper: str) -> tuple[float, float, float, float, bo
         if bw + 2 * margin <= w and bh + 2 * margin + text_h <= h:
             return w, h, (w - bw) / 2, margin, landscape
     raise BoardError(
-        f"the board ({bw:g} x {bh:g} mm) does not fit on {paper} paper; use smaller squares or "
-        "a larger paper"
+        f"the board ({bw:g} x {bh:g} mm) does not fit on {paper} paper; use smaller squares or a larger paper"
     )
 
 
@@ -352,9 +343,7 @@ def _render_png(spec, path, dpi, w, h, ox, oy) -> Path:
         font = ImageFont.load_default()
     for x, y, rw, rh in _cells(spec):
         x0, y0 = (ox + x) * px, (oy + y) * px
-        draw.rectangle(
-            [round(x0), round(y0), round(x0 + rw * px) - 1, round(y0 + rh * px) - 1], fill=0
-        )
+        draw.rectangle([round(x0), round(y0), round(x0 + rw * px) - 1, round(y0 + rh * px) - 1], fill=0)
     ty = (oy + spec.size_mm[1] + 4) * px
     for i, line in enumerate(_caption(spec)):
         draw.text((ox * px, ty + i * 4.5 * px), line, fill=0, font=font)

@@ -181,7 +181,9 @@ def detect_pairs(items, spec: BoardSpec, fast: bool = False):
         if size is None:
             size = s
         elif s != size:
-            rejected.append(Rejected(index, name, f"image size {s[0]}x{s[1]} differs from {size[0]}x{size[1]}"))
+            rejected.append(
+                Rejected(index, name, f"image size {s[0]}x{s[1]} differs from {size[0]}x{size[1]}")
+            )
             continue
         r = observe_pair(index, name, li, ri, spec, fast)
         (pairs if isinstance(r, PairObservation) else rejected).append(r)
@@ -260,10 +262,19 @@ def calibrate(obs: Observations, options: CalibOptions | None = None):
     calib = StereoCalibration(
         CameraIntrinsics(K1, D1, size),
         CameraIntrinsics(K2, D2, size),
-        R, T.reshape(3, 1), E, F, float(rms), np.asarray(pve, float).reshape(-1, 2),
-        tuple(p.index for p in used), obs.board.square_mm, obs.board.to_spec(),
-        options.as_dict(), std, _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-    )  # fmt: skip
+        R,
+        T.reshape(3, 1),
+        E,
+        F,
+        float(rms),
+        np.asarray(pve, float).reshape(-1, 2),
+        tuple(p.index for p in used),
+        obs.board.square_mm,
+        obs.board.to_spec(),
+        options.as_dict(),
+        std,
+        _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+    )
     yield Progress("rectify", 0.9, "computing the rectification")
     geom = stereo_rectify(calib, options.alpha)
     errs = epipolar_errors(calib, geom, [(p.left, p.right) for p in used])
@@ -274,9 +285,16 @@ def calibrate(obs: Observations, options: CalibOptions | None = None):
         notes.append("the stereo RMS is much larger than the per-camera ones: check the pairing")
     yield Progress("done", 1.0, f"RMS {rms:.3f} px from {len(used)} pairs")
     return CalibrationResult(
-        calib, geom, float(np.sqrt(np.mean(allerr**2))), float(np.max(np.abs(allerr))), per_pair, obs,
-        float(rms_l), float(rms_r), tuple(notes),
-    )  # fmt: skip
+        calib,
+        geom,
+        float(np.sqrt(np.mean(allerr**2))),
+        float(np.max(np.abs(allerr))),
+        per_pair,
+        obs,
+        float(rms_l),
+        float(rms_r),
+        tuple(notes),
+    )
 
 
 def _relative_pose_std(rv1, tv1, rv2, tv2) -> dict:
@@ -287,25 +305,26 @@ def _relative_pose_std(rv1, tv1, rv2, tv2) -> dict:
         Rl, _ = cv2.Rodrigues(a)
         Rr, _ = cv2.Rodrigues(c)
         Rrel = Rr @ Rl.T
-        ts.append((d.reshape(3) - Rrel @ b.reshape(3)))
+        ts.append(d.reshape(3) - Rrel @ b.reshape(3))
         rs.append(np.degrees(cv2.Rodrigues(Rrel)[0].ravel()))
     n = len(rs)
     if n < 2:
         return {}
     rsd = np.std(rs, axis=0, ddof=1) / np.sqrt(n)
     tsd = np.std(ts, axis=0, ddof=1) / np.sqrt(n)
-    t_mean = np.mean(ts, axis=0)
     base = np.linalg.norm(ts, axis=1)
     out = {f"R.{a}_deg": float(v) for a, v in zip("xyz", rsd)}
     out.update({f"T.{a}_mm": float(v) for a, v in zip("xyz", tsd)})
     out["baseline_mm"] = float(np.std(base, ddof=1) / np.sqrt(n))
-    _ = t_mean
     return out
 
 
 def calibrate_images(pairs, spec: BoardSpec, options: CalibOptions | None = None):
     """Job: detection then calibration, for a list of (left_path, right_path)."""
-    items = [(i, f"pair {i + 1} ({lp.name if hasattr(lp, 'name') else i})", lp, rp) for i, (lp, rp) in enumerate(pairs)]
+    items = [
+        (i, f"pair {i + 1} ({lp.name if hasattr(lp, 'name') else i})", lp, rp)
+        for i, (lp, rp) in enumerate(pairs)
+    ]
     obs = yield from _scaled(detect_pairs(items, spec), 0.0, 0.7)
     result = yield from _scaled(calibrate(obs, options), 0.7, 1.0)
     return result

@@ -26,8 +26,15 @@ class CaptureEvent:
         return self.kept / max(1, self.wanted)
 
 
-def timed_capture(source: FrameSource, session: Session, count: int = 50, interval_s: float = 2.0,
-                  max_shots: int | None = None, clock=time.monotonic, check_quality: bool = True):
+def timed_capture(
+    source: FrameSource,
+    session: Session,
+    count: int = 50,
+    interval_s: float = 2.0,
+    max_shots: int | None = None,
+    clock=time.monotonic,
+    check_quality: bool = True,
+):
     """Job: read frames continuously and take a shot every *interval_s* until *count* pairs are
     kept (or *max_shots* shots were taken, default 4 x count). Yields CaptureEvents; returns the
     number of pairs kept."""
@@ -56,8 +63,9 @@ def timed_capture(source: FrameSource, session: Session, count: int = 50, interv
                 prev_corners = d.corners if d.found else None
             continue
         shots += 1
-        res = session.add_pair(frame.left, frame.right, check_quality=check_quality,
-                               prev_left_corners=prev_corners)  # fmt: skip
+        res = session.add_pair(
+            frame.left, frame.right, check_quality=check_quality, prev_left_corners=prev_corners
+        )
         prev_corners = None
         if res.accepted:
             kept += 1

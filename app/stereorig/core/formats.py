@@ -64,10 +64,20 @@ def save_calibration(path: str | Path, calib: StereoCalibration, geom: RectifyGe
     fs.write("image_width", int(w))
     fs.write("image_height", int(h))
     for key, val in (
-        ("M1", calib.left.K), ("D1", calib.left.D), ("M2", calib.right.K), ("D2", calib.right.D),
-        ("R", calib.R), ("T", np.asarray(calib.T).reshape(3, 1)), ("E", calib.E), ("F", calib.F),
-        ("R1", geom.R1), ("R2", geom.R2), ("P1", geom.P1), ("P2", geom.P2), ("Q", geom.Q),
-    ):  # fmt: skip
+        ("M1", calib.left.K),
+        ("D1", calib.left.D),
+        ("M2", calib.right.K),
+        ("D2", calib.right.D),
+        ("R", calib.R),
+        ("T", np.asarray(calib.T).reshape(3, 1)),
+        ("E", calib.E),
+        ("F", calib.F),
+        ("R1", geom.R1),
+        ("R2", geom.R2),
+        ("P1", geom.P1),
+        ("P2", geom.P2),
+        ("Q", geom.Q),
+    ):
         fs.write(key, np.asarray(val, np.float64))
     fs.write("rms", float(calib.rms) if math.isfinite(calib.rms) else -1.0)
     if calib.per_view_errors is not None and len(calib.per_view_errors):
@@ -99,7 +109,7 @@ def _mat(fs, key: str, shape: tuple | None, path, required=True):
         if required:
             raise FormatError(f"{path}: the calibration has no '{key}' entry")
         return None
-    m = node.mat()
+    m = node.mat() if node.isMap() else None
     if m is None:
         raise FormatError(f"{path}: '{key}' is not a matrix")
     m = np.asarray(m, np.float64)
@@ -125,7 +135,9 @@ def _check_rotation(R: np.ndarray, path):
 def _dist(fs, key, path) -> np.ndarray:
     d = _mat(fs, key, None, path)
     if d.size not in (4, 5, 8, 12, 14):
-        raise FormatError(f"{path}: '{key}' has {d.size} distortion coefficients (4, 5, 8, 12 or 14 expected)")
+        raise FormatError(
+            f"{path}: '{key}' has {d.size} distortion coefficients (4, 5, 8, 12 or 14 expected)"
+        )
     return d.reshape(1, -1)
 
 
@@ -181,13 +193,22 @@ def load_calibration(path: str | Path) -> tuple[StereoCalibration, RectifyGeomet
                 std[k.replace("_", ".", 1)] = float(sn.getNode(k).real())
         sq = real("square_size")
         calib = StereoCalibration(
-            CameraIntrinsics(M1, D1, (w, h)), CameraIntrinsics(M2, D2, (w, h)), R, T,
-            rms=real("rms"), per_view_errors=None if pve is None else pve.reshape(-1, 2),
+            CameraIntrinsics(M1, D1, (w, h)),
+            CameraIntrinsics(M2, D2, (w, h)),
+            R,
+            T,
+            rms=real("rms"),
+            per_view_errors=None if pve is None else pve.reshape(-1, 2),
             pairs_used=() if pu is None else tuple(int(v) for v in pu.ravel()),
-            square_size_mm=sq if sq > 0 else float("nan"), board=string("board"),
-            options=options, std=std, created=string("created"),
-        ).with_essential()  # fmt: skip
+            square_size_mm=sq if sq > 0 else float("nan"),
+            board=string("board"),
+            options=options,
+            std=std,
+            created=string("created"),
+        ).with_essential()
         alpha = real("alpha", float(options.get("alpha", 0.0) or 0.0))
+    except (cv2.error, SystemError) as e:
+        raise FormatError(f"{path} is damaged ({str(e).strip().splitlines()[-1][:120]})") from None
     finally:
         fs.release()
     # The rectification is recomputed from the calibration so that it always matches it.
@@ -285,8 +306,15 @@ def read_ros_camera_info(path: str | Path) -> dict:
     D = _ros_matrix(data, "distortion_coefficients", None, path)
     R = _ros_matrix(data, "rectification_matrix", (3, 3), path)
     P = _ros_matrix(data, "projection_matrix", (3, 4), path)
-    return {"size": (w, h), "K": K, "D": D, "R": R, "P": P, "model": data.get("distortion_model", ""),
-            "name": data.get("camera_name", "")}  # fmt: skip
+    return {
+        "size": (w, h),
+        "K": K,
+        "D": D,
+        "R": R,
+        "P": P,
+        "model": data.get("distortion_model", ""),
+        "name": data.get("camera_name", ""),
+    }
 
 
 def load_ros(left_path: str | Path, right_path: str | Path) -> tuple[StereoCalibration, list[str]]:
@@ -316,7 +344,10 @@ def load_ros(left_path: str | Path, right_path: str | Path) -> tuple[StereoCalib
     R = b["R"].T @ a["R"]
     T = (b["R"].T @ t_rect).reshape(3, 1)
     calib = StereoCalibration(
-        CameraIntrinsics(a["K"], a["D"], a["size"]), CameraIntrinsics(b["K"], b["D"], b["size"]), R, T,
+        CameraIntrinsics(a["K"], a["D"], a["size"]),
+        CameraIntrinsics(b["K"], b["D"], b["size"]),
+        R,
+        T,
         created="imported from ROS camera_info",
     ).with_essential()
     return calib, notes
@@ -417,8 +448,9 @@ def auto_range(disp: np.ndarray) -> tuple[float, float]:
     return float(lo), float(max(hi, lo + 1e-3))
 
 
-def colourise(disp: np.ndarray, dmin: float | None = None, dmax: float | None = None,
-              cmap: int = cv2.COLORMAP_TURBO) -> np.ndarray:
+def colourise(
+    disp: np.ndarray, dmin: float | None = None, dmax: float | None = None, cmap: int = cv2.COLORMAP_TURBO
+) -> np.ndarray:
     """BGR colour image of a disparity map; invalid (NaN) pixels black, values outside the range
     clamp to its ends. The range is automatic where not given."""
     if dmin is None or dmax is None:
@@ -482,7 +514,8 @@ def write_pcd(path: str | Path, xyz: np.ndarray, rgb: np.ndarray | None = None, 
     count = 4 if rgb is not None else 3
     header = (
         "# .PCD v0.7 - Point Cloud Data file format (stereorig, metres)\nVERSION 0.7\n"
-        f"FIELDS {fields}\nSIZE {' '.join(['4'] * count)}\nTYPE {' '.join(['F'] * 3 + (['U'] if rgb is not None else []))}\n"
+        f"FIELDS {fields}\nSIZE {' '.join(['4'] * count)}\n"
+        f"TYPE {' '.join(['F'] * 3 + (['U'] if rgb is not None else []))}\n"
         f"COUNT {' '.join(['1'] * count)}\nWIDTH {n}\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {n}\n"
         f"DATA {'binary' if binary else 'ascii'}\n"
     )
@@ -512,7 +545,11 @@ def read_pcd(path: str | Path) -> tuple[np.ndarray, np.ndarray | None]:
         raise FormatError(f"{path} is not a PCD file (no DATA line)")
     nl = data.find(b"\n", end + 1)
     header = data[:nl].decode("ascii", "replace")
-    kv = {ln.split(" ", 1)[0]: ln.split(" ", 1)[1] for ln in header.splitlines() if " " in ln and not ln.startswith("#")}
+    kv = {
+        ln.split(" ", 1)[0]: ln.split(" ", 1)[1]
+        for ln in header.splitlines()
+        if " " in ln and not ln.startswith("#")
+    }
     fields = kv.get("FIELDS", "").split()
     try:
         n = int(kv["POINTS"])

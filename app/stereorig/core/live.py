@@ -92,6 +92,20 @@ class SourceReader:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._name = name
+        self._subscribers: list[LatestSlot] = []
+        self._sub_lock = threading.Lock()
+
+    def subscribe(self) -> LatestSlot:
+        """A one-slot inbox of its own for a processor (each consumer drops independently)."""
+        s = LatestSlot()
+        with self._sub_lock:
+            self._subscribers.append(s)
+        return s
+
+    def unsubscribe(self, slot: LatestSlot):
+        with self._sub_lock:
+            if slot in self._subscribers:
+                self._subscribers.remove(slot)
 
     def start(self):
         if self._thread and self._thread.is_alive():
@@ -112,6 +126,10 @@ class SourceReader:
                 self.state.last_skew_s = frame.skew_s
                 self.fps.tick()
                 self.slot.put(frame)
+                with self._sub_lock:
+                    subs = list(self._subscribers)
+                for sub in subs:
+                    sub.put(frame)
                 if not self.source.fps or getattr(self.source, "kind", "") in ("folders",):
                     time.sleep(1.0 / 30)  # replay of still images: play at about 30 fps
         except EndOfStream as e:
@@ -199,19 +217,3 @@ class Processor:
             t.join(timeout)
             return not t.is_alive()
         return True
-
-
-class Tee:
-    """Feeds one reader slot to several processors: each gets its own one-slot inbox."""
-
-    def __init__(self):
-        self.outputs: list[LatestSlot] = []
-
-    def add(self) -> LatestSlot:
-        s = LatestSlot()
-        self.outputs.append(s)
-        return s
-
-    def put(self, item):
-        for s in self.outputs:
-            s.put(item)

@@ -30,15 +30,13 @@ PARAM_HELP = {
     "min_disparity": "smallest disparity searched, in pixels (0 for parallel cameras)",
     "num_disparities": "how many disparities are searched (multiple of 16); sets the nearest "
     "distance that can be measured: Z_min = f*B/(min+num)",
-    "block_size": "side of the matched window in pixels (odd); larger is smoother, smaller "
-    "keeps detail",
+    "block_size": "side of the matched window in pixels (odd); larger is smoother, smaller keeps detail",
     "p1": "penalty for a disparity change of 1 between neighbours (0 = 8*block_size^2)",
     "p2": "penalty for larger disparity jumps (0 = 32*block_size^2); larger is smoother",
     "disp12_max_diff": "OpenCV's internal left-right check tolerance in pixels (-1 = off)",
     "pre_filter_cap": "clips the image gradient used for matching (1..63)",
     "uniqueness_ratio": "percent by which the best match must beat the second best (0..100)",
-    "speckle_window_size": "regions smaller than this many pixels are removed as speckles "
-    "(0 = off)",
+    "speckle_window_size": "regions smaller than this many pixels are removed as speckles (0 = off)",
     "speckle_range": "disparity variation allowed inside one region, in pixels",
     "gaussian_prefilter": "smooth both images with a 3x3 Gaussian before matching",
     "lr_check": "match right-to-left too and drop pixels where both disagree (occlusions)",
@@ -169,11 +167,15 @@ class Matcher:
     def __init__(self, params: MatcherParams | None = None):
         self.params = params or MatcherParams()
         p = self.params
-        self._work = p if p.scale == 1.0 else replace(
-            p,
-            min_disparity=int(round(p.min_disparity * p.scale)),
-            num_disparities=round_disparities(p.num_disparities * p.scale),
-            block_size=max(3 if p.algorithm == "sgbm" else 5, p.block_size | 1),
+        self._work = (
+            p
+            if p.scale == 1.0
+            else replace(
+                p,
+                min_disparity=int(round(p.min_disparity * p.scale)),
+                num_disparities=round_disparities(p.num_disparities * p.scale),
+                block_size=max(3 if p.algorithm == "sgbm" else 5, p.block_size | 1),
+            )
         )
         self._left = self._make(self._work)
         self._right = self._make(self._work) if p.lr_check else None
@@ -192,12 +194,18 @@ class Matcher:
             return m
         bs = p.block_size
         return cv2.StereoSGBM_create(
-            minDisparity=p.min_disparity, numDisparities=p.num_disparities, blockSize=bs,
-            P1=p.p1 or 8 * bs * bs, P2=p.p2 or 32 * bs * bs, disp12MaxDiff=p.disp12_max_diff,
-            preFilterCap=p.pre_filter_cap, uniquenessRatio=p.uniqueness_ratio,
-            speckleWindowSize=p.speckle_window_size, speckleRange=p.speckle_range,
+            minDisparity=p.min_disparity,
+            numDisparities=p.num_disparities,
+            blockSize=bs,
+            P1=p.p1 or 8 * bs * bs,
+            P2=p.p2 or 32 * bs * bs,
+            disp12MaxDiff=p.disp12_max_diff,
+            preFilterCap=p.pre_filter_cap,
+            uniquenessRatio=p.uniqueness_ratio,
+            speckleWindowSize=p.speckle_window_size,
+            speckleRange=p.speckle_range,
             mode=SGBM_MODES[p.mode],
-        )  # fmt: skip
+        )
 
     def compute(self, left: np.ndarray, right: np.ndarray, timings: dict | None = None) -> np.ndarray:
         """Float32 disparity (pixels, rectified left view, full input size); NaN where invalid.

@@ -11,7 +11,6 @@ import cv2
 import numpy as np
 
 from stereorig.core.boards import to_gray
-
 from stereorig.core.formats import colourise
 from stereorig.core.matching import Matcher, MatcherParams
 from stereorig.core.model import StereoCalibration
@@ -43,8 +42,14 @@ class PipelineOptions:
 
 
 class DepthPipeline:
-    def __init__(self, calib: StereoCalibration, params: MatcherParams | None = None,
-                 options: PipelineOptions | None = None, alpha: float = 0.0, maps: RectifyMaps | None = None):
+    def __init__(
+        self,
+        calib: StereoCalibration,
+        params: MatcherParams | None = None,
+        options: PipelineOptions | None = None,
+        alpha: float = 0.0,
+        maps: RectifyMaps | None = None,
+    ):
         self.calib = calib
         self.maps = maps or RectifyMaps.from_calibration(calib, alpha)
         self.options = options or PipelineOptions()
@@ -58,7 +63,9 @@ class DepthPipeline:
         self.params = params
         self.matcher = Matcher(params)
 
-    def process(self, left: np.ndarray, right: np.ndarray, index: int = 0, grab_ms: float = 0.0) -> DepthResult:
+    def process(
+        self, left: np.ndarray, right: np.ndarray, index: int = 0, grab_ms: float = 0.0
+    ) -> DepthResult:
         t = time.perf_counter()
         st = {"grab": grab_ms}
         # The left view is rectified in colour (display, cloud colours), the right one in grey

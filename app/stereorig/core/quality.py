@@ -109,6 +109,8 @@ def motion_px(a: np.ndarray | None, b: np.ndarray | None) -> float:
 
 @dataclass(frozen=True)
 class QualityLimits:
-    min_edge_sharpness: float = 0.2  # below: blurred (measured: sharp real boards 0.25-0.44, Gaussian sigma 2 blur 0.18)
+    min_edge_sharpness: float = (
+        0.2  # below: blurred (measured: sharp real boards 0.25-0.44, Gaussian sigma 2 blur 0.18)
+    )
     max_motion_px: float = 2.0  # corner motion between the last two frames
     duplicate_distance: float = DUPLICATE_DISTANCE

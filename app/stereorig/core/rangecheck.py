@@ -62,11 +62,14 @@ def measure_target(pipe: DepthPipeline, frames, roi_raw) -> RangeRow | None:
     if not vals:
         return None
     n = len(vals)
-    return RangeRow(float("nan"), float(np.mean(vals)), float(np.mean(fracs)), float(np.mean(unc) / np.sqrt(n)), n)
+    return RangeRow(
+        float("nan"), float(np.mean(vals)), float(np.mean(fracs)), float(np.mean(unc) / np.sqrt(n)), n
+    )
 
 
-def synthetic_range_check(rig, calib=None, params: MatcherParams | None = None,
-                          distances_m=None, frames_per_step: int = 3):
+def synthetic_range_check(
+    rig, calib=None, params: MatcherParams | None = None, distances_m=None, frames_per_step: int = 3
+):
     """Job: move the rig's target through *distances_m* (default 1.0-4.0 m in 0.2 m steps, as
     in the thesis), measure each with *calib* (default: the rig's true calibration). Returns a
     list of RangeRow; 'real' is the target's true depth (z in the left camera frame)."""

@@ -127,16 +127,22 @@ class RegionMeasurement:
         }
 
 
-def roi_to_rectified(calib, geom: RectifyGeometry, roi: tuple[int, int, int, int]) -> tuple[int, int, int, int]:
+def roi_to_rectified(
+    calib, geom: RectifyGeometry, roi: tuple[int, int, int, int]
+) -> tuple[int, int, int, int]:
     """Map a box in raw left-image pixels to the rectified left image (bounding box of its
     rectified outline), clipped to the image."""
     x, y, w, h = roi
     n = 8
     t = np.linspace(0, 1, n)
     outline = np.concatenate(
-        [np.stack([x + t * w, np.full(n, y)], 1), np.stack([np.full(n, x + w), y + t * h], 1),
-         np.stack([x + w - t * w, np.full(n, y + h)], 1), np.stack([np.full(n, x), y + h - t * h], 1)]
-    )  # fmt: skip
+        [
+            np.stack([x + t * w, np.full(n, y)], 1),
+            np.stack([np.full(n, x + w), y + t * h], 1),
+            np.stack([x + w - t * w, np.full(n, y + h)], 1),
+            np.stack([np.full(n, x), y + h - t * h], 1),
+        ]
+    )
     r = rectify_points(calib, geom, outline, "left")
     W, H = geom.size
     x0, y0 = np.clip(np.floor(r.min(0)), 0, [W - 1, H - 1]).astype(int)
@@ -190,9 +196,17 @@ def measure_region(
     f, b = geom.focal_px, geom.baseline_mm * 1e-3
     z = float(p_raw[2])
     return RegionMeasurement(
-        float(np.linalg.norm(p_raw)), z, float(d_centre), med, float(frac),
-        float(depth_uncertainty(p_rect[2], f, b, sigma_d)), p_rect, p_raw, refined, (x, y, w, h),
-    )  # fmt: skip
+        float(np.linalg.norm(p_raw)),
+        z,
+        float(d_centre),
+        med,
+        float(frac),
+        float(depth_uncertainty(p_rect[2], f, b, sigma_d)),
+        p_rect,
+        p_raw,
+        refined,
+        (x, y, w, h),
+    )
 
 
 def _grey_f(img: np.ndarray) -> np.ndarray:
@@ -263,9 +277,13 @@ def _sample(img: np.ndarray, mx: np.ndarray, my: np.ndarray) -> np.ndarray:
     by = np.full(rows * cols, -10, np.float32)
     bx[:n], by[:n] = mx, my
     out = cv2.remap(
-        img, bx.reshape(rows, cols), by.reshape(rows, cols), cv2.INTER_LINEAR,
-        borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan,
-    )  # fmt: skip
+        img,
+        bx.reshape(rows, cols),
+        by.reshape(rows, cols),
+        cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_CONSTANT,
+        borderValue=np.nan,
+    )
     return out.ravel()[:n]
 
 

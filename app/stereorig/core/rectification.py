@@ -52,10 +52,16 @@ def stereo_rectify(calib: StereoCalibration, alpha: float = 0.0) -> RectifyGeome
     OpenCV's default scaling."""
     size = tuple(int(v) for v in calib.image_size)
     R1, R2, P1, P2, Q, roi1, roi2 = cv2.stereoRectify(
-        calib.left.K, calib.left.D, calib.right.K, calib.right.D, size,
-        np.asarray(calib.R, float), np.asarray(calib.T, float).reshape(3, 1),
-        flags=cv2.CALIB_ZERO_DISPARITY, alpha=float(alpha),
-    )  # fmt: skip
+        calib.left.K,
+        calib.left.D,
+        calib.right.K,
+        calib.right.D,
+        size,
+        np.asarray(calib.R, float),
+        np.asarray(calib.T, float).reshape(3, 1),
+        flags=cv2.CALIB_ZERO_DISPARITY,
+        alpha=float(alpha),
+    )
     return RectifyGeometry(R1, R2, P1, P2, Q, tuple(roi1), tuple(roi2), float(alpha), size)
 
 

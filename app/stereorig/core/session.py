@@ -117,7 +117,10 @@ class Session:
         if not isinstance(data, dict):
             raise SessionError(f"{path} is not a session manifest")
         if data.get("version") != SESSION_VERSION:
-            raise SessionError(f"{path} has an unknown version {data.get('version')!r} (this stereorig reads {SESSION_VERSION})")
+            raise SessionError(
+                f"{path} has an unknown version {data.get('version')!r} "
+                f"(this stereorig reads {SESSION_VERSION})"
+            )
         try:
             board = parse_board_spec(data["board"])
             s = cls(folder, board, data.get("image_size"), str(data.get("source", "")))
@@ -132,12 +135,18 @@ class Session:
                 ids = np.asarray(p["ids"], np.int32)
                 cl = np.asarray(p["corners_left"], np.float32).reshape(-1, 2)
                 cr = np.asarray(p["corners_right"], np.float32).reshape(-1, 2)
-                if not (len(ids) == len(cl) == len(cr)) or np.any(ids < 0) or np.any(ids >= board.corner_count):
+                if (
+                    not (len(ids) == len(cl) == len(cr))
+                    or np.any(ids < 0)
+                    or np.any(ids >= board.corner_count)
+                ):
                     raise SessionError(f"{path}: the corners of pair {idx} do not match the board")
                 if not (np.all(np.isfinite(cl)) and np.all(np.isfinite(cr))):
                     raise SessionError(f"{path}: the corners of pair {idx} are not finite numbers")
                 params = tuple(float(v) for v in p.get("params", (0, 0, 0, 0)))[:4]
-                s.pairs.append(PairRecord(idx, p["left"], p["right"], float(p.get("timestamp", 0)), ids, cl, cr, params))
+                s.pairs.append(
+                    PairRecord(idx, p["left"], p["right"], float(p.get("timestamp", 0)), ids, cl, cr, params)
+                )
         except StereorigError:
             raise
         except (KeyError, TypeError, ValueError) as e:
@@ -167,15 +176,23 @@ class Session:
     def coverage(self) -> dict:
         return coverage([p.params for p in self.pairs])
 
-    def add_pair(self, left: np.ndarray, right: np.ndarray, timestamp: float | None = None,
-                 check_quality: bool = True, prev_left_corners: np.ndarray | None = None) -> AddResult:
+    def add_pair(
+        self,
+        left: np.ndarray,
+        right: np.ndarray,
+        timestamp: float | None = None,
+        check_quality: bool = True,
+        prev_left_corners: np.ndarray | None = None,
+    ) -> AddResult:
         """Detect the board in both views and, if the pair is good, save it at once."""
         size = (left.shape[1], left.shape[0])
         if self.image_size is None:
             self.image_size = size
         elif tuple(self.image_size) != size:
-            return self._reject(f"image size {size[0]}x{size[1]} differs from the session's "
-                                f"{self.image_size[0]}x{self.image_size[1]}")  # fmt: skip
+            return self._reject(
+                f"image size {size[0]}x{size[1]} differs from the session's "
+                f"{self.image_size[0]}x{self.image_size[1]}"
+            )
         idx = self.next_index()
         obs = observe_pair(idx, f"pair {idx}", left, right, self.board)
         if not isinstance(obs, PairObservation):
@@ -186,7 +203,9 @@ class Session:
             gr = cv2.cvtColor(right, cv2.COLOR_BGR2GRAY) if right.ndim == 3 else right
             sharp = min(board_edge_sharpness(gl, obs.left), board_edge_sharpness(gr, obs.right))
             if sharp < self.limits.min_edge_sharpness:
-                return self._reject(f"board blurred (edge sharpness {sharp:.2f} < {self.limits.min_edge_sharpness})", obs)
+                return self._reject(
+                    f"board blurred (edge sharpness {sharp:.2f} < {self.limits.min_edge_sharpness})", obs
+                )
             if prev_left_corners is not None and len(obs.ids) == len(prev_left_corners):
                 m = motion_px(obs.left, prev_left_corners)
                 if m > self.limits.max_motion_px:
@@ -196,15 +215,29 @@ class Session:
         rel_l, rel_r = f"left/{idx:02d}.png", f"right/{idx:02d}.png"
         atomic_write_image(self.path(rel_l), left)
         atomic_write_image(self.path(rel_r), right)
-        rec = PairRecord(idx, rel_l, rel_r, time.time() if timestamp is None else float(timestamp),
-                         obs.ids, obs.left, obs.right, params)  # fmt: skip
+        rec = PairRecord(
+            idx,
+            rel_l,
+            rel_r,
+            time.time() if timestamp is None else float(timestamp),
+            obs.ids,
+            obs.left,
+            obs.right,
+            params,
+        )
         self.pairs.append(rec)
         self.save()
         return AddResult(True, "kept", rec, obs.left, obs.right, self.coverage(), params)
 
     def _reject(self, reason: str, obs: PairObservation | None = None) -> AddResult:
-        return AddResult(False, reason, None, None if obs is None else obs.left,
-                         None if obs is None else obs.right, self.coverage())  # fmt: skip
+        return AddResult(
+            False,
+            reason,
+            None,
+            None if obs is None else obs.left,
+            None if obs is None else obs.right,
+            self.coverage(),
+        )
 
     def delete_pair(self, index: int):
         """Forget a pair; its images move to ``deleted/`` rather than being destroyed."""
@@ -246,6 +279,7 @@ class Session:
         if self.image_size is None:
             raise SessionError("the session has no pairs yet")
         pairs = tuple(
-            PairObservation(p.index, f"pair {p.index}", p.ids, p.corners_left, p.corners_right) for p in self.pairs
+            PairObservation(p.index, f"pair {p.index}", p.ids, p.corners_left, p.corners_right)
+            for p in self.pairs
         )
         return Observations(self.board, tuple(self.image_size), pairs)

@@ -222,7 +222,9 @@ class UsbStereoSource(FrameSource):
         if not (ok_l and ok_r):
             which = "left" if not ok_l else "right"
             idx = self.settings[0 if not ok_l else 1].index
-            raise SourceError(f"the {which} camera (device {idx}) stopped delivering frames; was it unplugged?")
+            raise SourceError(
+                f"the {which} camera (device {idx}) stopped delivering frames; was it unplugged?"
+            )
         ok_l, left = lcap.retrieve()
         ok_r, right = rcap.retrieve()
         if not ok_l or left is None or not ok_r or right is None:
@@ -263,7 +265,9 @@ class SideBySideSource(FrameSource):
 
     kind = "sbs"
 
-    def __init__(self, device: int | str, settings: CameraSettings | None = None, capture_factory=cv2.VideoCapture):
+    def __init__(
+        self, device: int | str, settings: CameraSettings | None = None, capture_factory=cv2.VideoCapture
+    ):
         self.device = device
         self.settings = settings
         self._factory = capture_factory
@@ -545,13 +549,20 @@ def open_source(spec: str) -> FrameSource:
             from stereorig.core.synthetic import RigConfig, SyntheticRig
 
             keys = {
-                "width": ("width", int), "height": ("height", int), "fps": ("fps", float),
-                "seed": ("seed", int), "board": ("board", str), "baseline": ("baseline_mm", float),
-                "roll": ("roll_deg", float), "pitch": ("pitch_deg", float),
-                "toe_in": ("toe_in_deg", float), "voffset": ("vertical_offset_mm", float),
-                "noise": ("noise_sigma", float), "period": ("board_period", int),
+                "width": ("width", int),
+                "height": ("height", int),
+                "fps": ("fps", float),
+                "seed": ("seed", int),
+                "board": ("board", str),
+                "baseline": ("baseline_mm", float),
+                "roll": ("roll_deg", float),
+                "pitch": ("pitch_deg", float),
+                "toe_in": ("toe_in_deg", float),
+                "voffset": ("vertical_offset_mm", float),
+                "noise": ("noise_sigma", float),
+                "period": ("board_period", int),
                 "paced": ("paced", lambda v: v.lower() in ("1", "true", "yes")),
-            }  # fmt: skip
+            }
             kw = {}
             for item in filter(None, rest.split(",")) if rest else []:
                 k, _, v = item.partition("=")

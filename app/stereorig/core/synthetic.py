@@ -11,6 +11,7 @@ through varied poses, or a range-check target at a chosen distance. Deterministi
 from __future__ import annotations
 
 import math
+import threading
 import time
 from dataclasses import dataclass, field, replace
 
@@ -227,6 +228,7 @@ class SyntheticRig(FrameSource):
         self._index = 0
         self._t0 = 0.0
         self._target_mm: float | None = None
+        self._lock = threading.RLock()  # read() on a capture thread, settings from the GUI
         self._board_spec: BoardSpec | None = (
             parse_board_spec(self.config.board) if self.config.board else None
         )
@@ -250,10 +252,14 @@ class SyntheticRig(FrameSource):
         rng = np.random.default_rng([self.config.seed, 7])
         ex, ey, ez = np.eye(3)
         planes = [
-            Plane("back wall", (-6000, -4000, 6000), ex, ey, noise_texture(rng, 1500, 650, (1, 0.95, 0.9)), 8.0),
+            Plane(
+                "back wall", (-6000, -4000, 6000), ex, ey, noise_texture(rng, 1500, 650, (1, 0.95, 0.9)), 8.0
+            ),
             Plane("floor", (-6000, 1200, 400), ex, ez, noise_texture(rng, 1500, 700, (0.9, 1.0, 1.05)), 8.0),
             Plane("box", (-950, -250, 1500), ex, ey, noise_texture(rng, 300, 500, (1.1, 0.9, 0.8)), 1.6),
-            Plane("card 400 mm", (250, -300, 2500), ex, ey, noise_texture(rng, 200, 300, (0.8, 1.0, 1.2)), 2.0),
+            Plane(
+                "card 400 mm", (250, -300, 2500), ex, ey, noise_texture(rng, 200, 300, (0.8, 1.0, 1.2)), 2.0
+            ),
             Plane(
                 "slanted panel",
                 (-300, -900, 3300),
@@ -283,7 +289,9 @@ class SyntheticRig(FrameSource):
     def _downsample(self, layer: _Layer):
         ss = self.config.supersample
         w, h = self.config.width, self.config.height
-        col = cv2.resize(layer.colour, (w, h), interpolation=cv2.INTER_AREA) if ss > 1 else layer.colour.copy()
+        col = (
+            cv2.resize(layer.colour, (w, h), interpolation=cv2.INTER_AREA) if ss > 1 else layer.colour.copy()
+        )
         depth = layer.depth[ss // 2 :: ss, ss // 2 :: ss].copy()
         return col, depth
 
@@ -293,7 +301,10 @@ class SyntheticRig(FrameSource):
         rng = np.random.default_rng([self.config.seed, 11])
         shape = (self.config.height, self.config.width, 3)
         return [
-            [np.round(rng.standard_normal(shape) * self.config.noise_sigma).astype(np.int16) for _ in range(2)]
+            [
+                np.round(rng.standard_normal(shape) * self.config.noise_sigma).astype(np.int16)
+                for _ in range(2)
+            ]
             for _ in range(n)
         ]
 
@@ -303,20 +314,25 @@ class SyntheticRig(FrameSource):
         changes = {
             k: float(v)
             for k, v in dict(
-                roll_deg=roll_deg, pitch_deg=pitch_deg, toe_in_deg=toe_in_deg, vertical_offset_mm=vertical_offset_mm
+                roll_deg=roll_deg,
+                pitch_deg=pitch_deg,
+                toe_in_deg=toe_in_deg,
+                vertical_offset_mm=vertical_offset_mm,
             ).items()
             if v is not None
         }
-        self.config = replace(self.config, **changes)
-        self._cams[1].set_pose(*self.config.right_pose())
-        self._render_static()
-        self._dynamic_key = None
+        with self._lock:
+            self.config = replace(self.config, **changes)
+            self._cams[1].set_pose(*self.config.right_pose())
+            self._render_static()
+            self._dynamic_key = None
 
     def set_target(self, distance_mm: float | None):
         """Place (or remove, with None) the range-check target: a 600 x 450 mm textured card,
         fronto-parallel to the left camera, centred on its optical axis at this depth."""
-        self._target_mm = None if distance_mm is None else float(distance_mm)
-        self._dynamic_key = None
+        with self._lock:
+            self._target_mm = None if distance_mm is None else float(distance_mm)
+            self._dynamic_key = None
 
     def _target_plane(self) -> Plane | None:
         if self._target_mm is None:
@@ -406,7 +422,13 @@ class SyntheticRig(FrameSource):
         R = r_wc.T
         T = (-R @ c).reshape(3, 1)
         return StereoCalibration(
-            self.left_intr, self.right_intr, R, T, rms=0.0, board=self.config.board or "", created="synthetic truth"
+            self.left_intr,
+            self.right_intr,
+            R,
+            T,
+            rms=0.0,
+            board=self.config.board or "",
+            created="synthetic truth",
         ).with_essential()
 
     def render(self, index: int):
@@ -451,6 +473,10 @@ class SyntheticRig(FrameSource):
             delay = self._t0 + t - time.monotonic()
             if delay > 0:
                 time.sleep(delay)
+        with self._lock:
+            return self._frame(i, t)
+
+    def _frame(self, i: int, t: float) -> StereoFrame:
         (lc, ld), (rc, rd) = self.render(i)
         if self._noise is not None:
             k = i % len(self._noise)

@@ -1,0 +1,152 @@
+"""RigController: owns the frame source and its capture thread, the current calibration and the
+processors pages start; reports errors and rates to the window on a timer (never per frame)."""
+
+from __future__ import annotations
+
+from PySide6 import QtCore
+
+from stereorig.core.errors import StereorigError
+from stereorig.core.live import Processor, SourceReader
+from stereorig.core.sources import FrameSource, StereoFrame
+
+
+class RigController(QtCore.QObject):
+    sourceChanged = QtCore.Signal(str)
+    sourceFailed = QtCore.Signal(str)
+    calibrationChanged = QtCore.Signal()
+    busyChanged = QtCore.Signal(bool)
+
+    POLL_MS = 100
+
+    def __init__(self, parent=None):
+        super().__init__(parent)
+        self.source: FrameSource | None = None
+        self.source_spec: dict = {}
+        self.reader: SourceReader | None = None
+        self.calibration = None  # StereoCalibration
+        self.geometry = None  # RectifyGeometry
+        self.processors: dict[str, tuple[Processor, object]] = {}
+        self._reported_error = ""
+        self._timer = QtCore.QTimer(self, interval=self.POLL_MS)
+        self._timer.timeout.connect(self._poll)
+        self._timer.start()
+
+    # -- source --------------------------------------------------------------------------------
+    def set_source(self, source: FrameSource, spec: dict | None = None):
+        """Stop the current source (releasing its devices) and start streaming from *source*."""
+        self.stop_source()
+        self.source = source
+        self.source_spec = dict(spec or {})
+        self._reported_error = ""
+        self.reader = SourceReader(source).start()
+        for key, (proc, fn) in list(self.processors.items()):
+            proc.stop()
+            self.processors[key] = (self._new_processor(fn), fn)
+        self.sourceChanged.emit(source.name)
+        if source.name and hasattr(source, "true_calibration") and self.calibration is None:
+            self.use_calibration(source.true_calibration(), None, announce=True)
+
+    def stop_source(self, timeout: float = 2.0) -> bool:
+        ok = True
+        for proc, _ in self.processors.values():
+            ok &= proc.stop(timeout)
+        if self.reader is not None:
+            ok &= self.reader.stop(timeout)
+        self.reader = None
+        return ok
+
+    def reconnect(self):
+        if self.source is not None:
+            self.set_source(self.source, self.source_spec)
+
+    def latest(self) -> StereoFrame | None:
+        if self.reader is None:
+            return None
+        return self.reader.slot.peek()[1]
+
+    def latest_seq(self) -> int:
+        return -1 if self.reader is None else self.reader.slot.peek()[0]
+
+    @property
+    def error(self) -> str:
+        return self.reader.state.error if self.reader is not None else ""
+
+    def capture_fps(self) -> float:
+        return self.reader.fps.rate() if self.reader is not None else 0.0
+
+    def skew_ms(self) -> float:
+        return 1e3 * self.reader.state.last_skew_s if self.reader is not None else 0.0
+
+    def _poll(self):
+        err = self.error
+        if err and err != self._reported_error:
+            self._reported_error = err
+            self.sourceFailed.emit(err)
+
+    # -- processors ------------------------------------------------------------------------
+    def _new_processor(self, fn) -> Processor:
+        inbox = self.reader.subscribe() if self.reader is not None else None
+        proc = Processor(inbox, fn)
+        if inbox is not None:
+            proc.start()
+        return proc
+
+    def start_processor(self, key: str, fn) -> Processor:
+        """A processor fed with the newest frames (one per key); replaces any earlier one."""
+        self.stop_processor(key)
+        proc = self._new_processor(fn)
+        self.processors[key] = (proc, fn)
+        return proc
+
+    def stop_processor(self, key: str):
+        item = self.processors.pop(key, None)
+        if item is not None:
+            proc = item[0]
+            proc.stop()
+            if self.reader is not None and proc.inbox is not None:
+                self.reader.unsubscribe(proc.inbox)
+
+    def processor(self, key: str) -> Processor | None:
+        item = self.processors.get(key)
+        return item[0] if item else None
+
+    def processing_fps(self) -> float:
+        rates = [p.fps.rate() for p, _ in self.processors.values()]
+        return max(rates) if rates else 0.0
+
+    # -- calibration -----------------------------------------------------------------------
+    def use_calibration(self, calib, geometry=None, announce: bool = True):
+        from stereorig.core.rectification import stereo_rectify
+
+        self.calibration = calib
+        self.geometry = geometry or stereo_rectify(calib, float(calib.options.get("alpha", 0.0) or 0.0))
+        if announce:
+            self.calibrationChanged.emit()
+
+    def run_in_background(self, fn, done=None, failed=None):
+        """Run a blocking call in superqt's thread pool; callbacks arrive on the GUI thread.
+        A StereorigError goes to *failed* with its message; other errors are re-raised there."""
+        from superqt.utils import create_worker
+
+        worker = create_worker(fn, _start_thread=False)
+        self.busyChanged.emit(True)
+        if done is not None:
+            worker.returned.connect(done)
+
+        def on_error(exc):
+            if isinstance(exc, StereorigError) and failed is not None:
+                failed(str(exc))
+            elif failed is not None:
+                failed(f"unexpected error: {exc}")
+
+        worker.errored.connect(on_error)
+        worker.finished.connect(lambda: self.busyChanged.emit(False))
+        self._workers = [w for w in getattr(self, "_workers", []) if w.is_running] + [worker]
+        worker.start()
+        return worker
+
+    def shutdown(self, timeout: float = 2.0) -> bool:
+        self._timer.stop()
+        ok = self.stop_source(timeout)
+        self.processors.clear()
+        return ok

@@ -1,0 +1,340 @@
+"""Rig step: choose the source (synthetic rig, two USB cameras, a side-by-side camera, or a
+recording), its resolution and frame rate; shows the measured fps and left/right skew."""
+
+from __future__ import annotations
+
+from PySide6 import QtCore, QtWidgets
+
+from stereorig.core.errors import StereorigError
+from stereorig.core.sources import (
+    RESOLUTION_PRESETS,
+    CameraSettings,
+    ImageFolderSource,
+    SideBySideSource,
+    UsbStereoSource,
+    VideoPairSource,
+    default_backend,
+)
+from stereorig.gui.widgets.banner import Banner
+from stereorig.gui.widgets.camera_list import CameraList
+from stereorig.gui.widgets.image_pane import ImagePane
+from stereorig.gui.widgets.misalignment_panel import MisalignmentPanel
+
+KINDS = [
+    ("synthetic", "Synthetic rig (no camera needed)"),
+    ("usb", "Two USB cameras"),
+    ("sbs", "One side-by-side stereo camera"),
+    ("folders", "Replay: two image folders"),
+    ("videos", "Replay: two video files"),
+    ("sbsvideo", "Replay: one side-by-side video"),
+]
+
+
+def _path_row(parent, label, folder: bool):
+    row = QtWidgets.QHBoxLayout()
+    edit = QtWidgets.QLineEdit()
+    edit.setPlaceholderText(label)
+    btn = QtWidgets.QPushButton("Browse…")
+
+    def browse():
+        if folder:
+            p = QtWidgets.QFileDialog.getExistingDirectory(parent, label)
+        else:
+            p, _ = QtWidgets.QFileDialog.getOpenFileName(
+                parent, label, "", "Videos (*.avi *.mp4 *.mkv *.mov);;All (*)"
+            )
+        if p:
+            edit.setText(p)
+
+    btn.clicked.connect(browse)
+    row.addWidget(edit, 1)
+    row.addWidget(btn)
+    return row, edit
+
+
+class RigPage(QtWidgets.QWidget):
+    title = "Rig"
+
+    def __init__(self, *, controller, parent=None):
+        super().__init__(parent)
+        self.controller = controller
+        outer = QtWidgets.QHBoxLayout(self)
+        left = QtWidgets.QVBoxLayout()
+        outer.addLayout(left, 0)
+        self.banner = Banner()
+        self.banner.actionClicked.connect(self.apply)
+
+        box = QtWidgets.QGroupBox("Source")
+        form = QtWidgets.QFormLayout(box)
+        self.kind = QtWidgets.QComboBox()
+        for key, text in KINDS:
+            self.kind.addItem(text, key)
+        form.addRow("Type", self.kind)
+        self.resolution = QtWidgets.QComboBox()
+        for name in RESOLUTION_PRESETS:
+            self.resolution.addItem(name)
+        self.resolution.setCurrentText("640x480")
+        form.addRow("Resolution", self.resolution)
+        self.fps = QtWidgets.QSpinBox(minimum=1, maximum=120, value=30, suffix=" fps")
+        form.addRow("Frame rate", self.fps)
+        left.addWidget(box)
+
+        self.stack = QtWidgets.QStackedWidget()
+        left.addWidget(self.stack)
+        # synthetic
+        syn = QtWidgets.QWidget()
+        sl = QtWidgets.QVBoxLayout(syn)
+        sl.setContentsMargins(0, 0, 0, 0)
+        self.seed = QtWidgets.QSpinBox(minimum=0, maximum=9999)
+        sf = QtWidgets.QFormLayout()
+        sf.addRow("Scene seed", self.seed)
+        self.baseline = QtWidgets.QDoubleSpinBox(minimum=20, maximum=500, value=80, suffix=" mm")
+        sf.addRow("Baseline", self.baseline)
+        sl.addLayout(sf)
+        self.misalignment = MisalignmentPanel()
+        self.misalignment.changed.connect(self._misalign)
+        sl.addWidget(self.misalignment)
+        sl.addStretch(1)
+        self.stack.addWidget(syn)
+        # usb
+        usb = QtWidgets.QWidget()
+        ul = QtWidgets.QFormLayout(usb)
+        self.cameras = CameraList(controller)
+        self.cameras.camerasFound.connect(self._cameras_found)
+        self.backend = QtWidgets.QComboBox()
+        self.backend.addItems(["any", "v4l2", "dshow", "msmf"])
+        self.backend.setCurrentText(default_backend())
+        refresh = QtWidgets.QPushButton("Refresh")
+        refresh.clicked.connect(lambda: self.cameras.refresh(self.backend.currentText()))
+        ul.addRow(self.cameras)
+        ul.addRow("Backend", self.backend)
+        ul.addRow(refresh)
+        self.left_cam = QtWidgets.QSpinBox(minimum=0, maximum=63, value=0)
+        self.right_cam = QtWidgets.QSpinBox(minimum=0, maximum=63, value=1)
+        swap = QtWidgets.QPushButton("Swap left/right")
+        swap.clicked.connect(self.swap)
+        ul.addRow("Left camera", self.left_cam)
+        ul.addRow("Right camera", self.right_cam)
+        ul.addRow(swap)
+        self.mjpg = QtWidgets.QCheckBox("MJPG (needed for two cameras on one USB bus)", checked=True)
+        self.af_lock = QtWidgets.QCheckBox("Lock autofocus (where the driver allows)", checked=True)
+        self.exposure = QtWidgets.QDoubleSpinBox(minimum=-20, maximum=10000, value=0, specialValueText="auto")
+        self.exposure.setMinimum(-20)
+        self.gain = QtWidgets.QDoubleSpinBox(minimum=-1, maximum=1000, value=-1, specialValueText="auto")
+        ul.addRow(self.mjpg)
+        ul.addRow(self.af_lock)
+        ul.addRow("Exposure", self.exposure)
+        ul.addRow("Gain", self.gain)
+        self.stack.addWidget(usb)
+        # side by side camera
+        sbs = QtWidgets.QWidget()
+        bl = QtWidgets.QFormLayout(sbs)
+        self.sbs_device = QtWidgets.QSpinBox(minimum=0, maximum=63)
+        bl.addRow("Device", self.sbs_device)
+        bl.addRow(QtWidgets.QLabel("The resolution is that of the whole side-by-side frame."))
+        self.stack.addWidget(sbs)
+        # folders
+        fw = QtWidgets.QWidget()
+        fl = QtWidgets.QVBoxLayout(fw)
+        r1, self.left_folder = _path_row(self, "Left image folder", True)
+        r2, self.right_folder = _path_row(self, "Right image folder", True)
+        fl.addLayout(r1)
+        fl.addLayout(r2)
+        fl.addStretch(1)
+        self.stack.addWidget(fw)
+        # videos
+        vw = QtWidgets.QWidget()
+        vl = QtWidgets.QVBoxLayout(vw)
+        r1, self.left_video = _path_row(self, "Left video", False)
+        r2, self.right_video = _path_row(self, "Right video", False)
+        vl.addLayout(r1)
+        vl.addLayout(r2)
+        vl.addStretch(1)
+        self.stack.addWidget(vw)
+        # sbs video
+        sv = QtWidgets.QWidget()
+        svl = QtWidgets.QVBoxLayout(sv)
+        r1, self.sbs_video = _path_row(self, "Side-by-side video", False)
+        svl.addLayout(r1)
+        svl.addStretch(1)
+        self.stack.addWidget(sv)
+
+        self.kind.currentIndexChanged.connect(self._kind_changed)
+        buttons = QtWidgets.QHBoxLayout()
+        self.start_button = QtWidgets.QPushButton("Start")
+        self.start_button.setDefault(True)
+        self.start_button.clicked.connect(self.apply)
+        self.stop_button = QtWidgets.QPushButton("Stop")
+        self.stop_button.clicked.connect(self.controller.stop_source)
+        buttons.addWidget(self.start_button)
+        buttons.addWidget(self.stop_button)
+        left.addLayout(buttons)
+        self.stats = QtWidgets.QLabel("not streaming")
+        left.addWidget(self.stats)
+        left.addStretch(1)
+
+        right = QtWidgets.QVBoxLayout()
+        outer.addLayout(right, 1)
+        right.addWidget(self.banner)
+        views = QtWidgets.QVBoxLayout()
+        self.left_view, self.right_view = ImagePane("left"), ImagePane("right")
+        views.addWidget(self.left_view)
+        views.addWidget(self.right_view)
+        right.addLayout(views, 1)
+        controller.sourceFailed.connect(self._failed)
+        controller.sourceChanged.connect(lambda _: self.banner.hide())
+        self._shown_seq = -1
+
+    # -- actions ----------------------------------------------------------------------------
+    def _kind_changed(self, i):
+        self.stack.setCurrentIndex(i)
+        if self.kind.currentData() == "usb" and self.cameras.count() == 0:
+            self.cameras.refresh(self.backend.currentText())
+
+    def _cameras_found(self, cams):
+        if len(cams) >= 2:
+            self.left_cam.setValue(cams[0].index)
+            self.right_cam.setValue(cams[1].index)
+
+    def swap(self):
+        a, b = self.left_cam.value(), self.right_cam.value()
+        self.left_cam.setValue(b)
+        self.right_cam.setValue(a)
+
+    def spec(self) -> dict:
+        w, h = RESOLUTION_PRESETS[self.resolution.currentText()]
+        return {
+            "kind": self.kind.currentData(),
+            "width": w,
+            "height": h,
+            "fps": self.fps.value(),
+            "seed": self.seed.value(),
+            "baseline_mm": self.baseline.value(),
+            "misalignment": self.misalignment.values(),
+            "left": self.left_cam.value(),
+            "right": self.right_cam.value(),
+            "backend": self.backend.currentText(),
+            "mjpg": self.mjpg.isChecked(),
+            "autofocus_lock": self.af_lock.isChecked(),
+            "exposure": self.exposure.value(),
+            "gain": self.gain.value(),
+            "sbs_device": self.sbs_device.value(),
+            "left_folder": self.left_folder.text(),
+            "right_folder": self.right_folder.text(),
+            "left_video": self.left_video.text(),
+            "right_video": self.right_video.text(),
+            "sbs_video": self.sbs_video.text(),
+        }
+
+    def build_source(self, spec: dict):
+        kind = spec["kind"]
+        size = (int(spec["width"]), int(spec["height"]))
+        if kind == "synthetic":
+            from stereorig.core.synthetic import SyntheticRig
+
+            return SyntheticRig(
+                width=size[0],
+                height=size[1],
+                fps=float(spec["fps"]),
+                seed=int(spec["seed"]),
+                baseline_mm=float(spec["baseline_mm"]),
+                paced=True,
+                **{k: float(v) for k, v in spec.get("misalignment", {}).items()},
+            )
+        if kind == "usb":
+
+            def cam(i):
+                return CameraSettings(
+                    int(i),
+                    spec["backend"],
+                    size,
+                    float(spec["fps"]),
+                    "MJPG" if spec["mjpg"] else "",
+                    not spec["autofocus_lock"],
+                    None if spec["exposure"] == -20 else spec["exposure"],
+                    None if spec["gain"] < 0 else spec["gain"],
+                )
+
+            return UsbStereoSource(cam(spec["left"]), cam(spec["right"]))
+        if kind == "sbs":
+            d = int(spec["sbs_device"])
+            return SideBySideSource(d, CameraSettings(d, spec["backend"], size, float(spec["fps"])))
+        if kind == "folders":
+            return ImageFolderSource(spec["left_folder"], spec["right_folder"], loop=True)
+        if kind == "videos":
+            return VideoPairSource(spec["left_video"], spec["right_video"])
+        if kind == "sbsvideo":
+            return SideBySideSource(spec["sbs_video"])
+        raise StereorigError(f"unknown source type {kind}")
+
+    def apply(self):
+        spec = self.spec()
+        try:
+            src = self.build_source(spec)
+        except StereorigError as e:
+            self._failed(str(e))
+            return
+        self.controller.set_source(src, spec)
+
+    def _misalign(self, values: dict):
+        src = self.controller.source
+        if src is not None and getattr(src, "kind", "") == "synthetic":
+            self.controller.run_in_background(lambda: src.set_misalignment(**values))
+            self.controller.source_spec["misalignment"] = values
+
+    def _failed(self, msg: str):
+        self.banner.show_message(f"{msg}", "error", "Reconnect")
+
+    # -- live -------------------------------------------------------------------------------
+    def refresh_view(self):
+        seq = self.controller.latest_seq()
+        if seq == self._shown_seq:
+            return
+        f = self.controller.latest()
+        if f is None:
+            return
+        self._shown_seq = seq
+        self.left_view.set_image(f.left)
+        self.right_view.set_image(f.right)
+        w, h = f.left.shape[1], f.left.shape[0]
+        self.stats.setText(
+            f"{w}x{h}, {self.controller.capture_fps():.1f} fps measured, "
+            f"left/right skew {self.controller.skew_ms():.1f} ms"
+        )
+
+    # -- settings ---------------------------------------------------------------------------
+    def settings(self) -> dict:
+        return self.spec()
+
+    def restore(self, s: dict):
+        if not isinstance(s, dict):
+            return
+        i = self.kind.findData(s.get("kind"))
+        if i >= 0:
+            self.kind.setCurrentIndex(i)
+        res = f"{s.get('width')}x{s.get('height')}"
+        if res in RESOLUTION_PRESETS:
+            self.resolution.setCurrentText(res)
+        for key, w in (
+            ("fps", self.fps),
+            ("seed", self.seed),
+            ("left", self.left_cam),
+            ("right", self.right_cam),
+            ("sbs_device", self.sbs_device),
+        ):
+            if isinstance(s.get(key), (int, float)):
+                w.setValue(int(s[key]))
+        if isinstance(s.get("baseline_mm"), (int, float)):
+            self.baseline.setValue(float(s["baseline_mm"]))
+        if isinstance(s.get("misalignment"), dict):
+            self.misalignment.set_values(s["misalignment"])
+        for key, w in (
+            ("left_folder", self.left_folder),
+            ("right_folder", self.right_folder),
+            ("left_video", self.left_video),
+            ("right_video", self.right_video),
+            ("sbs_video", self.sbs_video),
+        ):
+            if isinstance(s.get(key), str):
+                w.setText(s[key])
+        _ = QtCore

@@ -1,0 +1,65 @@
+"""The workflow steps, declared once: the side bar, the View menu, shortcuts and persistence
+are built from this list."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import partial
+
+from stereorig.gui.pages.align_page import AlignPage
+from stereorig.gui.pages.placeholder_page import PlaceholderPage
+from stereorig.gui.pages.rig_page import RigPage
+
+
+@dataclass(frozen=True)
+class Step:
+    key: str
+    title: str
+    factory: object  # callable(controller=...) -> QWidget
+    shortcut: str
+
+
+def _placeholder(title, text, cli=""):
+    return partial(PlaceholderPage, title=title, text=text, cli=cli)
+
+
+STEPS: tuple[Step, ...] = (
+    Step("rig", "Rig", RigPage, "Ctrl+1"),
+    Step("align", "Align", AlignPage, "Ctrl+2"),
+    Step(
+        "capture",
+        "Capture",
+        _placeholder(
+            "Capture",
+            "Timed checkerboard capture with coverage feedback.",
+            "stereorig capture --source SPEC --count 50 --interval 2 -o DIR",
+        ),
+        "Ctrl+3",
+    ),
+    Step(
+        "calibrate",
+        "Calibrate",
+        _placeholder(
+            "Calibrate",
+            "Calibration with per-pair errors, exclusion and export.",
+            "stereorig calibrate --left DIR/left --right DIR/right --board checkerboard:9x6:25 -o calib.yaml",
+        ),
+        "Ctrl+4",
+    ),
+    Step(
+        "depth",
+        "Depth",
+        _placeholder(
+            "Depth",
+            "Live disparity, 3D point cloud and measurements.",
+            "stereorig disparity --calib calib.yaml LEFT RIGHT -o disp.pfm --ply cloud.ply",
+        ),
+        "Ctrl+5",
+    ),
+    Step(
+        "range",
+        "Range check",
+        _placeholder("Range check", "Measured against tape-measured distances.", "stereorig rangecheck"),
+        "Ctrl+6",
+    ),
+)

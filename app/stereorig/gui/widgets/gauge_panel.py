@@ -1,0 +1,76 @@
+"""AlignmentGauges: vertical offset, roll, scale, per-camera sharpness and brightness, and the
+sentence telling the technician what to adjust, coloured by tolerance."""
+
+from __future__ import annotations
+
+import math
+
+from PySide6 import QtWidgets
+
+from stereorig.gui.widgets.gauge import Gauge
+
+
+class AlignmentGauges(QtWidgets.QGroupBox):
+    def __init__(self, parent=None):
+        super().__init__("Alignment", parent)
+        lay = QtWidgets.QVBoxLayout(self)
+        grid = QtWidgets.QGridLayout()
+        self.vertical = Gauge("Vertical offset", "px")
+        self.roll = Gauge("Roll", "°")
+        self.scale = Gauge("Scale (right/left)", "%", "{:+.2f}")
+        self.matches = Gauge("Feature matches", "", "{:.0f}")
+        for i, g in enumerate((self.vertical, self.roll, self.scale, self.matches)):
+            grid.addWidget(g, i // 2, i % 2)
+        lay.addLayout(grid)
+        self.sharp_l, self.sharp_r = QtWidgets.QProgressBar(), QtWidgets.QProgressBar()
+        self.bright_l, self.bright_r = QtWidgets.QProgressBar(), QtWidgets.QProgressBar()
+        form = QtWidgets.QFormLayout()
+        for bar in (self.sharp_l, self.sharp_r):
+            bar.setRange(0, 100)
+            bar.setFormat("%v")
+        for bar in (self.bright_l, self.bright_r):
+            bar.setRange(0, 255)
+            bar.setFormat("%v")
+        form.addRow("Focus left (Sobel energy)", self.sharp_l)
+        form.addRow("Focus right", self.sharp_r)
+        form.addRow("Brightness left", self.bright_l)
+        form.addRow("Brightness right", self.bright_r)
+        lay.addLayout(form)
+        self.advice = QtWidgets.QLabel("Waiting for frames…")
+        self.advice.setWordWrap(True)
+        self.advice.setStyleSheet("font-size:14px; padding:6px;")
+        lay.addWidget(self.advice)
+        self.texture = QtWidgets.QLabel("")
+        self.texture.setWordWrap(True)
+        lay.addWidget(self.texture)
+        lay.addStretch(1)
+
+    @staticmethod
+    def _focus_score(energy: float) -> int:
+        # log scale: 100 (blank) -> 0, 30000 (very sharp) -> 100
+        return int(max(0, min(100, 100 * math.log10(max(energy, 1) / 100) / math.log10(300))))
+
+    def show_report(self, r, poor_texture: tuple[float, float] | None = None):
+        ok = r.valid
+        self.vertical.set_value(r.vertical_offset_px, r.ok_vertical if ok else None)
+        self.roll.set_value(r.roll_deg, r.ok_roll if ok else None)
+        self.scale.set_value(
+            100 * (r.scale - 1) if math.isfinite(r.scale) else float("nan"), r.ok_scale if ok else None
+        )
+        self.matches.set_value(r.matches, r.valid)
+        self.sharp_l.setValue(self._focus_score(r.sharpness_left))
+        self.sharp_r.setValue(self._focus_score(r.sharpness_right))
+        self.sharp_l.setFormat(f"{r.sharpness_left:.0f}")
+        self.sharp_r.setFormat(f"{r.sharpness_right:.0f}")
+        self.bright_l.setValue(int(r.brightness_left))
+        self.bright_r.setValue(int(r.brightness_right))
+        good = ok and r.aligned and r.ok_focus and r.ok_brightness
+        colour = "#188038" if good else "#c5221f"
+        self.advice.setText("\n".join(r.advice))
+        self.advice.setStyleSheet(f"font-size:14px; padding:6px; color:{colour};")
+        if poor_texture is not None:
+            a, b = poor_texture
+            self.texture.setText(
+                f"Low-texture area: {100 * a:.0f} % of the left view, {100 * b:.0f} % of the right "
+                "(stereo matching needs texture; see the edge view)."
+            )

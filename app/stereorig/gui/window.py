@@ -1,0 +1,257 @@
+"""MainWindow: the workflow steps in a side bar, one page per step, menus, a status bar with
+source, resolution, capture and processing rates. Pages repaint on a timer from the latest
+results; nothing heavy runs on the GUI thread."""
+
+from __future__ import annotations
+
+import base64
+import logging
+
+from PySide6 import QtCore, QtGui, QtWidgets
+
+from stereorig import __version__
+from stereorig.core.errors import StereorigError
+from stereorig.core.settings import load_settings, save_settings
+from stereorig.gui.controller import RigController
+from stereorig.gui.steps import STEPS
+
+log = logging.getLogger("stereorig.gui")
+
+
+class MainWindow(QtWidgets.QMainWindow):
+    REPAINT_MS = 33
+    STATUS_MS = 500
+
+    def __init__(
+        self, settings: dict | None = None, warnings: list[str] | None = None, autostart: bool = True
+    ):
+        super().__init__()
+        self.setWindowTitle("stereorig")
+        self.resize(1400, 860)
+        if settings is None:
+            settings, warnings = load_settings()
+        self.settings_data = settings
+        self.controller = RigController(self)
+        self.pages: dict[str, QtWidgets.QWidget] = {}
+        self.steps = QtWidgets.QListWidget()
+        self.steps.setFixedWidth(150)
+        self.steps.setStyleSheet("QListWidget{font-size:15px;} QListWidget::item{padding:10px 8px;}")
+        self.stack = QtWidgets.QStackedWidget()
+        for i, step in enumerate(STEPS):
+            page = step.factory(controller=self.controller)
+            self.pages[step.key] = page
+            self.stack.addWidget(page)
+            self.steps.addItem(f"{i + 1}  {step.title}")
+        central = QtWidgets.QWidget()
+        lay = QtWidgets.QHBoxLayout(central)
+        lay.setContentsMargins(4, 4, 4, 4)
+        lay.addWidget(self.steps)
+        lay.addWidget(self.stack, 1)
+        self.setCentralWidget(central)
+        self._current = None
+        self.steps.currentRowChanged.connect(self._step_changed)
+        self._build_menus()
+        self._build_status()
+        self.controller.sourceChanged.connect(lambda name: self.status_source.setText(name))
+        self.controller.sourceFailed.connect(self._source_failed)
+        self.controller.calibrationChanged.connect(self._calibration_changed)
+        self._repaint = QtCore.QTimer(self, interval=self.REPAINT_MS)
+        self._repaint.timeout.connect(self._refresh)
+        self._repaint.start()
+        self._status_timer = QtCore.QTimer(self, interval=self.STATUS_MS)
+        self._status_timer.timeout.connect(self._update_status)
+        self._status_timer.start()
+        self._restore(settings)
+        for w in warnings or []:
+            self.statusBar().showMessage(f"Warning: {w}", 10000)
+        if self.steps.currentRow() < 0:
+            self.steps.setCurrentRow(0)
+        if autostart:
+            QtCore.QTimer.singleShot(0, self.pages["rig"].apply)
+
+    # -- structure --------------------------------------------------------------------------
+    def _build_menus(self):
+        mb = self.menuBar()
+        f = mb.addMenu("&File")
+        f.addAction("Open session…", self.open_session, QtGui.QKeySequence.Open)
+        f.addAction("Load calibration…", self.load_calibration, "Ctrl+L")
+        self.export_action = f.addAction("Export calibration…", self.export_calibration, "Ctrl+E")
+        f.addSeparator()
+        f.addAction("Quit", self.close, QtGui.QKeySequence.Quit)
+        v = mb.addMenu("&View")
+        for i, step in enumerate(STEPS):
+            act = v.addAction(step.title, lambda i=i: self.steps.setCurrentRow(i), step.shortcut)
+            act.setObjectName(f"step_{step.key}")
+        v.addSeparator()
+        v.addAction(
+            "Full screen", lambda: self.showNormal() if self.isFullScreen() else self.showFullScreen(), "F11"
+        )
+        h = mb.addMenu("&Help")
+        h.addAction("Keyboard shortcuts", self.show_shortcuts, "F1")
+        h.addAction("About stereorig", self.show_about)
+
+    def _build_status(self):
+        sb = self.statusBar()
+        self.status_source = QtWidgets.QLabel("no source")
+        self.status_size = QtWidgets.QLabel("–")
+        self.status_capture = QtWidgets.QLabel("capture – fps")
+        self.status_process = QtWidgets.QLabel("processing – fps")
+        self.status_calib = QtWidgets.QLabel("no calibration")
+        for w in (
+            self.status_source,
+            self.status_size,
+            self.status_capture,
+            self.status_process,
+            self.status_calib,
+        ):
+            sb.addPermanentWidget(w)
+
+    def page(self, key: str):
+        return self.pages[key]
+
+    # -- behaviour --------------------------------------------------------------------------
+    def _step_changed(self, row: int):
+        if self._current is not None and hasattr(self._current, "deactivate"):
+            self._current.deactivate()
+        self.stack.setCurrentIndex(row)
+        self._current = self.stack.currentWidget()
+        if hasattr(self._current, "activate"):
+            self._current.activate()
+
+    def _refresh(self):
+        page = self.stack.currentWidget()
+        if hasattr(page, "refresh_view"):
+            page.refresh_view()
+
+    def _update_status(self):
+        f = self.controller.latest()
+        if f is not None:
+            self.status_size.setText(f"{f.left.shape[1]}x{f.left.shape[0]}")
+        self.status_capture.setText(f"capture {self.controller.capture_fps():.1f} fps")
+        self.status_process.setText(f"processing {self.controller.processing_fps():.1f} fps")
+
+    def _source_failed(self, msg: str):
+        self.statusBar().showMessage(f"Source stopped: {msg}", 8000)
+
+    def _calibration_changed(self):
+        c = self.controller.calibration
+        self.status_calib.setText(
+            f"calibration: baseline {c.baseline_mm:.1f} mm" if c is not None else "no calibration"
+        )
+
+    def open_session(self):
+        from stereorig.core.session import Session
+
+        folder = QtWidgets.QFileDialog.getExistingDirectory(self, "Open capture session")
+        if not folder:
+            return
+        try:
+            s = Session.open(folder)
+        except StereorigError as e:
+            QtWidgets.QMessageBox.warning(self, "Cannot open the session", str(e))
+            return
+        self.session = s
+        self.statusBar().showMessage(
+            f"Session {folder}: {len(s.pairs)} pairs, board {s.board.to_spec()}", 8000
+        )
+
+    def load_calibration(self, path: str | None = None):
+        from stereorig.core.formats import load_calibration
+
+        if not path:
+            path, _ = QtWidgets.QFileDialog.getOpenFileName(
+                self, "Load calibration", "", "Calibration (*.yaml *.yml *.xml)"
+            )
+        if not path:
+            return False
+        try:
+            calib, geom = load_calibration(path)
+        except StereorigError as e:
+            QtWidgets.QMessageBox.warning(self, "Cannot load the calibration", str(e))
+            return False
+        self.controller.use_calibration(calib, geom)
+        self.settings_data["recent_calibration"] = str(path)
+        self.statusBar().showMessage(f"Loaded {path}", 5000)
+        return True
+
+    def export_calibration(self, path: str | None = None):
+        from stereorig.core.formats import save_calibration, save_ros
+
+        c = self.controller.calibration
+        if c is None:
+            QtWidgets.QMessageBox.information(
+                self, "Export calibration", "There is no calibration to export yet."
+            )
+            return False
+        if not path:
+            path, _ = QtWidgets.QFileDialog.getSaveFileName(
+                self, "Export calibration", "calib.yaml", "OpenCV YAML (*.yaml)"
+            )
+        if not path:
+            return False
+        try:
+            save_calibration(path, c, self.controller.geometry)
+            from pathlib import Path
+
+            save_ros(Path(path).parent, c, self.controller.geometry)
+        except (StereorigError, OSError) as e:
+            QtWidgets.QMessageBox.warning(self, "Cannot export the calibration", str(e))
+            return False
+        self.statusBar().showMessage(f"Written {path} and ROS left.yaml/right.yaml beside it", 8000)
+        return True
+
+    def show_shortcuts(self):
+        rows = "".join(f"<tr><td><b>{s.shortcut}</b></td><td>{s.title}</td></tr>" for s in STEPS)
+        rows += "<tr><td><b>Ctrl+L</b></td><td>Load calibration</td></tr>"
+        rows += "<tr><td><b>Ctrl+E</b></td><td>Export calibration</td></tr>"
+        rows += "<tr><td><b>F11</b></td><td>Full screen</td></tr><tr><td><b>Ctrl+Q</b></td><td>Quit</td></tr>"
+        QtWidgets.QMessageBox.information(self, "Keyboard shortcuts", f"<table cellpadding=4>{rows}</table>")
+
+    def show_about(self):
+        QtWidgets.QMessageBox.about(
+            self,
+            "About stereorig",
+            f"<b>stereorig {__version__}</b><p>Two USB webcams on a bar as a calibrated, live depth "
+            "camera.</p>",
+        )
+
+    # -- persistence ------------------------------------------------------------------------
+    def _restore(self, s: dict):
+        try:
+            geom = s.get("window", {}).get("geometry")
+            if geom:
+                self.restoreGeometry(QtCore.QByteArray(base64.b64decode(geom)))
+            row = s.get("window", {}).get("step", 0)
+            if isinstance(row, int) and 0 <= row < len(STEPS):
+                self.steps.setCurrentRow(row)
+            if isinstance(s.get("last_source"), dict):
+                self.pages["rig"].restore(s["last_source"])
+            for key, page in self.pages.items():
+                if key != "rig" and hasattr(page, "restore"):
+                    page.restore(s.get("pages", {}).get(key, {}))
+        except (ValueError, TypeError, AttributeError) as e:  # a bad value in the file: ignore it
+            log.warning("settings ignored: %s", e)
+
+    def collect_settings(self) -> dict:
+        out = dict(self.settings_data)
+        out["window"] = {
+            "geometry": base64.b64encode(bytes(self.saveGeometry())).decode("ascii"),
+            "step": self.steps.currentRow(),
+        }
+        out["last_source"] = self.pages["rig"].settings()
+        out["pages"] = {
+            k: p.settings() for k, p in self.pages.items() if k != "rig" and hasattr(p, "settings")
+        }
+        return out
+
+    def closeEvent(self, event):
+        try:
+            save_settings(self.collect_settings())
+        except OSError as e:
+            log.warning("could not save settings: %s", e)
+        self._repaint.stop()
+        self._status_timer.stop()
+        if self._current is not None and hasattr(self._current, "deactivate"):
+            self._current.deactivate()
+        self.controller.shutdown(2.0)
+        super().closeEvent(event)

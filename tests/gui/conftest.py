@@ -1,0 +1,34 @@
+import os
+
+import pytest
+
+if not os.environ.get("DISPLAY") and os.environ.get("QT_QPA_PLATFORM") not in ("offscreen", "minimal"):
+    if os.environ.get("CI"):
+        raise RuntimeError("GUI tests need a display: run them through scripts/test.sh (Xvfb)")
+    pytest.skip("no display: run the GUI tests through scripts/test.sh (Xvfb)", allow_module_level=True)
+
+
+@pytest.fixture(autouse=True)
+def isolated_settings(tmp_path, monkeypatch):
+    d = tmp_path / "config"
+    monkeypatch.setenv("STEREORIG_CONFIG_DIR", str(d))
+    return d
+
+
+@pytest.fixture
+def window(qtbot):
+    import threading
+
+    from stereorig.gui.app import make_app
+    from stereorig.gui.window import MainWindow
+
+    make_app()
+    before = {t.ident for t in threading.enumerate()}
+    w = MainWindow(settings={}, warnings=[])
+    qtbot.addWidget(w)
+    w.show()
+    qtbot.waitUntil(lambda: w.controller.latest() is not None, timeout=10000)
+    yield w
+    w.close()
+    leftover = [t for t in threading.enumerate() if t.ident not in before and t.name.startswith("stereorig")]
+    assert not [t for t in leftover if t.is_alive()], leftover

@@ -1,0 +1,259 @@
+"""The real window on the synthetic rig, under Xvfb."""
+
+import json
+import time
+
+import numpy as np
+import pytest
+from PySide6 import QtCore, QtWidgets
+
+from stereorig.core.errors import SourceError
+from stereorig.core.sources import FrameSource, StereoFrame
+from stereorig.gui.steps import STEPS
+
+
+class FakeSource(FrameSource):
+    """A camera pair that can be told to fail: on open, after N frames, or with mismatched sizes."""
+
+    kind = "fake"
+
+    def __init__(self, fail_on_open=False, fail_after=None, right_size=(64, 48)):
+        self.fail_on_open, self.fail_after, self.right_size = fail_on_open, fail_after, right_size
+        self.n = 0
+        self._open = False
+        self.opens = 0
+
+    def open(self):
+        self.opens += 1
+        if self.fail_on_open:
+            raise SourceError(
+                "camera 7 could not be opened (v4l2); is it plugged in and not used by another program?"
+            )
+        self._open = True
+        self.n = 0
+        return self
+
+    def read(self):
+        time.sleep(0.01)
+        self.n += 1
+        if self.fail_after is not None and self.n > self.fail_after:
+            raise SourceError("the right camera (device 3) stopped delivering frames; was it unplugged?")
+        w, h = self.right_size
+        if (w, h) != (64, 48):
+            raise SourceError(
+                "cameras: the left image is 64x48 but the right one is "
+                f"{w}x{h}; both cameras must use the same resolution"
+            )
+        img = np.full((48, 64, 3), 100, np.uint8)
+        t = time.monotonic()
+        return StereoFrame(img, img.copy(), t, t, self.n)
+
+    def close(self):
+        self._open = False
+
+    @property
+    def is_open(self):
+        return self._open
+
+    @property
+    def size(self):
+        return (64, 48)
+
+    @property
+    def name(self):
+        return "fake cameras"
+
+
+def test_steps_and_status(window, qtbot):
+    assert [window.steps.item(i).text().split("  ")[1] for i in range(window.steps.count())] == [
+        s.title for s in STEPS
+    ]
+    qtbot.waitUntil(
+        lambda: "fps" in window.status_capture.text() and window.controller.capture_fps() > 5, timeout=5000
+    )
+    for i, step in enumerate(STEPS):
+        window.steps.setCurrentRow(i)
+        qtbot.wait(50)
+        assert window.stack.currentWidget() is window.page(step.key)
+    assert "synthetic rig" in window.status_source.text()
+    qtbot.waitUntil(lambda: window.status_size.text() == "640x480", timeout=3000)
+    assert "baseline 80.0 mm" in window.status_calib.text()
+
+
+@pytest.mark.parametrize("roll", [2.0, -1.0])
+def test_roll_gauge_follows_the_misalignment(window, qtbot, roll):
+    window.steps.setCurrentRow(1)
+    page = window.page("align")
+    assert page.misalignment.isVisible()
+    page.misalignment.set_values({"roll_deg": roll}, emit=True)
+    qtbot.waitUntil(lambda: window.controller.source.config.roll_deg == roll, timeout=5000)
+    # the gauge reads within 0.3 degrees (measured: 1.99 for 2, -1.00 for -1)
+    qtbot.waitUntil(lambda: abs(page.gauges.roll.value - roll) < 0.3, timeout=10000)
+    assert page.gauges.roll.ok is False
+    assert "Roll the right camera" in page.gauges.advice.text()
+
+
+def test_align_modes_render(window, qtbot):
+    window.steps.setCurrentRow(1)
+    page = window.page("align")
+    for i in range(page.mode.count()):
+        page.mode.setCurrentIndex(i)
+        qtbot.wait(150)
+        img = page.left_view.image.image
+        assert img is not None and img.shape[:2] == (480, 640)
+    assert not page.right_view.isVisible() or page.mode.currentText() not in ("Blend",)
+
+
+def test_event_loop_keeps_ticking_under_live_load(window, qtbot):
+    window.steps.setCurrentRow(1)  # live views plus the analysis processor
+    gaps = []
+    last = [time.perf_counter()]
+
+    def tick():
+        now = time.perf_counter()
+        gaps.append(now - last[0])
+        last[0] = now
+
+    t = QtCore.QTimer(interval=5)
+    t.timeout.connect(tick)
+    t.start()
+    qtbot.wait(3000)
+    t.stop()
+    gaps_ms = np.array(gaps[1:]) * 1e3
+    assert window.controller.processing_fps() > 2
+    # issue 3: the event loop never stalls for more than 50 ms (measured max 20-35 ms here)
+    print(f"event loop gaps: max {gaps_ms.max():.1f} ms, p99 {np.percentile(gaps_ms, 99):.1f} ms")
+    assert gaps_ms.max() < 50, (gaps_ms.max(), np.percentile(gaps_ms, 99))
+
+
+def test_close_while_streaming_releases_everything_quickly(qtbot):
+    import threading
+
+    from stereorig.gui.app import make_app
+    from stereorig.gui.window import MainWindow
+
+    make_app()
+    w = MainWindow(settings={}, warnings=[])
+    w.show()
+    qtbot.waitUntil(lambda: w.controller.latest() is not None, timeout=10000)
+    w.steps.setCurrentRow(1)
+    qtbot.wait(300)
+    reader = w.controller.reader
+    src = w.controller.source
+    t0 = time.perf_counter()
+    w.close()
+    elapsed = time.perf_counter() - t0
+    assert elapsed < 2.0
+    assert not reader.alive and not src.is_open
+    assert not [t for t in threading.enumerate() if t.name.startswith("stereorig") and t.is_alive()]
+
+
+def test_camera_disappearing_shows_a_message_within_a_second_and_reconnects(window, qtbot):
+    page = window.page("rig")
+    fake = FakeSource(fail_after=20)
+    window.controller.set_source(fake, {})
+    qtbot.waitUntil(lambda: fake.n >= 20, timeout=3000)
+    t0 = time.monotonic()
+    qtbot.waitUntil(lambda: page.banner.isVisible(), timeout=1000)
+    assert time.monotonic() - t0 < 1.0
+    assert "stopped delivering frames" in page.banner.message
+    fake.fail_after = None
+    window.controller.reconnect()
+    qtbot.waitUntil(lambda: not page.banner.isVisible() and window.controller.capture_fps() > 5, timeout=3000)
+    assert fake.opens == 2
+
+
+def test_camera_failing_on_open_and_mismatched_sizes(window, qtbot):
+    page = window.page("rig")
+    window.controller.set_source(FakeSource(fail_on_open=True), {})
+    qtbot.waitUntil(lambda: page.banner.isVisible(), timeout=1000)
+    assert "could not be opened" in page.banner.message
+    window.controller.set_source(FakeSource(right_size=(32, 24)), {})
+    qtbot.waitUntil(lambda: "same resolution" in page.banner.message, timeout=1000)
+    # the technician picks the synthetic rig again without restarting
+    page.kind.setCurrentIndex(0)
+    page.apply()
+    qtbot.waitUntil(lambda: window.controller.capture_fps() > 5 and not page.banner.isVisible(), timeout=5000)
+
+
+def test_replay_folders_source(window, qtbot, tmp_path):
+    import cv2
+
+    from stereorig.core.synthetic import SyntheticRig
+
+    rig = SyntheticRig(width=320, height=240)
+    for d in ("L", "R"):
+        (tmp_path / d).mkdir()
+    for i in range(3):
+        f = rig.read()
+        cv2.imwrite(str(tmp_path / "L" / f"{i}.png"), f.left)
+        cv2.imwrite(str(tmp_path / "R" / f"{i}.png"), f.right)
+    page = window.page("rig")
+    page.kind.setCurrentIndex(
+        [k for k, _ in __import__("stereorig.gui.pages.rig_page", fromlist=["KINDS"]).KINDS].index("folders")
+    )
+    page.left_folder.setText(str(tmp_path / "L"))
+    page.right_folder.setText(str(tmp_path / "R"))
+    page.apply()
+    qtbot.waitUntil(
+        lambda: (
+            window.controller.latest() is not None and window.controller.latest().left.shape == (240, 320, 3)
+        ),
+        timeout=5000,
+    )
+    page.right_folder.setText(str(tmp_path / "missing"))
+    page.apply()
+    qtbot.waitUntil(lambda: "no images found" in page.banner.message, timeout=1000)
+
+
+def test_settings_persist_and_a_damaged_file_is_ignored(qtbot, isolated_settings):
+    from stereorig.core.settings import settings_path
+    from stereorig.gui.app import make_app
+    from stereorig.gui.window import MainWindow
+
+    make_app()
+    settings_path().parent.mkdir(parents=True, exist_ok=True)
+    settings_path().write_text("{ this is not json")
+    w = MainWindow()
+    qtbot.addWidget(w)
+    assert "damaged" in w.statusBar().currentMessage()
+    w.steps.setCurrentRow(1)
+    w.page("rig").seed.setValue(7)
+    w.page("align").grid.setChecked(True)
+    w.close()
+    data = json.loads(settings_path().read_text())
+    assert data["version"] == 1 and data["window"]["step"] == 1 and data["last_source"]["seed"] == 7
+    w2 = MainWindow()
+    qtbot.addWidget(w2)
+    assert (
+        w2.steps.currentRow() == 1 and w2.page("rig").seed.value() == 7 and w2.page("align").grid.isChecked()
+    )
+    w2.close()
+
+
+def test_load_and_export_calibration(window, qtbot, tmp_path):
+    assert window.export_calibration(str(tmp_path / "c.yaml"))
+    assert (tmp_path / "c.yaml").exists() and (tmp_path / "left.yaml").exists()
+    assert window.load_calibration(str(tmp_path / "c.yaml"))
+    (tmp_path / "bad.yaml").write_text("%YAML:1.0\nM1: 3\n")
+    QtCore.QTimer.singleShot(
+        300,
+        lambda: [
+            b.close()
+            for b in QtWidgets.QApplication.topLevelWidgets()
+            if isinstance(b, QtWidgets.QMessageBox)
+        ],
+    )
+    assert not window.load_calibration(str(tmp_path / "bad.yaml"))
+
+
+def test_screenshots_of_each_page(window, qtbot, tmp_path):
+    from stereorig.gui.screenshots import save_page_screenshots
+
+    files = save_page_screenshots(window, tmp_path, wait=lambda ms: qtbot.wait(ms))
+    assert len(files) == len(STEPS) + 1
+    import cv2
+
+    for f in files:
+        img = cv2.imread(str(f))
+        assert img is not None and img.shape[0] > 500 and img.std() > 10
