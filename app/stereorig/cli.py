@@ -87,6 +87,8 @@ def _matcher_params(args, num_disparities=None):
         over["min_disparity"] = args.min_disparity
     if getattr(args, "block_size", None) is not None:
         over["block_size"] = args.block_size
+    if getattr(args, "scale", None) is not None:
+        over["scale"] = args.scale
     if getattr(args, "matcher_file", None):
         base = MatcherParams.load(args.matcher_file).to_dict()
         base.update(over)
@@ -444,6 +446,7 @@ def _add_matcher_args(p, default="balanced"):
     g.add_argument("--num-disparities", type=int, help="multiple of 16")
     g.add_argument("--min-disparity", type=int)
     g.add_argument("--block-size", type=int, help="odd")
+    g.add_argument("--scale", type=float, help="match at this fraction of the resolution (0.5 = half)")
     g.add_argument("--matcher-file", help="matcher settings JSON saved by the GUI")
 
 

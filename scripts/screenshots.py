@@ -1,0 +1,37 @@
+"""Save a screenshot of every page to docs/screenshots (run under Xvfb:
+xvfb-run -a .venv/bin/python scripts/screenshots.py)."""
+
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault("STEREORIG_CONFIG_DIR", tempfile.mkdtemp())
+
+from stereorig.gui.app import make_app  # noqa: E402
+from stereorig.gui.screenshots import save_page_screenshots  # noqa: E402
+from stereorig.gui.window import MainWindow  # noqa: E402
+
+
+def main(out: str) -> int:
+    app = make_app()
+    w = MainWindow(settings={}, warnings=[])
+    w.resize(1400, 860)
+    w.show()
+
+    def wait(ms):
+        end = time.monotonic() + ms / 1000
+        while time.monotonic() < end:
+            app.processEvents()
+            time.sleep(0.01)
+
+    wait(2000)
+    for p in save_page_screenshots(w, out, wait):
+        print(p)
+    w.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1] if len(sys.argv) > 1 else str(Path(__file__).parent.parent / "docs" / "screenshots")))
