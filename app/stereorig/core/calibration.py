@@ -109,6 +109,37 @@ class CalibrationResult:
     left_rms: float = float("nan")  # per-camera calibrations, before the stereo step
     right_rms: float = float("nan")
     notes: tuple[str, ...] = field(default_factory=tuple)
+    rvecs: tuple = ()  # board pose in the left camera per used pair (Rodrigues, mm)
+    tvecs: tuple = ()
+
+    def used_pairs(self) -> list[PairObservation]:
+        used = set(self.calibration.pairs_used)
+        return [p for p in self.observations.pairs if p.index in used]
+
+    def residuals(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Per used pair: observed minus reprojected corners (N, 2) in the left and right view."""
+        c = self.calibration
+        obj = self.observations.board.object_points().astype(np.float64)
+        out = []
+        for p, rv, tv in zip(self.used_pairs(), self.rvecs, self.tvecs):
+            pts = obj[p.ids]
+            pl, _ = cv2.projectPoints(pts, rv, tv, c.left.K, c.left.D)
+            Rl, _ = cv2.Rodrigues(rv)
+            rr, _ = cv2.Rodrigues(c.R @ Rl)
+            tr = c.R @ np.asarray(tv).reshape(3) + np.asarray(c.T).reshape(3)
+            pr, _ = cv2.projectPoints(pts, rr, tr, c.right.K, c.right.D)
+            out.append((p.left - pl.reshape(-1, 2), p.right - pr.reshape(-1, 2)))
+        return out
+
+    def board_corners_3d(self) -> list[np.ndarray]:
+        """The board's outline (4, 3) in the left camera frame (mm) for every used pair."""
+        w, h = self.observations.board.size_mm
+        quad = np.array([[0, 0, 0], [w, 0, 0], [w, h, 0], [0, h, 0]], float)
+        out = []
+        for rv, tv in zip(self.rvecs, self.tvecs):
+            R, _ = cv2.Rodrigues(rv)
+            out.append(quad @ R.T + np.asarray(tv).reshape(1, 3))
+        return out
 
     def summary(self) -> dict:
         c = self.calibration
@@ -242,7 +273,7 @@ def calibrate(obs: Observations, options: CalibOptions | None = None):
     (rms_l, K1, D1, rv1, tv1, std1), (rms_r, K2, D2, rv2, tv2, std2) = per_cam
     sflags = flags | (cv2.CALIB_USE_INTRINSIC_GUESS if options.joint else cv2.CALIB_FIX_INTRINSIC)
     try:
-        rms, K1, D1, K2, D2, R, T, E, F, _, _, pve = cv2.stereoCalibrateExtended(
+        rms, K1, D1, K2, D2, R, T, E, F, srv, stv, pve = cv2.stereoCalibrateExtended(
             objp, ipl, ipr, K1, D1, K2, D2, size, None, None, flags=sflags, criteria=_CRIT
         )
     except cv2.error as e:
@@ -294,7 +325,50 @@ def calibrate(obs: Observations, options: CalibOptions | None = None):
         float(rms_l),
         float(rms_r),
         tuple(notes),
+        tuple(np.asarray(v, float).reshape(3) for v in srv),
+        tuple(np.asarray(v, float).reshape(3) for v in stv),
     )
+
+
+@dataclass(frozen=True)
+class Verdict:
+    grade: str  # "good" | "usable" | "redo"
+    reasons: tuple[str, ...]
+
+
+def verdict(result: CalibrationResult, coverage: dict | None = None,
+            measured_baseline_mm: float | None = None) -> Verdict:
+    """Good / usable / redo, with the reasons a technician can act on."""
+    c = result.calibration
+    levels, reasons = [], []
+
+    def judge(name, value, good, usable, fmt, advice):
+        lvl = 0 if value <= good else 1 if value <= usable else 2
+        levels.append(lvl)
+        word = ("good", "usable", "too high")[lvl]
+        reasons.append(f"{name} {fmt.format(value)} ({word}; good <= {fmt.format(good)})"
+                       + (f": {advice}" if lvl else ""))
+
+    judge("stereo RMS", c.rms, 0.5, 1.0, "{:.3f} px", "exclude the pairs with the largest errors")
+    judge("epipolar error", result.epipolar_rms_px, 0.3, 1.0, "{:.3f} px", "check the board is flat and rigid")
+    n = len(c.pairs_used)
+    lvl = 0 if n >= 15 else 1 if n >= 8 else 2
+    levels.append(lvl)
+    reasons.append(f"{n} pairs used ({('good', 'usable', 'too few')[lvl]}; good >= 15)")
+    if coverage:
+        worst = min(coverage, key=coverage.get)
+        v = coverage[worst]
+        lvl = 0 if v >= 0.6 else 1 if v >= 0.3 else 2
+        levels.append(lvl)
+        reasons.append(f"coverage: least covered is {worst} at {100 * v:.0f} %"
+                       + ("" if lvl == 0 else f" (move the board more in {worst})"))
+    if measured_baseline_mm:
+        d = abs(c.baseline_mm - measured_baseline_mm) / measured_baseline_mm
+        lvl = 0 if d <= 0.02 else 1 if d <= 0.05 else 2
+        levels.append(lvl)
+        reasons.append(f"baseline {c.baseline_mm:.1f} mm vs {measured_baseline_mm:.1f} mm measured "
+                       f"({100 * d:.1f} % apart" + (")" if lvl == 0 else "; check the square size)"))
+    return Verdict(("good", "usable", "redo")[max(levels)], tuple(reasons))
 
 
 def _relative_pose_std(rv1, tv1, rv2, tv2) -> dict:

@@ -327,6 +327,14 @@ class SyntheticRig(FrameSource):
             self._render_static()
             self._dynamic_key = None
 
+    def set_board(self, spec: str | None, period: int | None = None):
+        """Show (or, with None, hide) a board that jumps to a new pose every *period* frames."""
+        with self._lock:
+            self._board_spec = parse_board_spec(spec) if spec else None
+            self.config = replace(self.config, board=spec or None,
+                                  board_period=int(period or self.config.board_period))
+            self._dynamic_key = None
+
     def set_target(self, distance_mm: float | None):
         """Place (or remove, with None) the range-check target: a 600 x 450 mm textured card,
         fronto-parallel to the left camera, centred on its optical axis at this depth."""
