@@ -49,3 +49,15 @@ def test_frame_timestamps_follow_fps():
     rig = SyntheticRig(width=160, height=120, fps=25)
     t = [rig.read().timestamp for _ in range(3)]
     assert np.diff(t) == pytest.approx([0.04, 0.04])
+
+
+def test_changing_the_board_never_serves_stale_frames():
+    from stereorig.core.boards import detect, parse_board_spec
+
+    rig = SyntheticRig(board="checkerboard:9x6:25", board_period=100, seed=2)
+    rig.read()
+    rig.request(board="checkerboard:7x5:30", board_period=100)
+    f = rig.read()  # same pose index, new board: must be rendered anew
+    assert rig.config.board == "checkerboard:7x5:30"
+    assert detect(f.left, parse_board_spec("checkerboard:7x5:30")).found
+    assert not detect(f.left, parse_board_spec("checkerboard:9x6:25")).found

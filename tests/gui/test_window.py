@@ -106,6 +106,8 @@ def test_align_modes_render(window, qtbot):
 
 def test_event_loop_keeps_ticking_under_live_load(window, qtbot):
     window.steps.setCurrentRow(1)  # live views plus the analysis processor
+    qtbot.waitUntil(lambda: window.page("align")._last_result is not None, timeout=5000)
+    qtbot.wait(300)  # past the page switch: measure the steady live load
     gaps = []
     last = [time.perf_counter()]
 
@@ -121,7 +123,7 @@ def test_event_loop_keeps_ticking_under_live_load(window, qtbot):
     t.stop()
     gaps_ms = np.array(gaps[1:]) * 1e3
     assert window.controller.processing_fps() > 2
-    # issue 3: the event loop never stalls for more than 50 ms (measured max 20-35 ms here)
+    # issue 3: the event loop never stalls for more than 50 ms (measured max 28-38 ms here)
     print(f"event loop gaps: max {gaps_ms.max():.1f} ms, p99 {np.percentile(gaps_ms, 99):.1f} ms")
     assert gaps_ms.max() < 50, (gaps_ms.max(), np.percentile(gaps_ms, 99))
 

@@ -336,8 +336,9 @@ class Verdict:
     reasons: tuple[str, ...]
 
 
-def verdict(result: CalibrationResult, coverage: dict | None = None,
-            measured_baseline_mm: float | None = None) -> Verdict:
+def verdict(
+    result: CalibrationResult, coverage: dict | None = None, measured_baseline_mm: float | None = None
+) -> Verdict:
     """Good / usable / redo, with the reasons a technician can act on."""
     c = result.calibration
     levels, reasons = [], []
@@ -346,11 +347,15 @@ def verdict(result: CalibrationResult, coverage: dict | None = None,
         lvl = 0 if value <= good else 1 if value <= usable else 2
         levels.append(lvl)
         word = ("good", "usable", "too high")[lvl]
-        reasons.append(f"{name} {fmt.format(value)} ({word}; good <= {fmt.format(good)})"
-                       + (f": {advice}" if lvl else ""))
+        reasons.append(
+            f"{name} {fmt.format(value)} ({word}; good <= {fmt.format(good)})"
+            + (f": {advice}" if lvl else "")
+        )
 
     judge("stereo RMS", c.rms, 0.5, 1.0, "{:.3f} px", "exclude the pairs with the largest errors")
-    judge("epipolar error", result.epipolar_rms_px, 0.3, 1.0, "{:.3f} px", "check the board is flat and rigid")
+    judge(
+        "epipolar error", result.epipolar_rms_px, 0.3, 1.0, "{:.3f} px", "check the board is flat and rigid"
+    )
     n = len(c.pairs_used)
     lvl = 0 if n >= 15 else 1 if n >= 8 else 2
     levels.append(lvl)
@@ -360,14 +365,18 @@ def verdict(result: CalibrationResult, coverage: dict | None = None,
         v = coverage[worst]
         lvl = 0 if v >= 0.6 else 1 if v >= 0.3 else 2
         levels.append(lvl)
-        reasons.append(f"coverage: least covered is {worst} at {100 * v:.0f} %"
-                       + ("" if lvl == 0 else f" (move the board more in {worst})"))
+        reasons.append(
+            f"coverage: least covered is {worst} at {100 * v:.0f} %"
+            + ("" if lvl == 0 else f" (move the board more in {worst})")
+        )
     if measured_baseline_mm:
         d = abs(c.baseline_mm - measured_baseline_mm) / measured_baseline_mm
         lvl = 0 if d <= 0.02 else 1 if d <= 0.05 else 2
         levels.append(lvl)
-        reasons.append(f"baseline {c.baseline_mm:.1f} mm vs {measured_baseline_mm:.1f} mm measured "
-                       f"({100 * d:.1f} % apart" + (")" if lvl == 0 else "; check the square size)"))
+        reasons.append(
+            f"baseline {c.baseline_mm:.1f} mm vs {measured_baseline_mm:.1f} mm measured "
+            f"({100 * d:.1f} % apart" + (")" if lvl == 0 else "; check the square size)")
+        )
     return Verdict(("good", "usable", "redo")[max(levels)], tuple(reasons))
 
 

@@ -114,3 +114,17 @@ class QualityLimits:
     )
     max_motion_px: float = 2.0  # corner motion between the last two frames
     duplicate_distance: float = DUPLICATE_DISTANCE
+
+
+def corner_heatmap(corner_sets, image_size, bins: tuple[int, int] = (32, 24)) -> np.ndarray:
+    """How many corners fell in each cell of a bins[0] x bins[1] grid over the image (float32,
+    rows = y). Shows where the image has not been covered yet."""
+    w, h = image_size
+    acc = np.zeros((bins[1], bins[0]), np.float32)
+    for c in corner_sets:
+        if c is None or len(c) == 0:
+            continue
+        c = np.asarray(c, np.float64).reshape(-1, 2)
+        hist, _, _ = np.histogram2d(c[:, 1], c[:, 0], bins=(bins[1], bins[0]), range=((0, h), (0, w)))
+        acc += hist.astype(np.float32)
+    return acc

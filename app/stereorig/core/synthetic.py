@@ -229,6 +229,8 @@ class SyntheticRig(FrameSource):
         self._t0 = 0.0
         self._target_mm: float | None = None
         self._lock = threading.RLock()  # read() on a capture thread, settings from the GUI
+        self._pending: list[dict] = []
+        self._pending_lock = threading.Lock()
         self._board_spec: BoardSpec | None = (
             parse_board_spec(self.config.board) if self.config.board else None
         )
@@ -277,6 +279,8 @@ class SyntheticRig(FrameSource):
 
     def _render_static(self):
         self._generation = getattr(self, "_generation", 0) + 1
+        if hasattr(self, "_noisy"):
+            self._noisy.clear()
         self._static = []
         for i, cam in enumerate(self._cams):
             layer = _Layer(cam.shape)
@@ -327,12 +331,29 @@ class SyntheticRig(FrameSource):
             self._render_static()
             self._dynamic_key = None
 
+    def request(self, **changes):
+        """Ask for a change (board=..., board_period=..., or misalignment keys) from another
+        thread without waiting: it is applied, in order, before the next frame is rendered."""
+        with self._pending_lock:
+            self._pending.append(changes)
+
+    def _apply_pending(self):
+        with self._pending_lock:
+            todo, self._pending = self._pending, []
+        for ch in todo:
+            ch = dict(ch)
+            if "board" in ch:
+                self.set_board(ch.pop("board"), ch.pop("board_period", None))
+            if ch:
+                self.set_misalignment(**ch)
+
     def set_board(self, spec: str | None, period: int | None = None):
         """Show (or, with None, hide) a board that jumps to a new pose every *period* frames."""
         with self._lock:
             self._board_spec = parse_board_spec(spec) if spec else None
-            self.config = replace(self.config, board=spec or None,
-                                  board_period=int(period or self.config.board_period))
+            self.config = replace(
+                self.config, board=spec or None, board_period=int(period or self.config.board_period)
+            )
             self._dynamic_key = None
 
     def set_target(self, distance_mm: float | None):
@@ -465,6 +486,7 @@ class SyntheticRig(FrameSource):
                 layer.draw(cam, plane, gain=gain)
             out.append(self._downsample(layer))
         self._dynamic_key, self._dynamic = key, out
+        self._noisy.clear()  # noisy copies of the previous render are stale now
         return out
 
     @property
@@ -482,6 +504,8 @@ class SyntheticRig(FrameSource):
             if delay > 0:
                 time.sleep(delay)
         with self._lock:
+            if self._pending:
+                self._apply_pending()
             return self._frame(i, t)
 
     def _frame(self, i: int, t: float) -> StereoFrame:

@@ -4,6 +4,7 @@ processors pages start; reports errors and rates to the window on a timer (never
 from __future__ import annotations
 
 from PySide6 import QtCore
+from superqt.utils import create_worker
 
 from stereorig.core.errors import StereorigError
 from stereorig.core.live import Processor, SourceReader
@@ -126,8 +127,6 @@ class RigController(QtCore.QObject):
     def run_in_background(self, fn, done=None, failed=None):
         """Run a blocking call in superqt's thread pool; callbacks arrive on the GUI thread.
         A StereorigError goes to *failed* with its message; other errors are re-raised there."""
-        from superqt.utils import create_worker
-
         worker = create_worker(fn, _start_thread=False)
         self.busyChanged.emit(True)
         if done is not None:

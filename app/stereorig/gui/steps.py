@@ -7,6 +7,8 @@ from dataclasses import dataclass
 from functools import partial
 
 from stereorig.gui.pages.align_page import AlignPage
+from stereorig.gui.pages.calibrate_page import CalibratePage
+from stereorig.gui.pages.capture_page import CapturePage
 from stereorig.gui.pages.placeholder_page import PlaceholderPage
 from stereorig.gui.pages.rig_page import RigPage
 
@@ -26,26 +28,8 @@ def _placeholder(title, text, cli=""):
 STEPS: tuple[Step, ...] = (
     Step("rig", "Rig", RigPage, "Ctrl+1"),
     Step("align", "Align", AlignPage, "Ctrl+2"),
-    Step(
-        "capture",
-        "Capture",
-        _placeholder(
-            "Capture",
-            "Timed checkerboard capture with coverage feedback.",
-            "stereorig capture --source SPEC --count 50 --interval 2 -o DIR",
-        ),
-        "Ctrl+3",
-    ),
-    Step(
-        "calibrate",
-        "Calibrate",
-        _placeholder(
-            "Calibrate",
-            "Calibration with per-pair errors, exclusion and export.",
-            "stereorig calibrate --left DIR/left --right DIR/right --board checkerboard:9x6:25 -o calib.yaml",
-        ),
-        "Ctrl+4",
-    ),
+    Step("capture", "Capture", CapturePage, "Ctrl+3"),
+    Step("calibrate", "Calibrate", CalibratePage, "Ctrl+4"),
     Step(
         "depth",
         "Depth",

@@ -102,16 +102,24 @@ class AlignPage(QtWidgets.QWidget):
     def _misalign(self, values):
         src = self.controller.source
         if src is not None and getattr(src, "kind", "") == "synthetic":
-            self.controller.run_in_background(lambda: src.set_misalignment(**values))
+            src.request(**values)
             self.controller.source_spec["misalignment"] = values
 
     def _calibration_changed(self):
         c = self.controller.calibration
-        self._maps = RectifyMaps(c, self.controller.geometry) if c is not None else None
+        self._maps = None  # built when the rectified view is first shown
         item = self.mode.model().item(MODES.index("Rectified"))
-        item.setEnabled(self._maps is not None)
-        if self._maps is None and self.mode.currentText() == "Rectified":
+        item.setEnabled(c is not None)
+        if c is None and self.mode.currentText() == "Rectified":
             self.mode.setCurrentIndex(0)
+
+    def _rectify_maps(self):
+        c = self.controller.calibration
+        if c is None:
+            return None
+        if self._maps is None or self._maps.calib is not c:
+            self._maps = RectifyMaps(c, self.controller.geometry)
+        return self._maps
 
     def _mode_changed(self, *_):
         single = self.mode.currentText() in ("Anaglyph (red-cyan)", "Blend")
@@ -136,12 +144,9 @@ class AlignPage(QtWidgets.QWidget):
         mode = self.mode.currentText()
         L, R = f.left, f.right
         titles = ("left", "right")
-        if (
-            mode == "Rectified"
-            and self._maps is not None
-            and L.shape[1::-1] == tuple(self._maps.geometry.size)
-        ):
-            L, R = self._maps.rectify(L, R)
+        maps = self._rectify_maps() if mode == "Rectified" else None
+        if maps is not None and L.shape[1::-1] == tuple(maps.geometry.size):
+            L, R = maps.rectify(L, R)
             L, R = draw_lines(L, 24), draw_lines(R, 24)
             titles = ("left, rectified", "right, rectified")
         elif mode == "Anaglyph (red-cyan)":

@@ -279,7 +279,7 @@ class RigPage(QtWidgets.QWidget):
     def _misalign(self, values: dict):
         src = self.controller.source
         if src is not None and getattr(src, "kind", "") == "synthetic":
-            self.controller.run_in_background(lambda: src.set_misalignment(**values))
+            src.request(**values)
             self.controller.source_spec["misalignment"] = values
 
     def _failed(self, msg: str):

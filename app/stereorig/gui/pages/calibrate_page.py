@@ -1,0 +1,385 @@
+"""Calibrate step (the review the thesis did in MATLAB's Stereo Camera Calibrator): options,
+calibration in a worker with progress and Cancel, per-pair error chart with exclusion and
+recalibration from the stored corners, residuals, extrinsics in 3D, parameters with standard
+deviations and fields of view, rectification check, depth resolution, a verdict, export."""
+
+from __future__ import annotations
+
+import html
+from pathlib import Path
+
+import numpy as np
+from PySide6 import QtCore, QtWidgets
+from superqt.utils import create_worker
+
+from stereorig.core.calibration import CalibOptions, calibrate, verdict
+from stereorig.core.errors import StereorigError
+from stereorig.core.rectification import RectifyMaps, draw_lines
+from stereorig.gui.widgets.banner import Banner
+from stereorig.gui.widgets.depth_resolution_plot import DepthResolutionPlot
+from stereorig.gui.widgets.error_chart import ErrorChart
+from stereorig.gui.widgets.extrinsics_view import ExtrinsicsView
+from stereorig.gui.widgets.image_pane import ImagePane
+from stereorig.gui.widgets.parameter_table import ParameterTable
+from stereorig.gui.widgets.residual_view import ResidualView
+
+MODELS = [
+    ("radial2", "2 radial coefficients"),
+    ("radial3", "3 radial coefficients"),
+    ("rational", "rational model"),
+]
+VERDICT_COLOUR = {"good": "#188038", "usable": "#b06000", "redo": "#c5221f"}
+
+
+class CalibratePage(QtWidgets.QWidget):
+    title = "Calibrate"
+    calibrated = QtCore.Signal(object)  # CalibrationResult
+
+    def __init__(self, *, controller, parent=None):
+        super().__init__(parent)
+        self.controller = controller
+        self.result = None
+        self.excluded: set[int] = set()
+        self.worker = None
+        outer = QtWidgets.QHBoxLayout(self)
+        side = QtWidgets.QVBoxLayout()
+        outer.addLayout(side, 0)
+        box = QtWidgets.QGroupBox("Options")
+        form = QtWidgets.QFormLayout(box)
+        self.model = QtWidgets.QComboBox()
+        for key, text in MODELS:
+            self.model.addItem(text, key)
+        self.model.setCurrentIndex(1)
+        self.tangential = QtWidgets.QCheckBox("Tangential distortion", checked=True)
+        self.fix_pp = QtWidgets.QCheckBox("Fix principal point at the centre")
+        self.fix_aspect = QtWidgets.QCheckBox("Fix aspect ratio (square pixels)")
+        self.alpha = QtWidgets.QDoubleSpinBox(minimum=0, maximum=1, value=0, singleStep=0.1, decimals=2)
+        self.alpha.setToolTip("Rectification: 0 keeps valid pixels only, 1 keeps every source pixel")
+        self.measured = QtWidgets.QDoubleSpinBox(minimum=0, maximum=5000, value=0, decimals=1, suffix=" mm")
+        self.measured.setSpecialValueText("not measured")
+        self.measured.setToolTip("The baseline you measured with a ruler, to check the calibration against")
+        form.addRow("Lens model", self.model)
+        form.addRow(self.tangential)
+        form.addRow(self.fix_pp)
+        form.addRow(self.fix_aspect)
+        form.addRow("Rectification alpha", self.alpha)
+        form.addRow("Ruler baseline", self.measured)
+        side.addWidget(box)
+        row = QtWidgets.QHBoxLayout()
+        self.calibrate_button = QtWidgets.QPushButton("Calibrate")
+        self.calibrate_button.clicked.connect(lambda: self.start())
+        self.cancel_button = QtWidgets.QPushButton("Cancel", enabled=False)
+        self.cancel_button.clicked.connect(self.cancel)
+        row.addWidget(self.calibrate_button)
+        row.addWidget(self.cancel_button)
+        side.addLayout(row)
+        self.progress = QtWidgets.QProgressBar()
+        self.progress.setRange(0, 1000)
+        side.addWidget(self.progress)
+        self.status = QtWidgets.QLabel("Capture or import pairs, then press Calibrate.")
+        self.status.setWordWrap(True)
+        side.addWidget(self.status)
+        row = QtWidgets.QHBoxLayout()
+        self.exclude_button = QtWidgets.QPushButton("Exclude selected and recalibrate", enabled=False)
+        self.exclude_button.clicked.connect(self.exclude_selected)
+        self.restore_button = QtWidgets.QPushButton("Bring back excluded", enabled=False)
+        self.restore_button.clicked.connect(self.restore_excluded)
+        side.addWidget(self.exclude_button)
+        side.addWidget(self.restore_button)
+        self.verdict = QtWidgets.QLabel("")
+        self.verdict.setWordWrap(True)
+        self.verdict.setTextFormat(QtCore.Qt.RichText)
+        side.addWidget(self.verdict)
+        row = QtWidgets.QHBoxLayout()
+        self.export_button = QtWidgets.QPushButton("Export…", enabled=False)
+        self.export_button.clicked.connect(lambda: self.export())
+        self.report_button = QtWidgets.QPushButton("Save report…", enabled=False)
+        self.report_button.clicked.connect(lambda: self.save_report())
+        row.addWidget(self.export_button)
+        row.addWidget(self.report_button)
+        side.addLayout(row)
+        side.addStretch(1)
+        main = QtWidgets.QVBoxLayout()
+        outer.addLayout(main, 1)
+        self.banner = Banner()
+        main.addWidget(self.banner)
+        self.tabs = QtWidgets.QTabWidget()
+        main.addWidget(self.tabs, 1)
+        self.chart = ErrorChart()
+        self.chart.pairClicked.connect(self.show_pair)
+        self.chart.selectionChanged.connect(lambda sel: self.exclude_button.setEnabled(bool(sel)))
+        self.residuals = ResidualView()
+        errors_tab = QtWidgets.QWidget()
+        el = QtWidgets.QVBoxLayout(errors_tab)
+        el.addWidget(self.chart, 2)
+        el.addWidget(self.residuals, 3)
+        self.tabs.addTab(errors_tab, "Errors and residuals")
+        self.extrinsics = ExtrinsicsView()
+        self.tabs.addTab(self.extrinsics, "Extrinsics")
+        self.params = ParameterTable()
+        self.tabs.addTab(self.params, "Parameters")
+        rect_tab = QtWidgets.QWidget()
+        rl = QtWidgets.QVBoxLayout(rect_tab)
+        self.rect_label = QtWidgets.QLabel("")
+        self.rect_view = ImagePane("rectified pair")
+        rl.addWidget(self.rect_label)
+        rl.addWidget(self.rect_view, 1)
+        self.tabs.addTab(rect_tab, "Rectification")
+        self.depth_plot = DepthResolutionPlot()
+        self.tabs.addTab(self.depth_plot, "Depth resolution")
+
+    # -- calibration ------------------------------------------------------------------------
+    def options(self) -> CalibOptions:
+        return CalibOptions(
+            model=self.model.currentData(),
+            tangential=self.tangential.isChecked(),
+            fix_principal_point=self.fix_pp.isChecked(),
+            fix_aspect_ratio=self.fix_aspect.isChecked(),
+            alpha=self.alpha.value(),
+            exclude=frozenset(self.excluded),
+        )
+
+    def start(self, observations=None):
+        """Calibrate in a worker thread; the window stays responsive. Returns the worker."""
+        if self.worker is not None:
+            return None
+        session = getattr(self.controller, "session", None)
+        try:
+            obs = observations or (session.observations() if session is not None else None)
+            if obs is None:
+                raise StereorigError("there are no pairs yet: capture or import some on the Capture step")
+            opts = self.options()
+        except StereorigError as e:
+            self.banner.show_message(str(e), "error")
+            return None
+        self._obs = obs
+
+        load = self._pair_images
+
+        def job():
+            res = yield from calibrate(obs, opts)
+            # what the result views need, prepared here so the GUI thread only draws it
+            first = res.calibration.pairs_used[0] if res.calibration.pairs_used else None
+            return res, res.residuals(), (first, load(first) if first is not None else None)
+
+        w = create_worker(job, _start_thread=False)
+        w.yielded.connect(
+            lambda p: (self.progress.setValue(int(1000 * p.fraction)), self.status.setText(p.message))
+        )
+        w.returned.connect(self._done)
+        w.errored.connect(self._failed)
+        w.aborted.connect(lambda: self.status.setText("Calibration cancelled."))
+        w.finished.connect(self._finished)
+        self.worker = w
+        self.calibrate_button.setEnabled(False)
+        self.cancel_button.setEnabled(True)
+        self.banner.hide()
+        self.progress.setValue(0)
+        w.start()
+        return w
+
+    def cancel(self):
+        if self.worker is not None:
+            self.worker.quit()
+
+    def _finished(self):
+        self.worker = None
+        self.calibrate_button.setEnabled(True)
+        self.cancel_button.setEnabled(False)
+
+    def _failed(self, exc):
+        msg = str(exc) if isinstance(exc, StereorigError) else f"calibration failed unexpectedly: {exc}"
+        self.banner.show_message(msg, "error")
+        self.status.setText("Calibration failed.")
+
+    def _done(self, out):
+        """Show a result in small steps, each its own event, so the window never freezes."""
+        res, residuals, (first, images) = out
+        self.result = res
+        self._residuals = residuals
+        self._images = {first: images} if images is not None else {}
+        c = res.calibration
+        self.status.setText(
+            f"Stereo RMS {c.rms:.4f} px from {len(c.pairs_used)} pairs "
+            f"(left {res.left_rms:.3f}, right {res.right_rms:.3f} px alone); "
+            f"epipolar error {res.epipolar_rms_px:.3f} px."
+        )
+        self.chart.selected = set()
+        self.exclude_button.setEnabled(False)
+        steps = [
+            lambda: self.chart.set_errors(c.pairs_used, c.per_view_errors, c.rms),
+            lambda: self.residuals.show_all(residuals),
+            lambda: self.show_pair(c.pairs_used[0]) if c.pairs_used else None,
+            lambda: self.extrinsics.set_result(c, res.board_corners_3d(), res.rvecs, res.tvecs),
+            lambda: self.params.set_calibration(c),
+            lambda: self.depth_plot.set_rig(res.rectification.focal_px, res.rectification.baseline_mm),
+            self._show_verdict,
+            lambda: self.controller.use_calibration(c, res.rectification),
+            lambda: self.calibrated.emit(res),
+        ]
+        self.restore_button.setEnabled(bool(self.excluded))
+        for b in (self.export_button, self.report_button):
+            b.setEnabled(True)
+        self._run_steps(steps, res)
+
+    def _run_steps(self, steps, res):
+        if not steps or self.result is not res:
+            return
+        steps[0]()
+        # a short pause between steps lets the event loop paint and handle input
+        QtCore.QTimer.singleShot(15, self, lambda: self._run_steps(steps[1:], res))
+
+    def _show_verdict(self):
+        session = getattr(self.controller, "session", None)
+        cov = session.coverage() if session is not None and session.pairs else None
+        v = verdict(self.result, cov, self.measured.value() or None)
+        items = "".join(f"<li>{html.escape(r)}</li>" for r in v.reasons)
+        self.verdict.setText(
+            f"<b style='color:{VERDICT_COLOUR[v.grade]}; font-size:16px'>Verdict: {v.grade}</b>"
+            f"<ul style='margin-left:-20px'>{items}</ul>"
+        )
+        self.current_verdict = v
+
+    def exclude_selected(self):
+        sel = set(self.chart.selected)
+        if not sel:
+            return None
+        self.excluded |= sel
+        return self.start(self._obs)
+
+    def restore_excluded(self):
+        self.excluded.clear()
+        return self.start(self._obs)
+
+    # -- views ------------------------------------------------------------------------------
+    def _cached_images(self, index: int):
+        cache = getattr(self, "_images", {})
+        if index not in cache:
+            cache[index] = self._pair_images(index)
+            self._images = cache
+        return cache[index]
+
+    def _pair_images(self, index: int):
+        from stereorig.core.sources import read_image
+
+        session = getattr(self.controller, "session", None)
+        if session is None:
+            return None
+        rec = next((p for p in session.pairs if p.index == index), None)
+        if rec is None:
+            return None
+        try:
+            return read_image(session.path(rec.left)), read_image(session.path(rec.right))
+        except StereorigError:
+            return None
+
+    def show_pair(self, index: int):
+        if self.result is None or index not in self.result.calibration.pairs_used:
+            return
+        k = list(self.result.calibration.pairs_used).index(index)
+        pair = self.result.used_pairs()[k]
+        res_l, _ = self._residuals[k]
+        imgs = self._cached_images(index)
+        if imgs is not None:
+            self.residuals.show_pair(f"pair {index}, left", imgs[0], pair.left, res_l)
+        self._rectification_check(index)
+
+    def _rectification_check(self, index):
+        if self.result is None or index is None:
+            return
+        imgs = self._cached_images(index)
+        res = self.result
+        self.rect_label.setText(
+            f"Epipolar error over all used pairs: {res.epipolar_rms_px:.3f} px RMS, "
+            f"{res.epipolar_max_px:.3f} px max; valid region {res.rectification.valid_roi}"
+        )
+        if imgs is None:
+            return
+        if getattr(self, "_maps_for", None) is not res:
+            self._maps, self._maps_for = RectifyMaps(res.calibration, res.rectification), res
+        rl, rr = self._maps.rectify(*imgs)
+        import cv2
+
+        x, y, w, h = res.rectification.valid_roi
+        both = []
+        for im in (rl, rr):
+            im = draw_lines(im, 24)
+            cv2.rectangle(im, (x, y), (x + w - 1, y + h - 1), (255, 0, 255), 1)
+            both.append(im)
+        self.rect_view.set_title(f"pair {index} rectified (valid region in magenta)")
+        self.rect_view.set_image(np.hstack(both))
+
+    # -- export -----------------------------------------------------------------------------
+    def export(self, path: str | None = None) -> bool:
+        from stereorig.core.formats import save_calibration, save_ros
+
+        if self.result is None:
+            return False
+        if not path:
+            path, _ = QtWidgets.QFileDialog.getSaveFileName(
+                self, "Export calibration", "calib.yaml", "OpenCV YAML (*.yaml)"
+            )
+        if not path:
+            return False
+        try:
+            save_calibration(path, self.result.calibration, self.result.rectification)
+            save_ros(Path(path).parent, self.result.calibration, self.result.rectification)
+        except (StereorigError, OSError) as e:
+            self.banner.show_message(f"Cannot export: {e}", "error")
+            return False
+        self.banner.show_message(f"Written {path} and ROS left.yaml / right.yaml beside it.", "info")
+        return True
+
+    def save_report(self, path: str | None = None) -> bool:
+        """A PNG of the error chart, parameters and verdict, with the numbers as text beside it."""
+        if self.result is None:
+            return False
+        if not path:
+            path, _ = QtWidgets.QFileDialog.getSaveFileName(
+                self, "Save report", "calibration-report.png", "PNG (*.png)"
+            )
+        if not path:
+            return False
+        from stereorig.core.atomic import atomic_write_text
+
+        self.tabs.setCurrentIndex(0)
+        pix = self.grab()
+        ok = pix.save(path)
+        text = [self.status.text(), ""] + [
+            f"{a}\t{b}\t{c}"
+            for a, b, c in __import__("stereorig.gui.widgets.parameter_table", fromlist=["x"]).parameter_rows(
+                self.result.calibration
+            )
+        ]
+        text += ["", f"verdict: {self.current_verdict.grade}"] + list(self.current_verdict.reasons)
+        atomic_write_text(Path(path).with_suffix(".txt"), "\n".join(text) + "\n")
+        return bool(ok)
+
+    # -- settings ---------------------------------------------------------------------------
+    def settings(self) -> dict:
+        return {
+            "model": self.model.currentData(),
+            "tangential": self.tangential.isChecked(),
+            "fix_principal_point": self.fix_pp.isChecked(),
+            "fix_aspect_ratio": self.fix_aspect.isChecked(),
+            "alpha": self.alpha.value(),
+            "measured_baseline_mm": self.measured.value(),
+        }
+
+    def restore(self, s: dict):
+        if not isinstance(s, dict):
+            return
+        i = self.model.findData(s.get("model"))
+        if i >= 0:
+            self.model.setCurrentIndex(i)
+        for key, box in (
+            ("tangential", self.tangential),
+            ("fix_principal_point", self.fix_pp),
+            ("fix_aspect_ratio", self.fix_aspect),
+        ):
+            if isinstance(s.get(key), bool):
+                box.setChecked(s[key])
+        if isinstance(s.get("alpha"), (int, float)):
+            self.alpha.setValue(float(s["alpha"]))
+        if isinstance(s.get("measured_baseline_mm"), (int, float)):
+            self.measured.setValue(float(s["measured_baseline_mm"]))

@@ -1,0 +1,177 @@
+"""Capture and Calibrate steps on the synthetic rig and the OpenCV sample pairs."""
+
+import json
+import time
+
+import cv2
+import numpy as np
+import pytest
+import yaml
+from PySide6 import QtCore
+
+from stereorig.cli import main as cli_main
+from stereorig.core.formats import load_calibration
+from stereorig.core.session import Session
+
+
+def _capture(window, qtbot, folder, count=6, interval=0.4):
+    window.steps.setCurrentRow(2)
+    page = window.page("capture")
+    page.folder.setText(str(folder))
+    page.board.set_spec("checkerboard:9x6:30")
+    qtbot.waitUntil(lambda: window.controller.source.config.board == "checkerboard:9x6:30", timeout=5000)
+    page.count.setValue(count)
+    page.interval.setValue(interval)
+    page.start()
+    qtbot.waitUntil(lambda: not page.running, timeout=60000)
+    return page
+
+
+def test_timed_capture_writes_pairs_and_manifest(window, qtbot, tmp_path):
+    page = _capture(window, qtbot, tmp_path / "s", count=6)
+    assert page.kept_in_run == 6
+    assert sorted(p.name for p in (tmp_path / "s" / "left").glob("*.png")) == [
+        f"{i:02d}.png" for i in range(1, 7)
+    ]
+    m = json.loads((tmp_path / "s" / "session.json").read_text())
+    assert len(m["pairs"]) == 6 and m["board"] == "checkerboard:9x6:30"
+    assert page.strip.indices() == [1, 2, 3, 4, 5, 6]
+    assert page.coverage.values()["x"] > 0.2
+    assert page.heat_left.image.image is not None
+    rejected = [r for ok, r in page.log if not ok]
+    assert all(
+        ("too close" in r) or ("moved" in r) or ("not found" in r) or ("blurred" in r) for r in rejected
+    )
+    assert len(Session.open(tmp_path / "s").pairs) == 6
+    page.delete_pair(3)
+    assert page.strip.indices() == [1, 2, 4, 5, 6]
+    assert [p.index for p in Session.open(tmp_path / "s").pairs] == [1, 2, 4, 5, 6]
+
+
+def test_capture_now_and_live_corners(window, qtbot, tmp_path):
+    window.steps.setCurrentRow(2)
+    page = window.page("capture")
+    page.folder.setText(str(tmp_path / "s"))
+    page.board.set_spec("checkerboard:9x6:30")
+    qtbot.waitUntil(lambda: window.controller.source.config.board == "checkerboard:9x6:30", timeout=5000)
+    qtbot.waitUntil(
+        lambda: page._last_preview is not None and page._last_preview.left is not None, timeout=5000
+    )
+    assert len(page._last_preview.left) == 54
+    page.capture_now()
+    qtbot.waitUntil(lambda: len(page.log) == 1, timeout=5000)
+
+
+def test_calibrate_in_a_worker_while_the_window_ticks(window, qtbot, tmp_path):
+    _capture(window, qtbot, tmp_path / "s", count=8, interval=0.3)
+    window.steps.setCurrentRow(3)
+    cal = window.page("calibrate")
+    ticks = []
+    t = QtCore.QTimer(interval=10)
+    t.timeout.connect(lambda: ticks.append(time.perf_counter()))
+    t.start()
+    t_start = time.perf_counter()
+    w = cal.start()
+    assert w is not None and cal.cancel_button.isEnabled()
+    returned = []
+    w.returned.connect(lambda _: returned.append(time.perf_counter()))
+    qtbot.waitUntil(lambda: cal.worker is None, timeout=30000)
+    qtbot.wait(300)
+    t.stop()
+    during = np.array([x for x in ticks if x <= returned[0]])
+    gaps = np.diff(np.concatenate([[t_start], during])) * 1e3
+    print(
+        f"event loop during the solve: {len(during)} ticks in {1e3 * (returned[0] - t_start):.0f} ms, "
+        f"longest gap {gaps.max():.0f} ms"
+    )
+    assert len(during) >= 3 and gaps.max() < 100  # the window kept running during the solve
+    c = cal.result.calibration
+    assert len(c.pairs_used) == 8 and c.rms < 0.2
+    assert c.baseline_mm == pytest.approx(80, rel=2e-3)
+    assert window.controller.calibration is c
+    assert cal.chart.indices == list(c.pairs_used)
+    assert cal.params.value("baseline (mm)") == f"{c.baseline_mm:.3f}"
+    assert "Verdict" in cal.verdict.text()
+    # exclude one pair: the chart and the RMS follow, without re-detection
+    rms0 = c.rms
+    cal.chart.toggle(c.pairs_used[0])
+    cal.exclude_selected()
+    qtbot.waitUntil(lambda: cal.worker is None and cal.result.calibration.rms != rms0, timeout=30000)
+    assert c.pairs_used[0] not in cal.chart.indices and len(cal.chart.indices) == 7
+    assert f"{cal.result.calibration.rms:.4f}" in cal.status.text()
+    cal.restore_excluded()
+    qtbot.waitUntil(lambda: cal.worker is None and len(cal.chart.indices) == 8, timeout=30000)
+    # export and re-import
+    assert cal.export(str(tmp_path / "calib.yaml"))
+    fs = cv2.FileStorage(str(tmp_path / "calib.yaml"), cv2.FILE_STORAGE_READ)
+    assert fs.getNode("M1").mat().shape == (3, 3)
+    fs.release()
+    ros = yaml.safe_load((tmp_path / "right.yaml").read_text())
+    assert ros["projection_matrix"]["rows"] == 3
+    back, _ = load_calibration(tmp_path / "calib.yaml")
+    assert back.rms == pytest.approx(cal.result.calibration.rms)
+    assert window.load_calibration(str(tmp_path / "calib.yaml"))
+    assert cal.save_report(str(tmp_path / "report.png"))
+    assert cv2.imread(str(tmp_path / "report.png")) is not None
+    assert "verdict" in (tmp_path / "report.txt").read_text()
+
+
+def test_cancel_calibration(window, qtbot, tmp_path):
+    _capture(window, qtbot, tmp_path / "s", count=4, interval=0.3)
+    cal = window.page("calibrate")
+    cal.start()
+    cal.cancel()
+    qtbot.waitUntil(lambda: cal.worker is None, timeout=30000)
+    assert cal.result is None and "cancelled" in cal.status.text()
+
+
+def test_gui_calibration_of_the_opencv_pairs_matches_the_cli(window, qtbot, tmp_path, shared, capsys):
+    d = shared / "opencv-stereo-calib"
+    for side in ("left", "right"):
+        (tmp_path / side).mkdir()
+        for p in d.glob(f"{side}*.jpg"):
+            (tmp_path / side / p.name).symlink_to(p)
+    window.steps.setCurrentRow(2)
+    page = window.page("capture")
+    page.folder.setText(str(tmp_path / "session"))
+    page.board.set_spec("checkerboard:9x6:25")
+    done = []
+    page.import_pairs(tmp_path / "left", tmp_path / "right", done=done.append)
+    qtbot.waitUntil(lambda: bool(done), timeout=30000)
+    assert len(window.controller.session.pairs) == 13
+    window.steps.setCurrentRow(3)
+    cal = window.page("calibrate")
+    cal.start()
+    qtbot.waitUntil(lambda: cal.worker is None and cal.result is not None, timeout=30000)
+    assert (
+        cli_main(
+            [
+                "calibrate",
+                "--left",
+                str(tmp_path / "left"),
+                "--right",
+                str(tmp_path / "right"),
+                "--board",
+                "checkerboard:9x6:25",
+                "-o",
+                str(tmp_path / "cli.yaml"),
+                "--json",
+                "-q",
+            ]
+        )
+        == 0
+    )
+    cli = json.loads(capsys.readouterr().out)
+    g = cal.result.calibration
+    assert g.rms == pytest.approx(cli["rms"], abs=1e-9)
+    assert g.left.fx == pytest.approx(cli["left"]["fx"], abs=1e-6)
+    assert g.baseline_mm == pytest.approx(cli["baseline_mm"], abs=1e-6)
+
+
+def test_board_editor_explains_bad_boards(window):
+    page = window.page("capture")
+    page.board.cols.setValue(6)
+    page.board.rows.setValue(6)
+    assert "square checkerboard" in page.board.error.text()
+    page.board.rows.setValue(5)
+    assert page.board.error.text() == ""
