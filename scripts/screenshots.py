@@ -10,7 +10,7 @@ from pathlib import Path
 os.environ.setdefault("STEREORIG_CONFIG_DIR", tempfile.mkdtemp())
 
 from stereorig.gui.app import make_app  # noqa: E402
-from stereorig.gui.screenshots import save_page_screenshots  # noqa: E402
+from stereorig.gui.screenshots import save_page_screenshots, save_workflow_screenshots  # noqa: E402
 from stereorig.gui.window import MainWindow  # noqa: E402
 
 
@@ -28,6 +28,8 @@ def main(out: str) -> int:
 
     wait(2000)
     for p in save_page_screenshots(w, out, wait):
+        print(p)
+    for p in save_workflow_screenshots(w, out, wait, tempfile.mkdtemp()):
         print(p)
     w.close()
     return 0

@@ -129,3 +129,29 @@ def test_board_too_large_for_paper(tmp_path):
         render_board(parse_board_spec("checkerboard:9x6:10"), tmp_path / "b.gif")
     assert not list(tmp_path.iterdir())
     _ = io
+
+
+def test_a_board_cut_by_the_image_edge_is_never_found_shifted():
+    """A board half out of view can be 'found' one square off (the pattern's edge against the
+    white margin looks like a row of corners). Seen in a GUI capture: this pose's right view was
+    reported 31 px off. Such detections must be refused."""
+    from stereorig.core.synthetic import SyntheticRig
+
+    spec = parse_board_spec("checkerboard:9x6:30")
+    rig = SyntheticRig(roll_deg=1.5, pitch_deg=0.4, board=spec.to_spec(), board_period=1)
+    rig.seek(23)
+    f = rig.read()
+    r, t = rig.board_pose(23)
+    calib = rig.true_calibration()
+    obj = spec.object_points().astype(np.float64)
+    rr = cv2.Rodrigues(calib.R @ r)[0]
+    tr = calib.R @ t + np.ravel(calib.T)
+    proj, _ = cv2.projectPoints(obj, rr, tr, calib.right.K, calib.right.D)
+    proj = proj.reshape(-1, 2)
+    assert proj[:, 0].min() < 45  # the first column of squares is cut by the image edge
+    d = detect(f.right, spec)
+    if d.found:
+        err = min(np.abs(d.corners - proj).max(), np.abs(d.corners[::-1] - proj).max())
+        assert err < 1.0
+    else:
+        assert "out of view" in d.reason or "edge" in d.reason or "not found" in d.reason

@@ -177,6 +177,40 @@ def _to_u8(img: np.ndarray) -> np.ndarray:
     return np.clip(img, 0, 255).astype(np.uint8)
 
 
+def _touches_border(corners: np.ndarray, shape, cols: int) -> bool:
+    """A board cut by the image edge can be found shifted by a whole square (the edge looks like
+    a row of corners): require the outer corners to lie at least half a square inside."""
+    h, w = shape[:2]
+    grid = corners.reshape(-1, cols, 2)
+    spacing = float(np.median(np.linalg.norm(np.diff(grid, axis=1), axis=2))) if cols > 1 else 10.0
+    m = max(3.0, 0.5 * spacing)
+    x, y = corners[:, 0], corners[:, 1]
+    return bool(x.min() < m or y.min() < m or x.max() > w - 1 - m or y.max() > h - 1 - m)
+
+
+def _saddle_scores(gray: np.ndarray, corners: np.ndarray, pattern) -> np.ndarray:
+    """How much each corner looks like an inner chessboard corner: the four diagonal neighbours
+    (at 0.3 square) alternate dark and light. About 1 for a real corner, about 0.5 where a black
+    square meets the white margin (a board half out of view is found shifted by one square)."""
+    cols, rows = pattern
+    g = corners.reshape(rows, cols, 2).astype(np.float32)
+    du = np.gradient(g, axis=1)  # one square along a row
+    dv = np.gradient(g, axis=0)  # one square down a column
+    offs = [(0.3, 0.3), (0.3, -0.3), (-0.3, -0.3), (-0.3, 0.3)]
+    pts = np.stack([g + a * du + b * dv for a, b in offs], 0).reshape(4, -1, 2)
+    f = gray.astype(np.float32)
+    vals = cv2.remap(
+        f,
+        pts[..., 0].reshape(4, -1),
+        pts[..., 1].reshape(4, -1),
+        cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_REPLICATE,
+    )
+    q1, q2, q3, q4 = vals
+    contrast = np.maximum(vals.max(0) - vals.min(0), 1.0)
+    return np.abs((q1 + q3) - (q2 + q4)) / (2 * contrast)
+
+
 def _subpix_window(corners: np.ndarray, cols: int) -> int:
     """Half window for cornerSubPix: large (5 -> 11x11 as OpenCV's sample) unless the corners
     are so close that it would reach the neighbouring corner."""
@@ -221,6 +255,10 @@ def detect(image: np.ndarray, spec: BoardSpec, fast: bool = False) -> Detection:
             if not ok:
                 return Detection(False, reason="board not found")
     c = corners.reshape(-1, 2).astype(np.float32)
+    if _touches_border(c, gray.shape, pattern[0]):
+        return Detection(False, reason="board touches the image edge")
+    if _saddle_scores(gray, c, pattern).min() < 0.5:
+        return Detection(False, reason="board partly out of view (a corner is not a chessboard corner)")
     return Detection(True, c, np.arange(len(c), dtype=np.int32))
 
 

@@ -441,6 +441,12 @@ class SyntheticRig(FrameSource):
     def close(self):
         self._opened = False
 
+    def seek(self, index: int):
+        """The next read() returns frame *index* (board pose index // board_period)."""
+        if not self._opened:
+            self.open()
+        self._index = int(index)
+
     @property
     def is_open(self) -> bool:
         return self._opened

@@ -29,3 +29,48 @@ def save_page_screenshots(window, folder, wait) -> list[Path]:
     out.append(p)
     page.mode.setCurrentIndex(0)
     return out
+
+
+def save_workflow_screenshots(window, folder, wait, session_folder) -> list[Path]:
+    """Capture 15 pairs on the synthetic rig, calibrate them, and photograph both steps."""
+    folder = Path(folder)
+    out = []
+    window.steps.setCurrentRow(2)
+    cap = window.page("capture")
+    cap.folder.setText(str(session_folder))
+    cap.board.set_spec("checkerboard:9x6:30")
+    cap.count.setValue(15)
+    cap.interval.setValue(0.5)
+    wait(1000)
+    cap.start()
+    for _ in range(600):
+        if not cap.running:
+            break
+        wait(100)
+    wait(800)
+    out.append(folder / "3-capture.png")
+    window.grab().save(str(out[-1]))
+    window.steps.setCurrentRow(3)
+    cal = window.page("calibrate")
+    cal.measured.setValue(80.0)
+    cal.start()
+    for _ in range(600):
+        if cal.worker is None and cal.result is not None:
+            break
+        wait(100)
+    wait(1000)
+    cal.chart.toggle(cal.result.calibration.pairs_used[2])
+    wait(300)
+    for k, name in (
+        (0, "4-calibrate.png"),
+        (1, "4-calibrate-extrinsics.png"),
+        (2, "4-calibrate-parameters.png"),
+        (3, "4-calibrate-rectification.png"),
+        (4, "4-calibrate-depth-resolution.png"),
+    ):
+        cal.tabs.setCurrentIndex(k)
+        wait(800)
+        out.append(folder / name)
+        window.grab().save(str(out[-1]))
+    cal.tabs.setCurrentIndex(0)
+    return out
