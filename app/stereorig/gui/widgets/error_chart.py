@@ -66,7 +66,7 @@ class ErrorChart(pg.PlotWidget):
             angle=0,
             pen=pg.mkPen("#202124", width=1.5, style=QtCore.Qt.DashLine),
             label=f"overall {mean:.3f} px",
-            labelOpts={"position": 0.95, "color": "#202124"},
+            labelOpts={"position": 0.85, "color": "#202124", "fill": (255, 255, 255, 200)},
         )
         self._items.append(line)
         for it in self._items:
