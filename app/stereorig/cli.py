@@ -406,12 +406,9 @@ def cmd_rangecheck(args):
     )
     if args.csv:
         from stereorig.core.atomic import atomic_write_text
+        from stereorig.core.rangecheck import rows_to_csv
 
-        csv = "real_m,measured_m,abs_error_m,rel_error_pct,valid_fraction,uncertainty_m\n" + "".join(
-            f"{r.real_m},{r.measured_m:.6f},{r.abs_error_m:.6f},{100 * r.rel_error:.4f},"
-            f"{r.valid_fraction:.4f},{r.uncertainty_m:.6f}\n"
-            for r in rows
-        )
+        csv = rows_to_csv(rows)
         atomic_write_text(args.csv, csv)
     _emit(args, {"rows": [r.as_dict() for r in rows], **s}, "\n".join(lines))
 

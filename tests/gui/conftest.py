@@ -8,6 +8,11 @@ if not os.environ.get("DISPLAY") and os.environ.get("QT_QPA_PLATFORM") not in ("
     pytest.skip("no display: run the GUI tests through scripts/test.sh (Xvfb)", allow_module_level=True)
 
 
+from stereorig.gui.app import share_gl_contexts  # noqa: E402
+
+share_gl_contexts()  # before pytest-qt creates the QApplication
+
+
 @pytest.fixture(autouse=True)
 def isolated_settings(tmp_path, monkeypatch):
     d = tmp_path / "config"

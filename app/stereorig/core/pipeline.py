@@ -39,6 +39,8 @@ class PipelineOptions:
     make_cloud: bool = True
     make_depth: bool = False  # depth can be derived from the disparity on demand
     disparity_range: tuple[float, float] | None = None  # colour map range; None = automatic
+    x_range_m: tuple[float, float] | None = None  # cloud crop, rectified frame
+    y_range_m: tuple[float, float] | None = None
 
 
 class DepthPipeline:
@@ -84,7 +86,17 @@ class DepthPipeline:
         o = self.options
         depth = depth_from_disparity(disp, self.geometry) if o.make_depth else None
         cloud = (
-            make_cloud(disp, self.geometry, rl, o.max_depth_m, step=o.cloud_step) if o.make_cloud else None
+            make_cloud(
+                disp,
+                self.geometry,
+                rl,
+                o.max_depth_m,
+                step=o.cloud_step,
+                x_range_m=o.x_range_m,
+                y_range_m=o.y_range_m,
+            )
+            if o.make_cloud
+            else None
         )
         t3 = time.perf_counter()
         st["reconstruct"] = (t3 - t2) * 1e3

@@ -41,6 +41,17 @@ class RangeRow:
         }
 
 
+CSV_HEADER = "real_m,measured_m,abs_error_m,rel_error_pct,valid_fraction,uncertainty_m,frames\n"
+
+
+def rows_to_csv(rows: list[RangeRow]) -> str:
+    return CSV_HEADER + "".join(
+        f"{r.real_m},{r.measured_m:.6f},{r.abs_error_m:.6f},{100 * r.rel_error:.4f},"
+        f"{r.valid_fraction:.4f},{r.uncertainty_m:.6f},{r.frames}\n"
+        for r in rows
+    )
+
+
 def summarise(rows: list[RangeRow]) -> dict:
     if not rows:
         return {"rows": 0}

@@ -5,10 +5,20 @@ from __future__ import annotations
 import sys
 
 
+def share_gl_contexts():
+    """The extrinsics and cloud views each have an OpenGL context; pyqtgraph caches its shader
+    programs, so the contexts must share resources (set before the QApplication exists)."""
+    from PySide6 import QtCore
+
+    if QtCore.QCoreApplication.instance() is None:
+        QtCore.QCoreApplication.setAttribute(QtCore.Qt.AA_ShareOpenGLContexts)
+
+
 def make_app(argv=None):
     import pyqtgraph as pg
     from PySide6 import QtWidgets
 
+    share_gl_contexts()
     app = QtWidgets.QApplication.instance() or QtWidgets.QApplication(list(argv or sys.argv[:1]))
     app.setApplicationName("stereorig")
     app.setOrganizationName("stereorig")

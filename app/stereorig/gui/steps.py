@@ -9,7 +9,9 @@ from functools import partial
 from stereorig.gui.pages.align_page import AlignPage
 from stereorig.gui.pages.calibrate_page import CalibratePage
 from stereorig.gui.pages.capture_page import CapturePage
+from stereorig.gui.pages.depth_page import DepthPage
 from stereorig.gui.pages.placeholder_page import PlaceholderPage
+from stereorig.gui.pages.range_page import RangePage
 from stereorig.gui.pages.rig_page import RigPage
 
 
@@ -30,20 +32,6 @@ STEPS: tuple[Step, ...] = (
     Step("align", "Align", AlignPage, "Ctrl+2"),
     Step("capture", "Capture", CapturePage, "Ctrl+3"),
     Step("calibrate", "Calibrate", CalibratePage, "Ctrl+4"),
-    Step(
-        "depth",
-        "Depth",
-        _placeholder(
-            "Depth",
-            "Live disparity, 3D point cloud and measurements.",
-            "stereorig disparity --calib calib.yaml LEFT RIGHT -o disp.pfm --ply cloud.ply",
-        ),
-        "Ctrl+5",
-    ),
-    Step(
-        "range",
-        "Range check",
-        _placeholder("Range check", "Measured against tape-measured distances.", "stereorig rangecheck"),
-        "Ctrl+6",
-    ),
+    Step("depth", "Depth", DepthPage, "Ctrl+5"),
+    Step("range", "Range check", RangePage, "Ctrl+6"),
 )

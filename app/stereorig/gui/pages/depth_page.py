@@ -1,0 +1,384 @@
+"""Depth step (the thesis' Appendix C, done better): live rectified left view, colour disparity
+with a colour bar in px and m, value under the cursor, matcher panel with live changes, box
+distance and two-point size, 3D cloud whose viewpoint stays put, freeze (Space), save scene,
+record, and a performance read-out."""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from PySide6 import QtCore, QtGui, QtWidgets
+
+from stereorig.core.errors import StereorigError
+from stereorig.core.matching import preset
+from stereorig.core.pipeline import DepthPipeline, DepthResult, PipelineOptions
+from stereorig.core.reconstruction import measure_region, point_3d
+from stereorig.core.scene import Recorder, process_stats, save_scene
+from stereorig.gui.widgets.banner import Banner
+from stereorig.gui.widgets.cloud_view import CloudView
+from stereorig.gui.widgets.disparity_view import DisparityView
+from stereorig.gui.widgets.image_pane import ImagePane
+from stereorig.gui.widgets.matcher_panel import MatcherPanel
+
+
+@dataclass
+class DepthFrame:
+    result: DepthResult
+    box: object  # RegionMeasurement | None
+    points: list  # 3D points (m, rectified frame) of the picked pixels
+    size_m: float | None
+
+
+class DepthPage(QtWidgets.QWidget):
+    title = "Depth"
+    KEY = "depth"
+
+    def __init__(self, *, controller, parent=None):
+        super().__init__(parent)
+        self.controller = controller
+        self._lock = threading.Lock()
+        self._roi = (100, 100, 80, 60)
+        self._points: list = []
+        self.pipeline: DepthPipeline | None = None
+        self.params = preset("fast")
+        self.frozen = False
+        self.last: DepthFrame | None = None
+        self.recorder: Recorder | None = None
+        self.measurements: list[str] = []
+        outer = QtWidgets.QHBoxLayout(self)
+        main = QtWidgets.QVBoxLayout()
+        outer.addLayout(main, 1)
+        self.banner = Banner()
+        main.addWidget(self.banner)
+        bar = QtWidgets.QHBoxLayout()
+        self.mode = QtWidgets.QComboBox()
+        self.mode.addItems(["Box distance", "Two-point size"])
+        self.mode.currentIndexChanged.connect(
+            lambda i: self.disparity.set_mode("box" if i == 0 else "points")
+        )
+        self.freeze_button = QtWidgets.QPushButton("Freeze (Space)")
+        self.freeze_button.setCheckable(True)
+        self.freeze_button.toggled.connect(self.set_frozen)
+        self.save_button = QtWidgets.QPushButton("Save scene…")
+        self.save_button.clicked.connect(lambda: self.save_scene_dialog())
+        self.record_button = QtWidgets.QPushButton("Record…")
+        self.record_button.setCheckable(True)
+        self.record_button.toggled.connect(self._record_toggled)
+        self.cloud_format = QtWidgets.QComboBox()
+        self.cloud_format.addItems(["PLY binary", "PLY ASCII", "PCD"])
+        self.range_mode = QtWidgets.QComboBox()
+        self.range_mode.addItems(["Range: matcher's", "Range: automatic", "Range: 0-64 px"])
+        for w in (
+            QtWidgets.QLabel("Measure"),
+            self.mode,
+            self.freeze_button,
+            self.save_button,
+            self.cloud_format,
+            self.record_button,
+            self.range_mode,
+        ):
+            bar.addWidget(w)
+        bar.addStretch(1)
+        main.addLayout(bar)
+        split = QtWidgets.QSplitter(QtCore.Qt.Vertical)
+        top = QtWidgets.QSplitter(QtCore.Qt.Horizontal)
+        self.left_view = ImagePane("rectified left")
+        self.disparity = DisparityView()
+        self.disparity.roiChanged.connect(self._roi_changed)
+        self.disparity.pointsChanged.connect(self._points_changed)
+        top.addWidget(self.left_view)
+        top.addWidget(self.disparity)
+        split.addWidget(top)
+        bottom = QtWidgets.QSplitter(QtCore.Qt.Horizontal)
+        self.cloud = CloudView()
+        bottom.addWidget(self.cloud)
+        self.results = QtWidgets.QListWidget()
+        self.results.setSelectionMode(QtWidgets.QAbstractItemView.ExtendedSelection)
+        bottom.addWidget(self.results)
+        split.addWidget(bottom)
+        split.setSizes([500, 350])
+        bottom.setSizes([700, 300])
+        main.addWidget(split, 1)
+        self.readout = QtWidgets.QLabel("")
+        self.readout.setStyleSheet("font-size:15px; font-weight:600;")
+        main.addWidget(self.readout)
+        self.hud = QtWidgets.QLabel("")
+        self.hud.setStyleSheet("font-family:monospace; color:#5f6368;")
+        main.addWidget(self.hud)
+        side = QtWidgets.QVBoxLayout()
+        outer.addLayout(side, 0)
+        scroll = QtWidgets.QScrollArea()
+        scroll.setWidgetResizable(True)
+        self.matcher = MatcherPanel()
+        self.matcher.paramsChanged.connect(self.set_params)
+        scroll.setWidget(self.matcher)
+        scroll.setMinimumWidth(300)
+        side.addWidget(scroll, 1)
+        cbox = QtWidgets.QGroupBox("Cloud")
+        cf = QtWidgets.QFormLayout(cbox)
+        self.max_depth = QtWidgets.QDoubleSpinBox(minimum=0.2, maximum=50, value=5.0, suffix=" m")
+        self.step = QtWidgets.QSpinBox(minimum=1, maximum=16, value=2)
+        self.point_size = QtWidgets.QDoubleSpinBox(minimum=0.5, maximum=10, value=2, singleStep=0.5)
+        self.x_crop = QtWidgets.QDoubleSpinBox(minimum=0, maximum=50, value=0, suffix=" m")
+        self.x_crop.setSpecialValueText("no x crop")
+        self.y_crop = QtWidgets.QDoubleSpinBox(minimum=0, maximum=50, value=0, suffix=" m")
+        self.y_crop.setSpecialValueText("no y crop")
+        self.show_cloud = QtWidgets.QCheckBox("Show the 3D view", checked=True)
+        self.show_cloud.toggled.connect(self.cloud.setVisible)
+        cf.addRow("Depth cut", self.max_depth)
+        cf.addRow("Decimation", self.step)
+        cf.addRow("Point size", self.point_size)
+        cf.addRow("x crop (±)", self.x_crop)
+        cf.addRow("y crop (±)", self.y_crop)
+        cf.addRow(self.show_cloud)
+        for w in (self.max_depth, self.step, self.x_crop, self.y_crop):
+            w.valueChanged.connect(lambda *_: self._rebuild())
+        self.point_size.valueChanged.connect(lambda v: setattr(self.cloud, "point_size", v))
+        side.addWidget(cbox)
+        copy = QtWidgets.QPushButton("Copy measurements")
+        copy.clicked.connect(self.copy_measurements)
+        side.addWidget(copy)
+        QtGui.QShortcut(QtGui.QKeySequence(QtCore.Qt.Key_Space), self, lambda: self.freeze_button.toggle())
+        controller.calibrationChanged.connect(self._rebuild)
+        self._shown = None
+        self._hud_timer = QtCore.QTimer(self, interval=500)
+        self._hud_timer.timeout.connect(self._update_hud)
+        self.cloud.setVisible(True)
+
+    # -- pipeline ---------------------------------------------------------------------------
+    def _rebuild(self, *_):
+        c = self.controller.calibration
+        if c is None:
+            self.pipeline = None
+            return
+        xr = (-self.x_crop.value(), self.x_crop.value()) if self.x_crop.value() else None
+        yr = (-self.y_crop.value(), self.y_crop.value()) if self.y_crop.value() else None
+        opts = PipelineOptions(
+            max_depth_m=self.max_depth.value(), cloud_step=self.step.value(), make_cloud=True
+        )
+        opts.x_range_m, opts.y_range_m = xr, yr
+        maps = self.pipeline.maps if self.pipeline is not None and self.pipeline.calib is c else None
+        self.pipeline = DepthPipeline(c, self.params, opts, maps=maps)
+
+    def set_params(self, params):
+        self.params = params
+        if self.pipeline is not None:
+            self.pipeline.set_params(params)
+
+    def _roi_changed(self, roi):
+        with self._lock:
+            self._roi = roi
+
+    def _points_changed(self, pts):
+        with self._lock:
+            self._points = list(pts)
+
+    def process(self, frame) -> DepthFrame:
+        """Processor function (off the GUI thread)."""
+        pipe = self.pipeline
+        if pipe is None:
+            raise StereorigError("no calibration: calibrate on the Calibrate step or load one (File menu)")
+        if (frame.left.shape[1], frame.left.shape[0]) != tuple(pipe.geometry.size):
+            raise StereorigError("the calibration is for another image size than the source delivers")
+        r = pipe.process(frame.left, frame.right, frame.index)
+        with self._lock:
+            roi, pts = self._roi, list(self._points)
+        box = (
+            measure_region(pipe.geometry, r.disparity, roi, r.rect_left, r.rect_right)
+            if self.mode.currentIndex() == 0
+            else None
+        )
+        p3 = [point_3d(pipe.geometry, r.disparity, p, r.rect_left, r.rect_right) for p in pts]
+        size = (
+            float(np.linalg.norm(p3[0] - p3[1])) if len(p3) == 2 and all(p is not None for p in p3) else None
+        )
+        if self.recorder is not None:
+            self.recorder.add(frame.left, frame.right)
+        return DepthFrame(r, box, p3, size)
+
+    def activate(self):
+        if self.pipeline is None or self.pipeline.calib is not self.controller.calibration:
+            self._rebuild()
+        self.controller.start_processor(self.KEY, self.process)
+        self._hud_timer.start()
+
+    def deactivate(self):
+        self.controller.stop_processor(self.KEY)
+        self._hud_timer.stop()
+
+    # -- live -------------------------------------------------------------------------------
+    def refresh_view(self):
+        proc = self.controller.processor(self.KEY)
+        if proc is None:
+            return
+        if proc.error:
+            self.banner.show_message(proc.error, "warning")
+        _, item = proc.outbox.peek()
+        if item is None or item is self._shown or self.frozen:
+            return
+        self.banner.hide()
+        self._shown = item
+        self.last = item
+        self._show(item)
+
+    def _drange(self, r):
+        m = self.range_mode.currentIndex()
+        if m == 1:
+            from stereorig.core.formats import auto_range
+
+            return auto_range(r.disparity)
+        if m == 2:
+            return (0.0, 64.0)
+        return (float(self.params.min_disparity), float(self.params.max_disparity))
+
+    def _show(self, item: DepthFrame):
+        r = item.result
+        self.left_view.set_image(r.rect_left)
+        drange = self._drange(r)
+        colour = r.colour
+        if self.range_mode.currentIndex() != 0:
+            from stereorig.core.formats import colourise
+
+            colour = colourise(r.disparity, *drange)
+        self.disparity.set_disparity(
+            r.disparity, colour, self.pipeline.geometry if self.pipeline else None, drange
+        )
+        if r.cloud is not None and self.cloud.isVisible():
+            self.cloud.set_cloud(r.cloud.xyz, r.cloud.rgb)
+        text = []
+        if item.box is not None:
+            b = item.box
+            text.append(
+                f"box: distance {b.distance_m:.3f} m, depth {b.depth_m:.3f} ± {b.uncertainty_m:.3f} m, "
+                f"{100 * b.valid_fraction:.0f} % valid"
+            )
+        elif self.mode.currentIndex() == 0:
+            text.append("box: no valid disparity in the box")
+        if item.size_m is not None:
+            text.append(f"two points: {item.size_m * 1000:.1f} mm apart")
+        self.readout.setText("   |   ".join(text))
+
+    def record_measurement(self):
+        """Add the current read-out to the list (copyable)."""
+        if self.readout.text():
+            self.results.addItem(self.readout.text())
+
+    def copy_measurements(self):
+        lines = [self.results.item(i).text() for i in range(self.results.count())]
+        if self.readout.text():
+            lines.append(self.readout.text())
+        QtWidgets.QApplication.clipboard().setText("\n".join(lines))
+
+    def set_frozen(self, on: bool):
+        self.frozen = on
+        self.freeze_button.setText("Resume (Space)" if on else "Freeze (Space)")
+        if on:
+            self.record_measurement()
+
+    def _update_hud(self):
+        st = process_stats()
+        proc = self.controller.processor(self.KEY)
+        stages = ""
+        if self.last is not None:
+            stages = "  ".join(f"{k} {v:.1f}" for k, v in self.last.result.stages_ms.items() if k != "grab")
+        rec = (
+            f"  recording: {self.recorder.written} written, {self.recorder.dropped} dropped"
+            if self.recorder
+            else ""
+        )
+        self.hud.setText(
+            f"capture {self.controller.capture_fps():5.1f} fps  "
+            f"processing {proc.fps.rate() if proc else 0:5.1f} fps  "
+            f"[ms] {stages}  CPU {st['cpu_percent']:.0f} %  memory {st['rss_mb']:.0f} MB{rec}"
+        )
+
+    # -- files ------------------------------------------------------------------------------
+    def save_scene_dialog(self, folder: str | None = None):
+        if self.last is None or self.pipeline is None:
+            return None
+        if not folder:
+            folder = QtWidgets.QFileDialog.getExistingDirectory(self, "Save scene into folder")
+        if not folder:
+            return None
+        fmt = self.cloud_format.currentIndex()
+        item, geom = self.last, self.pipeline.geometry
+        drange = self._drange(item.result)
+
+        def job():
+            return save_scene(
+                folder,
+                item.result,
+                geom,
+                "pcd" if fmt == 2 else "ply",
+                ascii=fmt == 1,
+                disparity_range=drange,
+                max_depth_m=self.max_depth.value(),
+            )
+
+        return self.controller.run_in_background(
+            job,
+            lambda files: self.banner.show_message(f"Saved {len(files)} files in {folder}", "info"),
+            lambda m: self.banner.show_message(f"Could not save the scene: {m}", "error"),
+        )
+
+    def _record_toggled(self, on: bool, folder: str | None = None):
+        if on:
+            folder = folder or QtWidgets.QFileDialog.getExistingDirectory(self, "Record into folder")
+            if not folder:
+                self.record_button.setChecked(False)
+                return
+            self.start_recording(folder)
+        else:
+            self.stop_recording()
+
+    def start_recording(self, folder):
+        self.recorder = Recorder(folder)
+        self.record_button.blockSignals(True)
+        self.record_button.setChecked(True)
+        self.record_button.blockSignals(False)
+        self.record_button.setText("Stop recording")
+
+    def stop_recording(self) -> int:
+        rec, self.recorder = self.recorder, None
+        self.record_button.blockSignals(True)
+        self.record_button.setChecked(False)
+        self.record_button.blockSignals(False)
+        self.record_button.setText("Record…")
+        if rec is None:
+            return 0
+        n = rec.close()
+        self.banner.show_message(f"Recorded {n} pairs in {rec.folder} (replay: two image folders)", "info")
+        return n
+
+    # -- settings ---------------------------------------------------------------------------
+    def settings(self) -> dict:
+        return {
+            "matcher": self.params.to_dict(),
+            "max_depth": self.max_depth.value(),
+            "step": self.step.value(),
+            "point_size": self.point_size.value(),
+            "show_cloud": self.show_cloud.isChecked(),
+        }
+
+    def restore(self, s: dict):
+        if not isinstance(s, dict):
+            return
+        from stereorig.core.matching import MatcherParams
+
+        try:
+            if isinstance(s.get("matcher"), dict):
+                self.matcher.set_params(MatcherParams.from_dict(s["matcher"]))
+                self.params = self.matcher.params()
+        except StereorigError:
+            pass
+        for key, w in (("max_depth", self.max_depth), ("point_size", self.point_size)):
+            if isinstance(s.get(key), (int, float)):
+                w.setValue(float(s[key]))
+        if isinstance(s.get("step"), int):
+            self.step.setValue(s["step"])
+        if isinstance(s.get("show_cloud"), bool):
+            self.show_cloud.setChecked(s["show_cloud"])
+        _ = Path

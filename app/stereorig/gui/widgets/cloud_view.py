@@ -1,0 +1,66 @@
+"""CloudView: the point cloud in 3D (metres), coloured from the left image, with axes and a floor
+grid. New frames replace the points only: the viewpoint the user chose stays put."""
+
+from __future__ import annotations
+
+import numpy as np
+import pyqtgraph.opengl as gl
+from PySide6 import QtWidgets
+
+
+def to_gl(xyz: np.ndarray) -> np.ndarray:
+    """OpenCV camera axes (x right, y down, z forward) to a y-up scene: (x, z, -y)."""
+    return np.stack([xyz[:, 0], xyz[:, 2], -xyz[:, 1]], -1)
+
+
+class CloudView(QtWidgets.QWidget):
+    def __init__(self, parent=None):
+        super().__init__(parent)
+        self._lay = QtWidgets.QVBoxLayout(self)
+        self._lay.setContentsMargins(0, 0, 0, 0)
+        self.setMinimumSize(320, 220)
+        self.view = None  # created when first shown (an OpenGL widget slows the whole window's repaint)
+        self.scatter = None
+        self.point_size = 2.0
+        self.points = 0
+
+    def showEvent(self, ev):
+        super().showEvent(ev)
+        if self.view is None:
+            self.view = gl.GLViewWidget()
+            self.view.setBackgroundColor("#111111")
+            self.view.setCameraPosition(distance=6.0, elevation=12, azimuth=-100)
+            self.view.opts["center"] = __import__("pyqtgraph").Vector(0, 2.5, 0)
+            grid = gl.GLGridItem()
+            grid.setSize(10, 10)
+            grid.setSpacing(0.5, 0.5)
+            grid.translate(0, 2.5, -1.2)
+            self.view.addItem(grid)
+            axes = gl.GLAxisItem()
+            axes.setSize(0.5, 0.5, 0.5)
+            self.view.addItem(axes)
+            self.scatter = gl.GLScatterPlotItem(
+                pos=np.zeros((1, 3)), size=self.point_size, pxMode=True, glOptions="opaque"
+            )
+            self.view.addItem(self.scatter)
+            self._lay.addWidget(self.view)
+
+    def set_cloud(self, xyz: np.ndarray, rgb: np.ndarray | None):
+        if self.scatter is None or len(xyz) == 0:
+            return
+        col = np.ones((len(xyz), 4), np.float32)
+        if rgb is not None:
+            col[:, :3] = rgb.astype(np.float32) / 255.0
+        self.scatter.setData(pos=to_gl(xyz), color=col, size=self.point_size)
+        self.points = len(xyz)
+
+    def camera(self) -> dict:
+        if self.view is None:
+            return {}
+        o = self.view.opts
+        return {
+            "distance": o["distance"],
+            "elevation": o["elevation"],
+            "azimuth": o["azimuth"],
+            "center": tuple(o["center"]),
+        }

@@ -1,0 +1,143 @@
+"""DisparityView: the colour disparity map with a colour bar in pixels and metres, the value
+under the cursor, a box for distance and two points for object size."""
+
+from __future__ import annotations
+
+import numpy as np
+import pyqtgraph as pg
+from PySide6 import QtCore
+
+from stereorig.core.formats import colour_lut
+
+
+class _DisparityAxis(pg.AxisItem):
+    def __init__(self, *a, **k):
+        super().__init__(*a, **k)
+        self.depth_of = None
+
+    def tickStrings(self, values, scale, spacing):
+        out = []
+        for v in values:
+            z = self.depth_of(v) if self.depth_of else None
+            out.append(f"{v:.0f} px" + (f"  {z:.2f} m" if z and np.isfinite(z) and z > 0 else ""))
+        return out
+
+
+class DisparityView(pg.GraphicsLayoutWidget):
+    roiChanged = QtCore.Signal(tuple)  # (x, y, w, h) rectified pixels
+    pointsChanged = QtCore.Signal(list)  # [(x, y), ...] up to two
+
+    def __init__(self, parent=None):
+        super().__init__(parent=parent)
+        self.setBackground("#202124")
+        self.view = self.addViewBox(lockAspect=True, invertY=True)
+        self.view.setMenuEnabled(False)
+        self.image = pg.ImageItem(axisOrder="row-major")
+        self.view.addItem(self.image)
+        self.bar_plot = self.addPlot(axisItems={"right": _DisparityAxis(orientation="right")})
+        self.bar_plot.hideAxis("left")
+        self.bar_plot.hideAxis("bottom")
+        self.bar_plot.showAxis("right")
+        self.bar_plot.setMouseEnabled(False, False)
+        self.bar_plot.setMaximumWidth(110)
+        self.bar = pg.ImageItem(axisOrder="row-major")
+        self.bar_plot.addItem(self.bar)
+        self.ci.layout.setColumnStretchFactor(0, 10)
+        self.readout = pg.TextItem("", color="#ffffff", anchor=(0, 0), fill=pg.mkBrush(0, 0, 0, 160))
+        self.readout.setZValue(30)
+        self.view.addItem(self.readout)
+        self.roi = pg.RectROI([100, 100], [80, 60], pen=pg.mkPen("#00e5ff", width=2))
+        self.roi.setZValue(20)
+        self.view.addItem(self.roi)
+        self.roi.sigRegionChangeFinished.connect(lambda *_: self.roiChanged.emit(self.roi_rect()))
+        self.points: list[tuple[float, float]] = []
+        self.point_items = pg.ScatterPlotItem(size=10, pen=pg.mkPen("#ffeb3b", width=2), brush=None)
+        self.line = pg.PlotCurveItem(pen=pg.mkPen("#ffeb3b", width=2))
+        for it in (self.point_items, self.line):
+            it.setZValue(25)
+            self.view.addItem(it)
+        self.mode = "box"
+        self.disp = None
+        self.geometry = None
+        self._range = (0.0, 64.0)
+        self._size = None
+        self.scene().sigMouseMoved.connect(self._hover)
+        self.scene().sigMouseClicked.connect(self._click)
+
+    def set_mode(self, mode: str):
+        self.mode = mode
+        self.roi.setVisible(mode == "box")
+        self.point_items.setVisible(mode == "points")
+        self.line.setVisible(mode == "points")
+
+    def set_disparity(self, disp: np.ndarray, colour_bgr: np.ndarray, geometry, drange):
+        self.disp, self.geometry = disp, geometry
+        self.image.setImage(np.ascontiguousarray(colour_bgr[..., ::-1]), autoLevels=False, levels=(0, 255))
+        size = (disp.shape[1], disp.shape[0])
+        if size != self._size:
+            self._size = size
+            self.view.setRange(QtCore.QRectF(0, 0, *size), padding=0)
+        if tuple(drange) != self._range or self.bar.image is None:
+            self._range = tuple(drange)
+            lut = colour_lut()[1:, 0, ::-1]  # RGB
+            self.bar.setImage(
+                np.ascontiguousarray(lut[:, None, :].repeat(8, axis=1)), autoLevels=False, levels=(0, 255)
+            )
+            lo, hi = self._range
+            self.bar.setRect(QtCore.QRectF(0, lo, 1, hi - lo))
+            self.bar_plot.setYRange(lo, hi, padding=0)
+            self.bar_plot.setXRange(0, 1, padding=0)
+        axis = self.bar_plot.getAxis("right")
+        axis.depth_of = self._depth_of
+        axis.picture = None
+        axis.update()
+
+    def _depth_of(self, d: float) -> float | None:
+        if self.geometry is None or d <= 0:
+            return None
+        Q = self.geometry.Q
+        w = d * Q[3, 2] + Q[3, 3]
+        return float(Q[2, 3] / w / 1000.0) if w else None
+
+    def _hover(self, pos):
+        if self.disp is None or not self.view.sceneBoundingRect().contains(pos):
+            return
+        p = self.view.mapSceneToView(pos)
+        x, y = int(p.x()), int(p.y())
+        h, w = self.disp.shape
+        if 0 <= x < w and 0 <= y < h:
+            d = float(self.disp[y, x])
+            z = self._depth_of(d) if np.isfinite(d) else None
+            text = (
+                f"({x}, {y})  d = {d:.2f} px" + (f"  Z = {z:.3f} m" if z else "")
+                if np.isfinite(d)
+                else f"({x}, {y})  no disparity"
+            )
+            self.readout.setText(text)
+            self.readout.setPos(self.view.viewRect().left(), self.view.viewRect().top())
+            self.hover_text = text
+
+    def _click(self, ev):
+        if self.mode != "points" or self.disp is None:
+            return
+        p = self.view.mapSceneToView(ev.scenePos())
+        self.add_point(p.x(), p.y())
+
+    def add_point(self, x: float, y: float):
+        if len(self.points) >= 2:
+            self.points = []
+        self.points.append((float(x), float(y)))
+        pts = np.array(self.points)
+        self.point_items.setData(pts[:, 0], pts[:, 1])
+        self.line.setData(pts[:, 0], pts[:, 1])
+        self.pointsChanged.emit(list(self.points))
+
+    def roi_rect(self) -> tuple[int, int, int, int]:
+        pos, size = self.roi.pos(), self.roi.size()
+        return int(pos.x()), int(pos.y()), max(2, int(size.x())), max(2, int(size.y()))
+
+    def set_roi(self, rect):
+        x, y, w, h = rect
+        self.roi.setPos([x, y], finish=False)
+        self.roi.setSize([w, h], finish=False)
+        self.roiChanged.emit(self.roi_rect())

@@ -1,0 +1,140 @@
+"""Depth and Range check steps on the synthetic rig."""
+
+import numpy as np
+import pytest
+from plyfile import PlyData
+
+from stereorig.core.formats import read_pfm
+from stereorig.core.reconstruction import roi_to_rectified
+from stereorig.core.rectification import rectify_points
+
+
+def _depth(window, qtbot):
+    window.steps.setCurrentRow(4)
+    page = window.page("depth")
+    qtbot.waitUntil(lambda: page.last is not None, timeout=15000)
+    return page
+
+
+def test_box_distance_matches_the_target(window, qtbot):
+    src = window.controller.source
+    src.set_target(2000.0)
+    page = _depth(window, qtbot)
+    page.disparity.set_roi(
+        roi_to_rectified(window.controller.calibration, window.controller.geometry, src.target_roi())
+    )
+    qtbot.waitUntil(
+        lambda: page.last.box is not None and abs(page.last.box.depth_m - 2.0) < 0.01, timeout=10000
+    )
+    # measured: 2.001 m for the 2.000 m target
+    assert page.last.box.depth_m == pytest.approx(2.0, rel=0.005)
+    assert "box: distance" in page.readout.text()
+    assert page.last.result.cloud is not None and len(page.last.result.cloud) > 1000
+
+
+def test_two_point_size_matches_the_card(window, qtbot):
+    import cv2
+
+    page = _depth(window, qtbot)
+    page.mode.setCurrentIndex(1)
+    calib, geom = window.controller.calibration, window.controller.geometry
+    card = window.controller.source.objects()["card 400 mm"]
+    pts3 = np.array([card[0] + [40, 100, 0], card[1] + [-40, 100, 0]])
+    px, _ = cv2.projectPoints(pts3, np.zeros(3), np.zeros(3), calib.left.K, calib.left.D)
+    rect = rectify_points(calib, geom, px.reshape(-1, 2), "left")
+    page.disparity.add_point(*rect[0])
+    page.disparity.add_point(*rect[1])
+    qtbot.waitUntil(lambda: page.last.size_m is not None, timeout=10000)
+    assert page.last.size_m == pytest.approx(0.320, abs=0.003)
+    assert "mm apart" in page.readout.text()
+
+
+def test_parameters_change_the_disparity_and_freeze_keeps_the_frame(window, qtbot):
+    page = _depth(window, qtbot)
+    before = page.last
+    page.matcher.controls["num_disparities"].setValue(32)
+    qtbot.waitUntil(lambda: page.params.num_disparities == 32, timeout=3000)
+    qtbot.waitUntil(
+        lambda: (
+            page.last is not before
+            and page.last.result.stages_ms
+            and np.nanmax(page.last.result.disparity) <= 32
+        ),
+        timeout=10000,
+    )
+    page.freeze_button.toggle()
+    frozen = page.last
+    qtbot.wait(800)
+    assert page.last is frozen and page.frozen
+    page.freeze_button.toggle()
+    qtbot.waitUntil(lambda: page.last is not frozen, timeout=5000)
+
+
+def test_save_scene_and_record(window, qtbot, tmp_path):
+    page = _depth(window, qtbot)
+    done = []
+    w = page.save_scene_dialog(str(tmp_path / "scene"))
+    w.returned.connect(done.append)
+    qtbot.waitUntil(lambda: bool(done), timeout=20000)
+    names = sorted(p.name for p in (tmp_path / "scene").iterdir())
+    assert names == [
+        "cloud.ply",
+        "depth.png",
+        "disparity.pfm",
+        "disparity.png",
+        "rect_left.png",
+        "rect_right.png",
+    ]
+    ply = PlyData.read(str(tmp_path / "scene" / "cloud.ply"))
+    assert ply["vertex"].count > 10000 and not ply.text
+    assert read_pfm(tmp_path / "scene" / "disparity.pfm").shape == (480, 640)
+    page.start_recording(str(tmp_path / "rec"))
+    qtbot.waitUntil(lambda: page.recorder.written >= 5, timeout=20000)
+    n = page.stop_recording()
+    from stereorig.core.sources import ImageFolderSource
+
+    src = ImageFolderSource(tmp_path / "rec" / "left", tmp_path / "rec" / "right").open()
+    assert len(src) == n >= 5
+
+
+def test_the_3d_view_keeps_its_viewpoint(window, qtbot):
+    page = _depth(window, qtbot)
+    qtbot.waitUntil(lambda: page.cloud.view is not None and page.cloud.points > 0, timeout=10000)
+    page.cloud.view.setCameraPosition(distance=3.3, elevation=40, azimuth=15)
+    cam = page.cloud.camera()
+    seen = {id(page.last)}
+    qtbot.waitUntil(lambda: (seen.add(id(page.last)) or len(seen)) >= 50, timeout=60000)
+    assert page.cloud.camera() == cam
+
+
+def test_range_check_auto_mode(window, qtbot, tmp_path):
+    window.steps.setCurrentRow(5)
+    page = window.page("range")
+    w = page.auto()
+    assert w is not None
+    qtbot.waitUntil(lambda: page.worker is None, timeout=120000)
+    assert len(page.rows) == 16 and page.table.rowCount() == 16
+    rel = [abs(r.rel_error) for r in page.rows]
+    assert max(rel) <= 0.005  # issue 5: within 0.5 % (measured 0.12 %)
+    assert page.export_csv(str(tmp_path / "r.csv"))
+    lines = (tmp_path / "r.csv").read_text().splitlines()
+    assert len(lines) == 17 and lines[0].startswith("real_m,measured_m")
+    page.table.selectRow(0)
+    page.delete_selected()
+    assert len(page.rows) == 15
+
+
+def test_range_check_record_a_row(window, qtbot):
+    src = window.controller.source
+    src.set_target(1500.0)
+    window.steps.setCurrentRow(5)
+    page = window.page("range")
+    page.view.set_roi(
+        roi_to_rectified(window.controller.calibration, window.controller.geometry, src.target_roi())
+    )
+    page.real.setValue(1.5)
+    page.frames.setValue(3)
+    qtbot.wait(500)
+    page.record()
+    qtbot.waitUntil(lambda: len(page.rows) == 1, timeout=20000)
+    assert page.rows[0].measured_m == pytest.approx(1.5, rel=0.005) and page.rows[0].frames == 3
