@@ -234,9 +234,16 @@ class DepthPage(QtWidgets.QWidget):
             return (0.0, 64.0)
         return (float(self.params.min_disparity), float(self.params.max_disparity))
 
+    CLOUD_INTERVAL_S = 0.1  # the 3D view is the costliest to draw (software GL): at most 10 Hz
+    LEFT_EVERY = 2  # the rectified left view: every other frame
+
     def _show(self, item: DepthFrame):
+        import time
+
         r = item.result
-        self.left_view.set_image(r.rect_left)
+        self._n_shown = getattr(self, "_n_shown", 0) + 1
+        if self._n_shown % self.LEFT_EVERY == 0 or self.frozen:
+            self.left_view.set_image(r.rect_left)
         drange = self._drange(r)
         colour = r.colour
         if self.range_mode.currentIndex() != 0:
@@ -246,7 +253,13 @@ class DepthPage(QtWidgets.QWidget):
         self.disparity.set_disparity(
             r.disparity, colour, self.pipeline.geometry if self.pipeline else None, drange
         )
-        if r.cloud is not None and self.cloud.isVisible():
+        now = time.monotonic()
+        if (
+            r.cloud is not None
+            and self.cloud.isVisible()
+            and now - getattr(self, "_cloud_t", 0.0) >= self.CLOUD_INTERVAL_S
+        ):
+            self._cloud_t = now
             self.cloud.set_cloud(r.cloud.xyz, r.cloud.rgb)
         text = []
         if item.box is not None:

@@ -71,13 +71,16 @@ class DisparityView(pg.GraphicsLayoutWidget):
         self.line.setVisible(mode == "points")
 
     def set_disparity(self, disp: np.ndarray, colour_bgr: np.ndarray, geometry, drange):
+        if geometry is not self.geometry:
+            self.bar_plot.getAxis("right").depth_of = None  # relabel for the new calibration
         self.disp, self.geometry = disp, geometry
         self.image.setImage(np.ascontiguousarray(colour_bgr[..., ::-1]), autoLevels=False, levels=(0, 255))
         size = (disp.shape[1], disp.shape[0])
         if size != self._size:
             self._size = size
             self.view.setRange(QtCore.QRectF(0, 0, *size), padding=0)
-        if tuple(drange) != self._range or self.bar.image is None:
+        axis = self.bar_plot.getAxis("right")
+        if tuple(drange) != self._range or self.bar.image is None or axis.depth_of is None:
             self._range = tuple(drange)
             lut = colour_lut()[1:, 0, ::-1]  # RGB
             self.bar.setImage(
@@ -87,10 +90,9 @@ class DisparityView(pg.GraphicsLayoutWidget):
             self.bar.setRect(QtCore.QRectF(0, lo, 1, hi - lo))
             self.bar_plot.setYRange(lo, hi, padding=0)
             self.bar_plot.setXRange(0, 1, padding=0)
-        axis = self.bar_plot.getAxis("right")
-        axis.depth_of = self._depth_of
-        axis.picture = None
-        axis.update()
+            axis.depth_of = self._depth_of  # the labels only change with the range or calibration
+            axis.picture = None
+            axis.update()
 
     def _depth_of(self, d: float) -> float | None:
         if self.geometry is None or d <= 0:
