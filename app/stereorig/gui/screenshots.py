@@ -73,4 +73,32 @@ def save_workflow_screenshots(window, folder, wait, session_folder) -> list[Path
         out.append(folder / name)
         window.grab().save(str(out[-1]))
     cal.tabs.setCurrentIndex(0)
+    # the Depth step with a target at 2 m and a box on it
+    from stereorig.core.reconstruction import roi_to_rectified
+
+    src = window.controller.source
+    if hasattr(src, "set_target"):
+        src.set_target(2000.0)
+    window.steps.setCurrentRow(4)
+    depth = window.page("depth")
+    wait(1500)
+    if hasattr(src, "target_roi"):
+        depth.disparity.set_roi(roi_to_rectified(window.controller.calibration, window.controller.geometry,
+                                                 src.target_roi()))
+    wait(3000)
+    out.append(folder / "5-depth.png")
+    window.grab().save(str(out[-1]))
+    if hasattr(src, "set_target"):
+        src.set_target(None)
+    window.steps.setCurrentRow(5)
+    rng = window.page("range")
+    wait(800)
+    if rng.auto() is not None:
+        for _ in range(1200):
+            if rng.worker is None:
+                break
+            wait(100)
+    wait(1000)
+    out.append(folder / "6-range.png")
+    window.grab().save(str(out[-1]))
     return out
