@@ -166,11 +166,11 @@ def test_killed_capture_loses_no_reported_pair(tmp_path):
         "stereorig",
         "capture",
         "--source",
-        "synthetic:board=checkerboard;9x6;30,period=8,seed=5",
+        "synthetic:board=checkerboard;9x6;30,period=6,paced=1,seed=5",
         "--count",
         "200",
         "--interval",
-        "0.05",
+        "0.25",
         "-o",
         str(out),
     ]
@@ -192,3 +192,47 @@ def test_killed_capture_loses_no_reported_pair(tmp_path):
     for q in s.pairs:
         assert s.path(q.left).stat().st_size > 0 and s.path(q.right).stat().st_size > 0
     assert np.all([len(q.ids) == 54 for q in s.pairs])
+
+
+def test_capture_from_a_camera_that_stops_delivering_keeps_what_it_saved(tmp_path):
+    import threading
+
+    from stereorig.core.errors import SourceError as SE
+    from stereorig.core.sources import FrameSource
+
+    rig = SyntheticRig(board=SPEC, board_period=1, seed=6)
+
+    class Hangs(FrameSource):
+        kind = "fake"
+        name = "fake camera"
+
+        def __init__(self):
+            self.n, self.release = 0, threading.Event()
+
+        def open(self):
+            return self
+
+        def read(self):
+            self.n += 1
+            if self.n > 40:
+                self.release.wait(30)
+                raise SE("released")
+            time.sleep(0.01)
+            return rig.read()
+
+        def close(self):
+            self.release.set()
+
+        @property
+        def size(self):
+            return rig.size
+
+    s = Session.create(tmp_path / "s", parse_board_spec(SPEC))
+    job = timed_capture(Hangs(), s, count=50, interval_s=0.05, read_timeout_s=0.5, check_quality=False)
+    kept = 0
+    with pytest.raises(SE, match="no frame from fake camera"):
+        for ev in job:
+            kept = ev.kept
+    assert kept >= 1
+    again = Session.open(tmp_path / "s")
+    assert len(again.pairs) == kept  # everything reported as kept is on disk

@@ -104,11 +104,20 @@ def cmd_calibrate(args):
     from stereorig.core.jobs import run_job
     from stereorig.core.sources import image_pairs
 
-    spec = parse_board_spec(args.board)
-    pairs = image_pairs(args.left, args.right)
-    items = [(i, f"pair {i} ({lp.name}, {rp.name})", lp, rp) for i, (lp, rp) in enumerate(pairs)]
     prog = _progress(args)
-    obs = run_job(detect_pairs(items, spec), prog)
+    if args.session:
+        from stereorig.core.session import Session
+
+        session = Session.open(args.session)
+        obs = session.observations()  # the stored corners: no re-detection
+        pairs = [(session.path(p.left), session.path(p.right)) for p in session.pairs]
+    else:
+        if not (args.left and args.right and args.board):
+            raise StereorigError("give --left, --right and --board, or --session DIR")
+        spec = parse_board_spec(args.board)
+        pairs = image_pairs(args.left, args.right)
+        items = [(i, f"pair {i} ({lp.name}, {rp.name})", lp, rp) for i, (lp, rp) in enumerate(pairs)]
+        obs = run_job(detect_pairs(items, spec), prog)
     opts = CalibOptions(
         model=args.model,
         tangential=not args.no_tangential,
@@ -413,6 +422,47 @@ def cmd_rangecheck(args):
     _emit(args, {"rows": [r.as_dict() for r in rows], **s}, "\n".join(lines))
 
 
+def cmd_info(args):
+    """Read any file stereorig reads and say what it is (the same readers the GUI uses)."""
+    from stereorig.core.formats import describe_file
+
+    info = describe_file(args.path)
+    _emit(args, info, "\n".join(f"{k}: {v}" for k, v in info.items()))
+
+
+def cmd_import_ros(args):
+    from stereorig.core.formats import load_ros, save_calibration
+
+    calib, notes = load_ros(args.left, args.right)
+    save_calibration(args.output, calib)
+    for n in notes:
+        print(f"stereorig: note: {n}", file=sys.stderr)
+    _emit(
+        args,
+        {"output": str(args.output), "baseline_mm": calib.baseline_mm, "notes": notes},
+        f"written {args.output} (baseline {calib.baseline_mm:.2f} mm)",
+    )
+
+
+def cmd_soak(args):
+    from stereorig.core.soak import run_soak
+
+    w, h = args.size
+    r = run_soak(args.frames, args.sample_every, w, h, progress=_progress_fraction(args))
+    _emit(
+        args,
+        r,
+        f"{r['frames']} frames at {r['size']}: memory growth after warm-up {r['memory_growth_pct']:+.2f} %, "
+        f"fps median {r['fps_median']:.1f} (min {r['fps_min']:.1f}, max {r['fps_max']:.1f})",
+    )
+
+
+def _progress_fraction(args):
+    if getattr(args, "quiet", False):
+        return None
+    return lambda f: print(f"[{100 * f:5.1f}%]", file=sys.stderr)
+
+
 def cmd_cameras(args):
     from stereorig.core.sources import list_cameras
 
@@ -464,9 +514,10 @@ def build_parser() -> argparse.ArgumentParser:
         return p
 
     p = add("calibrate", cmd_calibrate, "calibrate a stereo rig from checkerboard image pairs")
-    p.add_argument("--left", required=True, help="folder or glob of left images")
-    p.add_argument("--right", required=True, help="folder or glob of right images (paired in sorted order)")
-    p.add_argument("--board", required=True, help="checkerboard:COLSxROWS:SQUARE_MM or charuco:...")
+    p.add_argument("--left", help="folder or glob of left images")
+    p.add_argument("--right", help="folder or glob of right images (paired in sorted order)")
+    p.add_argument("--board", help="checkerboard:COLSxROWS:SQUARE_MM or charuco:...")
+    p.add_argument("--session", help="a capture session folder (uses its stored corners)")
     p.add_argument("--model", default="radial3", choices=["radial2", "radial3", "rational"])
     p.add_argument("--no-tangential", action="store_true")
     p.add_argument("--fix-principal-point", action="store_true")
@@ -542,6 +593,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--frames", type=int, default=3, help="frames averaged per distance")
     p.add_argument("--csv")
     _add_matcher_args(p)
+
+    p = add("info", cmd_info, "say what a calibration, camera_info, session, PFM, PLY, PCD or image holds")
+    p.add_argument("path")
+
+    p = add("import-ros", cmd_import_ros, "convert ROS left.yaml/right.yaml into a stereorig calibration")
+    p.add_argument("left")
+    p.add_argument("right")
+    p.add_argument("-o", "--output", required=True)
+
+    p = add("soak", cmd_soak, "run the live pipeline for many frames, sampling memory and fps")
+    p.add_argument("--frames", type=int, default=20000)
+    p.add_argument("--sample-every", type=int, default=1000)
+    p.add_argument("--size", type=_size, default=(320, 240))
 
     p = add("cameras", cmd_cameras, "list the cameras the system reports")
     p.add_argument("--backend", default="any")

@@ -17,8 +17,12 @@ class FakeSource(FrameSource):
 
     kind = "fake"
 
-    def __init__(self, fail_on_open=False, fail_after=None, right_size=(64, 48)):
+    def __init__(self, fail_on_open=False, fail_after=None, right_size=(64, 48), hang_after=None):
+        import threading
+
         self.fail_on_open, self.fail_after, self.right_size = fail_on_open, fail_after, right_size
+        self.hang_after = hang_after
+        self.released = threading.Event()
         self.n = 0
         self._open = False
         self.opens = 0
@@ -35,7 +39,12 @@ class FakeSource(FrameSource):
 
     def read(self):
         time.sleep(0.01)
+        if self.hang_after is not None and self.n >= self.hang_after:
+            self.last_frame_t = getattr(self, "last_frame_t", time.monotonic())
+            self.released.wait(30)  # a driver that never returns a frame, until released
+            raise SourceError("the camera was released")
         self.n += 1
+        self.last_frame_t = time.monotonic()
         if self.fail_after is not None and self.n > self.fail_after:
             raise SourceError("the right camera (device 3) stopped delivering frames; was it unplugged?")
         w, h = self.right_size
@@ -50,10 +59,15 @@ class FakeSource(FrameSource):
 
     def close(self):
         self._open = False
+        self.released.set()
 
     @property
     def is_open(self):
         return self._open
+
+    @property
+    def fps(self):
+        return 30.0
 
     @property
     def size(self):
@@ -259,3 +273,52 @@ def test_screenshots_of_each_page(window, qtbot, tmp_path):
     for f in files:
         img = cv2.imread(str(f))
         assert img is not None and img.shape[0] > 500 and img.std() > 10
+
+
+def test_a_frame_that_never_comes_is_reported_within_a_second(window, qtbot):
+    page = window.page("rig")
+    fake = FakeSource(hang_after=10)
+    window.controller.set_source(fake, {})
+    qtbot.waitUntil(lambda: fake.n >= 10, timeout=3000)
+    t_last = fake.last_frame_t
+    qtbot.waitUntil(lambda: page.banner.isVisible(), timeout=1500)
+    assert time.monotonic() - t_last < 1.0 + 0.15  # measured ~0.9 s: 0.8 s limit + the 100 ms poll
+    assert "no frame from fake cameras" in page.banner.message
+    fake2 = FakeSource()
+    window.controller.set_source(fake2, {})  # the technician picks again: no restart
+    qtbot.waitUntil(lambda: window.controller.capture_fps() > 5 and not page.banner.isVisible(), timeout=3000)
+    assert fake.released.is_set() and not fake.is_open
+
+
+def test_opening_and_closing_the_window_20_times_leaves_nothing_behind(qtbot):
+    import gc
+    import threading
+
+    from PySide6 import QtWidgets
+
+    from stereorig.gui.app import make_app
+    from stereorig.gui.window import MainWindow
+
+    app = make_app()
+    before_threads = {t.ident for t in threading.enumerate()}
+    before_windows = {id(x) for x in QtWidgets.QApplication.topLevelWidgets()}
+    sources = []
+    for _ in range(20):
+        w = MainWindow(settings={}, warnings=[], autostart=False)
+        fake = FakeSource()
+        w.controller.set_source(fake, {})
+        sources.append(fake)
+        w.show()
+        qtbot.waitUntil(lambda w=w: w.controller.latest() is not None, timeout=5000)
+        w.steps.setCurrentRow(1)
+        qtbot.wait(20)
+        w.close()
+        w.deleteLater()
+    app.sendPostedEvents(None, QtCore.QEvent.DeferredDelete)
+    gc.collect()
+    qtbot.wait(100)
+    alive = [t for t in threading.enumerate() if t.ident not in before_threads and t.is_alive()]
+    assert not [t for t in alive if t.name.startswith("stereorig")], alive
+    assert not any(s.is_open for s in sources)  # every camera handle released
+    left = [x for x in QtWidgets.QApplication.topLevelWidgets() if id(x) not in before_windows]
+    assert not [x for x in left if isinstance(x, MainWindow)], left

@@ -220,7 +220,9 @@ def detect_pairs(items, spec: BoardSpec, fast: bool = False):
         (pairs if isinstance(r, PairObservation) else rejected).append(r)
     yield Progress("detect", 1.0, f"board found in {len(pairs)} of {len(items)} pairs")
     if size is None:
-        raise CalibrationError("no readable image pairs")
+        why = "; ".join(f"{r.name}: {r.reason}" for r in rejected[:3])
+        msg = f"too few pairs: no usable image pair ({why})" if why else "no image pairs given"
+        raise CalibrationError(msg)
     return Observations(spec, size, tuple(pairs), tuple(rejected))
 
 

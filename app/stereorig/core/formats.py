@@ -113,8 +113,14 @@ def _mat(fs, key: str, shape: tuple | None, path, required=True):
     if m is None:
         raise FormatError(f"{path}: '{key}' is not a matrix")
     m = np.asarray(m, np.float64)
-    if shape is not None and m.size != int(np.prod(shape)):
-        raise FormatError(f"{path}: '{key}' should be {shape[0]}x{shape[1]}, found {m.shape}")
+    vector = shape is not None and 1 in shape
+    if shape is not None and (
+        m.shape != shape and not (vector and m.size == int(np.prod(shape)) and 1 in m.shape)
+    ):
+        raise FormatError(
+            f"{path}: '{key}' should be {shape[0]}x{shape[1]}, "
+            f"found {m.shape[0]}x{m.shape[1] if m.ndim > 1 else 1}"
+        )
     if not np.all(np.isfinite(m)):
         raise FormatError(f"{path}: '{key}' holds NaN or infinite values")
     return m.reshape(shape) if shape is not None else m
@@ -539,7 +545,10 @@ def write_pcd(path: str | Path, xyz: np.ndarray, rgb: np.ndarray | None = None, 
 
 def read_pcd(path: str | Path) -> tuple[np.ndarray, np.ndarray | None]:
     """Read the PCD files write_pcd produces (x y z [rgb], ascii or binary)."""
-    data = Path(path).read_bytes()
+    try:
+        data = Path(path).read_bytes()
+    except OSError as e:
+        raise FormatError(f"cannot read {path}: {e.strerror or e}") from None
     end = data.find(b"\nDATA ")
     if end < 0:
         raise FormatError(f"{path} is not a PCD file (no DATA line)")
@@ -555,6 +564,8 @@ def read_pcd(path: str | Path) -> tuple[np.ndarray, np.ndarray | None]:
         n = int(kv["POINTS"])
     except (KeyError, ValueError):
         raise FormatError(f"{path}: PCD header without a valid POINTS") from None
+    if n < 0 or n > 500_000_000 or fields[:3] != ["x", "y", "z"]:
+        raise FormatError(f"{path}: unsupported PCD header (fields {fields}, {n} points)")
     has_rgb = "rgb" in fields
     body = data[nl + 1 :]
     if kv["DATA"].strip() == "binary":
@@ -565,7 +576,12 @@ def read_pcd(path: str | Path) -> tuple[np.ndarray, np.ndarray | None]:
         xyz = np.stack([rec["x"], rec["y"], rec["z"]], -1)
         packed = rec["rgb"] if has_rgb else None
     else:
-        arr = np.loadtxt(io.StringIO(body.decode("ascii")), ndmin=2)
+        try:
+            arr = np.loadtxt(io.StringIO(body.decode("ascii")), ndmin=2)
+        except (ValueError, UnicodeDecodeError) as e:
+            raise FormatError(f"{path}: PCD data is damaged ({e})") from None
+        if arr.shape[0] != n or arr.shape[1] < 3 + has_rgb:
+            raise FormatError(f"{path}: PCD says {n} points but holds {arr.shape[0]}")
         xyz = arr[:, :3].astype(np.float32)
         packed = arr[:, 3].astype(np.uint32) if has_rgb else None
     rgb = None
@@ -603,3 +619,75 @@ def read_middlebury_calib(path: str | Path) -> dict:
         if k not in out:
             raise FormatError(f"{path}: calib.txt has no '{k}'")
     return out
+
+
+# -- what is this file? ------------------------------------------------------------------------
+def describe_file(path: str | Path) -> dict:
+    """Read a file with the reader its type calls for and summarise it; FormatError (or
+    SessionError / SourceError) with a clear sentence when it cannot be read."""
+    from stereorig.core.session import MANIFEST, Session
+    from stereorig.core.sources import IMAGE_EXTS, read_image
+
+    path = Path(path)
+    if path.is_dir() or path.name == MANIFEST:
+        s = Session.open(path if path.is_dir() else path.parent)
+        return {
+            "type": "session",
+            "board": s.board.to_spec(),
+            "pairs": len(s.pairs),
+            "image_size": list(s.image_size) if s.image_size else None,
+        }
+    if not path.exists():
+        raise FormatError(f"no file at {path}")
+    ext = path.suffix.lower()
+    if ext in (".yaml", ".yml", ".xml"):
+        text = _read_text(path, "calibration or camera_info file")
+        if "camera_matrix" in text and "M1" not in text:
+            d = read_ros_camera_info(path)
+            return {
+                "type": "ros camera_info",
+                "size": list(d["size"]),
+                "fx": float(d["K"][0, 0]),
+                "distortion_model": d["model"],
+                "tx": float(d["P"][0, 3]),
+            }
+        c, g = load_calibration(path)
+        return {
+            "type": "stereo calibration",
+            "size": list(c.image_size),
+            "rms": c.rms,
+            "baseline_mm": c.baseline_mm,
+            "fx_left": c.left.fx,
+            "fx_right": c.right.fx,
+            "epipolar_rectified_focal_px": g.focal_px,
+        }
+    if ext == ".pfm":
+        a = read_pfm(path)
+        fin = np.isfinite(a)
+        return {
+            "type": "pfm",
+            "size": [a.shape[1], a.shape[0]],
+            "channels": 1 if a.ndim == 2 else a.shape[2],
+            "valid_fraction": float(fin.mean()),
+            "range": [float(a[fin].min()), float(a[fin].max())] if fin.any() else None,
+        }
+    if ext == ".ply":
+        xyz, rgb = read_ply(path)
+        return {"type": "ply point cloud", "points": len(xyz), "colour": rgb is not None}
+    if ext == ".pcd":
+        try:
+            xyz, rgb = read_pcd(path)
+        except (ValueError, KeyError, UnicodeDecodeError) as e:
+            raise FormatError(f"{path} is not a readable PCD point cloud ({e})") from None
+        return {"type": "pcd point cloud", "points": len(xyz), "colour": rgb is not None}
+    if ext in IMAGE_EXTS:
+        img = read_image(path, cv2.IMREAD_UNCHANGED)
+        return {
+            "type": "image",
+            "size": [img.shape[1], img.shape[0]],
+            "channels": 1 if img.ndim == 2 else img.shape[2],
+            "dtype": str(img.dtype),
+        }
+    raise FormatError(
+        f"{path}: unknown file type '{ext}' (calibration .yaml/.xml, ROS .yaml, .pfm, .ply, .pcd, images)"
+    )

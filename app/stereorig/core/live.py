@@ -78,6 +78,8 @@ class ReaderState:
     error: str = ""
     frames: int = 0
     last_skew_s: float = 0.0
+    last_frame_t: float = 0.0  # monotonic time of the last frame (or of the start)
+    ended: bool = False  # a replay reached its end
 
 
 class SourceReader:
@@ -111,7 +113,7 @@ class SourceReader:
         if self._thread and self._thread.is_alive():
             return self
         self._stop.clear()
-        self.state = ReaderState(running=True)
+        self.state = ReaderState(running=True, last_frame_t=time.monotonic())
         self._thread = threading.Thread(target=self._run, name=self._name, daemon=True)
         self._thread.start()
         return self
@@ -124,6 +126,7 @@ class SourceReader:
                 frame = self.source.read()
                 self.state.frames += 1
                 self.state.last_skew_s = frame.skew_s
+                self.state.last_frame_t = time.monotonic()
                 self.fps.tick()
                 self.slot.put(frame)
                 with self._sub_lock:
@@ -134,6 +137,7 @@ class SourceReader:
                     time.sleep(1.0 / 30)  # replay of still images: play at about 30 fps
         except EndOfStream as e:
             self.state.error = str(e)
+            self.state.ended = True
         except StereorigError as e:
             self.state.error = str(e)
         except Exception as e:  # a driver can fail in unexpected ways: report, never kill the app
@@ -150,9 +154,21 @@ class SourceReader:
         self._stop.set()
         t = self._thread
         if t is not None:
-            t.join(timeout)
+            t.join(min(0.5, timeout))
+            if t.is_alive():  # blocked inside read(): releasing the device makes it return
+                try:
+                    self.source.close()
+                except Exception:
+                    pass
+                t.join(max(0.0, timeout - 0.5))
             return not t.is_alive()
         return True
+
+    def stalled_for(self) -> float:
+        """Seconds since the last frame while the reader is running (0 when stopped)."""
+        if not self.alive or not self.state.running:
+            return 0.0
+        return time.monotonic() - self.state.last_frame_t
 
     def restart(self):
         self.stop()

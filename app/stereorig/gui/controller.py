@@ -14,6 +14,7 @@ from stereorig.core.sources import FrameSource, StereoFrame
 class RigController(QtCore.QObject):
     sourceChanged = QtCore.Signal(str)
     sourceFailed = QtCore.Signal(str)
+    sourceRecovered = QtCore.Signal()
     calibrationChanged = QtCore.Signal()
     busyChanged = QtCore.Signal(bool)
 
@@ -78,8 +79,19 @@ class RigController(QtCore.QObject):
     def skew_ms(self) -> float:
         return 1e3 * self.reader.state.last_skew_s if self.reader is not None else 0.0
 
+    STALL_S = 0.8  # the message then shows within a second of the last frame
+
     def _poll(self):
         err = self.error
+        if not err and self.reader is not None:
+            fps = self.source.fps if self.source is not None else 0
+            limit = max(self.STALL_S, 3.0 / fps) if fps else self.STALL_S * 3
+            stalled = self.reader.stalled_for()
+            if stalled > limit:
+                err = f"no frame from {self.source.name} for {stalled:.1f} s: is the camera still connected?"
+            elif self._reported_error.startswith("no frame from"):
+                self._reported_error = ""
+                self.sourceRecovered.emit()
         if err and err != self._reported_error:
             self._reported_error = err
             self.sourceFailed.emit(err)

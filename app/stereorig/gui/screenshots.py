@@ -83,8 +83,9 @@ def save_workflow_screenshots(window, folder, wait, session_folder) -> list[Path
     depth = window.page("depth")
     wait(1500)
     if hasattr(src, "target_roi"):
-        depth.disparity.set_roi(roi_to_rectified(window.controller.calibration, window.controller.geometry,
-                                                 src.target_roi()))
+        depth.disparity.set_roi(
+            roi_to_rectified(window.controller.calibration, window.controller.geometry, src.target_roi())
+        )
     wait(3000)
     out.append(folder / "5-depth.png")
     window.grab().save(str(out[-1]))

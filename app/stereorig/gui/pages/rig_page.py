@@ -183,6 +183,7 @@ class RigPage(QtWidgets.QWidget):
         right.addLayout(views, 1)
         controller.sourceFailed.connect(self._failed)
         controller.sourceChanged.connect(lambda _: self.banner.hide())
+        controller.sourceRecovered.connect(self.banner.hide)
         self._shown_seq = -1
 
     # -- actions ----------------------------------------------------------------------------

@@ -1,0 +1,2 @@
+image_width: [320
+  camera_matrix: {{{
