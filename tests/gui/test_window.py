@@ -322,3 +322,21 @@ def test_opening_and_closing_the_window_20_times_leaves_nothing_behind(qtbot):
     assert not any(s.is_open for s in sources)  # every camera handle released
     left = [x for x in QtWidgets.QApplication.topLevelWidgets() if id(x) not in before_windows]
     assert not [x for x in left if isinstance(x, MainWindow)], left
+
+
+def test_broken_calibration_files_give_a_dialog_not_a_crash(window, monkeypatch):
+    from pathlib import Path
+
+    from PySide6 import QtWidgets
+
+    shown = []
+    monkeypatch.setattr(QtWidgets.QMessageBox, "warning", lambda parent, title, text: shown.append((title, text)))
+    corpus = Path(__file__).parent.parent / "corpus" / "files" / "calib"
+    bad = sorted(p for p in corpus.iterdir() if p.name != "good.yaml")
+    before = window.controller.calibration
+    for p in bad:
+        assert window.load_calibration(str(p)) is False
+    assert len(shown) == len(bad) >= 14
+    assert all(title == "Cannot load the calibration" and str(corpus) in text for title, text in shown)
+    assert window.controller.calibration is before  # the current calibration is untouched
+    assert window.load_calibration(str(corpus / "good.yaml"))
