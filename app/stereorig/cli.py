@@ -611,6 +611,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--backend", default="any")
 
     p = sub.add_parser("gui", help="open the desktop window (the default)")
+    p.add_argument("--quit-after", type=float, help="close after this many seconds (smoke tests)")
     p.set_defaults(func=cmd_gui)
     return ap
 

@@ -330,7 +330,9 @@ def test_broken_calibration_files_give_a_dialog_not_a_crash(window, monkeypatch)
     from PySide6 import QtWidgets
 
     shown = []
-    monkeypatch.setattr(QtWidgets.QMessageBox, "warning", lambda parent, title, text: shown.append((title, text)))
+    monkeypatch.setattr(
+        QtWidgets.QMessageBox, "warning", lambda parent, title, text: shown.append((title, text))
+    )
     corpus = Path(__file__).parent.parent / "corpus" / "files" / "calib"
     bad = sorted(p for p in corpus.iterdir() if p.name != "good.yaml")
     before = window.controller.calibration

@@ -32,4 +32,16 @@ def run(args=None) -> int:
 
     w = MainWindow()
     w.show()
+    quit_after = getattr(args, "quit_after", None)
+    if quit_after:
+        from PySide6 import QtCore
+
+        def report_and_quit():
+            f = w.controller.latest()
+            size = f"{f.left.shape[1]}x{f.left.shape[0]}" if f is not None else "no frames"
+            name = w.controller.source.name if w.controller.source else "-"
+            print(f"stereorig: main window shown, {w.steps.count()} steps, source {name}, {size}", flush=True)
+            w.close()
+
+        QtCore.QTimer.singleShot(int(quit_after * 1000), report_and_quit)
     return app.exec()
