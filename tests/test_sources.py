@@ -1,3 +1,5 @@
+import time
+
 import cv2
 import numpy as np
 import pytest
@@ -187,3 +189,16 @@ def test_source_specs():
 def test_list_cameras_returns_a_list():
     cams = list_cameras()
     assert isinstance(cams, list)  # no camera on CI machines; must not raise
+
+
+def test_one_camera_slower_than_the_other_shows_as_skew():
+    class Slow(FakeCapture):
+        def grab(self):
+            if self.index == 1:
+                time.sleep(0.03)  # the right camera takes 30 ms to deliver
+            return super().grab()
+
+    src = UsbStereoSource(CameraSettings(0), CameraSettings(1), capture_factory=lambda i, b=None: Slow(i, b))
+    with src:
+        skews = [src.read().skew_s for _ in range(3)]
+    assert min(skews) >= 0.025  # reported, so the Rig step can show it
