@@ -103,6 +103,13 @@ def save_calibration(path: str | Path, calib: StereoCalibration, geom: RectifyGe
     return atomic_write_text(path, text)
 
 
+def export_calibration(path: str | Path, calib: StereoCalibration, geom: RectifyGeometry) -> list[Path]:
+    """The calibration YAML at *path* and ROS left.yaml / right.yaml beside it."""
+    out = [save_calibration(path, calib, geom)]
+    out += list(save_ros(Path(path).parent, calib, geom))
+    return out
+
+
 def _mat(fs, key: str, shape: tuple | None, path, required=True):
     node = fs.getNode(key)
     if node.empty():

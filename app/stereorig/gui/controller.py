@@ -66,6 +66,13 @@ class RigController(QtCore.QObject):
             return None
         return self.reader.slot.peek()[1]
 
+    def frame_since(self, seq: int):
+        """(sequence, frame) of the newest frame if it is newer than *seq*, else (seq, None)."""
+        if self.reader is None:
+            return seq, None
+        s, f = self.reader.slot.peek()
+        return (s, f) if s != seq and f is not None else (seq, None)
+
     def latest_seq(self) -> int:
         return -1 if self.reader is None else self.reader.slot.peek()[0]
 

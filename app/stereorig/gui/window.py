@@ -175,7 +175,7 @@ class MainWindow(QtWidgets.QMainWindow):
         return True
 
     def export_calibration(self, path: str | None = None):
-        from stereorig.core.formats import save_calibration, save_ros
+        from stereorig.core.formats import export_calibration
 
         c = self.controller.calibration
         if c is None:
@@ -190,10 +190,7 @@ class MainWindow(QtWidgets.QMainWindow):
         if not path:
             return False
         try:
-            save_calibration(path, c, self.controller.geometry)
-            from pathlib import Path
-
-            save_ros(Path(path).parent, c, self.controller.geometry)
+            export_calibration(path, c, self.controller.geometry)
         except (StereorigError, OSError) as e:
             QtWidgets.QMessageBox.warning(self, "Cannot export the calibration", str(e))
             return False

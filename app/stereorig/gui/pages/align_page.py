@@ -134,13 +134,9 @@ class AlignPage(QtWidgets.QWidget):
             if res is not None and res is not self._last_result:
                 self._last_result = res
                 self.gauges.show_report(res.report, res.poor)
-        seq = self.controller.latest_seq()
-        if seq == self._shown_seq:
-            return
-        f = self.controller.latest()
+        self._shown_seq, f = self.controller.frame_since(self._shown_seq)
         if f is None:
             return
-        self._shown_seq = seq
         mode = self.mode.currentText()
         L, R = f.left, f.right
         titles = ("left", "right")

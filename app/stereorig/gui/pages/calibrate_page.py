@@ -311,7 +311,7 @@ class CalibratePage(QtWidgets.QWidget):
 
     # -- export -----------------------------------------------------------------------------
     def export(self, path: str | None = None) -> bool:
-        from stereorig.core.formats import save_calibration, save_ros
+        from stereorig.core.formats import export_calibration
 
         if self.result is None:
             return False
@@ -322,8 +322,7 @@ class CalibratePage(QtWidgets.QWidget):
         if not path:
             return False
         try:
-            save_calibration(path, self.result.calibration, self.result.rectification)
-            save_ros(Path(path).parent, self.result.calibration, self.result.rectification)
+            export_calibration(path, self.result.calibration, self.result.rectification)
         except (StereorigError, OSError) as e:
             self.banner.show_message(f"Cannot export: {e}", "error")
             return False

@@ -410,13 +410,9 @@ class CapturePage(QtWidgets.QWidget):
                 self._last_preview = pv
                 self.left_view.set_markers(pv.left)
                 self.right_view.set_markers(pv.right)
-        seq = self.controller.latest_seq()
-        if seq == self._shown_seq:
-            return
-        f = self.controller.latest()
+        self._shown_seq, f = self.controller.frame_since(self._shown_seq)
         if f is None:
             return
-        self._shown_seq = seq
         self.left_view.set_image(f.left)
         self.right_view.set_image(f.right)
 

@@ -288,13 +288,9 @@ class RigPage(QtWidgets.QWidget):
 
     # -- live -------------------------------------------------------------------------------
     def refresh_view(self):
-        seq = self.controller.latest_seq()
-        if seq == self._shown_seq:
-            return
-        f = self.controller.latest()
+        self._shown_seq, f = self.controller.frame_since(self._shown_seq)
         if f is None:
             return
-        self._shown_seq = seq
         self.left_view.set_image(f.left)
         self.right_view.set_image(f.right)
         w, h = f.left.shape[1], f.left.shape[0]

@@ -74,7 +74,9 @@ class DisparityView(pg.GraphicsLayoutWidget):
         if geometry is not self.geometry:
             self.bar_plot.getAxis("right").depth_of = None  # relabel for the new calibration
         self.disp, self.geometry = disp, geometry
-        self.image.setImage(np.ascontiguousarray(colour_bgr[..., ::-1]), autoLevels=False, levels=(0, 255))
+        self.image.setImage(
+            np.ascontiguousarray(colour_bgr[..., ::-1]), autoLevels=False, levels=None
+        )  # uint8 RGB: no rescaling
         size = (disp.shape[1], disp.shape[0])
         if size != self._size:
             self._size = size

@@ -31,7 +31,9 @@ class ImagePane(pg.GraphicsLayoutWidget):
         if bgr is None:
             return
         rgb = bgr[..., ::-1] if bgr.ndim == 3 else bgr
-        self.image.setImage(np.ascontiguousarray(rgb), autoLevels=False, levels=(0, 255))
+        self.image.setImage(
+            np.ascontiguousarray(rgb), autoLevels=False, levels=None
+        )  # uint8 RGB: no rescaling
         size = (bgr.shape[1], bgr.shape[0])
         if size != self._size:
             self._size = size
