@@ -18,6 +18,7 @@ class RangePlot(pg.GraphicsLayoutWidget):
         self.error = self.addPlot(title="relative error")
         self.error.setLabel("bottom", "real", units="m")
         self.error.setLabel("left", "error (%)")
+        self.error.getAxis("left").enableAutoSIPrefix(False)
         self.error.showGrid(x=True, y=True, alpha=0.3)
 
     def set_rows(self, rows):

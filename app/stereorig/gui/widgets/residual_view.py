@@ -34,6 +34,8 @@ class ResidualView(QtWidgets.QWidget):
         self.scatter.setAspectLocked(True)
         self.scatter.setLabel("bottom", "x residual (px)")
         self.scatter.setLabel("left", "y residual (px)")
+        for side in ("left", "bottom"):
+            self.scatter.getAxis(side).enableAutoSIPrefix(False)
         self.scatter.addLegend()
         self.scatter.showGrid(x=True, y=True, alpha=0.3)
         lay.addWidget(self.image, 3)
