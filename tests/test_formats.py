@@ -104,7 +104,7 @@ def test_calibration_values_are_checked(tmp_path, calib_result):
     first = fs.getNode("D1").mat().ravel()[0]
     fs.release()
     (tmp_path / "nan.yaml").write_text(t.replace(repr(float(first))[:10], ".Nan", 1))
-    with pytest.raises(FormatError, match="NaN|not a readable"):
+    with pytest.raises(FormatError, match="NaN"):
         load_calibration(tmp_path / "nan.yaml")
     (tmp_path / "bin.yaml").write_bytes(b"\x00\xff\x13" * 100)
     with pytest.raises(FormatError, match="binary"):

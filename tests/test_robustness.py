@@ -31,9 +31,9 @@ CALIB_CASES = {
     "principal-point-outside.yaml": "principal point",
     "not-a-rotation.yaml": "not a rotation",
     "wrong-distortion-count.yaml": "distortion coefficients",
-    "nan.yaml": "NaN|not a readable|damaged",
+    "nan.yaml": "NaN",
     "inf-baseline.yaml": "NaN|infinite|not a readable|damaged",
-    "alias-bomb.yaml": "not a readable|damaged|no '|not a matrix",
+    "alias-bomb.yaml": "aliases are not allowed",
     "truncated.xml": "not a readable|damaged|no '",
 }
 

@@ -116,7 +116,7 @@ def _mat(fs, key: str, shape: tuple | None, path, required=True):
         if required:
             raise FormatError(f"{path}: the calibration has no '{key}' entry")
         return None
-    m = node.mat() if node.isMap() else None
+    m = node.mat()
     if m is None:
         raise FormatError(f"{path}: '{key}' is not a matrix")
     m = np.asarray(m, np.float64)
@@ -154,17 +154,122 @@ def _dist(fs, key, path) -> np.ndarray:
     return d.reshape(1, -1)
 
 
+class _Matrix:
+    def __init__(self, array):
+        self.array = array
+
+
+class _Node:
+    """The subset of cv2.FileNode that load_calibration uses, over parsed Python values."""
+
+    def __init__(self, v):
+        self.v = v
+
+    def empty(self):
+        return self.v is None
+
+    def isMap(self):
+        return isinstance(self.v, (dict, _Matrix))
+
+    def mat(self):
+        return self.v.array if isinstance(self.v, _Matrix) else None
+
+    def isInt(self):
+        return isinstance(self.v, int) and not isinstance(self.v, bool)
+
+    def isReal(self):
+        return isinstance(self.v, float)
+
+    def real(self):
+        return float(self.v) if self.isInt() or self.isReal() else 0.0
+
+    def isString(self):
+        return self.v is not None and not isinstance(self.v, (dict, _Matrix, list))
+
+    def string(self):
+        return str(self.v) if self.isString() else ""
+
+    def keys(self):
+        return list(self.v) if isinstance(self.v, dict) else []
+
+    def getNode(self, key):
+        return _Node(self.v.get(key)) if isinstance(self.v, dict) else _Node(None)
+
+
+def _matrix(rows, cols, data, where) -> _Matrix:
+    try:
+        r, c = int(rows), int(cols)
+        values = [float(x) for x in data]
+    except (TypeError, ValueError):
+        raise FormatError(f"{where}: a matrix holds values that are not numbers (NaN or text)") from None
+    if not (0 < r <= 100000 and 0 < c <= 100000) or r * c != len(values):
+        raise FormatError(f"{where}: a matrix says {rows}x{cols} but holds {len(values)} values")
+    return _Matrix(np.array(values, np.float64).reshape(r, c))
+
+
+def _parse_opencv_text(text: str, path) -> _Node:
+    """Parse OpenCV FileStorage YAML or XML with Python's own parsers (safe loader, no aliases,
+    no entity expansion): untrusted files never reach OpenCV's C++ parser, which can abort the
+    process on some malformed input."""
+    head = text.lstrip()[:200]
+    if head.startswith("<"):
+        import xml.etree.ElementTree as ET
+
+        try:
+            root = ET.fromstring(text)
+        except ET.ParseError as e:
+            raise FormatError(f"{path} is not a readable OpenCV XML calibration file ({e})") from None
+
+        def conv(el):
+            if el.get("type_id") == "opencv-matrix":
+
+                def child(name):
+                    c = el.find(name)
+                    return (c.text or "").strip() if c is not None else ""
+
+                return _matrix(child("rows"), child("cols"), child("data").split(), path)
+            kids = list(el)
+            if kids:
+                return {k.tag: conv(k) for k in kids}
+            return _scalar((el.text or "").strip().strip('"'))
+
+        return _Node({k.tag: conv(k) for k in root})
+    lines = text.splitlines()
+    if lines and lines[0].startswith("%YAML"):
+        lines = lines[1:]
+    try:
+        data = yaml.load("\n".join(lines), Loader=_CalibYamlLoader)  # noqa: S506 - SafeLoader subclass
+    except yaml.YAMLError as e:
+        raise FormatError(
+            f"{path} is not a readable OpenCV YAML calibration file ({str(e).splitlines()[0]})"
+        ) from None
+    except RecursionError:
+        raise FormatError(f"{path} is nested too deeply to be a calibration file") from None
+    except FormatError as e:  # raised inside the loader, which does not know the file name
+        msg = str(e)
+        raise FormatError(
+            msg.replace("calibration file", str(path), 1) if "calibration file" in msg else f"{path}: {msg}"
+        ) from None
+    if not isinstance(data, dict):
+        raise FormatError(f"{path} is not a readable OpenCV YAML/XML calibration file")
+    return _Node(data)
+
+
+def _scalar(s: str):
+    for conv in (int, float):
+        try:
+            return conv(s)
+        except ValueError:
+            pass
+    return s
+
+
 def load_calibration(path: str | Path) -> tuple[StereoCalibration, RectifyGeometry]:
     """Read a stereorig calibration (OpenCV YAML or XML). The rectification is recomputed from
     the calibration so that the two always agree."""
     text = _read_text(path, "calibration file")
+    fs = _parse_opencv_text(text, path)
     try:
-        fs = cv2.FileStorage(text, cv2.FILE_STORAGE_READ | cv2.FILE_STORAGE_MEMORY)
-    except (cv2.error, SystemError):  # OpenCV's parser error surfaces as either
-        raise FormatError(f"{path} is not a readable OpenCV YAML/XML calibration file") from None
-    try:
-        if not fs.isOpened():
-            raise FormatError(f"{path} is not a readable OpenCV YAML/XML calibration file")
         M1, M2 = _mat(fs, "M1", (3, 3), path), _mat(fs, "M2", (3, 3), path)
         _check_camera(M1, "M1", path)
         _check_camera(M2, "M2", path)
@@ -220,12 +325,15 @@ def load_calibration(path: str | Path) -> tuple[StereoCalibration, RectifyGeomet
             created=string("created"),
         ).with_essential()
         alpha = real("alpha", float(options.get("alpha", 0.0) or 0.0))
-    except (cv2.error, SystemError) as e:
+    except (cv2.error, SystemError, TypeError, ValueError) as e:
         raise FormatError(f"{path} is damaged ({str(e).strip().splitlines()[-1][:120]})") from None
-    finally:
-        fs.release()
     # The rectification is recomputed from the calibration so that it always matches it.
-    return calib, stereo_rectify(calib, alpha if -1 <= alpha <= 1 else 0.0)
+    try:
+        return calib, stereo_rectify(calib, alpha if -1 <= alpha <= 1 else 0.0)
+    except cv2.error as e:
+        raise FormatError(
+            f"{path}: the calibration cannot be rectified ({str(e).strip().splitlines()[-1][:120]})"
+        ) from None
 
 
 def _parse_option(s: str):
@@ -298,14 +406,28 @@ class _NoAliasLoader(yaml.SafeLoader):
 
     def compose_node(self, parent, index):
         if self.check_event(yaml.events.AliasEvent):
-            raise FormatError("YAML aliases are not allowed in camera files")
+            raise FormatError("YAML aliases are not allowed (&name / *name)")
         return super().compose_node(parent, index)
+
+
+class _CalibYamlLoader(_NoAliasLoader):
+    """Safe YAML with OpenCV's !!opencv-matrix tag and no aliases."""
+
+
+def _construct_matrix(loader, node):
+    m = loader.construct_mapping(node, deep=True)
+    return _matrix(m.get("rows"), m.get("cols"), m.get("data") or [], "calibration file")
+
+
+_CalibYamlLoader.add_constructor("tag:yaml.org,2002:opencv-matrix", _construct_matrix)
 
 
 def read_ros_camera_info(path: str | Path) -> dict:
     text = _read_text(path, "ROS camera_info file")
     try:
         data = yaml.load(text, Loader=_NoAliasLoader)  # noqa: S506 - a SafeLoader subclass
+    except FormatError as e:
+        raise FormatError(f"{path}: {e}") from None
     except yaml.YAMLError as e:
         raise FormatError(f"{path} is not valid YAML: {str(e).splitlines()[0]}") from None
     if not isinstance(data, dict):
