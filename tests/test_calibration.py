@@ -129,3 +129,20 @@ def test_real_752x480_rig(shared):
     assert c.left.fx == pytest.approx(442, rel=0.03)
     assert c.baseline_mm / 3.0 == pytest.approx(4, rel=0.1)  # about 4 square widths
     assert max(abs(a) for a in c.rotation_angles_deg()) < 0.5
+
+
+def test_charuco_board_calibrates_with_partial_views():
+    from stereorig.core.synthetic import SyntheticRig
+
+    spec = parse_board_spec("charuco:7x5:40:30:DICT_5X5_100")
+    rig = SyntheticRig(board=spec.to_spec(), board_period=1, seed=4)
+    items = [(i, f"p{i}", *(lambda f: (f.left, f.right))(rig.read())) for i in range(25)]
+    obs = run_job(detect_pairs(items, spec))
+    assert len(obs.pairs) >= 15
+    assert any(len(p.ids) < spec.corner_count for p in obs.pairs) or obs.rejected  # partial views happen
+    res = run_job(calibrate(obs))
+    truth = rig.true_calibration()
+    # measured: RMS 0.066 px, fx within 0.044 %, baseline 79.996 mm
+    assert res.calibration.rms < 0.15
+    assert res.calibration.left.fx == pytest.approx(truth.left.fx, rel=1e-3)
+    assert res.calibration.baseline_mm == pytest.approx(80.0, rel=1e-3)
