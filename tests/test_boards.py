@@ -1,4 +1,3 @@
-import io
 import xml.etree.ElementTree as ET
 
 import cv2
@@ -128,7 +127,6 @@ def test_board_too_large_for_paper(tmp_path):
     with pytest.raises(BoardError, match="png, .pdf or .svg"):
         render_board(parse_board_spec("checkerboard:9x6:10"), tmp_path / "b.gif")
     assert not list(tmp_path.iterdir())
-    _ = io
 
 
 def test_a_board_cut_by_the_image_edge_is_never_found_shifted():

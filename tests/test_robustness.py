@@ -2,7 +2,6 @@
 ends in one clear line on stderr and exit status 2 — no traceback, no hang, nothing written
 outside the chosen folder. Plus property-based tests of the calibration and PFM readers."""
 
-import os
 import signal
 from pathlib import Path
 
@@ -285,7 +284,6 @@ def test_calibration_reader_never_fails_unexpectedly(tmp_path_factory, data):
     except StereorigError:
         return
     assert np.all(np.isfinite(calib.left.K)) and calib.left.fx > 0 and np.all(np.isfinite(geom.Q))
-    _ = os
 
 
 @pytest.mark.slow

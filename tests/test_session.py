@@ -108,7 +108,7 @@ def test_sample_params_and_coverage(board_rig_frames):
 
 
 def test_manifest_defences(tmp_path):
-    s = Session.create(tmp_path / "s", parse_board_spec(SPEC))
+    Session.create(tmp_path / "s", parse_board_spec(SPEC))
     path = tmp_path / "s" / "session.json"
     data = json.loads(path.read_text())
     pair = {
@@ -134,7 +134,6 @@ def test_manifest_defences(tmp_path):
         Session.open(tmp_path / "s")
     with pytest.raises(SessionError, match="not a stereorig session"):
         Session.open(tmp_path / "nothing")
-    _ = s
 
 
 def test_delete_pair_keeps_images_aside(tmp_path):

@@ -9,6 +9,7 @@ from PySide6 import QtCore, QtWidgets
 
 from stereorig.core.errors import SourceError
 from stereorig.core.sources import FrameSource, StereoFrame
+from stereorig.gui.pages.rig_page import KINDS
 from stereorig.gui.steps import STEPS
 
 
@@ -205,9 +206,7 @@ def test_replay_folders_source(window, qtbot, tmp_path):
         cv2.imwrite(str(tmp_path / "L" / f"{i}.png"), f.left)
         cv2.imwrite(str(tmp_path / "R" / f"{i}.png"), f.right)
     page = window.page("rig")
-    page.kind.setCurrentIndex(
-        [k for k, _ in __import__("stereorig.gui.pages.rig_page", fromlist=["KINDS"]).KINDS].index("folders")
-    )
+    page.kind.setCurrentIndex([k for k, _ in KINDS].index("folders"))
     page.left_folder.setText(str(tmp_path / "L"))
     page.right_folder.setText(str(tmp_path / "R"))
     page.apply()

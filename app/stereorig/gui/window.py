@@ -13,6 +13,7 @@ from stereorig import __version__
 from stereorig.core.errors import StereorigError
 from stereorig.core.settings import load_settings, save_settings
 from stereorig.gui.controller import RigController
+from stereorig.gui.export import export_with_dialog
 from stereorig.gui.steps import STEPS
 
 log = logging.getLogger("stereorig.gui")
@@ -175,27 +176,20 @@ class MainWindow(QtWidgets.QMainWindow):
         return True
 
     def export_calibration(self, path: str | None = None):
-        from stereorig.core.formats import export_calibration
-
         c = self.controller.calibration
         if c is None:
             QtWidgets.QMessageBox.information(
                 self, "Export calibration", "There is no calibration to export yet."
             )
             return False
-        if not path:
-            path, _ = QtWidgets.QFileDialog.getSaveFileName(
-                self, "Export calibration", "calib.yaml", "OpenCV YAML (*.yaml)"
-            )
-        if not path:
-            return False
         try:
-            export_calibration(path, c, self.controller.geometry)
+            path = export_with_dialog(self, c, self.controller.geometry, path)
         except (StereorigError, OSError) as e:
             QtWidgets.QMessageBox.warning(self, "Cannot export the calibration", str(e))
             return False
-        self.statusBar().showMessage(f"Written {path} and ROS left.yaml/right.yaml beside it", 8000)
-        return True
+        if path:
+            self.statusBar().showMessage(f"Written {path} and ROS left.yaml/right.yaml beside it", 8000)
+        return bool(path)
 
     def show_shortcuts(self):
         rows = "".join(f"<tr><td><b>{s.shortcut}</b></td><td>{s.title}</td></tr>" for s in STEPS)

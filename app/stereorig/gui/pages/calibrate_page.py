@@ -15,12 +15,13 @@ from superqt.utils import create_worker
 from stereorig.core.calibration import CalibOptions, calibrate, verdict
 from stereorig.core.errors import StereorigError
 from stereorig.core.rectification import RectifyMaps, draw_lines
+from stereorig.gui.export import export_with_dialog
 from stereorig.gui.widgets.banner import Banner
 from stereorig.gui.widgets.depth_resolution_plot import DepthResolutionPlot
 from stereorig.gui.widgets.error_chart import ErrorChart
 from stereorig.gui.widgets.extrinsics_view import ExtrinsicsView
 from stereorig.gui.widgets.image_pane import ImagePane
-from stereorig.gui.widgets.parameter_table import ParameterTable
+from stereorig.gui.widgets.parameter_table import ParameterTable, parameter_rows
 from stereorig.gui.widgets.residual_view import ResidualView
 
 MODELS = [
@@ -311,23 +312,16 @@ class CalibratePage(QtWidgets.QWidget):
 
     # -- export -----------------------------------------------------------------------------
     def export(self, path: str | None = None) -> bool:
-        from stereorig.core.formats import export_calibration
-
         if self.result is None:
             return False
-        if not path:
-            path, _ = QtWidgets.QFileDialog.getSaveFileName(
-                self, "Export calibration", "calib.yaml", "OpenCV YAML (*.yaml)"
-            )
-        if not path:
-            return False
         try:
-            export_calibration(path, self.result.calibration, self.result.rectification)
+            path = export_with_dialog(self, self.result.calibration, self.result.rectification, path)
         except (StereorigError, OSError) as e:
             self.banner.show_message(f"Cannot export: {e}", "error")
             return False
-        self.banner.show_message(f"Written {path} and ROS left.yaml / right.yaml beside it.", "info")
-        return True
+        if path:
+            self.banner.show_message(f"Written {path} and ROS left.yaml / right.yaml beside it.", "info")
+        return bool(path)
 
     def save_report(self, path: str | None = None) -> bool:
         """A PNG of the error chart, parameters and verdict, with the numbers as text beside it."""
@@ -345,10 +339,7 @@ class CalibratePage(QtWidgets.QWidget):
         pix = self.grab()
         ok = pix.save(path)
         text = [self.status.text(), ""] + [
-            f"{a}\t{b}\t{c}"
-            for a, b, c in __import__("stereorig.gui.widgets.parameter_table", fromlist=["x"]).parameter_rows(
-                self.result.calibration
-            )
+            f"{a}	{b}	{c}" for a, b, c in parameter_rows(self.result.calibration)
         ]
         text += ["", f"verdict: {self.current_verdict.grade}"] + list(self.current_verdict.reasons)
         atomic_write_text(Path(path).with_suffix(".txt"), "\n".join(text) + "\n")

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import threading
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 from PySide6 import QtCore, QtGui, QtWidgets
@@ -42,12 +41,12 @@ class DepthPage(QtWidgets.QWidget):
         self._lock = threading.Lock()
         self._roi = (100, 100, 80, 60)
         self._points: list = []
+        self._box_mode = True  # read by the processing thread (never a widget from there)
         self.pipeline: DepthPipeline | None = None
         self.params = preset("fast")
         self.frozen = False
         self.last: DepthFrame | None = None
         self.recorder: Recorder | None = None
-        self.measurements: list[str] = []
         outer = QtWidgets.QHBoxLayout(self)
         main = QtWidgets.QVBoxLayout()
         outer.addLayout(main, 1)
@@ -56,9 +55,7 @@ class DepthPage(QtWidgets.QWidget):
         bar = QtWidgets.QHBoxLayout()
         self.mode = QtWidgets.QComboBox()
         self.mode.addItems(["Box distance", "Two-point size"])
-        self.mode.currentIndexChanged.connect(
-            lambda i: self.disparity.set_mode("box" if i == 0 else "points")
-        )
+        self.mode.currentIndexChanged.connect(self._mode_changed)
         self.freeze_button = QtWidgets.QPushButton("Freeze (Space)")
         self.freeze_button.setCheckable(True)
         self.freeze_button.toggled.connect(self.set_frozen)
@@ -168,6 +165,11 @@ class DepthPage(QtWidgets.QWidget):
         if self.pipeline is not None:
             self.pipeline.set_params(params)
 
+    def _mode_changed(self, i: int):
+        self.disparity.set_mode("box" if i == 0 else "points")
+        with self._lock:
+            self._box_mode = i == 0
+
     def _roi_changed(self, roi):
         with self._lock:
             self._roi = roi
@@ -185,12 +187,8 @@ class DepthPage(QtWidgets.QWidget):
             raise StereorigError("the calibration is for another image size than the source delivers")
         r = pipe.process(frame.left, frame.right, frame.index)
         with self._lock:
-            roi, pts = self._roi, list(self._points)
-        box = (
-            measure_region(pipe.geometry, r.disparity, roi, r.rect_left, r.rect_right)
-            if self.mode.currentIndex() == 0
-            else None
-        )
+            roi, pts, box_mode = self._roi, list(self._points), self._box_mode
+        box = measure_region(pipe.geometry, r.disparity, roi, r.rect_left, r.rect_right) if box_mode else None
         p3 = [point_3d(pipe.geometry, r.disparity, p, r.rect_left, r.rect_right) for p in pts]
         size = (
             float(np.linalg.norm(p3[0] - p3[1])) if len(p3) == 2 and all(p is not None for p in p3) else None
@@ -394,4 +392,3 @@ class DepthPage(QtWidgets.QWidget):
             self.step.setValue(s["step"])
         if isinstance(s.get("show_cloud"), bool):
             self.show_cloud.setChecked(s["show_cloud"])
-        _ = Path

@@ -3,7 +3,7 @@ recording), its resolution and frame rate; shows the measured fps and left/right
 
 from __future__ import annotations
 
-from PySide6 import QtCore, QtWidgets
+from PySide6 import QtWidgets
 
 from stereorig.core.errors import StereorigError
 from stereorig.core.sources import (
@@ -334,4 +334,3 @@ class RigPage(QtWidgets.QWidget):
         ):
             if isinstance(s.get(key), str):
                 w.setText(s[key])
-        _ = QtCore

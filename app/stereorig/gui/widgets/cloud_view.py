@@ -4,6 +4,7 @@ grid. New frames replace the points only: the viewpoint the user chose stays put
 from __future__ import annotations
 
 import numpy as np
+import pyqtgraph as pg
 import pyqtgraph.opengl as gl
 from PySide6 import QtWidgets
 
@@ -30,7 +31,7 @@ class CloudView(QtWidgets.QWidget):
             self.view = gl.GLViewWidget()
             self.view.setBackgroundColor("#111111")
             self.view.setCameraPosition(distance=6.0, elevation=12, azimuth=-100)
-            self.view.opts["center"] = __import__("pyqtgraph").Vector(0, 2.5, 0)
+            self.view.opts["center"] = pg.Vector(0, 2.5, 0)
             grid = gl.GLGridItem()
             grid.setSize(10, 10)
             grid.setSpacing(0.5, 0.5)

@@ -99,7 +99,6 @@ class ExtrinsicsView(QtWidgets.QWidget):
                 q = _to_gl(np.vstack([quad, quad[:1]]))
                 hue = 0.3 + 0.7 * k / max(1, len(boards) - 1)
                 self._add(gl.GLLinePlotItem(pos=q, color=(0.2, hue, 0.4, 1), width=1.5))
-            far = max([np.linalg.norm(q, axis=1).max() for q in boards] + [base * 5])
         else:
             w = max(float(np.max(boards[0][:, 0] - boards[0][:, 0].min())), 1.0) if boards else 200
             for rv, tv in zip(rvecs, tvecs):
@@ -126,7 +125,6 @@ class ExtrinsicsView(QtWidgets.QWidget):
             bw, bh = (np.ptp(boards[0][:, 0]), np.ptp(boards[0][:, 1])) if boards else (w, w)
             quad = np.array([[0, 0, 0], [bw, 0, 0], [bw, bh, 0], [0, bh, 0], [0, 0, 0]], float)
             self._add(gl.GLLinePlotItem(pos=_to_gl(quad), color=(0.2, 1, 0.4, 1), width=3))
-            far = max(np.linalg.norm(np.asarray(tvecs), axis=1).max() if len(tvecs) else 1000, 500)
         pts = np.concatenate([np.asarray(it.pos) for it in self._items if isinstance(it, gl.GLLinePlotItem)])
         lo, hi = pts.min(axis=0), pts.max(axis=0)
         centre, extent = (lo + hi) / 2, float(np.max(hi - lo))
@@ -139,5 +137,4 @@ class ExtrinsicsView(QtWidgets.QWidget):
         from pyqtgraph import Vector
 
         self.view.setCameraPosition(pos=Vector(*centre), distance=extent * 1.8, elevation=25, azimuth=-70)
-        _ = far
         self.label.setText(f"{len(boards)} board poses; baseline {base:.2f} mm")
