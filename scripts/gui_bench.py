@@ -1,14 +1,50 @@
-"""GUI benchmark (not a test): frames the Depth step shows per second on the synthetic rig, with
-and without the 3D view. Run under Xvfb:
-    xvfb-run -a .venv/bin/python scripts/gui_bench.py [--size 640x360] [--seconds 10]"""
+"""GUI benchmark (not a test): what the Depth step shows per second on the synthetic rig (a paced
+30 fps source), with and without the 3D view, the latency from grab to screen, and where the
+CPU goes (per thread, plus the X server). Runs the real event loop. Under Xvfb:
+    xvfb-run -a -s "-screen 0 1920x1080x24" .venv/bin/python scripts/gui_bench.py [--size 640x360]"""
 
 import argparse
 import json
 import os
 import tempfile
+import threading
 import time
 
 os.environ.setdefault("STEREORIG_CONFIG_DIR", tempfile.mkdtemp())
+
+
+def _thread_cpu() -> dict:
+    """CPU seconds per thread name (OpenCV's and Mesa's unnamed workers under their comm)."""
+    import psutil
+
+    names = {t.native_id: t.name for t in threading.enumerate()}
+    out: dict = {}
+    for t in psutil.Process().threads():
+        name = names.get(t.id)
+        if name is None:
+            try:
+                with open(f"/proc/self/task/{t.id}/comm") as f:
+                    name = f.read().strip()
+            except OSError:
+                name = "?"
+            name = {"python": "opencv workers", "python3": "opencv workers"}.get(name, name)
+            name = "mesa llvmpipe" if name.startswith("llvmpipe") else name
+        out[name] = out.get(name, 0.0) + t.user_time + t.system_time
+    return out
+
+
+def _xserver_cpu() -> float:
+    import psutil
+
+    total = 0.0
+    for p in psutil.process_iter(["name"]):
+        if p.info["name"] in ("Xvfb", "Xorg"):
+            try:
+                c = p.cpu_times()
+                total += c.user + c.system
+            except psutil.Error:
+                pass
+    return total
 
 
 def main() -> int:
@@ -16,8 +52,11 @@ def main() -> int:
     ap.add_argument("--size", default="640x360")
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--preset", default="fast")
+    ap.add_argument("--fps", type=float, default=30.0)
     args = ap.parse_args()
     w_, h_ = (int(v) for v in args.size.split("x"))
+
+    from PySide6 import QtCore
 
     from stereorig.core.matching import preset
     from stereorig.core.synthetic import SyntheticRig
@@ -28,34 +67,67 @@ def main() -> int:
     win = MainWindow(settings={}, warnings=[], autostart=False)
     win.resize(1400, 860)
     win.show()
-
-    def pump(s):
-        end = time.monotonic() + s
-        while time.monotonic() < end:
-            app.processEvents()
-            time.sleep(0.002)
-
-    rig = SyntheticRig(width=w_, height=h_, fps=30, paced=True)
+    rig = SyntheticRig(width=w_, height=h_, fps=args.fps, paced=True)
     win.controller.set_source(rig, {})
     page = win.page("depth")
     page.matcher.set_params(preset(args.preset, num_disparities=64), emit=True)
     win.steps.setCurrentRow(4)
-    out = {"size": args.size, "preset": args.preset, "source_fps": 30}
-    for with_3d in (True, False):
+    out: dict = {"size": args.size, "preset": args.preset, "source_fps": args.fps}
+    rec: dict = {}
+
+    def shown(item):
+        if rec.get("on"):
+            rec["n"] += 1
+            rec["lat"].append(time.monotonic() - item.t_capture)
+            rec["idx"].append(item.result.index)
+
+    page.on_shown = shown
+    plan = [True, False]
+
+    def begin():
+        with_3d = plan[0]
         page.show_cloud.setChecked(with_3d)
-        pump(2.0)
-        shown, seen = 0, set()
-        t0 = time.monotonic()
-        while time.monotonic() - t0 < args.seconds:
-            app.processEvents()
-            if page.last is not None and id(page.last) not in seen:
-                seen.add(id(page.last))
-                shown += 1
-            time.sleep(0.002)
-        key = "with_3d" if with_3d else "without_3d"
-        out[f"shown_fps_{key}"] = shown / args.seconds
-        out[f"processing_fps_{key}"] = win.controller.processing_fps()
-        out[f"stages_ms_{key}"] = {k: round(v, 1) for k, v in page.last.result.stages_ms.items()}
+        QtCore.QTimer.singleShot(2000, measure)
+
+    def measure():
+        rec.update(on=True, n=0, lat=[], idx=[], t=time.monotonic(), cpu=_thread_cpu(), x=_xserver_cpu())
+        QtCore.QTimer.singleShot(int(args.seconds * 1000), finish)
+
+    def finish():
+        import numpy as np
+
+        dt = time.monotonic() - rec["t"]
+        rec["on"] = False
+        cpu = _thread_cpu()
+        key = "with_3d" if plan[0] else "without_3d"
+        lat = np.array(rec["lat"]) * 1e3
+        idx = np.array(rec["idx"])
+        out[key] = {
+            "shown_fps": round(rec["n"] / dt, 1),
+            "processing_fps": round(win.controller.processing_fps(), 1),
+            "capture_fps": round(win.controller.capture_fps(), 1),
+            "source_frames_skipped_pct": round(100 * (1 - len(idx) / max(1, idx[-1] - idx[0] + 1)), 1)
+            if len(idx)
+            else None,
+            "latency_ms_median": round(float(np.median(lat)), 1) if len(lat) else None,
+            "latency_ms_p95": round(float(np.percentile(lat, 95)), 1) if len(lat) else None,
+            "stages_ms": {k: round(v, 1) for k, v in page.last.result.stages_ms.items()},
+            "cpu_pct": {
+                k: round(100 * (v - rec["cpu"].get(k, 0.0)) / dt, 1)
+                for k, v in sorted(cpu.items(), key=lambda kv: -(kv[1] - rec["cpu"].get(kv[0], 0.0)))
+                if v - rec["cpu"].get(k, 0.0) > 0.01 * dt
+            },
+            "x_server_cpu_pct": round(100 * (_xserver_cpu() - rec["x"]) / dt, 1),
+            "cloud_points": page.cloud.points,
+        }
+        plan.pop(0)
+        if plan:
+            begin()
+        else:
+            app.quit()
+
+    QtCore.QTimer.singleShot(500, begin)
+    app.exec()
     win.close()
     print(json.dumps(out, indent=1))
     return 0

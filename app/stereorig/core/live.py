@@ -183,9 +183,16 @@ class Processor:
     """A thread applying *fn* to the newest item of *inbox*; results go to ``outbox``. Items
     arriving while it works replace each other (never queued)."""
 
-    def __init__(self, inbox: LatestSlot, fn: Callable, name: str = "stereorig-process"):
+    def __init__(
+        self,
+        inbox: LatestSlot,
+        fn: Callable,
+        name: str = "stereorig-process",
+        on_result: Callable[[], None] | None = None,
+    ):
         self.inbox = inbox
         self.fn = fn
+        self.on_result = on_result  # called (in this thread) after each new result
         self.outbox = LatestSlot()
         self.fps = RateMeter()
         self.error = ""
@@ -225,6 +232,8 @@ class Processor:
             self.busy_ms = (time.perf_counter() - t) * 1e3
             self.fps.tick()
             self.outbox.put(out)
+            if self.on_result is not None:
+                self.on_result()
 
     def stop(self, timeout: float = 2.0) -> bool:
         self._stop.set()

@@ -17,6 +17,7 @@ class RigController(QtCore.QObject):
     sourceRecovered = QtCore.Signal()
     calibrationChanged = QtCore.Signal()
     busyChanged = QtCore.Signal(bool)
+    resultReady = QtCore.Signal(str)  # a processor (by key) has a new result; queued to the GUI
 
     POLL_MS = 100
 
@@ -43,7 +44,7 @@ class RigController(QtCore.QObject):
         self.reader = SourceReader(source).start()
         for key, (proc, fn) in list(self.processors.items()):
             proc.stop()
-            self.processors[key] = (self._new_processor(fn), fn)
+            self.processors[key] = (self._new_processor(key, fn), fn)
         self.sourceChanged.emit(source.name)
         if source.name and hasattr(source, "true_calibration") and self.calibration is None:
             self.use_calibration(source.true_calibration(), None, announce=True)
@@ -104,9 +105,11 @@ class RigController(QtCore.QObject):
             self.sourceFailed.emit(err)
 
     # -- processors ------------------------------------------------------------------------
-    def _new_processor(self, fn) -> Processor:
+    def _new_processor(self, key: str, fn) -> Processor:
         inbox = self.reader.subscribe() if self.reader is not None else None
-        proc = Processor(inbox, fn)
+        # the page shows a result as soon as it is ready, not on the next timer tick (a 33 ms
+        # timer beating against a 30 fps source skipped one frame in ten)
+        proc = Processor(inbox, fn, on_result=lambda: self.resultReady.emit(key))
         if inbox is not None:
             proc.start()
         return proc
@@ -114,7 +117,7 @@ class RigController(QtCore.QObject):
     def start_processor(self, key: str, fn) -> Processor:
         """A processor fed with the newest frames (one per key); replaces any earlier one."""
         self.stop_processor(key)
-        proc = self._new_processor(fn)
+        proc = self._new_processor(key, fn)
         self.processors[key] = (proc, fn)
         return proc
 

@@ -59,6 +59,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self._repaint = QtCore.QTimer(self, interval=self.REPAINT_MS)
         self._repaint.timeout.connect(self._refresh)
         self._repaint.start()
+        self.controller.resultReady.connect(self._result_ready)
         self._status_timer = QtCore.QTimer(self, interval=self.STATUS_MS)
         self._status_timer.timeout.connect(self._update_status)
         self._status_timer.start()
@@ -122,6 +123,11 @@ class MainWindow(QtWidgets.QMainWindow):
     def _refresh(self):
         page = self.stack.currentWidget()
         if hasattr(page, "refresh_view"):
+            page.refresh_view()
+
+    def _result_ready(self, key: str):
+        page = self.stack.currentWidget()
+        if getattr(page, "KEY", None) == key and hasattr(page, "refresh_view"):
             page.refresh_view()
 
     def _update_status(self):

@@ -6,12 +6,14 @@ record, and a performance read-out."""
 from __future__ import annotations
 
 import threading
+import time
 from dataclasses import dataclass
 
 import numpy as np
 from PySide6 import QtCore, QtGui, QtWidgets
 
 from stereorig.core.errors import StereorigError
+from stereorig.core.formats import auto_range, colourise
 from stereorig.core.matching import preset
 from stereorig.core.pipeline import DepthPipeline, DepthResult, PipelineOptions
 from stereorig.core.reconstruction import measure_region, point_3d
@@ -29,6 +31,7 @@ class DepthFrame:
     box: object  # RegionMeasurement | None
     points: list  # 3D points (m, rectified frame) of the picked pixels
     size_m: float | None
+    t_capture: float = 0.0  # time.monotonic() of the grab (latency = shown - grabbed)
 
 
 class DepthPage(QtWidgets.QWidget):
@@ -123,6 +126,12 @@ class DepthPage(QtWidgets.QWidget):
         self.x_crop.setSpecialValueText("no x crop")
         self.y_crop = QtWidgets.QDoubleSpinBox(minimum=0, maximum=50, value=0, suffix=" m")
         self.y_crop.setSpecialValueText("no y crop")
+        self.cloud_rate = QtWidgets.QSpinBox(minimum=1, maximum=30, value=10, suffix=" Hz")
+        self.cloud_rate.setToolTip(
+            "How often the 3D view takes a new cloud. Under software OpenGL each redraw costs CPU the "
+            "matcher needs: 10 Hz keeps a 30 fps source at 640x360 (measured 30.0 shown/s), 15 Hz "
+            "dropped 2.5 % of frames, every frame 9 %."
+        )
         self.show_cloud = QtWidgets.QCheckBox("Show the 3D view", checked=True)
         self.show_cloud.toggled.connect(self.cloud.setVisible)
         cf.addRow("Depth cut", self.max_depth)
@@ -130,6 +139,7 @@ class DepthPage(QtWidgets.QWidget):
         cf.addRow("Point size", self.point_size)
         cf.addRow("x crop (±)", self.x_crop)
         cf.addRow("y crop (±)", self.y_crop)
+        cf.addRow("3D refresh", self.cloud_rate)
         cf.addRow(self.show_cloud)
         for w in (self.max_depth, self.step, self.x_crop, self.y_crop):
             w.valueChanged.connect(lambda *_: self._rebuild())
@@ -141,6 +151,7 @@ class DepthPage(QtWidgets.QWidget):
         QtGui.QShortcut(QtGui.QKeySequence(QtCore.Qt.Key_Space), self, lambda: self.freeze_button.toggle())
         controller.calibrationChanged.connect(self._rebuild)
         self._shown = None
+        self.on_shown = None  # optional callback(DepthFrame) after a frame is shown (benchmark)
         self._hud_timer = QtCore.QTimer(self, interval=500)
         self._hud_timer.timeout.connect(self._update_hud)
         self.cloud.setVisible(True)
@@ -195,7 +206,7 @@ class DepthPage(QtWidgets.QWidget):
         )
         if self.recorder is not None:
             self.recorder.add(frame.left, frame.right)
-        return DepthFrame(r, box, p3, size)
+        return DepthFrame(r, box, p3, size, max(frame.t_left, frame.t_right))
 
     def activate(self):
         if self.pipeline is None or self.pipeline.calib is not self.controller.calibration:
@@ -221,32 +232,23 @@ class DepthPage(QtWidgets.QWidget):
         self._shown = item
         self.last = item
         self._show(item)
+        if self.on_shown is not None:
+            self.on_shown(item)
 
     def _drange(self, r):
         m = self.range_mode.currentIndex()
         if m == 1:
-            from stereorig.core.formats import auto_range
-
             return auto_range(r.disparity)
         if m == 2:
             return (0.0, 64.0)
         return (float(self.params.min_disparity), float(self.params.max_disparity))
 
-    CLOUD_INTERVAL_S = 0.1  # the 3D view is the costliest to draw (software GL): at most 10 Hz
-    LEFT_EVERY = 2  # the rectified left view: every other frame
-
     def _show(self, item: DepthFrame):
-        import time
-
         r = item.result
-        self._n_shown = getattr(self, "_n_shown", 0) + 1
-        if self._n_shown % self.LEFT_EVERY == 0 or self.frozen:
-            self.left_view.set_image(r.rect_left)
+        self.left_view.set_image(r.rect_left)
         drange = self._drange(r)
         colour = r.colour
         if self.range_mode.currentIndex() != 0:
-            from stereorig.core.formats import colourise
-
             colour = colourise(r.disparity, *drange)
         self.disparity.set_disparity(
             r.disparity, colour, self.pipeline.geometry if self.pipeline else None, drange
@@ -255,7 +257,7 @@ class DepthPage(QtWidgets.QWidget):
         if (
             r.cloud is not None
             and self.cloud.isVisible()
-            and now - getattr(self, "_cloud_t", 0.0) >= self.CLOUD_INTERVAL_S
+            and now - getattr(self, "_cloud_t", 0.0) >= 0.95 / self.cloud_rate.value()
         ):
             self._cloud_t = now
             self.cloud.set_cloud(r.cloud.xyz, r.cloud.rgb)
@@ -371,6 +373,7 @@ class DepthPage(QtWidgets.QWidget):
             "max_depth": self.max_depth.value(),
             "step": self.step.value(),
             "point_size": self.point_size.value(),
+            "cloud_rate": self.cloud_rate.value(),
             "show_cloud": self.show_cloud.isChecked(),
         }
 
@@ -388,7 +391,8 @@ class DepthPage(QtWidgets.QWidget):
         for key, w in (("max_depth", self.max_depth), ("point_size", self.point_size)):
             if isinstance(s.get(key), (int, float)):
                 w.setValue(float(s[key]))
-        if isinstance(s.get("step"), int):
-            self.step.setValue(s["step"])
+        for key, w in (("step", self.step), ("cloud_rate", self.cloud_rate)):
+            if isinstance(s.get(key), int):
+                w.setValue(s[key])
         if isinstance(s.get("show_cloud"), bool):
             self.show_cloud.setChecked(s["show_cloud"])

@@ -8,6 +8,8 @@ import pyqtgraph as pg
 import pyqtgraph.opengl as gl
 from PySide6 import QtWidgets
 
+from stereorig.gui.widgets.gl_view import GLView
+
 
 def to_gl(xyz: np.ndarray) -> np.ndarray:
     """OpenCV camera axes (x right, y down, z forward) to a y-up scene: (x, z, -y)."""
@@ -20,7 +22,8 @@ class CloudView(QtWidgets.QWidget):
         self._lay = QtWidgets.QVBoxLayout(self)
         self._lay.setContentsMargins(0, 0, 0, 0)
         self.setMinimumSize(320, 220)
-        self.view = None  # created when first shown (an OpenGL widget slows the whole window's repaint)
+        self.host = None  # GLView, created when first shown (GL start-up costs ~0.1 s)
+        self.view = None  # its GLViewWindow
         self.scatter = None
         self.point_size = 2.0
         self.points = 0
@@ -28,7 +31,8 @@ class CloudView(QtWidgets.QWidget):
     def showEvent(self, ev):
         super().showEvent(ev)
         if self.view is None:
-            self.view = gl.GLViewWidget()
+            self.host = GLView()
+            self.view = self.host.view
             self.view.setBackgroundColor("#111111")
             self.view.setCameraPosition(distance=6.0, elevation=12, azimuth=-100)
             self.view.opts["center"] = pg.Vector(0, 2.5, 0)
@@ -44,7 +48,7 @@ class CloudView(QtWidgets.QWidget):
                 pos=np.zeros((1, 3)), size=self.point_size, pxMode=True, glOptions="opaque"
             )
             self.view.addItem(self.scatter)
-            self._lay.addWidget(self.view)
+            self._lay.addWidget(self.host)
 
     def set_cloud(self, xyz: np.ndarray, rgb: np.ndarray | None):
         if self.scatter is None or len(xyz) == 0:

@@ -7,6 +7,8 @@ import numpy as np
 import pyqtgraph.opengl as gl
 from PySide6 import QtWidgets
 
+from stereorig.gui.widgets.gl_view import GLView
+
 
 def frustum(R_wc: np.ndarray, centre: np.ndarray, size: float) -> np.ndarray:
     """Line segments (N, 3) of a small camera pyramid, world frame."""
@@ -41,17 +43,18 @@ class ExtrinsicsView(QtWidgets.QWidget):
         bar.addWidget(self.label, 1)
         lay.addLayout(bar)
         self._layout = lay
-        self.view = None  # created on first show: an OpenGL widget makes Qt composite the whole
-        # window through OpenGL, which is slow under software rendering
+        self.host = None  # GLView, created on first show
+        self.view = None  # its GLViewWindow
         self._items = []
         self._data = None
 
     def showEvent(self, ev):
         super().showEvent(ev)
         if self.view is None:
-            self.view = gl.GLViewWidget()
+            self.host = GLView()
+            self.view = self.host.view
             self.view.setBackgroundColor("#1e1e1e")
-            self._layout.addWidget(self.view, 1)
+            self._layout.addWidget(self.host, 1)
             self._draw()
 
     def set_result(self, calib, boards: list[np.ndarray], rvecs, tvecs):
