@@ -138,3 +138,50 @@ def test_range_check_record_a_row(window, qtbot):
     page.record()
     qtbot.waitUntil(lambda: len(page.rows) == 1, timeout=20000)
     assert page.rows[0].measured_m == pytest.approx(1.5, rel=0.005) and page.rows[0].frames == 3
+
+
+def _qimage_rgb(img) -> np.ndarray:
+    from PySide6 import QtGui
+
+    img = img.convertToFormat(QtGui.QImage.Format_RGB888)
+    a = np.frombuffer(img.constBits(), np.uint8, img.bytesPerLine() * img.height())
+    return a.reshape(img.height(), img.bytesPerLine())[:, : 3 * img.width()].reshape(
+        img.height(), img.width(), 3
+    )
+
+
+def test_the_3d_view_draws_the_cloud_in_its_own_gl_window(window, qtbot):
+    """The cloud is rendered by real (software) OpenGL, and no QOpenGLWidget is in the window:
+    one would make Qt composite the whole window through GL (55 % of a core under llvmpipe)."""
+    from PySide6 import QtOpenGLWidgets
+
+    from stereorig.gui.widgets.gl_view import grab_with_gl
+
+    page = _depth(window, qtbot)
+    qtbot.waitUntil(lambda: page.cloud.view is not None and page.cloud.points > 1000, timeout=10000)
+    qtbot.wait(300)
+    rgb = _qimage_rgb(page.cloud.host.grab_image()).astype(int)
+    background = np.array([0x11, 0x11, 0x11])
+    drawn = np.abs(rgb - background).sum(-1) > 30
+    assert drawn.mean() > 0.03  # points, grid and axes (measured ~12 % of the view)
+    assert len(np.unique(rgb[drawn] // 32, axis=0)) > 10  # coloured from the left image
+    assert window.findChildren(QtOpenGLWidgets.QOpenGLWidget) == []
+    shot = _qimage_rgb(grab_with_gl(window).toImage()).astype(int)
+    c = page.cloud.host.container
+    tl = c.mapTo(window, c.rect().topLeft())
+    part = shot[tl.y() : tl.y() + c.height(), tl.x() : tl.x() + c.width()]
+    assert (np.abs(part - background).sum(-1) > 30).mean() > 0.03  # screenshots include the 3D view
+
+
+def test_space_freezes_while_the_3d_view_has_the_focus(window, qtbot):
+    from PySide6 import QtCore
+
+    page = _depth(window, qtbot)
+    qtbot.waitUntil(lambda: page.cloud.view is not None and page.cloud.view.isExposed(), timeout=10000)
+    page.cloud.view.requestActivate()
+    qtbot.waitUntil(lambda: page.cloud.view.isActive(), timeout=3000)
+    qtbot.keyClick(page.cloud.view, QtCore.Qt.Key_Space)
+    qtbot.waitUntil(lambda: page.frozen, timeout=3000)
+    qtbot.keyClick(page.cloud.view, QtCore.Qt.Key_6, QtCore.Qt.ControlModifier)  # a menu shortcut
+    qtbot.waitUntil(lambda: window.steps.currentRow() == 5, timeout=3000)
+    page.freeze_button.setChecked(False)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from stereorig.gui.steps import STEPS
+from stereorig.gui.widgets.gl_view import grab_with_gl
 
 
 def save_page_screenshots(window, folder, wait) -> list[Path]:
@@ -15,7 +16,7 @@ def save_page_screenshots(window, folder, wait) -> list[Path]:
         window.steps.setCurrentRow(i)
         wait(1500 if step.key == "align" else 600)
         p = folder / f"{i + 1}-{step.key}.png"
-        window.grab().save(str(p))
+        grab_with_gl(window).save(str(p))
         out.append(p)
     # the alignment step with a misaligned synthetic rig, in anaglyph
     window.steps.setCurrentRow(1)
@@ -25,7 +26,7 @@ def save_page_screenshots(window, folder, wait) -> list[Path]:
         page.mode.setCurrentText("Anaglyph (red-cyan)")
         wait(3500)
     p = folder / "2-align-anaglyph.png"
-    window.grab().save(str(p))
+    grab_with_gl(window).save(str(p))
     out.append(p)
     page.mode.setCurrentIndex(0)
     return out
@@ -49,7 +50,7 @@ def save_workflow_screenshots(window, folder, wait, session_folder) -> list[Path
         wait(100)
     wait(800)
     out.append(folder / "3-capture.png")
-    window.grab().save(str(out[-1]))
+    grab_with_gl(window).save(str(out[-1]))
     window.steps.setCurrentRow(3)
     cal = window.page("calibrate")
     cal.measured.setValue(80.0)
@@ -71,7 +72,7 @@ def save_workflow_screenshots(window, folder, wait, session_folder) -> list[Path
         cal.tabs.setCurrentIndex(k)
         wait(800)
         out.append(folder / name)
-        window.grab().save(str(out[-1]))
+        grab_with_gl(window).save(str(out[-1]))
     cal.tabs.setCurrentIndex(0)
     # the Depth step with a target at 2 m and a box on it
     from stereorig.core.reconstruction import roi_to_rectified
@@ -88,7 +89,7 @@ def save_workflow_screenshots(window, folder, wait, session_folder) -> list[Path
         )
     wait(3000)
     out.append(folder / "5-depth.png")
-    window.grab().save(str(out[-1]))
+    grab_with_gl(window).save(str(out[-1]))
     if hasattr(src, "set_target"):
         src.set_target(None)
     window.steps.setCurrentRow(5)
@@ -101,5 +102,5 @@ def save_workflow_screenshots(window, folder, wait, session_folder) -> list[Path
             wait(100)
     wait(1000)
     out.append(folder / "6-range.png")
-    window.grab().save(str(out[-1]))
+    grab_with_gl(window).save(str(out[-1]))
     return out

@@ -15,6 +15,7 @@ from stereorig.core.settings import load_settings, save_settings
 from stereorig.gui.controller import RigController
 from stereorig.gui.export import export_with_dialog
 from stereorig.gui.steps import STEPS
+from stereorig.gui.widgets.gl_view import dispose_gl_views
 
 log = logging.getLogger("stereorig.gui")
 
@@ -91,6 +92,11 @@ class MainWindow(QtWidgets.QMainWindow):
         h = mb.addMenu("&Help")
         h.addAction("Keyboard shortcuts", self.show_shortcuts, "F1")
         h.addAction("About stereorig", self.show_about)
+        # Application-wide: a native child window (the 3D views) with the keyboard focus is not
+        # this window to Qt's shortcut map, and window shortcuts would stop working there.
+        for menu in (f, v, h):
+            for act in menu.actions():
+                act.setShortcutContext(QtCore.Qt.ApplicationShortcut)
 
     def _build_status(self):
         sb = self.statusBar()
@@ -251,4 +257,5 @@ class MainWindow(QtWidgets.QMainWindow):
         if self._current is not None and hasattr(self._current, "deactivate"):
             self._current.deactivate()
         self.controller.shutdown(2.0)
+        dispose_gl_views(self)
         super().closeEvent(event)

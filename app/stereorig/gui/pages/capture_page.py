@@ -142,7 +142,12 @@ class CapturePage(QtWidgets.QWidget):
         self.strip = ThumbnailStrip()
         self.strip.deleteRequested.connect(self.delete_pair)
         main.addWidget(self.strip)
-        QtGui.QShortcut(QtGui.QKeySequence(QtCore.Qt.Key_Space), self, self.capture_now)
+        QtGui.QShortcut(
+            QtGui.QKeySequence(QtCore.Qt.Key_Space),
+            self,
+            self.capture_now,
+            context=QtCore.Qt.ApplicationShortcut,  # also with the focus in a 3D view (native window)
+        )
         self._timer = QtCore.QTimer(self, interval=100)
         self._timer.timeout.connect(self._tick)
         self.running = False

@@ -148,7 +148,12 @@ class DepthPage(QtWidgets.QWidget):
         copy = QtWidgets.QPushButton("Copy measurements")
         copy.clicked.connect(self.copy_measurements)
         side.addWidget(copy)
-        QtGui.QShortcut(QtGui.QKeySequence(QtCore.Qt.Key_Space), self, lambda: self.freeze_button.toggle())
+        QtGui.QShortcut(
+            QtGui.QKeySequence(QtCore.Qt.Key_Space),
+            self,
+            lambda: self.freeze_button.toggle(),
+            context=QtCore.Qt.ApplicationShortcut,  # also with the focus in the 3D view (native window)
+        )
         controller.calibrationChanged.connect(self._rebuild)
         self._shown = None
         self.on_shown = None  # optional callback(DepthFrame) after a frame is shown (benchmark)

@@ -10,6 +10,7 @@ window stays raster-painted. pyqtgraph documents GLViewMixin for exactly this us
 
 from __future__ import annotations
 
+import shiboken6
 from pyqtgraph.opengl.GLViewWidget import GLViewMixin
 from PySide6 import QtCore, QtGui, QtOpenGL, QtWidgets
 
@@ -35,6 +36,16 @@ class GLView(QtWidgets.QWidget):
         lay.setContentsMargins(0, 0, 0, 0)
         lay.addWidget(self.container)
 
+    def dispose(self):
+        """Delete the container, and with it the GL window, now. Call when the top-level window
+        closes: left to teardown order, Qt re-parents the GL window to the top-level's native
+        window and, at QApplication exit, crashes in QWindowContainer::toplevelAboutToBeDestroyed
+        (seen as a segfault after the last GUI test)."""
+        if self.container is not None:
+            shiboken6.delete(self.container)
+            self.container = None
+            self.view = None
+
     def grab_image(self) -> QtGui.QImage:
         """What the view shows now (rendered into an image, for screenshots and tests)."""
         return self.view.grabFramebuffer()
@@ -47,7 +58,7 @@ def grab_with_gl(widget: QtWidgets.QWidget) -> QtGui.QPixmap:
     painter = QtGui.QPainter(pix)
     try:
         for host in widget.findChildren(GLView):
-            if not host.isVisible() or not host.view.isExposed():
+            if host.view is None or not host.isVisible() or not host.view.isExposed():
                 continue
             img = host.grab_image()
             if img.isNull():
@@ -58,3 +69,8 @@ def grab_with_gl(widget: QtWidgets.QWidget) -> QtGui.QPixmap:
     finally:
         painter.end()
     return pix
+
+
+def dispose_gl_views(widget: QtWidgets.QWidget):
+    for host in widget.findChildren(GLView):
+        host.dispose()
