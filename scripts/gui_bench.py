@@ -53,6 +53,8 @@ def main() -> int:
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--preset", default="fast")
     ap.add_argument("--fps", type=float, default=30.0)
+    ap.add_argument("--disparities", type=int, default=64)
+    ap.add_argument("--scale", type=float, default=1.0, help="match at this fraction of the resolution")
     args = ap.parse_args()
     w_, h_ = (int(v) for v in args.size.split("x"))
 
@@ -70,9 +72,17 @@ def main() -> int:
     rig = SyntheticRig(width=w_, height=h_, fps=args.fps, paced=True)
     win.controller.set_source(rig, {})
     page = win.page("depth")
-    page.matcher.set_params(preset(args.preset, num_disparities=64), emit=True)
+    page.matcher.set_params(
+        preset(args.preset, num_disparities=args.disparities, scale=args.scale), emit=True
+    )
     win.steps.setCurrentRow(4)
-    out: dict = {"size": args.size, "preset": args.preset, "source_fps": args.fps}
+    out: dict = {
+        "size": args.size,
+        "preset": args.preset,
+        "disparities": args.disparities,
+        "scale": args.scale,
+        "source_fps": args.fps,
+    }
     rec: dict = {}
 
     def shown(item):
@@ -80,6 +90,8 @@ def main() -> int:
             rec["n"] += 1
             rec["lat"].append(time.monotonic() - item.t_capture)
             rec["idx"].append(item.result.index)
+            proc = win.controller.processor("depth")
+            rec["busy"].append(proc.busy_ms if proc else 0.0)
 
     page.on_shown = shown
     plan = [True, False]
@@ -90,7 +102,7 @@ def main() -> int:
         QtCore.QTimer.singleShot(2000, measure)
 
     def measure():
-        rec.update(on=True, n=0, lat=[], idx=[], t=time.monotonic(), cpu=_thread_cpu(), x=_xserver_cpu())
+        rec.update(on=True, n=0, lat=[], idx=[], busy=[], t=time.monotonic(), cpu=_thread_cpu(), x=_xserver_cpu())
         QtCore.QTimer.singleShot(int(args.seconds * 1000), finish)
 
     def finish():
@@ -111,6 +123,8 @@ def main() -> int:
             else None,
             "latency_ms_median": round(float(np.median(lat)), 1) if len(lat) else None,
             "latency_ms_p95": round(float(np.percentile(lat, 95)), 1) if len(lat) else None,
+            "processing_ms_median": round(float(np.median(rec["busy"])), 1) if rec["busy"] else None,
+            "processing_ms_p95": round(float(np.percentile(rec["busy"], 95)), 1) if rec["busy"] else None,
             "stages_ms": {k: round(v, 1) for k, v in page.last.result.stages_ms.items()},
             "cpu_pct": {
                 k: round(100 * (v - rec["cpu"].get(k, 0.0)) / dt, 1)
