@@ -102,7 +102,9 @@ def main() -> int:
         QtCore.QTimer.singleShot(2000, measure)
 
     def measure():
-        rec.update(on=True, n=0, lat=[], idx=[], busy=[], t=time.monotonic(), cpu=_thread_cpu(), x=_xserver_cpu())
+        rec.update(
+            on=True, n=0, lat=[], idx=[], busy=[], t=time.monotonic(), cpu=_thread_cpu(), x=_xserver_cpu()
+        )
         QtCore.QTimer.singleShot(int(args.seconds * 1000), finish)
 
     def finish():

@@ -1,6 +1,7 @@
 """Live streaming without Qt: a one-slot buffer (latest wins, stale items dropped), a reader
-thread that keeps the latest pair from a source, and a processor thread that works on the
-latest pair and drops what it cannot keep up with. The GUI polls both on a timer."""
+thread that keeps the latest pair from a source (and hands every pair to taps such as a
+recorder), and processor threads that work on the latest pair and drop what they cannot keep up
+with. The GUI is told when a result is ready."""
 
 from __future__ import annotations
 
@@ -95,6 +96,7 @@ class SourceReader:
         self._thread: threading.Thread | None = None
         self._name = name
         self._subscribers: list[LatestSlot] = []
+        self._taps: list[Callable] = []
         self._sub_lock = threading.Lock()
 
     def subscribe(self) -> LatestSlot:
@@ -108,6 +110,17 @@ class SourceReader:
         with self._sub_lock:
             if slot in self._subscribers:
                 self._subscribers.remove(slot)
+
+    def add_tap(self, fn: Callable):
+        """Call fn(frame) for every frame, in order, in the reader thread (fn must not block:
+        a recorder that queues the frame or drops it)."""
+        with self._sub_lock:
+            self._taps.append(fn)
+
+    def remove_tap(self, fn: Callable):
+        with self._sub_lock:
+            if fn in self._taps:
+                self._taps.remove(fn)
 
     def start(self):
         if self._thread and self._thread.is_alive():
@@ -130,7 +143,9 @@ class SourceReader:
                 self.fps.tick()
                 self.slot.put(frame)
                 with self._sub_lock:
-                    subs = list(self._subscribers)
+                    subs, taps = list(self._subscribers), list(self._taps)
+                for tap in taps:
+                    tap(frame)
                 for sub in subs:
                     sub.put(frame)
                 if not self.source.fps or getattr(self.source, "kind", "") in ("folders",):
@@ -180,8 +195,10 @@ class SourceReader:
 
 
 class Processor:
-    """A thread applying *fn* to the newest item of *inbox*; results go to ``outbox``. Items
-    arriving while it works replace each other (never queued)."""
+    """Threads applying *fn* to the newest item of *inbox*; results go to ``outbox``. Items
+    arriving while every worker is busy replace each other (never queued). With workers > 1,
+    consecutive frames are processed in parallel and a result older than one already published
+    is dropped, so the outbox only moves forward."""
 
     def __init__(
         self,
@@ -189,36 +206,47 @@ class Processor:
         fn: Callable,
         name: str = "stereorig-process",
         on_result: Callable[[], None] | None = None,
+        workers: int = 1,
     ):
         self.inbox = inbox
-        self.fn = fn
-        self.on_result = on_result  # called (in this thread) after each new result
+        self.fn = fn  # with workers > 1 it is called from several threads at once
+        self.on_result = on_result  # called (in a worker thread) after each new result
+        self.workers = max(1, int(workers))
         self.outbox = LatestSlot()
         self.fps = RateMeter()
         self.error = ""
         self.busy_ms = 0.0
+        self.stale = 0  # results dropped because a newer frame's result was already out
         self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
+        self._threads: list[threading.Thread] = []
         self._name = name
-        self._seq = -1
+        self._pub_lock = threading.Lock()
+        self._published = -1
 
     def set_function(self, fn: Callable):
         self.fn = fn
 
     def start(self):
-        if self._thread and self._thread.is_alive():
+        if any(t.is_alive() for t in self._threads):
             return self
         self._stop.clear()
-        self._thread = threading.Thread(target=self._run, name=self._name, daemon=True)
-        self._thread.start()
+        self._threads = [
+            threading.Thread(
+                target=self._run, name=self._name if i == 0 else f"{self._name}-{i + 1}", daemon=True
+            )
+            for i in range(self.workers)
+        ]
+        for t in self._threads:
+            t.start()
         return self
 
     def _run(self):
+        # take() empties the inbox, so each frame goes to one worker; a frame that arrives while
+        # every worker is busy replaces the waiting one (dropped, never queued)
         while not self._stop.is_set():
-            seq, item = self.inbox.take(timeout=0.1, after_seq=self._seq)
+            seq, item = self.inbox.take(timeout=0.1)
             if item is None:
                 continue
-            self._seq = seq
             t = time.perf_counter()
             try:
                 out = self.fn(item)
@@ -229,16 +257,20 @@ class Processor:
             except Exception as e:  # keep the live view alive; the GUI shows the message
                 self.error = f"processing failed: {e}"
                 continue
-            self.busy_ms = (time.perf_counter() - t) * 1e3
-            self.fps.tick()
-            self.outbox.put(out)
+            with self._pub_lock:
+                if seq <= self._published:  # a later frame finished first (workers > 1)
+                    self.stale += 1
+                    continue
+                self._published = seq
+                self.busy_ms = (time.perf_counter() - t) * 1e3
+                self.fps.tick()
+                self.outbox.put(out)
             if self.on_result is not None:
                 self.on_result()
 
     def stop(self, timeout: float = 2.0) -> bool:
         self._stop.set()
-        t = self._thread
-        if t is not None:
-            t.join(timeout)
-            return not t.is_alive()
-        return True
+        end = time.monotonic() + timeout
+        for t in self._threads:
+            t.join(max(0.0, end - time.monotonic()))
+        return not any(t.is_alive() for t in self._threads)

@@ -4,6 +4,7 @@ range check."""
 
 from __future__ import annotations
 
+import threading
 import time
 from dataclasses import dataclass, field
 
@@ -63,7 +64,18 @@ class DepthPipeline:
 
     def set_params(self, params: MatcherParams):
         self.params = params
-        self.matcher = Matcher(params)
+        self.matcher = Matcher(params)  # validates; used by the first thread that calls process()
+        if not hasattr(self, "_local"):
+            self._local = threading.local()
+
+    def _matcher(self) -> Matcher:
+        """This thread's matcher: OpenCV's matchers keep work buffers, and process() may run in
+        several threads at once (the Depth step's two workers)."""
+        loc, params = self._local, self.params
+        m = getattr(loc, "matcher", None)
+        if m is None or m.params is not params:
+            m = loc.matcher = Matcher(params)
+        return m
 
     def process(
         self, left: np.ndarray, right: np.ndarray, index: int = 0, grab_ms: float = 0.0
@@ -79,7 +91,7 @@ class DepthPipeline:
         t1 = time.perf_counter()
         st["rectify"] = (t1 - t) * 1e3
         timing: dict = {}
-        disp = self.matcher.compute(rgl, rgr, timings=timing)
+        disp = self._matcher().compute(rgl, rgr, timings=timing)
         st["match"] = timing.get("match", 0.0)
         st["filter"] = timing.get("filter", 0.0)
         t2 = time.perf_counter()

@@ -14,11 +14,22 @@ def share_gl_contexts():
         QtCore.QCoreApplication.setAttribute(QtCore.Qt.AA_ShareOpenGLContexts)
 
 
+def single_threaded_opencv():
+    """The window parallelises across threads (capture, each page's processor, the Depth step's
+    frame-parallel workers, background jobs), so OpenCV's own thread pool is turned off: its
+    stripes waited on each other whenever the GUI thread took a core, and the Depth step dropped
+    1-10 % of a 30 fps stream at 640x360 that frame-parallel workers keep whole (README)."""
+    import cv2
+
+    cv2.setNumThreads(1)
+
+
 def make_app(argv=None):
     import pyqtgraph as pg
     from PySide6 import QtWidgets
 
     share_gl_contexts()
+    single_threaded_opencv()
     app = QtWidgets.QApplication.instance() or QtWidgets.QApplication(list(argv or sys.argv[:1]))
     app.setApplicationName("stereorig")
     app.setOrganizationName("stereorig")

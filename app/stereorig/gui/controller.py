@@ -44,7 +44,7 @@ class RigController(QtCore.QObject):
         self.reader = SourceReader(source).start()
         for key, (proc, fn) in list(self.processors.items()):
             proc.stop()
-            self.processors[key] = (self._new_processor(key, fn), fn)
+            self.processors[key] = (self._new_processor(key, fn, proc.workers), fn)
         self.sourceChanged.emit(source.name)
         if source.name and hasattr(source, "true_calibration") and self.calibration is None:
             self.use_calibration(source.true_calibration(), None, announce=True)
@@ -105,19 +105,20 @@ class RigController(QtCore.QObject):
             self.sourceFailed.emit(err)
 
     # -- processors ------------------------------------------------------------------------
-    def _new_processor(self, key: str, fn) -> Processor:
+    def _new_processor(self, key: str, fn, workers: int = 1) -> Processor:
         inbox = self.reader.subscribe() if self.reader is not None else None
         # the page shows a result as soon as it is ready, not on the next timer tick (a 33 ms
         # timer beating against a 30 fps source skipped one frame in ten)
-        proc = Processor(inbox, fn, on_result=lambda: self.resultReady.emit(key))
+        proc = Processor(inbox, fn, on_result=lambda: self.resultReady.emit(key), workers=workers)
         if inbox is not None:
             proc.start()
         return proc
 
-    def start_processor(self, key: str, fn) -> Processor:
-        """A processor fed with the newest frames (one per key); replaces any earlier one."""
+    def start_processor(self, key: str, fn, workers: int = 1) -> Processor:
+        """A processor fed with the newest frames (one per key); replaces any earlier one. With
+        workers > 1, *fn* runs on consecutive frames in parallel and must be thread-safe."""
         self.stop_processor(key)
-        proc = self._new_processor(key, fn)
+        proc = self._new_processor(key, fn, workers)
         self.processors[key] = (proc, fn)
         return proc
 

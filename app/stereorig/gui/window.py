@@ -257,5 +257,8 @@ class MainWindow(QtWidgets.QMainWindow):
         if self._current is not None and hasattr(self._current, "deactivate"):
             self._current.deactivate()
         self.controller.shutdown(2.0)
+        for page in self.pages.values():
+            if hasattr(page, "shutdown"):
+                page.shutdown()
         dispose_gl_views(self)
         super().closeEvent(event)

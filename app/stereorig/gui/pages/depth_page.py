@@ -5,6 +5,7 @@ record, and a performance read-out."""
 
 from __future__ import annotations
 
+import os
 import threading
 import time
 from dataclasses import dataclass
@@ -155,6 +156,7 @@ class DepthPage(QtWidgets.QWidget):
             context=QtCore.Qt.ApplicationShortcut,  # also with the focus in the 3D view (native window)
         )
         controller.calibrationChanged.connect(self._rebuild)
+        controller.sourceChanged.connect(lambda *_: self.recorder is not None and self.stop_recording())
         self._shown = None
         self.on_shown = None  # optional callback(DepthFrame) after a frame is shown (benchmark)
         self._hud_timer = QtCore.QTimer(self, interval=500)
@@ -209,19 +211,27 @@ class DepthPage(QtWidgets.QWidget):
         size = (
             float(np.linalg.norm(p3[0] - p3[1])) if len(p3) == 2 and all(p is not None for p in p3) else None
         )
-        if self.recorder is not None:
-            self.recorder.add(frame.left, frame.right)
         return DepthFrame(r, box, p3, size, max(frame.t_left, frame.t_right))
+
+    # Frames processed in parallel, each with single-threaded OpenCV (make_app): on 2 cores this
+    # kept a 30 fps source at 640x360 with no frame dropped, where SGBM's own 2-thread stripes
+    # beside the GUI dropped 1-10 % (scripts/gui_bench.py, README).
+    WORKERS = max(2, min(4, os.cpu_count() or 2))
 
     def activate(self):
         if self.pipeline is None or self.pipeline.calib is not self.controller.calibration:
             self._rebuild()
-        self.controller.start_processor(self.KEY, self.process)
+        self.controller.start_processor(self.KEY, self.process, workers=self.WORKERS)
         self._hud_timer.start()
 
     def deactivate(self):
         self.controller.stop_processor(self.KEY)
         self._hud_timer.stop()
+
+    def shutdown(self):
+        """The window is closing: finish the recording (what is queued is written)."""
+        if self.recorder is not None:
+            self.stop_recording()
 
     # -- live -------------------------------------------------------------------------------
     def refresh_view(self):
@@ -353,7 +363,15 @@ class DepthPage(QtWidgets.QWidget):
             self.stop_recording()
 
     def start_recording(self, folder):
+        reader = self.controller.reader
+        if reader is None:
+            self.record_button.setChecked(False)
+            self.banner.show_message("Nothing to record: no source is streaming", "warning")
+            return
         self.recorder = Recorder(folder)
+        self._record_tap = lambda f, rec=self.recorder: rec.add(f.left, f.right)
+        self._record_reader = reader
+        reader.add_tap(self._record_tap)  # every captured pair, in order, not only processed ones
         self.record_button.blockSignals(True)
         self.record_button.setChecked(True)
         self.record_button.blockSignals(False)
@@ -361,6 +379,9 @@ class DepthPage(QtWidgets.QWidget):
 
     def stop_recording(self) -> int:
         rec, self.recorder = self.recorder, None
+        if getattr(self, "_record_reader", None) is not None:
+            self._record_reader.remove_tap(self._record_tap)
+            self._record_reader = None
         self.record_button.blockSignals(True)
         self.record_button.setChecked(False)
         self.record_button.blockSignals(False)

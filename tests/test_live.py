@@ -1,0 +1,107 @@
+"""The live loop without Qt: one-slot buffers, reader taps, and processors with several workers."""
+
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from stereorig.core.live import LatestSlot, Processor, SourceReader
+from stereorig.core.matching import preset
+from stereorig.core.pipeline import DepthPipeline
+from stereorig.core.synthetic import SyntheticRig
+
+
+def _feed(slot: LatestSlot, n: int, period_s: float):
+    for i in range(n):
+        slot.put(i)
+        time.sleep(period_s)
+
+
+def test_two_workers_process_frames_in_parallel_and_publish_only_forward():
+    inbox = LatestSlot()
+    published, lock = [], threading.Lock()
+    running, peak = [0], [0]
+
+    def slow(item):
+        with lock:
+            running[0] += 1
+            peak[0] = max(peak[0], running[0])
+        time.sleep(0.03 if item % 3 else 0.06)  # every third frame is slower: results overtake
+        with lock:
+            running[0] -= 1
+        return item
+
+    proc = Processor(inbox, slow, workers=2)
+    proc.on_result = lambda: published.append(proc.outbox.peek()[1])
+    proc.start()
+    _feed(inbox, 60, 0.02)  # 50 fps in, one worker alone would manage ~25
+    time.sleep(0.2)
+    assert proc.stop(2.0)
+    assert peak[0] == 2  # both workers were busy at once
+    assert published == sorted(published) and len(set(published)) == len(published)  # never backwards
+    assert len(published) > 35  # one worker: at most ~25 of the 60 (measured 40 with two)
+    assert len(published) + proc.stale + inbox.dropped >= 55
+
+
+def test_one_worker_drops_instead_of_queueing():
+    inbox = LatestSlot()
+    seen = []
+    proc = Processor(inbox, lambda i: seen.append(i) or time.sleep(0.05), workers=1).start()
+    _feed(inbox, 40, 0.01)
+    time.sleep(0.15)
+    assert proc.stop(2.0)
+    assert len(seen) < 20 and inbox.dropped > 20
+    assert seen[-1] >= 38  # the newest frame is processed, not an old one
+
+
+def test_reader_taps_see_every_frame_in_order():
+    rig = SyntheticRig(width=160, height=120, fps=200, paced=False)
+    reader = SourceReader(rig)
+    got = []
+    reader.add_tap(lambda f: got.append(f.index))
+    reader.start()
+    deadline = time.monotonic() + 10
+    while len(got) < 30 and time.monotonic() < deadline:
+        time.sleep(0.01)
+    reader.remove_tap(got.append)  # not registered: ignored
+    assert reader.stop(2.0)
+    assert len(got) >= 30 and got == list(range(got[0], got[0] + len(got)))
+
+
+def test_the_pipeline_is_safe_to_run_in_two_threads_at_once():
+    rig = SyntheticRig(width=320, height=240, fps=30, paced=False)
+    rig.open()
+    frames = [rig.read() for _ in range(4)]
+    pipe = DepthPipeline(rig.true_calibration(), preset("fast", num_disparities=32))
+    serial = [pipe.process(f.left, f.right).disparity for f in frames]
+    out: dict = {}
+
+    def run(k):
+        for _ in range(3):
+            for i, f in enumerate(frames):
+                if i % 2 == k:
+                    out.setdefault(i, []).append(pipe.process(f.left, f.right).disparity)
+
+    ts = [threading.Thread(target=run, args=(k,)) for k in (0, 1)]
+    for t in ts:
+        t.start()
+    for t in ts:
+        t.join()
+    for i, ds in out.items():
+        for d in ds:
+            np.testing.assert_array_equal(np.nan_to_num(d, nan=-1), np.nan_to_num(serial[i], nan=-1))
+    pipe.set_params(preset("fast", num_disparities=48))  # a parameter change reaches every thread
+    t = threading.Thread(target=lambda: out.__setitem__("after", pipe._matcher().params.num_disparities))
+    t.start()
+    t.join()
+    assert out["after"] == 48
+
+
+@pytest.mark.parametrize("workers", [1, 3])
+def test_processor_stops_all_its_workers(workers):
+    inbox = LatestSlot()
+    proc = Processor(inbox, lambda i: i, workers=workers, name="stereorig-test").start()
+    assert len([t for t in threading.enumerate() if t.name.startswith("stereorig-test")]) == workers
+    assert proc.stop(2.0)
+    assert not [t for t in threading.enumerate() if t.name.startswith("stereorig-test") and t.is_alive()]
