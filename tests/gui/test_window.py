@@ -119,10 +119,14 @@ def test_align_modes_render(window, qtbot):
     assert not page.right_view.isVisible() or page.mode.currentText() not in ("Blend",)
 
 
-def test_event_loop_keeps_ticking_under_live_load(window, qtbot):
-    window.steps.setCurrentRow(1)  # live views plus the analysis processor
-    qtbot.waitUntil(lambda: window.page("align")._last_result is not None, timeout=5000)
-    qtbot.wait(300)  # past the page switch: measure the steady live load
+@pytest.mark.parametrize("step", ["align", "depth"])
+def test_event_loop_keeps_ticking_under_live_load(window, qtbot, step):
+    # Align: live views plus the analysis processor; Depth: disparity, 3D cloud, two workers
+    row = [s.key for s in STEPS].index(step)
+    window.steps.setCurrentRow(row)
+    page = window.page(step)
+    qtbot.waitUntil(lambda: (page._last_result if step == "align" else page.last) is not None, timeout=10000)
+    qtbot.wait(1000 if step == "depth" else 300)  # past the page switch: measure the steady live load
     gaps = []
     last = [time.perf_counter()]
 
@@ -138,7 +142,8 @@ def test_event_loop_keeps_ticking_under_live_load(window, qtbot):
     t.stop()
     gaps_ms = np.array(gaps[1:]) * 1e3
     assert window.controller.processing_fps() > 2
-    # issue 3: the event loop never stalls for more than 50 ms (measured max 28-38 ms here)
+    # issue 3: the event loop never stalls for more than 50 ms (measured max 11-17 ms on Align,
+    # 23-28 ms on Depth with the 3D view)
     print(f"event loop gaps: max {gaps_ms.max():.1f} ms, p99 {np.percentile(gaps_ms, 99):.1f} ms")
     assert gaps_ms.max() < 50, (gaps_ms.max(), np.percentile(gaps_ms, 99))
 
