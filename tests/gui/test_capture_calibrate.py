@@ -7,7 +7,7 @@ import cv2
 import numpy as np
 import pytest
 import yaml
-from PySide6 import QtCore
+from PySide6 import QtCore, QtGui
 
 from stereorig.cli import main as cli_main
 from stereorig.core.formats import load_calibration
@@ -62,7 +62,7 @@ def test_capture_now_and_live_corners(window, qtbot, tmp_path):
     qtbot.waitUntil(lambda: len(page.log) == 1, timeout=5000)
 
 
-def test_calibrate_in_a_worker_while_the_window_ticks(window, qtbot, tmp_path):
+def test_calibrate_in_a_worker_while_the_window_ticks(window, qtbot, tmp_path, capsys):
     _capture(window, qtbot, tmp_path / "s", count=8, interval=0.3)
     window.steps.setCurrentRow(3)
     cal = window.page("calibrate")
@@ -92,6 +92,17 @@ def test_calibrate_in_a_worker_while_the_window_ticks(window, qtbot, tmp_path):
     assert cal.chart.indices == list(c.pairs_used)
     assert cal.params.value("baseline (mm)") == f"{c.baseline_mm:.3f}"
     assert "Verdict" in cal.verdict.text()
+    # the 3D extrinsics view draws the cameras, boards and the baseline label with real GL
+    cal.tabs.setCurrentIndex(1)
+    ext = cal.extrinsics
+    qtbot.waitUntil(lambda: ext.view is not None and ext.view.isExposed(), timeout=5000)
+    qtbot.wait(300)
+    img = ext.host.grab_image().convertToFormat(QtGui.QImage.Format_RGB888)
+    rgb = np.frombuffer(img.constBits(), np.uint8).reshape(img.height(), img.bytesPerLine())
+    rgb = rgb[:, : 3 * img.width()].reshape(img.height(), img.width(), 3).astype(int)
+    assert (np.abs(rgb - 0x1E).sum(-1) > 30).mean() > 0.01  # lines drawn on the #1e1e1e background
+    assert "Error while drawing item" not in capsys.readouterr().err  # pyqtgraph prints, not raises
+    cal.tabs.setCurrentIndex(0)
     # exclude one pair: the chart and the RMS follow, without re-detection
     rms0 = c.rms
     cal.chart.toggle(c.pairs_used[0])

@@ -21,6 +21,9 @@ class GLViewWindow(GLViewMixin, QtOpenGL.QOpenGLWindow):
     def devicePixelRatioF(self) -> float:  # QWidget's name, used by the mixin
         return float(self.devicePixelRatio())
 
+    def rect(self) -> QtCore.QRect:  # QWidget's, used by GLTextItem (the baseline label)
+        return QtCore.QRect(0, 0, self.width(), self.height())
+
 
 class GLView(QtWidgets.QWidget):
     """A widget hosting a GLViewWindow. ``view`` has the GLViewWidget API (addItem, opts,
