@@ -54,6 +54,7 @@ def main() -> int:
     ap.add_argument("--preset", default="fast")
     ap.add_argument("--fps", type=float, default=30.0)
     ap.add_argument("--disparities", type=int, default=64)
+    ap.add_argument("--cloud-hz", type=int, default=10, help="the Depth step's 3D refresh rate")
     ap.add_argument("--scale", type=float, default=1.0, help="match at this fraction of the resolution")
     args = ap.parse_args()
     w_, h_ = (int(v) for v in args.size.split("x"))
@@ -75,12 +76,14 @@ def main() -> int:
     page.matcher.set_params(
         preset(args.preset, num_disparities=args.disparities, scale=args.scale), emit=True
     )
+    page.cloud_rate.setValue(args.cloud_hz)
     win.steps.setCurrentRow(4)
     out: dict = {
         "size": args.size,
         "preset": args.preset,
         "disparities": args.disparities,
         "scale": args.scale,
+        "cloud_hz": args.cloud_hz,
         "source_fps": args.fps,
     }
     rec: dict = {}

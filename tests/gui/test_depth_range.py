@@ -185,3 +185,20 @@ def test_space_freezes_while_the_3d_view_has_the_focus(window, qtbot):
     qtbot.keyClick(page.cloud.view, QtCore.Qt.Key_6, QtCore.Qt.ControlModifier)  # a menu shortcut
     qtbot.waitUntil(lambda: window.steps.currentRow() == 5, timeout=3000)
     page.freeze_button.setChecked(False)
+
+
+def test_3d_views_are_safe_after_the_window_closed(window, qtbot):
+    """Closing deletes the GL windows first (Qt crashed at exit otherwise); late calls, such as
+    the Calibrate step's staged drawing or a last frame, then do nothing instead of raising."""
+    page = _depth(window, qtbot)
+    qtbot.waitUntil(lambda: page.cloud.view is not None, timeout=10000)
+    ext = window.page("calibrate").extrinsics
+    window.steps.setCurrentRow(3)
+    window.page("calibrate").tabs.setCurrentIndex(1)
+    qtbot.waitUntil(lambda: ext.view is not None, timeout=5000)
+    window.close()
+    assert page.cloud.view is None and ext.view is None
+    page.cloud.set_cloud(np.zeros((10, 3)), None)
+    calib = window.controller.calibration
+    ext.set_result(calib, [np.zeros((4, 3))], [np.zeros(3)], [np.array([0.0, 0.0, 500.0])])
+    assert page.cloud.camera() == {}

@@ -23,16 +23,21 @@ class CloudView(QtWidgets.QWidget):
         self._lay.setContentsMargins(0, 0, 0, 0)
         self.setMinimumSize(320, 220)
         self.host = None  # GLView, created when first shown (GL start-up costs ~0.1 s)
-        self.view = None  # its GLViewWindow
         self.scatter = None
         self.point_size = 2.0
         self.points = 0
 
+    @property
+    def view(self):
+        """The GLViewWindow, or None before the first show and after the window closed."""
+        return self.host.view if self.host is not None else None
+
     def showEvent(self, ev):
         super().showEvent(ev)
         if self.view is None:
+            if self.host is not None:  # disposed when the window closed, and shown again
+                self.host.deleteLater()
             self.host = GLView()
-            self.view = self.host.view
             self.view.setBackgroundColor("#111111")
             self.view.setCameraPosition(distance=6.0, elevation=12, azimuth=-100)
             self.view.opts["center"] = pg.Vector(0, 2.5, 0)
@@ -51,7 +56,7 @@ class CloudView(QtWidgets.QWidget):
             self._lay.addWidget(self.host)
 
     def set_cloud(self, xyz: np.ndarray, rgb: np.ndarray | None):
-        if self.scatter is None or len(xyz) == 0:
+        if self.scatter is None or self.view is None or len(xyz) == 0:
             return
         col = np.ones((len(xyz), 4), np.float32)
         if rgb is not None:

@@ -44,15 +44,21 @@ class ExtrinsicsView(QtWidgets.QWidget):
         lay.addLayout(bar)
         self._layout = lay
         self.host = None  # GLView, created on first show
-        self.view = None  # its GLViewWindow
         self._items = []
         self._data = None
+
+    @property
+    def view(self):
+        """The GLViewWindow, or None before the first show and after the window closed."""
+        return self.host.view if self.host is not None else None
 
     def showEvent(self, ev):
         super().showEvent(ev)
         if self.view is None:
+            if self.host is not None:  # disposed when the window closed, and shown again
+                self.host.deleteLater()
             self.host = GLView()
-            self.view = self.host.view
+            self._items = []
             self.view.setBackgroundColor("#1e1e1e")
             self._layout.addWidget(self.host, 1)
             self._draw()
