@@ -30,6 +30,7 @@ CALIB_CASES = {
     "principal-point-outside.yaml": "principal point",
     "not-a-rotation.yaml": "not a rotation",
     "wrong-distortion-count.yaml": "distortion coefficients",
+    "absurd-distortion.yaml": "non-finite",
     "nan.yaml": "NaN",
     "inf-baseline.yaml": "NaN|infinite|not a readable|damaged",
     "alias-bomb.yaml": "aliases are not allowed",

@@ -68,6 +68,8 @@ def main():
     with_matrix("principal-point-outside.yaml", "M1", K)
     with_matrix("not-a-rotation.yaml", "R", calib.R * 2.0)
     with_matrix("wrong-distortion-count.yaml", "D1", np.zeros((1, 3)))
+    # finite but absurd (found by the property test): rectifies to inf
+    with_matrix("absurd-distortion.yaml", "D1", np.array([[-0.11, 0.08, 6e-4, -1.154e18, 0.0]]))
     (c / "nan.yaml").write_text(
         good.replace(
             "data: [ " + good.split("M1: !!opencv-matrix")[1].split("data: [ ")[1].split(",")[0],

@@ -329,11 +329,18 @@ def load_calibration(path: str | Path) -> tuple[StereoCalibration, RectifyGeomet
         raise FormatError(f"{path} is damaged ({str(e).strip().splitlines()[-1][:120]})") from None
     # The rectification is recomputed from the calibration so that it always matches it.
     try:
-        return calib, stereo_rectify(calib, alpha if -1 <= alpha <= 1 else 0.0)
+        geom = stereo_rectify(calib, alpha if -1 <= alpha <= 1 else 0.0)
     except cv2.error as e:
         raise FormatError(
             f"{path}: the calibration cannot be rectified ({str(e).strip().splitlines()[-1][:120]})"
         ) from None
+    # absurd but finite numbers (a distortion coefficient of -1e18, say) rectify to inf/NaN
+    if not all(np.all(np.isfinite(m)) for m in (geom.R1, geom.R2, geom.P1, geom.P2, geom.Q)):
+        raise FormatError(
+            f"{path}: the calibration rectifies to non-finite matrices (implausible distortion "
+            "coefficients or camera matrices?)"
+        )
+    return calib, geom
 
 
 def _parse_option(s: str):
