@@ -56,6 +56,7 @@ def main() -> int:
     ap.add_argument("--disparities", type=int, default=64)
     ap.add_argument("--cloud-hz", type=int, default=10, help="the Depth step's 3D refresh rate")
     ap.add_argument("--scale", type=float, default=1.0, help="match at this fraction of the resolution")
+    ap.add_argument("--nice", type=int, default=None, help="the workers' nice increment (default: the app's)")
     args = ap.parse_args()
     w_, h_ = (int(v) for v in args.size.split("x"))
 
@@ -64,8 +65,11 @@ def main() -> int:
     from stereorig.core.matching import preset
     from stereorig.core.synthetic import SyntheticRig
     from stereorig.gui.app import make_app
+    from stereorig.gui.controller import RigController
     from stereorig.gui.window import MainWindow
 
+    if args.nice is not None:
+        RigController.NICE = args.nice
     app = make_app()
     win = MainWindow(settings={}, warnings=[], autostart=False)
     win.resize(1400, 860)
@@ -85,6 +89,7 @@ def main() -> int:
         "scale": args.scale,
         "cloud_hz": args.cloud_hz,
         "source_fps": args.fps,
+        "workers_nice": RigController.NICE,
     }
     rec: dict = {}
 
@@ -104,9 +109,29 @@ def main() -> int:
         page.show_cloud.setChecked(with_3d)
         QtCore.QTimer.singleShot(2000, measure)
 
+    ticker = QtCore.QTimer(interval=5)  # event-loop responsiveness: gaps between 5 ms ticks
+
+    def tick():
+        now = time.perf_counter()
+        if rec.get("on") and rec.get("tick") is not None:
+            rec["gaps"].append(now - rec["tick"])
+        rec["tick"] = now
+
+    ticker.timeout.connect(tick)
+    ticker.start()
+
     def measure():
         rec.update(
-            on=True, n=0, lat=[], idx=[], busy=[], t=time.monotonic(), cpu=_thread_cpu(), x=_xserver_cpu()
+            on=True,
+            n=0,
+            lat=[],
+            idx=[],
+            busy=[],
+            gaps=[],
+            tick=None,
+            t=time.monotonic(),
+            cpu=_thread_cpu(),
+            x=_xserver_cpu(),
         )
         QtCore.QTimer.singleShot(int(args.seconds * 1000), finish)
 
@@ -138,6 +163,10 @@ def main() -> int:
             },
             "x_server_cpu_pct": round(100 * (_xserver_cpu() - rec["x"]) / dt, 1),
             "cloud_points": page.cloud.points,
+            "event_loop_gap_ms_max": round(1e3 * max(rec["gaps"]), 1) if rec["gaps"] else None,
+            "event_loop_gap_ms_p99": round(1e3 * float(np.percentile(rec["gaps"], 99)), 1)
+            if rec["gaps"]
+            else None,
         }
         plan.pop(0)
         if plan:

@@ -1,5 +1,7 @@
 """The live loop without Qt: one-slot buffers, reader taps, and processors with several workers."""
 
+import os
+import sys
 import threading
 import time
 
@@ -105,3 +107,22 @@ def test_processor_stops_all_its_workers(workers):
     assert len([t for t in threading.enumerate() if t.name.startswith("stereorig-test")]) == workers
     assert proc.stop(2.0)
     assert not [t for t in threading.enumerate() if t.name.startswith("stereorig-test") and t.is_alive()]
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="per-thread nice values are Linux's")
+def test_workers_run_below_the_callers_priority_and_the_caller_keeps_its_own():
+    inbox = LatestSlot()
+    before = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
+    seen = []
+    proc = Processor(
+        inbox,
+        lambda i: seen.append(os.getpriority(os.PRIO_PROCESS, threading.get_native_id())),
+        workers=2,
+        nice=5,
+    ).start()
+    for i in range(5):
+        inbox.put(i)
+        time.sleep(0.02)
+    assert proc.stop(2.0)
+    assert seen and set(seen) == {min(19, before + 5)}
+    assert os.getpriority(os.PRIO_PROCESS, threading.get_native_id()) == before  # this thread untouched

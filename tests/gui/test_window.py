@@ -143,7 +143,8 @@ def test_event_loop_keeps_ticking_under_live_load(window, qtbot, step):
     gaps_ms = np.array(gaps[1:]) * 1e3
     assert window.controller.processing_fps() > 2
     # issue 3: the event loop never stalls for more than 50 ms (measured max 11-17 ms on Align,
-    # 23-28 ms on Depth with the 3D view)
+    # 20-26 ms on Depth with the 3D view and the workers at nice +5; at equal priority 25-28 ms
+    # with outliers of 66 ms in the full suite)
     print(f"event loop gaps: max {gaps_ms.max():.1f} ms, p99 {np.percentile(gaps_ms, 99):.1f} ms")
     assert gaps_ms.max() < 50, (gaps_ms.max(), np.percentile(gaps_ms, 99))
 

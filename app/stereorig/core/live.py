@@ -5,6 +5,8 @@ with. The GUI is told when a result is ready."""
 
 from __future__ import annotations
 
+import os
+import sys
 import threading
 import time
 from collections import deque
@@ -194,6 +196,19 @@ class SourceReader:
         return self._thread is not None and self._thread.is_alive()
 
 
+def lower_thread_priority(nice: int) -> bool:
+    """Raise the calling thread's nice value by *nice* (Linux: per thread, no privilege needed to
+    lower a priority). Elsewhere nothing happens and False is returned."""
+    if nice <= 0 or not hasattr(os, "setpriority") or not sys.platform.startswith("linux"):
+        return False
+    try:
+        tid = threading.get_native_id()
+        os.setpriority(os.PRIO_PROCESS, tid, os.getpriority(os.PRIO_PROCESS, tid) + nice)
+        return True
+    except OSError:
+        return False
+
+
 class Processor:
     """Threads applying *fn* to the newest item of *inbox*; results go to ``outbox``. Items
     arriving while every worker is busy replace each other (never queued). With workers > 1,
@@ -207,8 +222,10 @@ class Processor:
         name: str = "stereorig-process",
         on_result: Callable[[], None] | None = None,
         workers: int = 1,
+        nice: int = 0,
     ):
         self.inbox = inbox
+        self.nice = nice  # > 0: the workers yield the CPU to the GUI and the display (Linux)
         self.fn = fn  # with workers > 1 it is called from several threads at once
         self.on_result = on_result  # called (in a worker thread) after each new result
         self.workers = max(1, int(workers))
@@ -241,6 +258,7 @@ class Processor:
         return self
 
     def _run(self):
+        lower_thread_priority(self.nice)
         # take() empties the inbox, so each frame goes to one worker; a frame that arrives while
         # every worker is busy replaces the waiting one (dropped, never queued)
         while not self._stop.is_set():

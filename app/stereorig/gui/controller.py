@@ -105,11 +105,20 @@ class RigController(QtCore.QObject):
             self.sourceFailed.emit(err)
 
     # -- processors ------------------------------------------------------------------------
+    # Processors run below the GUI thread's priority: they have a frame of slack, the event loop
+    # and the X server/software GL do not. Depth step with the 3D view, longest event-loop gap in
+    # 3 s (tests/gui/test_window.py): 25-28 ms at equal priority with outliers of 66-77 ms in the
+    # full suite, 20-26 ms with the workers at nice +5; frames shown and latency unchanged within
+    # run-to-run noise (scripts/gui_bench.py --nice 0 / 5).
+    NICE = 5
+
     def _new_processor(self, key: str, fn, workers: int = 1) -> Processor:
         inbox = self.reader.subscribe() if self.reader is not None else None
         # the page shows a result as soon as it is ready, not on the next timer tick (a 33 ms
         # timer beating against a 30 fps source skipped one frame in ten)
-        proc = Processor(inbox, fn, on_result=lambda: self.resultReady.emit(key), workers=workers)
+        proc = Processor(
+            inbox, fn, on_result=lambda: self.resultReady.emit(key), workers=workers, nice=self.NICE
+        )
         if inbox is not None:
             proc.start()
         return proc
