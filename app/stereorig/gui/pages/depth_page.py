@@ -130,8 +130,8 @@ class DepthPage(QtWidgets.QWidget):
         self.cloud_rate = QtWidgets.QSpinBox(minimum=1, maximum=30, value=10, suffix=" Hz")
         self.cloud_rate.setToolTip(
             "How often the 3D view takes a new cloud. Under software OpenGL each redraw costs CPU the "
-            "matcher needs: 10 Hz keeps a 30 fps source at 640x360 (measured 30.0 shown/s), 15 Hz "
-            "dropped 2.5 % of frames, every frame 9 %."
+            "matcher needs. Measured on 2 cores, 30 fps source at 640x360: at 10 Hz 0-3 % of the "
+            "frames go unmatched in most runs; redrawing every frame, 11 %."
         )
         self.show_cloud = QtWidgets.QCheckBox("Show the 3D view", checked=True)
         self.show_cloud.toggled.connect(self.cloud.setVisible)
