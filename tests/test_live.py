@@ -8,7 +8,7 @@ import time
 import numpy as np
 import pytest
 
-from stereorig.core.live import LatestSlot, Processor, SourceReader
+from stereorig.core.live import LatestSlot, Processor, ShownStats, SourceReader
 from stereorig.core.matching import preset
 from stereorig.core.pipeline import DepthPipeline
 from stereorig.core.synthetic import SyntheticRig
@@ -126,3 +126,20 @@ def test_workers_run_below_the_callers_priority_and_the_caller_keeps_its_own():
     assert proc.stop(2.0)
     assert seen and set(seen) == {min(19, before + 5)}
     assert os.getpriority(os.PRIO_PROCESS, threading.get_native_id()) == before  # this thread untouched
+
+
+def test_shown_stats_count_skipped_source_frames_and_latency():
+    st = ShownStats(window=2.0)
+    assert st.summary()["skipped_pct"] is None
+    # 30 fps source, every 4th frame never shown, 50 ms from grab to screen
+    for i in range(60):
+        if i % 4 != 3:
+            st.shown(i, t_capture=i / 30, now=i / 30 + 0.05)
+    s = st.summary()
+    assert abs(s["skipped_pct"] - 25.0) < 2.5  # frames 0..59 inside the 2 s window
+    assert abs(s["latency_ms_median"] - 50.0) < 1e-6 and abs(s["latency_ms_p95"] - 50.0) < 1e-6
+    # older entries leave the window
+    st.shown(200, t_capture=10.0, now=10.2)
+    st.shown(201, t_capture=10.1, now=10.2)
+    s = st.summary()
+    assert s["skipped_pct"] == 0.0 and abs(s["latency_ms_median"] - 200.0) < 1e-6

@@ -202,3 +202,17 @@ def test_3d_views_are_safe_after_the_window_closed(window, qtbot):
     calib = window.controller.calibration
     ext.set_result(calib, [np.zeros((4, 3))], [np.zeros(3)], [np.array([0.0, 0.0, 500.0])])
     assert page.cloud.camera() == {}
+
+
+def test_the_hud_reports_skipped_frames_and_latency(window, qtbot):
+    page = _depth(window, qtbot)
+    qtbot.waitUntil(lambda: "skipped" in page.hud.text(), timeout=5000)
+    s = page.shown_stats.summary()
+    # the window's default synthetic rig is paced at its own rate: frames are shown, with a
+    # grab-to-screen latency of at least one matcher call and far below a second
+    assert 0.0 <= s["skipped_pct"] <= 100.0
+    assert 5.0 < s["latency_ms_median"] < 1000.0
+    assert "latency" in page.hud.text()
+    page.set_frozen(True)
+    qtbot.wait(600)  # the HUD refreshes every 500 ms
+    assert "skipped" not in page.hud.text()  # nothing is being shown: no stale figure

@@ -75,6 +75,38 @@ class RateMeter:
             return (len(self._t) - 1) / span if span > 0 else 0.0
 
 
+class ShownStats:
+    """What the technician needs to judge "keeps up": of the source frames in the last *window*
+    seconds, the share never shown (matched too late or dropped) and the grab-to-screen latency."""
+
+    def __init__(self, window: float = 2.0):
+        self.window = window
+        self._log: deque = deque()  # (t_shown, source index, latency s)
+
+    def reset(self):
+        """Forget the log (after a pause, so that the pause is not counted as skipping)."""
+        self._log.clear()
+
+    def shown(self, index: int, t_capture: float, now: float | None = None):
+        now = time.monotonic() if now is None else now
+        self._log.append((now, int(index), max(0.0, now - t_capture)))
+        while self._log and now - self._log[0][0] > self.window:
+            self._log.popleft()
+
+    def summary(self) -> dict:
+        """skipped_pct, latency_ms_median, latency_ms_p95 (None with fewer than 2 frames)."""
+        if len(self._log) < 2:
+            return {"skipped_pct": None, "latency_ms_median": None, "latency_ms_p95": None}
+        idx = [i for _, i, _ in self._log]
+        span = max(idx) - min(idx) + 1
+        lat = sorted(1e3 * v for _, _, v in self._log)
+        return {
+            "skipped_pct": 100.0 * (1.0 - len(set(idx)) / span),
+            "latency_ms_median": lat[len(lat) // 2],
+            "latency_ms_p95": lat[min(len(lat) - 1, int(round(0.95 * (len(lat) - 1))))],
+        }
+
+
 @dataclass
 class ReaderState:
     running: bool = False

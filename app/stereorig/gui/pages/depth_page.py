@@ -15,6 +15,7 @@ from PySide6 import QtCore, QtGui, QtWidgets
 
 from stereorig.core.errors import StereorigError
 from stereorig.core.formats import auto_range, colourise
+from stereorig.core.live import ShownStats
 from stereorig.core.matching import preset
 from stereorig.core.pipeline import DepthPipeline, DepthResult, PipelineOptions
 from stereorig.core.reconstruction import measure_region, point_3d
@@ -98,7 +99,11 @@ class DepthPage(QtWidgets.QWidget):
         bottom.addWidget(self.cloud)
         self.results = QtWidgets.QListWidget()
         self.results.setSelectionMode(QtWidgets.QAbstractItemView.ExtendedSelection)
-        bottom.addWidget(self.results)
+        self.results.setToolTip("Freeze (Space) adds the current read-out; Copy measurements copies them")
+        results_box = QtWidgets.QGroupBox("Measurements (Freeze adds one)")
+        QtWidgets.QVBoxLayout(results_box).addWidget(self.results)
+        results_box.layout().setContentsMargins(4, 4, 4, 4)
+        bottom.addWidget(results_box)
         split.addWidget(bottom)
         split.setSizes([500, 350])
         bottom.setSizes([700, 300])
@@ -159,6 +164,7 @@ class DepthPage(QtWidgets.QWidget):
         controller.sourceChanged.connect(lambda *_: self.recorder is not None and self.stop_recording())
         self._shown = None
         self.on_shown = None  # optional callback(DepthFrame) after a frame is shown (benchmark)
+        self.shown_stats = ShownStats(window=2.0)  # HUD: source frames never shown, latency
         self._hud_timer = QtCore.QTimer(self, interval=500)
         self._hud_timer.timeout.connect(self._update_hud)
         self.cloud.setVisible(True)
@@ -214,14 +220,16 @@ class DepthPage(QtWidgets.QWidget):
         return DepthFrame(r, box, p3, size, max(frame.t_left, frame.t_right))
 
     # Frames processed in parallel, each with single-threaded OpenCV (make_app): on 2 cores this
-    # kept a 30 fps source at 640x360 with no frame dropped, where SGBM's own 2-thread stripes
-    # beside the GUI dropped 1-10 % (scripts/gui_bench.py, README).
+    # keeps a 30 fps source at 640x360 with 0-3 % of the frames dropped in most runs (8 % in the
+    # worst of 12), where SGBM's own 2-thread stripes beside the GUI dropped 1-15 %
+    # (scripts/gui_bench.py, README).
     WORKERS = max(2, min(4, os.cpu_count() or 2))
 
     def activate(self):
         if self.pipeline is None or self.pipeline.calib is not self.controller.calibration:
             self._rebuild()
         self.controller.start_processor(self.KEY, self.process, workers=self.WORKERS)
+        self.shown_stats.reset()
         self._hud_timer.start()
 
     def deactivate(self):
@@ -247,6 +255,7 @@ class DepthPage(QtWidgets.QWidget):
         self._shown = item
         self.last = item
         self._show(item)
+        self.shown_stats.shown(item.result.index, item.t_capture)
         if self.on_shown is not None:
             self.on_shown(item)
 
@@ -302,6 +311,7 @@ class DepthPage(QtWidgets.QWidget):
 
     def set_frozen(self, on: bool):
         self.frozen = on
+        self.shown_stats.reset()
         self.freeze_button.setText("Resume (Space)" if on else "Freeze (Space)")
         if on:
             self.record_measurement()
@@ -317,10 +327,20 @@ class DepthPage(QtWidgets.QWidget):
             if self.recorder
             else ""
         )
+        sh = self.shown_stats.summary()
+        keep = (
+            f"  skipped {sh['skipped_pct']:4.1f} %  latency {sh['latency_ms_median']:3.0f} ms"
+            if sh["skipped_pct"] is not None and not self.frozen
+            else ""
+        )
         self.hud.setText(
             f"capture {self.controller.capture_fps():5.1f} fps  "
-            f"processing {proc.fps.rate() if proc else 0:5.1f} fps  "
+            f"processing {proc.fps.rate() if proc else 0:5.1f} fps{keep}  "
             f"[ms] {stages}  CPU {st['cpu_percent']:.0f} %  memory {st['rss_mb']:.0f} MB{rec}"
+        )
+        self.hud.setToolTip(
+            "skipped: source frames of the last 2 s that were never shown (the matcher was busy; "
+            "frames are dropped, never queued). latency: median time from the grab to the screen."
         )
 
     # -- files ------------------------------------------------------------------------------
