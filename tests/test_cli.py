@@ -184,6 +184,49 @@ def test_disparity_with_calibration_and_outputs(capsys, synthetic_pairs, calib_f
     from plyfile import PlyData
 
     assert PlyData.read(str(tmp_path / "c.ply"))["vertex"].count == j["points"]
+    colour = cv2.imread(str(tmp_path / "d.png"))
+    assert colour.shape == (480, 640, 3) and np.ptp(colour[..., 0].astype(int) - colour[..., 2]) > 50
+
+
+def test_disparity_grey_colour_map(capsys, synthetic_pairs, calib_file, tmp_path):
+    d, _ = synthetic_pairs
+    run_json(
+        capsys,
+        "disparity",
+        "--calib",
+        calib_file,
+        d / "sceneL.png",
+        d / "sceneR.png",
+        "-o",
+        tmp_path / "d.pfm",
+        "--colour",
+        tmp_path / "g.png",
+        "--colour-map",
+        "grey",
+    )
+    g = cv2.imread(str(tmp_path / "g.png")).astype(int)
+    assert np.all(g[..., 0] == g[..., 1]) and np.all(g[..., 1] == g[..., 2])  # grey
+    disp = read_pfm(tmp_path / "d.pfm")
+    ok = np.isfinite(disp) & (disp > 0)
+    assert np.all(g[..., 0][~np.isfinite(disp)] == 0)  # invalid is black
+    # brightness grows with disparity (near is bright)
+    assert np.corrcoef(disp[ok], g[..., 0][ok])[0, 1] > 0.95
+    with pytest.raises(SystemExit) as e:  # argparse: unknown choice, exit status 2
+        main(
+            [
+                "disparity",
+                "--calib",
+                str(calib_file),
+                "a.png",
+                "b.png",
+                "-o",
+                "x.pfm",
+                "--colour-map",
+                "rainbow",
+            ]
+        )
+    assert e.value.code == 2
+    assert "invalid choice: 'rainbow'" in capsys.readouterr().err
 
 
 def test_disparity_on_middlebury_rectified(capsys, shared, tmp_path):

@@ -240,3 +240,21 @@ def test_damaged_ply(tmp_path):
     )
     with pytest.raises(FormatError):
         read_ply(tmp_path / "bad.ply")
+
+
+def test_colour_maps_keep_invalid_black_and_are_monotonic_in_grey():
+    from stereorig.core.errors import StereorigError
+    from stereorig.core.formats import COLOUR_MAPS, colour_lut, colourise
+
+    disp = np.tile(np.linspace(0, 64, 65, dtype=np.float32), (4, 1))
+    disp[0, 10] = np.nan
+    for name in COLOUR_MAPS:
+        c = colourise(disp, 0.0, 64.0, name)
+        assert c.shape == (4, 65, 3) and c.dtype == np.uint8
+        assert np.all(c[0, 10] == 0), name  # invalid: black
+        assert c[1, 0].sum() > 0, name  # the lowest valid value is not black
+    g = colourise(disp, 0.0, 64.0, "grey")[1, :, 0].astype(int)
+    assert np.all(np.diff(g) >= 0) and g[-1] == 255 and g[0] >= 40
+    assert not np.array_equal(colour_lut("jet"), colour_lut("turbo"))
+    with pytest.raises(StereorigError, match="unknown colour map"):
+        colour_lut("rainbow")

@@ -256,7 +256,9 @@ def cmd_disparity(args):
     if args.colour:
         from stereorig.core.atomic import atomic_write_image
 
-        atomic_write_image(args.colour, colourise(disp, params.min_disparity, params.max_disparity))
+        atomic_write_image(
+            args.colour, colourise(disp, params.min_disparity, params.max_disparity, args.colour_map)
+        )
         out["colour"] = str(args.colour)
     if args.depth or args.ply or args.pcd:
         if geom is None:
@@ -498,6 +500,7 @@ def _add_matcher_args(p, default="balanced"):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from stereorig.core.formats import COLOUR_MAPS
     from stereorig.core.sources import SOURCE_SPEC_HELP
 
     ap = argparse.ArgumentParser(
@@ -547,6 +550,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", required=True, help="disparity .pfm")
     _add_matcher_args(p)
     p.add_argument("--colour", help="colour disparity PNG")
+    p.add_argument(
+        "--colour-map", choices=list(COLOUR_MAPS), default="turbo", help="for --colour (default turbo)"
+    )
     p.add_argument("--depth", help="16-bit depth PNG in mm")
     p.add_argument("--ply", help="point cloud PLY (binary unless --ascii)")
     p.add_argument("--pcd", help="point cloud PCD")

@@ -216,3 +216,28 @@ def test_the_hud_reports_skipped_frames_and_latency(window, qtbot):
     page.set_frozen(True)
     qtbot.wait(600)  # the HUD refreshes every 500 ms
     assert "skipped" not in page.hud.text()  # nothing is being shown: no stale figure
+
+
+def test_the_colour_map_choice_reaches_the_view_the_bar_and_the_saved_png(window, qtbot, tmp_path):
+    import cv2
+
+    page = _depth(window, qtbot)
+    page.colour_map.setCurrentText("grey")
+    qtbot.waitUntil(lambda: page.pipeline.options.colour_map == "grey", timeout=3000)
+    shown = page.last
+    qtbot.waitUntil(lambda: page.last is not shown, timeout=5000)
+    img = page.disparity.image.image
+    assert (
+        img.ndim == 3
+        and np.array_equal(img[..., 0], img[..., 1])
+        and np.array_equal(img[..., 1], img[..., 2])
+    )
+    bar = page.disparity.bar.image
+    assert np.array_equal(bar[..., 0], bar[..., 2]) and bar[..., 0].max() == 255
+    done = []
+    page.save_scene_dialog(str(tmp_path)).returned.connect(done.append)
+    qtbot.waitUntil(lambda: bool(done), timeout=20000)
+    png = cv2.imread(str(tmp_path / "disparity.png")).astype(int)
+    assert np.array_equal(png[..., 0], png[..., 2])
+    assert page.settings()["colour_map"] == "grey"
+    page.colour_map.setCurrentText("turbo")

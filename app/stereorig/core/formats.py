@@ -567,15 +567,31 @@ def read_depth_png(path: str | Path) -> np.ndarray:
     return d
 
 
-_LUTS: dict[int, np.ndarray] = {}
+_LUTS: dict[str, np.ndarray] = {}
+
+# Disparity colour maps by name (the GUI's and the command line's choice). "grey" runs from dark
+# grey (near) ... to white; invalid pixels stay black in every map so they never read as a value.
+COLOUR_MAPS = {
+    "turbo": cv2.COLORMAP_TURBO,
+    "jet": cv2.COLORMAP_JET,
+    "viridis": cv2.COLORMAP_VIRIDIS,
+    "inferno": cv2.COLORMAP_INFERNO,
+    "magma": cv2.COLORMAP_MAGMA,
+    "grey": None,
+}
 
 
-def colour_lut(cmap: int = cv2.COLORMAP_TURBO) -> np.ndarray:
+def colour_lut(cmap: str = "turbo") -> np.ndarray:
     """256-entry BGR table: entry 0 is black (invalid), 1..255 the colour map."""
+    if cmap not in COLOUR_MAPS:
+        raise FormatError(f"unknown colour map '{cmap}' (use {', '.join(COLOUR_MAPS)})")
     if cmap not in _LUTS:
-        ramp = np.linspace(0, 255, 255).astype(np.uint8).reshape(-1, 1)
         lut = np.zeros((256, 1, 3), np.uint8)
-        lut[1:] = cv2.applyColorMap(ramp, cmap)
+        if COLOUR_MAPS[cmap] is None:
+            lut[1:] = np.linspace(48, 255, 255).astype(np.uint8).reshape(-1, 1, 1)
+        else:
+            ramp = np.linspace(0, 255, 255).astype(np.uint8).reshape(-1, 1)
+            lut[1:] = cv2.applyColorMap(ramp, COLOUR_MAPS[cmap])
         _LUTS[cmap] = lut
     return _LUTS[cmap]
 
@@ -591,7 +607,7 @@ def auto_range(disp: np.ndarray) -> tuple[float, float]:
 
 
 def colourise(
-    disp: np.ndarray, dmin: float | None = None, dmax: float | None = None, cmap: int = cv2.COLORMAP_TURBO
+    disp: np.ndarray, dmin: float | None = None, dmax: float | None = None, cmap: str = "turbo"
 ) -> np.ndarray:
     """BGR colour image of a disparity map; invalid (NaN) pixels black, values outside the range
     clamp to its ends. The range is automatic where not given."""

@@ -31,6 +31,7 @@ class DepthResult:
     colour: np.ndarray | None
     cloud: PointCloud | None
     stages_ms: dict = field(default_factory=dict)
+    colour_map: str = "turbo"  # the map *colour* was made with
 
 
 @dataclass
@@ -40,6 +41,7 @@ class PipelineOptions:
     make_cloud: bool = True
     make_depth: bool = False  # depth can be derived from the disparity on demand
     disparity_range: tuple[float, float] | None = None  # colour map range; None = automatic
+    colour_map: str = "turbo"  # a name from formats.COLOUR_MAPS
     x_range_m: tuple[float, float] | None = None  # cloud crop, rectified frame
     y_range_m: tuple[float, float] | None = None
 
@@ -113,6 +115,6 @@ class DepthPipeline:
         t3 = time.perf_counter()
         st["reconstruct"] = (t3 - t2) * 1e3
         lo, hi = o.disparity_range or (self.params.min_disparity, self.params.max_disparity)
-        colour = colourise(disp, lo, hi)
+        colour = colourise(disp, lo, hi, o.colour_map)
         st["colourise"] = (time.perf_counter() - t3) * 1e3
-        return DepthResult(index, rl, rgr, disp, depth, colour, cloud, st)
+        return DepthResult(index, rl, rgr, disp, depth, colour, cloud, st, o.colour_map)

@@ -20,6 +20,7 @@ def save_scene(
     ascii: bool = False,
     disparity_range=None,
     max_depth_m: float = 5.0,
+    colour_map: str = "turbo",
 ) -> list[Path]:
     """Write rect_left.png, rect_right.png, disparity.pfm (Middlebury conventions), disparity.png
     (colour), depth.png (16-bit mm) and cloud.ply (binary unless *ascii*) or cloud.pcd."""
@@ -30,7 +31,7 @@ def save_scene(
         write_pfm(folder / "disparity.pfm", result.disparity),
     ]
     lo, hi = disparity_range or (None, None)
-    out.append(atomic_write_image(folder / "disparity.png", colourise(result.disparity, lo, hi)))
+    out.append(atomic_write_image(folder / "disparity.png", colourise(result.disparity, lo, hi, colour_map)))
     out.append(write_depth_png(folder / "depth.png", depth_from_disparity(result.disparity, geometry)))
     cloud = make_cloud(result.disparity, geometry, result.rect_left, max_depth_m, step=1)
     if cloud_format == "pcd":

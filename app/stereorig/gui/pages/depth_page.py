@@ -14,7 +14,7 @@ import numpy as np
 from PySide6 import QtCore, QtGui, QtWidgets
 
 from stereorig.core.errors import StereorigError
-from stereorig.core.formats import auto_range, colourise
+from stereorig.core.formats import COLOUR_MAPS, auto_range, colourise
 from stereorig.core.live import ShownStats
 from stereorig.core.matching import preset
 from stereorig.core.pipeline import DepthPipeline, DepthResult, PipelineOptions
@@ -73,6 +73,14 @@ class DepthPage(QtWidgets.QWidget):
         self.cloud_format.addItems(["PLY binary", "PLY ASCII", "PCD"])
         self.range_mode = QtWidgets.QComboBox()
         self.range_mode.addItems(["Range: matcher's", "Range: automatic", "Range: 0-64 px"])
+        self.range_mode.setToolTip(
+            "Disparity range of the colours: the matcher's search range, the 1st-99th percentile of "
+            "the current map, or fixed 0-64 px (the thesis' display)"
+        )
+        self.colour_map = QtWidgets.QComboBox()
+        self.colour_map.addItems(list(COLOUR_MAPS))
+        self.colour_map.setToolTip("Colour map of the disparity (grey: near is bright); invalid is black")
+        self.colour_map.currentTextChanged.connect(lambda *_: self._rebuild())
         for w in (
             QtWidgets.QLabel("Measure"),
             self.mode,
@@ -81,6 +89,8 @@ class DepthPage(QtWidgets.QWidget):
             self.cloud_format,
             self.record_button,
             self.range_mode,
+            QtWidgets.QLabel("Colours"),
+            self.colour_map,
         ):
             bar.addWidget(w)
         bar.addStretch(1)
@@ -178,7 +188,10 @@ class DepthPage(QtWidgets.QWidget):
         xr = (-self.x_crop.value(), self.x_crop.value()) if self.x_crop.value() else None
         yr = (-self.y_crop.value(), self.y_crop.value()) if self.y_crop.value() else None
         opts = PipelineOptions(
-            max_depth_m=self.max_depth.value(), cloud_step=self.step.value(), make_cloud=True
+            max_depth_m=self.max_depth.value(),
+            cloud_step=self.step.value(),
+            make_cloud=True,
+            colour_map=self.colour_map.currentText(),
         )
         opts.x_range_m, opts.y_range_m = xr, yr
         maps = self.pipeline.maps if self.pipeline is not None and self.pipeline.calib is c else None
@@ -271,11 +284,11 @@ class DepthPage(QtWidgets.QWidget):
         r = item.result
         self.left_view.set_image(r.rect_left)
         drange = self._drange(r)
-        colour = r.colour
-        if self.range_mode.currentIndex() != 0:
-            colour = colourise(r.disparity, *drange)
+        colour, cmap = r.colour, self.colour_map.currentText()
+        if self.range_mode.currentIndex() != 0 or r.colour_map != cmap:
+            colour = colourise(r.disparity, *drange, cmap)
         self.disparity.set_disparity(
-            r.disparity, colour, self.pipeline.geometry if self.pipeline else None, drange
+            r.disparity, colour, self.pipeline.geometry if self.pipeline else None, drange, cmap
         )
         now = time.monotonic()
         if (
@@ -354,6 +367,7 @@ class DepthPage(QtWidgets.QWidget):
         fmt = self.cloud_format.currentIndex()
         item, geom = self.last, self.pipeline.geometry
         drange = self._drange(item.result)
+        cmap = self.colour_map.currentText()
 
         def job():
             return save_scene(
@@ -364,6 +378,7 @@ class DepthPage(QtWidgets.QWidget):
                 ascii=fmt == 1,
                 disparity_range=drange,
                 max_depth_m=self.max_depth.value(),
+                colour_map=cmap,
             )
 
         return self.controller.run_in_background(
@@ -421,6 +436,8 @@ class DepthPage(QtWidgets.QWidget):
             "point_size": self.point_size.value(),
             "cloud_rate": self.cloud_rate.value(),
             "show_cloud": self.show_cloud.isChecked(),
+            "colour_map": self.colour_map.currentText(),
+            "range_mode": self.range_mode.currentIndex(),
         }
 
     def restore(self, s: dict):
@@ -442,3 +459,7 @@ class DepthPage(QtWidgets.QWidget):
                 w.setValue(s[key])
         if isinstance(s.get("show_cloud"), bool):
             self.show_cloud.setChecked(s["show_cloud"])
+        if s.get("colour_map") in COLOUR_MAPS:
+            self.colour_map.setCurrentText(s["colour_map"])
+        if isinstance(s.get("range_mode"), int) and 0 <= s["range_mode"] < self.range_mode.count():
+            self.range_mode.setCurrentIndex(s["range_mode"])

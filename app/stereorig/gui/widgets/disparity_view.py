@@ -61,6 +61,7 @@ class DisparityView(pg.GraphicsLayoutWidget):
         self.disp = None
         self.geometry = None
         self._range = (0.0, 64.0)
+        self._cmap = "turbo"
         self._size = None
         self.scene().sigMouseMoved.connect(self._hover)
         self.scene().sigMouseClicked.connect(self._click)
@@ -71,7 +72,7 @@ class DisparityView(pg.GraphicsLayoutWidget):
         self.point_items.setVisible(mode == "points")
         self.line.setVisible(mode == "points")
 
-    def set_disparity(self, disp: np.ndarray, colour_bgr: np.ndarray, geometry, drange):
+    def set_disparity(self, disp: np.ndarray, colour_bgr: np.ndarray, geometry, drange, cmap: str = "turbo"):
         if geometry is not self.geometry:
             self.bar_plot.getAxis("right").depth_of = None  # relabel for the new calibration
         self.disp, self.geometry = disp, geometry
@@ -83,9 +84,14 @@ class DisparityView(pg.GraphicsLayoutWidget):
             self._size = size
             self.view.setRange(QtCore.QRectF(0, 0, *size), padding=0)
         axis = self.bar_plot.getAxis("right")
-        if tuple(drange) != self._range or self.bar.image is None or axis.depth_of is None:
-            self._range = tuple(drange)
-            lut = colour_lut()[1:, 0, ::-1]  # RGB
+        if (
+            tuple(drange) != self._range
+            or cmap != self._cmap
+            or self.bar.image is None
+            or axis.depth_of is None
+        ):
+            self._range, self._cmap = tuple(drange), cmap
+            lut = colour_lut(cmap)[1:, 0, ::-1]  # RGB
             self.bar.setImage(
                 np.ascontiguousarray(lut[:, None, :].repeat(8, axis=1)), autoLevels=False, levels=(0, 255)
             )
