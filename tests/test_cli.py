@@ -337,6 +337,36 @@ def test_bench_json(capsys):
     assert j["size"] == "320x240" and j["num_disparities"] == 32 and j["frames"] == 15
     assert set(j["stages_ms"]) == {"grab", "rectify", "match", "filter", "reconstruct", "colourise"}
     assert j["fps"] > 0 and j["matcher_only_fps"] > 0
+    assert j["workers"] >= 2  # the Depth step's frame-parallel design by default
+
+
+@pytest.mark.parametrize("workers", [1, 3])
+def test_bench_processes_every_frame_once_and_restores_opencv_threads(workers):
+    from stereorig.core.bench import run_bench
+    from stereorig.core.matching import preset
+
+    seen = []
+
+    class Counting(SyntheticRig):
+        def read(self):
+            f = super().read()
+            seen.append(f.index)
+            return f
+
+    rig = Counting(width=320, height=240, paced=False)
+    before = cv2.getNumThreads()
+    r = run_bench(
+        rig, rig.true_calibration(), preset("fast", num_disparities=32), frames=12, warmup=2, workers=workers
+    )
+    assert r["workers"] == workers and r["frames"] == 12
+    assert len(seen) == 14 and seen == sorted(seen)  # 2 warm-up + 12 measured, grabbed in order
+    assert cv2.getNumThreads() == before
+    assert r["fps"] > 0 and 0 < r["ratio"] < 2
+
+
+def test_bench_refuses_zero_workers(capsys):
+    assert main(["bench", "--workers", "0", "--frames", "2"]) == 2
+    assert "at least 1" in capsys.readouterr().err
 
 
 def test_rangecheck_csv(capsys, tmp_path):

@@ -385,12 +385,18 @@ def cmd_bench(args):
         raise StereorigError("a camera or replay source needs --calib CALIB.yaml")
     params = _matcher_params(args)
     opts = PipelineOptions(make_cloud=not args.no_cloud, cloud_step=args.cloud_step)
-    r = run_bench(source, calib, params, frames=args.frames, options=opts)
+    from stereorig.core.live import default_workers
+
+    workers = default_workers() if args.workers is None else args.workers
+    if workers < 1:
+        raise StereorigError("--workers must be at least 1")
+    r = run_bench(source, calib, params, frames=args.frames, options=opts, workers=workers)
     st = ", ".join(f"{k} {v:.2f}" for k, v in r["stages_ms"].items())
     _emit(
         args,
         r,
-        f"{r['size']}, {r['num_disparities']} disparities, {args.preset}: {r['fps']:.1f} fps "
+        f"{r['size']}, {r['num_disparities']} disparities, {args.preset}, {workers} worker(s): "
+        f"{r['fps']:.1f} fps "
         f"(matcher alone {r['matcher_only_fps']:.1f} fps, ratio {r['ratio']:.2f})\nstages ms: {st}",
     )
 
@@ -589,6 +595,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--frames", type=int, default=200)
     p.add_argument("--no-cloud", action="store_true")
     p.add_argument("--cloud-step", type=int, default=2)
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="frames processed in parallel, single-threaded OpenCV each, as in the Depth step "
+        "(default: one per core, 2-4); 1: one frame at a time with OpenCV's own threads",
+    )
     _add_matcher_args(p, default="fast")
     p.set_defaults(num_disparities=64)
 

@@ -1,11 +1,12 @@
 """``stereorig bench``: the live loop (grab -> rectify -> match -> filter -> reconstruct ->
 colourise) on a source, frames per second and per-stage milliseconds, and in the same run the
-matcher alone on the same rectified frames."""
+matcher alone on the same rectified frames, sequentially or frame-parallel as the Depth step."""
 
 from __future__ import annotations
 
 import os
 import platform
+import threading
 import time
 
 import numpy as np
@@ -23,54 +24,114 @@ def run_bench(
     warmup: int = 10,
     options: PipelineOptions | None = None,
     progress=None,
+    workers: int = 1,
 ) -> dict:
+    """The live loop on *frames* frames. workers == 1: one frame after the other, OpenCV using
+    its own threads. workers > 1: the Depth step's design, consecutive frames in parallel
+    threads with single-threaded OpenCV (the grab stays in order, under a lock). The matcher
+    alone is measured the same way on the same rectified frames."""
+    import cv2
+
+    workers = max(1, int(workers))
     pipe = DepthPipeline(calib, params, options)
+    threads_before = cv2.getNumThreads()
+    if workers > 1:
+        cv2.setNumThreads(1)
     source.open()
     try:
         for _ in range(warmup):
             f = source.read()
             pipe.process(f.left, f.right)
         stages = {k: [] for k in STAGES}
-        kept = []
+        kept: list = []
+        last: list = [None]
+        lock = threading.Lock()
+        taken = [0]
+        errors: list = []
+
+        def loop():
+            try:
+                while True:
+                    with lock:
+                        if taken[0] >= frames:
+                            return
+                        i = taken[0]
+                        taken[0] += 1
+                        t0 = time.perf_counter()
+                        f = source.read()
+                        grab = (time.perf_counter() - t0) * 1e3
+                    r = pipe.process(f.left, f.right, i, grab)
+                    with lock:
+                        for k in STAGES:
+                            stages[k].append(r.stages_ms.get(k, 0.0))
+                        if len(kept) < 32:
+                            kept.append((r.rect_left, r.rect_right))
+                        last[0] = r
+                    if progress and i % 20 == 0:
+                        progress(i / frames)
+            except BaseException as e:  # surfaced below, in the caller's thread
+                errors.append(e)
+                with lock:
+                    taken[0] = frames
+
         t_start = time.perf_counter()
-        for i in range(frames):
-            t0 = time.perf_counter()
-            f = source.read()
-            grab = (time.perf_counter() - t0) * 1e3
-            r = pipe.process(f.left, f.right, i, grab)
-            for k in STAGES:
-                stages[k].append(r.stages_ms.get(k, 0.0))
-            if len(kept) < 32:
-                kept.append((r.rect_left, r.rect_right))
-            if progress and i % 20 == 0:
-                progress(i / frames)
+        _in_threads(loop, workers)
         total = time.perf_counter() - t_start
+        if errors:
+            raise errors[0]
     finally:
         source.close()
-    # the matcher alone, on the same rectified frames, same parameters
-    m = Matcher(params)
-    for rl, rr in kept[:3]:
-        m.compute(rl, rr)
-    t0 = time.perf_counter()
-    n = 0
-    while n < frames:
-        rl, rr = kept[n % len(kept)]
-        m.compute(rl, rr)
-        n += 1
-    matcher_total = time.perf_counter() - t0
+    try:
+        # the matcher alone, on the same rectified frames, same parameters, same threading
+        local = threading.local()
+        done = [0]
+
+        def match_loop():
+            m = getattr(local, "m", None) or Matcher(params)
+            local.m = m
+            while True:
+                with lock:
+                    if done[0] >= frames:
+                        return
+                    n = done[0]
+                    done[0] += 1
+                rl, rr = kept[n % len(kept)]
+                m.compute(rl, rr)
+
+        m0 = Matcher(params)
+        for rl, rr in kept[:3]:
+            m0.compute(rl, rr)
+        t0 = time.perf_counter()
+        _in_threads(match_loop, workers)
+        matcher_total = time.perf_counter() - t0
+    finally:
+        cv2.setNumThreads(threads_before)
+    r = last[0]
     fps = frames / total
-    mfps = n / matcher_total
+    mfps = frames / matcher_total
     w, h = source.size
     return {
         "fps": fps,
         "matcher_only_fps": mfps,
         "ratio": fps / mfps,
+        "workers": workers,
         "stages_ms": {k: float(np.mean(v)) for k, v in stages.items()},
         "stages_ms_p95": {k: float(np.percentile(v, 95)) for k, v in stages.items()},
         "size": f"{w}x{h}",
         "num_disparities": params.num_disparities,
         "frames": frames,
         "matcher": params.to_dict(),
-        "cloud_points_last": int(len(r.cloud)) if r.cloud is not None else 0,
+        "cloud_points_last": int(len(r.cloud)) if r is not None and r.cloud is not None else 0,
         "machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "cpu": platform.processor()},
     }
+
+
+def _in_threads(fn, n: int):
+    if n == 1:
+        fn()
+        return
+    ts = [threading.Thread(target=fn, name=f"stereorig-bench-{i}", daemon=True) for i in range(n)]
+    for t in ts:
+        t.start()
+    for t in ts:
+        t.join()

@@ -228,6 +228,11 @@ class SourceReader:
         return self._thread is not None and self._thread.is_alive()
 
 
+def default_workers() -> int:
+    """Frame-parallel workers for the live depth loop: one per core, at least 2, at most 4."""
+    return max(2, min(4, os.cpu_count() or 2))
+
+
 def lower_thread_priority(nice: int) -> bool:
     """Raise the calling thread's nice value by *nice* (Linux: per thread, no privilege needed to
     lower a priority). Elsewhere nothing happens and False is returned."""

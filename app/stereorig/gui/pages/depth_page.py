@@ -5,7 +5,6 @@ record, and a performance read-out."""
 
 from __future__ import annotations
 
-import os
 import threading
 import time
 from dataclasses import dataclass
@@ -15,7 +14,7 @@ from PySide6 import QtCore, QtGui, QtWidgets
 
 from stereorig.core.errors import StereorigError
 from stereorig.core.formats import COLOUR_MAPS, auto_range, colourise
-from stereorig.core.live import ShownStats
+from stereorig.core.live import ShownStats, default_workers
 from stereorig.core.matching import preset
 from stereorig.core.pipeline import DepthPipeline, DepthResult, PipelineOptions
 from stereorig.core.reconstruction import measure_region, point_3d
@@ -236,7 +235,7 @@ class DepthPage(QtWidgets.QWidget):
     # keeps a 30 fps source at 640x360 with 0-3 % of the frames dropped in most runs (8 % in the
     # worst of 12), where SGBM's own 2-thread stripes beside the GUI dropped 1-15 %
     # (scripts/gui_bench.py, README).
-    WORKERS = max(2, min(4, os.cpu_count() or 2))
+    WORKERS = default_workers()
 
     def activate(self):
         if self.pipeline is None or self.pipeline.calib is not self.controller.calibration:
