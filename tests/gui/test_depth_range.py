@@ -241,3 +241,17 @@ def test_the_colour_map_choice_reaches_the_view_the_bar_and_the_saved_png(window
     assert np.array_equal(png[..., 0], png[..., 2])
     assert page.settings()["colour_map"] == "grey"
     page.colour_map.setCurrentText("turbo")
+
+
+def test_a_matcher_that_cannot_keep_up_is_named_with_what_to_change(window, qtbot):
+    from stereorig.core.matching import preset
+
+    page = _depth(window, qtbot)
+    # 8-path SGBM with a left-right check at 640x480, 128 disparities: far slower than 30 fps here
+    page.matcher.set_params(preset("quality", num_disparities=128), emit=True)
+    qtbot.waitUntil(lambda: page.keep_up_hint.isVisible(), timeout=15000)
+    text = page.keep_up_hint.text()
+    assert "cannot keep up" in text and "scale to 0.5" in text and "fewer disparities" in text
+    # block matching at half resolution: a few ms per frame, the hint goes away
+    page.matcher.set_params(preset("fast", algorithm="bm", block_size=15, scale=0.5), emit=True)
+    qtbot.waitUntil(lambda: not page.keep_up_hint.isVisible(), timeout=15000)

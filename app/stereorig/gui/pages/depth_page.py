@@ -123,6 +123,11 @@ class DepthPage(QtWidgets.QWidget):
         self.hud = QtWidgets.QLabel("")
         self.hud.setStyleSheet("font-family:monospace; color:#5f6368;")
         main.addWidget(self.hud)
+        self.keep_up_hint = QtWidgets.QLabel("")
+        self.keep_up_hint.setWordWrap(True)
+        self.keep_up_hint.setStyleSheet("color:#b06000;")
+        self.keep_up_hint.hide()
+        main.addWidget(self.keep_up_hint)
         side = QtWidgets.QVBoxLayout()
         outer.addLayout(side, 0)
         scroll = QtWidgets.QScrollArea()
@@ -340,6 +345,7 @@ class DepthPage(QtWidgets.QWidget):
             else ""
         )
         sh = self.shown_stats.summary()
+        self._update_keep_up_hint(sh)
         keep = (
             f"  skipped {sh['skipped_pct']:4.1f} %  latency {sh['latency_ms_median']:3.0f} ms"
             if sh["skipped_pct"] is not None and not self.frozen
@@ -354,6 +360,37 @@ class DepthPage(QtWidgets.QWidget):
             "skipped: source frames of the last 2 s that were never shown (the matcher was busy; "
             "frames are dropped, never queued). latency: median time from the grab to the screen."
         )
+
+    SKIP_HINT_ON, SKIP_HINT_OFF = 10.0, 3.0  # % of source frames skipped (hysteresis)
+
+    def _update_keep_up_hint(self, sh: dict):
+        """Say so when the matcher cannot keep up with the source, and what to change."""
+        skipped = sh["skipped_pct"]
+        if self.frozen or skipped is None:
+            self.keep_up_hint.hide()
+            return
+        if skipped >= self.SKIP_HINT_ON or (self.keep_up_hint.isVisible() and skipped > self.SKIP_HINT_OFF):
+            p = self.params
+            tips = []
+            if p.scale > 0.5:
+                tips.append("set scale to 0.5 (match at half resolution)")
+            if p.num_disparities > 64:
+                tips.append(f"fewer disparities ({p.num_disparities} now)")
+            if p.algorithm == "sgbm" and p.mode in ("hh", "sgbm", "hh4"):
+                tips.append("the 3way mode")
+            if p.lr_check:
+                tips.append("no lr check (it matches twice)")
+            if p.algorithm == "sgbm":
+                tips.append("the bm algorithm (fastest, sparser)")
+            self.keep_up_hint.setText(
+                f"The matcher cannot keep up with the source: {skipped:.0f} % of the frames of the last "
+                f"2 s were skipped (never queued). Faster: " + "; ".join(tips[:3]) + "."
+                if tips
+                else f"The matcher cannot keep up with the source: {skipped:.0f} % of the frames skipped."
+            )
+            self.keep_up_hint.show()
+        else:
+            self.keep_up_hint.hide()
 
     # -- files ------------------------------------------------------------------------------
     def save_scene_dialog(self, folder: str | None = None):
