@@ -255,3 +255,18 @@ def test_a_matcher_that_cannot_keep_up_is_named_with_what_to_change(window, qtbo
     # block matching at half resolution: a few ms per frame, the hint goes away
     page.matcher.set_params(preset("fast", algorithm="bm", block_size=15, scale=0.5), emit=True)
     qtbot.waitUntil(lambda: not page.keep_up_hint.isVisible(), timeout=15000)
+
+
+def test_the_box_starts_in_the_middle_and_stays_where_it_was_put(window, qtbot):
+    page = _depth(window, qtbot)
+    w, h = page.last.result.disparity.shape[1], page.last.result.disparity.shape[0]
+    x, y, bw, bh = page.disparity.roi_rect()
+    assert abs(x + bw / 2 - w / 2) <= 2 and abs(y + bh / 2 - h / 2) <= 2 and bw == w // 6
+    with page._lock:
+        assert page._roi == (x, y, bw, bh)  # the processing thread measures that box
+    page.disparity.set_roi((20, 30, 40, 50))
+    assert page.disparity.roi_rect() == (20, 30, 40, 50)
+    page.disparity._size = None  # a new image size must not move a placed box
+    shown = page.last
+    qtbot.waitUntil(lambda: page.last is not shown, timeout=5000)
+    assert page.disparity.roi_rect() == (20, 30, 40, 50)

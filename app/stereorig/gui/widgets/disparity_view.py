@@ -50,7 +50,8 @@ class DisparityView(pg.GraphicsLayoutWidget):
         self.roi = pg.RectROI([100, 100], [80, 60], pen=pg.mkPen("#00e5ff", width=2))
         self.roi.setZValue(20)
         self.view.addItem(self.roi)
-        self.roi.sigRegionChangeFinished.connect(lambda *_: self.roiChanged.emit(self.roi_rect()))
+        self.roi.sigRegionChangeFinished.connect(self._roi_moved)
+        self.roi_placed = False  # True once the user (or a caller) put the box somewhere
         self.points: list[tuple[float, float]] = []
         self.point_items = pg.ScatterPlotItem(size=10, pen=pg.mkPen("#ffeb3b", width=2), brush=None)
         self.line = pg.PlotCurveItem(pen=pg.mkPen("#ffeb3b", width=2))
@@ -83,6 +84,8 @@ class DisparityView(pg.GraphicsLayoutWidget):
         if size != self._size:
             self._size = size
             self.view.setRange(QtCore.QRectF(0, 0, *size), padding=0)
+            if not self.roi_placed:
+                self._centre_roi(size)
         axis = self.bar_plot.getAxis("right")
         if (
             tuple(drange) != self._range
@@ -147,7 +150,20 @@ class DisparityView(pg.GraphicsLayoutWidget):
         pos, size = self.roi.pos(), self.roi.size()
         return int(pos.x()), int(pos.y()), max(2, int(size.x())), max(2, int(size.y()))
 
+    def _roi_moved(self, *_):
+        self.roi_placed = True
+        self.roiChanged.emit(self.roi_rect())
+
+    def _centre_roi(self, size):
+        """Until the box is placed, it sits in the middle of the image (where a target usually is)."""
+        w, h = size
+        bw, bh = max(8, w // 6), max(8, h // 6)
+        self.roi.setPos([(w - bw) // 2, (h - bh) // 2], finish=False)
+        self.roi.setSize([bw, bh], finish=False)
+        self.roiChanged.emit(self.roi_rect())
+
     def set_roi(self, rect):
+        self.roi_placed = True
         x, y, w, h = rect
         self.roi.setPos([x, y], finish=False)
         self.roi.setSize([w, h], finish=False)
