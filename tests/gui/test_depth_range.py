@@ -29,6 +29,11 @@ def test_box_distance_matches_the_target(window, qtbot):
     # measured: 2.001 m for the 2.000 m target
     assert page.last.box.depth_m == pytest.approx(2.0, rel=0.005)
     assert "box: distance" in page.readout.text()
+    label = page.disparity.box_label  # the value is also drawn in the view, at the box
+    qtbot.waitUntil(
+        lambda: label.isVisible() and label.textItem.toPlainText().startswith("2.0"), timeout=3000
+    )
+    assert label.pos().x() == pytest.approx(page.disparity.roi_rect()[0], abs=1)
     assert page.last.result.cloud is not None and len(page.last.result.cloud) > 1000
 
 
@@ -47,6 +52,9 @@ def test_two_point_size_matches_the_card(window, qtbot):
     qtbot.waitUntil(lambda: page.last.size_m is not None, timeout=10000)
     assert page.last.size_m == pytest.approx(0.320, abs=0.003)
     assert "mm apart" in page.readout.text()
+    qtbot.waitUntil(lambda: page.disparity.size_label.isVisible(), timeout=3000)
+    assert page.disparity.size_label.textItem.toPlainText().startswith(("31", "32"))
+    assert not page.disparity.box_label.isVisible()
 
 
 def test_parameters_change_the_disparity_and_freeze_keeps_the_frame(window, qtbot):

@@ -314,6 +314,11 @@ class DepthPage(QtWidgets.QWidget):
         if item.size_m is not None:
             text.append(f"two points: {item.size_m * 1000:.1f} mm apart")
         self.readout.setText("   |   ".join(text))
+        b = item.box
+        self.disparity.show_measurements(
+            f"{b.distance_m:.3f} m ± {b.uncertainty_m * 1000:.0f} mm" if b is not None else None,
+            f"{item.size_m * 1000:.1f} mm" if item.size_m is not None else None,
+        )
 
     def record_measurement(self):
         """Add the current read-out to the list (copyable)."""

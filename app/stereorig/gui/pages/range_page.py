@@ -134,6 +134,7 @@ class RangePage(QtWidgets.QWidget):
             if m
             else "live: no valid disparity in the box"
         )
+        self.view.show_measurements(f"{m.depth_m:.3f} m" if m else "no valid disparity", None)
         if self._want > 0 and m is not None:
             self._collect.append(m)
             if len(self._collect) >= self._want:

@@ -58,6 +58,13 @@ class DisparityView(pg.GraphicsLayoutWidget):
         for it in (self.point_items, self.line):
             it.setZValue(25)
             self.view.addItem(it)
+        # the measured values drawn in the view, beside what they measure
+        self.box_label = pg.TextItem("", color="#00e5ff", anchor=(0, 1), fill=pg.mkBrush(0, 0, 0, 170))
+        self.size_label = pg.TextItem("", color="#ffeb3b", anchor=(0.5, 1), fill=pg.mkBrush(0, 0, 0, 170))
+        for it in (self.box_label, self.size_label):
+            it.setZValue(31)
+            it.setVisible(False)
+            self.view.addItem(it)
         self.mode = "box"
         self.disp = None
         self.geometry = None
@@ -72,6 +79,28 @@ class DisparityView(pg.GraphicsLayoutWidget):
         self.roi.setVisible(mode == "box")
         self.point_items.setVisible(mode == "points")
         self.line.setVisible(mode == "points")
+        if mode == "box":
+            self.size_label.setVisible(False)
+        else:
+            self.box_label.setVisible(False)
+
+    def show_measurements(self, box_text: str | None, size_text: str | None):
+        """Values drawn next to the box (above its top-left corner) and the two-point line
+        (above its middle); None hides a label."""
+        if box_text and self.mode == "box":
+            x, y, _, _ = self.roi_rect()
+            self.box_label.setText(box_text)
+            self.box_label.setPos(x, y)
+            self.box_label.setVisible(True)
+        else:
+            self.box_label.setVisible(False)
+        if size_text and self.mode == "points" and len(self.points) == 2:
+            (x0, y0), (x1, y1) = self.points
+            self.size_label.setText(size_text)
+            self.size_label.setPos((x0 + x1) / 2, min(y0, y1) - 4)
+            self.size_label.setVisible(True)
+        else:
+            self.size_label.setVisible(False)
 
     def set_disparity(self, disp: np.ndarray, colour_bgr: np.ndarray, geometry, drange, cmap: str = "turbo"):
         if geometry is not self.geometry:
