@@ -46,17 +46,16 @@ def run_bench(
         kept: list = []
         last: list = [None]
         lock = threading.Lock()
-        taken = [0]
+        taken = _Counter(frames, lock)
         errors: list = []
 
         def loop():
             try:
                 while True:
                     with lock:
-                        if taken[0] >= frames:
+                        i = taken.claim()
+                        if i is None:
                             return
-                        i = taken[0]
-                        taken[0] += 1
                         t0 = time.perf_counter()
                         f = source.read()
                         grab = (time.perf_counter() - t0) * 1e3
@@ -72,7 +71,7 @@ def run_bench(
             except BaseException as e:  # surfaced below, in the caller's thread
                 errors.append(e)
                 with lock:
-                    taken[0] = frames
+                    taken.n = frames  # the other workers stop too
 
         t_start = time.perf_counter()
         _in_threads(loop, workers)
@@ -83,18 +82,11 @@ def run_bench(
         source.close()
     try:
         # the matcher alone, on the same rectified frames, same parameters, same threading
-        local = threading.local()
-        done = [0]
+        done = _Counter(frames, lock)
 
         def match_loop():
-            m = getattr(local, "m", None) or Matcher(params)
-            local.m = m
-            while True:
-                with lock:
-                    if done[0] >= frames:
-                        return
-                    n = done[0]
-                    done[0] += 1
+            m = Matcher(params)  # one per thread, as in the pipeline
+            while (n := done.locked_claim()) is not None:
                 rl, rr = kept[n % len(kept)]
                 m.compute(rl, rr)
 
@@ -124,6 +116,24 @@ def run_bench(
         "cloud_points_last": int(len(r.cloud)) if r is not None and r.cloud is not None else 0,
         "machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "cpu": platform.processor()},
     }
+
+
+class _Counter:
+    """Hands out frame numbers 0..limit-1, each once, to the bench's threads."""
+
+    def __init__(self, limit: int, lock: threading.Lock):
+        self.n, self.limit, self.lock = 0, limit, lock
+
+    def claim(self) -> int | None:
+        """The next number, or None when all are taken; call with *lock* held."""
+        if self.n >= self.limit:
+            return None
+        self.n += 1
+        return self.n - 1
+
+    def locked_claim(self) -> int | None:
+        with self.lock:
+            return self.claim()
 
 
 def _in_threads(fn, n: int):

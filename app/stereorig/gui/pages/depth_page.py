@@ -122,6 +122,10 @@ class DepthPage(QtWidgets.QWidget):
         main.addWidget(self.readout)
         self.hud = QtWidgets.QLabel("")
         self.hud.setStyleSheet("font-family:monospace; color:#5f6368;")
+        self.hud.setToolTip(
+            "skipped: source frames of the last 2 s that were never shown (the matcher was busy; "
+            "frames are dropped, never queued). latency: median time from the grab to the screen."
+        )
         main.addWidget(self.hud)
         self.keep_up_hint = QtWidgets.QLabel("")
         self.keep_up_hint.setWordWrap(True)
@@ -149,8 +153,8 @@ class DepthPage(QtWidgets.QWidget):
         self.cloud_rate = QtWidgets.QSpinBox(minimum=1, maximum=30, value=10, suffix=" Hz")
         self.cloud_rate.setToolTip(
             "How often the 3D view takes a new cloud. Under software OpenGL each redraw costs CPU the "
-            "matcher needs. Measured on 2 cores, 30 fps source at 640x360: at 10 Hz 0-3 % of the "
-            "frames go unmatched in most runs; redrawing every frame, 11 %."
+            "matcher needs. Measured on 2 cores, 30 fps source at 640x360: at 10 Hz 0-15 % of the "
+            "frames went unmatched over 15 runs (0-3 % in 11); redrawing every frame, 11 % in one run."
         )
         self.show_cloud = QtWidgets.QCheckBox("Show the 3D view", checked=True)
         self.show_cloud.toggled.connect(self.cloud.setVisible)
@@ -237,9 +241,9 @@ class DepthPage(QtWidgets.QWidget):
         return DepthFrame(r, box, p3, size, max(frame.t_left, frame.t_right))
 
     # Frames processed in parallel, each with single-threaded OpenCV (make_app): on 2 cores this
-    # keeps a 30 fps source at 640x360 with 0-3 % of the frames dropped in most runs (8 % in the
-    # worst of 12), where SGBM's own 2-thread stripes beside the GUI dropped 1-15 %
-    # (scripts/gui_bench.py, README).
+    # keeps a 30 fps source at 640x360 with 0-15 % of the frames dropped over 15 runs (0-3 % in 11
+    # of them; the host's speed varies), where SGBM's own 2-thread stripes beside the GUI dropped
+    # 1-15 % (scripts/gui_bench.py, README).
     WORKERS = default_workers()
 
     def activate(self):
@@ -360,10 +364,6 @@ class DepthPage(QtWidgets.QWidget):
             f"capture {self.controller.capture_fps():5.1f} fps  "
             f"processing {proc.fps.rate() if proc else 0:5.1f} fps{keep}  "
             f"[ms] {stages}  CPU {st['cpu_percent']:.0f} %  memory {st['rss_mb']:.0f} MB{rec}"
-        )
-        self.hud.setToolTip(
-            "skipped: source frames of the last 2 s that were never shown (the matcher was busy; "
-            "frames are dropped, never queued). latency: median time from the grab to the screen."
         )
 
     SKIP_HINT_ON, SKIP_HINT_OFF = 10.0, 3.0  # % of source frames skipped (hysteresis)
