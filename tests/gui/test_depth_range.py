@@ -23,17 +23,16 @@ def test_box_distance_matches_the_target(window, qtbot):
     page.disparity.set_roi(
         roi_to_rectified(window.controller.calibration, window.controller.geometry, src.target_roi())
     )
-    qtbot.waitUntil(
-        lambda: page.last.box is not None and abs(page.last.box.depth_m - 2.0) < 0.01, timeout=10000
-    )
+    roi = page.disparity.roi_rect()
+    assert page.disparity.box_label.pos().x() == roi[0]  # the label moves with the box at once
+    # a frame measured on this box (the centred box before it reads about 2 m too)
+    qtbot.waitUntil(lambda: page.last.box is not None and page.last.box.roi_rect == roi, timeout=10000)
     # measured: 2.001 m for the 2.000 m target
     assert page.last.box.depth_m == pytest.approx(2.0, rel=0.005)
     assert "box: distance" in page.readout.text()
     label = page.disparity.box_label  # the value is also drawn in the view, at the box
-    qtbot.waitUntil(
-        lambda: label.isVisible() and label.textItem.toPlainText().startswith("2.0"), timeout=3000
-    )
-    assert label.pos().x() == pytest.approx(page.disparity.roi_rect()[0], abs=1)
+    assert label.isVisible() and label.textItem.toPlainText().startswith("2.0")
+    assert (label.pos().x(), label.pos().y()) == roi[:2]
     assert page.last.result.cloud is not None and len(page.last.result.cloud) > 1000
 
 

@@ -88,9 +88,8 @@ class DisparityView(pg.GraphicsLayoutWidget):
         """Values drawn next to the box (above its top-left corner) and the two-point line
         (above its middle); None hides a label."""
         if box_text and self.mode == "box":
-            x, y, _, _ = self.roi_rect()
             self.box_label.setText(box_text)
-            self.box_label.setPos(x, y)
+            self._place_box_label()
             self.box_label.setVisible(True)
         else:
             self.box_label.setVisible(False)
@@ -179,8 +178,13 @@ class DisparityView(pg.GraphicsLayoutWidget):
         pos, size = self.roi.pos(), self.roi.size()
         return int(pos.x()), int(pos.y()), max(2, int(size.x())), max(2, int(size.y()))
 
+    def _place_box_label(self):
+        x, y, _, _ = self.roi_rect()
+        self.box_label.setPos(x, y)
+
     def _roi_moved(self, *_):
         self.roi_placed = True
+        self._place_box_label()  # the label follows the box; its value comes with the next frame
         self.roiChanged.emit(self.roi_rect())
 
     def _centre_roi(self, size):
@@ -189,6 +193,7 @@ class DisparityView(pg.GraphicsLayoutWidget):
         bw, bh = max(8, w // 6), max(8, h // 6)
         self.roi.setPos([(w - bw) // 2, (h - bh) // 2], finish=False)
         self.roi.setSize([bw, bh], finish=False)
+        self._place_box_label()
         self.roiChanged.emit(self.roi_rect())
 
     def set_roi(self, rect):
@@ -196,4 +201,5 @@ class DisparityView(pg.GraphicsLayoutWidget):
         x, y, w, h = rect
         self.roi.setPos([x, y], finish=False)
         self.roi.setSize([w, h], finish=False)
+        self._place_box_label()
         self.roiChanged.emit(self.roi_rect())
