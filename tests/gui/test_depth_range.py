@@ -133,18 +133,33 @@ def test_range_check_auto_mode(window, qtbot, tmp_path):
 
 def test_range_check_record_a_row(window, qtbot):
     src = window.controller.source
-    src.set_target(1500.0)
+    calib, geom = window.controller.calibration, window.controller.geometry
     window.steps.setCurrentRow(5)
     page = window.page("range")
-    page.view.set_roi(
-        roi_to_rectified(window.controller.calibration, window.controller.geometry, src.target_roi())
-    )
-    page.real.setValue(1.5)
     page.frames.setValue(3)
-    qtbot.wait(500)
+    for real in (1.5, 2.5):
+        # pressed at once after moving the target and the box: frames grabbed before Record, or
+        # measured on the old box, must not be averaged into the row
+        src.set_target(1000 * real)
+        page.view.set_roi(roi_to_rectified(calib, geom, src.target_roi()))
+        page.real.setValue(real)
+        page.record()
+        assert not page.record_button.isEnabled()
+        qtbot.waitUntil(lambda: page.record_button.isEnabled(), timeout=20000)
+    assert [r.real_m for r in page.rows] == [1.5, 2.5]
+    for r in page.rows:
+        assert r.measured_m == pytest.approx(r.real_m, rel=0.005) and r.frames == 3
+
+
+def test_range_check_record_without_valid_disparity_says_so(window, qtbot):
+    window.steps.setCurrentRow(5)
+    page = window.page("range")
+    page.view.set_roi((0, 100, 16, 16))  # left edge: no disparity can be matched there
+    page.frames.setValue(3)
+    qtbot.waitUntil(lambda: "no valid" in page.live.text(), timeout=20000)
     page.record()
-    qtbot.waitUntil(lambda: len(page.rows) == 1, timeout=20000)
-    assert page.rows[0].measured_m == pytest.approx(1.5, rel=0.005) and page.rows[0].frames == 3
+    qtbot.waitUntil(lambda: page.record_button.isEnabled(), timeout=20000)
+    assert page.rows == [] and "nothing recorded" in page.banner.message
 
 
 def _qimage_rgb(img) -> np.ndarray:

@@ -5,6 +5,7 @@ row; plots, summary, CSV export; on the synthetic rig an automatic run from 1.0 
 from __future__ import annotations
 
 import threading
+import time
 from dataclasses import replace
 
 import numpy as np
@@ -37,6 +38,8 @@ class RangePage(QtWidgets.QWidget):
         self._lock = threading.Lock()
         self._collect: list = []
         self._want = 0
+        self._since = 0.0  # Record counts frames grabbed after this time.monotonic()
+        self._misses = 0
         self.worker = None
         outer = QtWidgets.QHBoxLayout(self)
         side = QtWidgets.QVBoxLayout()
@@ -93,6 +96,8 @@ class RangePage(QtWidgets.QWidget):
     def _roi_changed(self, roi):
         with self._lock:
             self._roi = roi
+        if self._want > 0:  # the box moved while recording: the row is for where it is now
+            self._collect, self._misses, self._since = [], 0, time.monotonic()
 
     def _pipe(self):
         c = self.controller.calibration
@@ -107,7 +112,8 @@ class RangePage(QtWidgets.QWidget):
         r = pipe.process(frame.left, frame.right, frame.index)
         with self._lock:
             roi = self._roi
-        return r, measure_region(pipe.geometry, r.disparity, roi, r.rect_left, r.rect_right), pipe.geometry
+        m = measure_region(pipe.geometry, r.disparity, roi, r.rect_left, r.rect_right)
+        return r, m, pipe.geometry, min(frame.t_left, frame.t_right)
 
     def activate(self):
         self.controller.start_processor(self.KEY, self.process)
@@ -126,7 +132,7 @@ class RangePage(QtWidgets.QWidget):
         if item is None or item is self._shown:
             return
         self._shown = item
-        r, m, geom = item
+        r, m, geom, t_grab = item
         lo, hi = float(self.params.min_disparity), float(self.params.max_disparity)
         self.view.set_disparity(r.disparity, r.colour, geom, (lo, hi))
         self.live.setText(
@@ -135,20 +141,38 @@ class RangePage(QtWidgets.QWidget):
             else "live: no valid disparity in the box"
         )
         self.view.show_measurements(f"{m.depth_m:.3f} m" if m else "no valid disparity", None)
-        if self._want > 0 and m is not None:
-            self._collect.append(m)
-            if len(self._collect) >= self._want:
-                self._finish_record()
+        if self._want > 0 and t_grab >= self._since:
+            # only frames grabbed after Record was pressed, measured on the box as it is now
+            if m is not None and m.roi_rect == tuple(self.view.roi_rect()):
+                self._collect.append(m)
+                if len(self._collect) >= self._want:
+                    self._finish_record()
+            elif m is None:
+                self._misses += 1
+                if self._misses >= max(10, 2 * self._want):
+                    self._stop_record()
+                    self.banner.show_message(
+                        f"nothing recorded: no valid disparity in the box in {self._misses} frames; "
+                        "put the box on the target (textured, within the matcher's range)",
+                        "warning",
+                    )
 
     def record(self):
-        """Average the box's depth over the next N processed frames and add a row."""
-        self._collect, self._want = [], self.frames.value()
+        """Average the box's depth over the next N frames (grabbed after this call) and add a row."""
+        self._collect, self._want, self._misses = [], self.frames.value(), 0
+        self._since = time.monotonic()
+        self.banner.hide()
         self.record_button.setEnabled(False)
         self.record_button.setText("Recording…")
 
+    def _stop_record(self):
+        self._want = 0
+        self.record_button.setEnabled(True)
+        self.record_button.setText("Record")
+
     def _finish_record(self):
         ms = self._collect
-        self._want = 0
+        self._stop_record()
         n = len(ms)
         row = RangeRow(
             self.real.value(),
@@ -158,8 +182,6 @@ class RangePage(QtWidgets.QWidget):
             n,
         )
         self.add_rows([row])
-        self.record_button.setEnabled(True)
-        self.record_button.setText("Record")
 
     # -- rows -------------------------------------------------------------------------------
     def add_rows(self, rows):
