@@ -145,6 +145,7 @@ class RangePage(QtWidgets.QWidget):
             # only frames grabbed after Record was pressed, measured on the box as it is now
             if m is not None and m.roi_rect == tuple(self.view.roi_rect()):
                 self._collect.append(m)
+                self.record_button.setText(f"Recording… {len(self._collect)}/{self._want}")
                 if len(self._collect) >= self._want:
                     self._finish_record()
             elif m is None:
