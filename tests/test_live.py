@@ -136,10 +136,10 @@ def test_shown_stats_count_skipped_source_frames_and_latency():
         if i % 4 != 3:
             st.shown(i, t_capture=i / 30, now=i / 30 + 0.05)
     s = st.summary()
-    assert abs(s["skipped_pct"] - 25.0) < 2.5  # frames 0..59 inside the 2 s window
+    assert abs(s["skipped_pct"] - 25.0) < 2.5 and s["frames"] == 45  # frames 0..59 in the 2 s window
     assert abs(s["latency_ms_median"] - 50.0) < 1e-6 and abs(s["latency_ms_p95"] - 50.0) < 1e-6
     # older entries leave the window
     st.shown(200, t_capture=10.0, now=10.2)
     st.shown(201, t_capture=10.1, now=10.2)
     s = st.summary()
-    assert s["skipped_pct"] == 0.0 and abs(s["latency_ms_median"] - 200.0) < 1e-6
+    assert s["skipped_pct"] == 0.0 and s["frames"] == 2 and abs(s["latency_ms_median"] - 200.0) < 1e-6

@@ -232,7 +232,7 @@ def test_the_hud_reports_skipped_frames_and_latency(window, qtbot):
     s = page.shown_stats.summary()
     # the window's default synthetic rig is paced at its own rate: frames are shown, with a
     # grab-to-screen latency of at least one matcher call and far below a second
-    assert 0.0 <= s["skipped_pct"] <= 100.0
+    assert s["frames"] >= 3 and 0.0 <= s["skipped_pct"] < 100.0  # 10-40 % skipped here (a benchmark figure)
     assert 5.0 < s["latency_ms_median"] < 1000.0
     assert "latency" in page.hud.text()
     page.set_frozen(True)

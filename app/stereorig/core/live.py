@@ -94,13 +94,20 @@ class ShownStats:
             self._log.popleft()
 
     def summary(self) -> dict:
-        """skipped_pct, latency_ms_median, latency_ms_p95 (None with fewer than 2 frames)."""
+        """frames (shown in the window), skipped_pct, latency_ms_median, latency_ms_p95 (None
+        with fewer than 2 frames)."""
         if len(self._log) < 2:
-            return {"skipped_pct": None, "latency_ms_median": None, "latency_ms_p95": None}
+            return {
+                "frames": len(self._log),
+                "skipped_pct": None,
+                "latency_ms_median": None,
+                "latency_ms_p95": None,
+            }
         idx = [i for _, i, _ in self._log]
         span = max(idx) - min(idx) + 1
         lat = sorted(1e3 * v for _, _, v in self._log)
         return {
+            "frames": len(set(idx)),
             "skipped_pct": 100.0 * (1.0 - len(set(idx)) / span),
             "latency_ms_median": lat[len(lat) // 2],
             "latency_ms_p95": lat[min(len(lat) - 1, int(round(0.95 * (len(lat) - 1))))],
