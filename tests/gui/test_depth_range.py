@@ -131,6 +131,13 @@ def test_range_check_auto_mode(window, qtbot, tmp_path):
     assert len(page.rows) == 15
 
 
+def test_range_check_auto_says_what_it_needs(window, qtbot):
+    window.steps.setCurrentRow(5)
+    page = window.page("range")
+    window.controller.calibration = None
+    assert page.auto() is None and "needs a calibration" in page.banner.message
+
+
 def test_range_check_record_a_row(window, qtbot):
     src = window.controller.source
     calib, geom = window.controller.calibration, window.controller.geometry

@@ -242,7 +242,14 @@ class RangePage(QtWidgets.QWidget):
                 "The automatic range check needs the synthetic rig (Rig step).", "warning"
             )
             return None
-        if self.controller.calibration is None or self.worker is not None:
+        if self.worker is not None:
+            return None
+        if self.controller.calibration is None:
+            self.banner.show_message(
+                "The automatic range check needs a calibration: calibrate on the Calibrate step or "
+                "load one (File menu).",
+                "warning",
+            )
             return None
         rig = SyntheticRig(replace(src.config, board=None, paced=False))
         calib, params = self.controller.calibration, self.params
