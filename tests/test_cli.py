@@ -152,17 +152,19 @@ def test_rectify(capsys, synthetic_pairs, calib_file, tmp_path):
     assert img.shape == (480, 640, 3)
 
 
-def test_disparity_with_calibration_and_outputs(capsys, synthetic_pairs, calib_file, tmp_path):
+def _disparity(capsys, synthetic_pairs, calib_file, tmp_path, *extra):
+    """`stereorig disparity` on the synthetic scene pair, disparity to tmp_path/d.pfm."""
     d, _ = synthetic_pairs
-    j = run_json(
+    args = ("disparity", "--calib", calib_file, d / "sceneL.png", d / "sceneR.png", "-o", tmp_path / "d.pfm")
+    return run_json(capsys, *args, *extra)
+
+
+def test_disparity_with_calibration_and_outputs(capsys, synthetic_pairs, calib_file, tmp_path):
+    j = _disparity(
         capsys,
-        "disparity",
-        "--calib",
+        synthetic_pairs,
         calib_file,
-        d / "sceneL.png",
-        d / "sceneR.png",
-        "-o",
-        tmp_path / "d.pfm",
+        tmp_path,
         "--colour",
         tmp_path / "d.png",
         "--depth",
@@ -189,16 +191,11 @@ def test_disparity_with_calibration_and_outputs(capsys, synthetic_pairs, calib_f
 
 
 def test_disparity_grey_colour_map(capsys, synthetic_pairs, calib_file, tmp_path):
-    d, _ = synthetic_pairs
-    run_json(
+    _disparity(
         capsys,
-        "disparity",
-        "--calib",
+        synthetic_pairs,
         calib_file,
-        d / "sceneL.png",
-        d / "sceneR.png",
-        "-o",
-        tmp_path / "d.pfm",
+        tmp_path,
         "--colour",
         tmp_path / "g.png",
         "--colour-map",

@@ -104,11 +104,11 @@ class ShownStats:
                 "latency_ms_p95": None,
             }
         idx = [i for _, i, _ in self._log]
-        span = max(idx) - min(idx) + 1
+        shown = len(set(idx))
         lat = sorted(1e3 * v for _, _, v in self._log)
         return {
-            "frames": len(set(idx)),
-            "skipped_pct": 100.0 * (1.0 - len(set(idx)) / span),
+            "frames": shown,
+            "skipped_pct": 100.0 * (1.0 - shown / (max(idx) - min(idx) + 1)),
             "latency_ms_median": lat[len(lat) // 2],
             "latency_ms_p95": lat[min(len(lat) - 1, int(round(0.95 * (len(lat) - 1))))],
         }

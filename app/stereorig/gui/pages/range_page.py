@@ -97,7 +97,7 @@ class RangePage(QtWidgets.QWidget):
         with self._lock:
             self._roi = roi
         if self._want > 0:  # the box moved while recording: the row is for where it is now
-            self._collect, self._misses, self._since = [], 0, time.monotonic()
+            self._collect, self._misses = [], 0
 
     def _pipe(self):
         c = self.controller.calibration

@@ -51,6 +51,9 @@ class DisparityView(pg.GraphicsLayoutWidget):
         self.roi.setZValue(20)
         self.view.addItem(self.roi)
         self.roi.sigRegionChangeFinished.connect(self._roi_moved)
+        # the value label follows the box at once (while dragging too); its value comes with the
+        # next frame
+        self.roi.sigRegionChanged.connect(lambda *_: self._place_box_label())
         self.roi_placed = False  # True once the user (or a caller) put the box somewhere
         self.points: list[tuple[float, float]] = []
         self.point_items = pg.ScatterPlotItem(size=10, pen=pg.mkPen("#ffeb3b", width=2), brush=None)
@@ -184,7 +187,6 @@ class DisparityView(pg.GraphicsLayoutWidget):
 
     def _roi_moved(self, *_):
         self.roi_placed = True
-        self._place_box_label()  # the label follows the box; its value comes with the next frame
         self.roiChanged.emit(self.roi_rect())
 
     def _centre_roi(self, size):
@@ -193,7 +195,6 @@ class DisparityView(pg.GraphicsLayoutWidget):
         bw, bh = max(8, w // 6), max(8, h // 6)
         self.roi.setPos([(w - bw) // 2, (h - bh) // 2], finish=False)
         self.roi.setSize([bw, bh], finish=False)
-        self._place_box_label()
         self.roiChanged.emit(self.roi_rect())
 
     def set_roi(self, rect):
@@ -201,5 +202,4 @@ class DisparityView(pg.GraphicsLayoutWidget):
         x, y, w, h = rect
         self.roi.setPos([x, y], finish=False)
         self.roi.setSize([w, h], finish=False)
-        self._place_box_label()
         self.roiChanged.emit(self.roi_rect())
