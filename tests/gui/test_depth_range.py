@@ -36,6 +36,27 @@ def test_box_distance_matches_the_target(window, qtbot):
     assert page.last.result.cloud is not None and len(page.last.result.cloud) > 1000
 
 
+def test_a_frozen_scene_is_measured_again_when_the_box_moves(window, qtbot):
+    src = window.controller.source
+    src.set_target(2500.0)
+    page = _depth(window, qtbot)
+    page.disparity.set_roi((520, 40, 40, 30))  # the background wall first
+    qtbot.waitUntil(
+        lambda: page.last.box is not None and page.last.box.roi_rect == (520, 40, 40, 30), timeout=10000
+    )
+    page.set_frozen(True)
+    frozen = page.last.result
+    page.disparity.set_roi(
+        roi_to_rectified(window.controller.calibration, window.controller.geometry, src.target_roi())
+    )
+    roi = page.disparity.roi_rect()
+    qtbot.waitUntil(lambda: page.last.box is not None and page.last.box.roi_rect == roi, timeout=5000)
+    assert page.frozen and page.last.result is frozen  # the same frame, measured on the new box
+    assert page.last.box.depth_m == pytest.approx(2.5, rel=0.005)
+    assert page.disparity.box_label.textItem.toPlainText().startswith("2.5")
+    page.set_frozen(False)
+
+
 def test_two_point_size_matches_the_card(window, qtbot):
     import cv2
 

@@ -182,6 +182,7 @@ class DepthPage(QtWidgets.QWidget):
         controller.sourceChanged.connect(lambda *_: self.recorder is not None and self.stop_recording())
         self._shown = None
         self.on_shown = None  # optional callback(DepthFrame) after a frame is shown (benchmark)
+        self._remeasure_gen = 0  # newest measurement request on a frozen scene
         self.shown_stats = ShownStats(window=2.0)  # HUD: source frames never shown, latency
         self._hud_timer = QtCore.QTimer(self, interval=500)
         self._hud_timer.timeout.connect(self._update_hud)
@@ -214,14 +215,34 @@ class DepthPage(QtWidgets.QWidget):
         self.disparity.set_mode("box" if i == 0 else "points")
         with self._lock:
             self._box_mode = i == 0
+        self._remeasure_frozen()
 
     def _roi_changed(self, roi):
         with self._lock:
             self._roi = roi
+        self._remeasure_frozen()
 
     def _points_changed(self, pts):
         with self._lock:
             self._points = list(pts)
+        self._remeasure_frozen()
+
+    def _remeasure_frozen(self):
+        """A frozen scene is for inspection: moving the box or picking points measures it again
+        (in a worker; the newest request wins)."""
+        if not self.frozen or self.last is None or self.pipeline is None:
+            return
+        self._remeasure_gen += 1
+        gen, r, geom, t = self._remeasure_gen, self.last.result, self.pipeline.geometry, self.last.t_capture
+
+        def done(item):
+            if self.frozen and gen == self._remeasure_gen:
+                self.last = item
+                self._show(item)
+
+        self.controller.run_in_background(
+            lambda: self._measure(r, geom, t), done, lambda msg: self.banner.show_message(msg, "warning")
+        )
 
     def process(self, frame) -> DepthFrame:
         """Processor function (off the GUI thread)."""
@@ -231,14 +252,18 @@ class DepthPage(QtWidgets.QWidget):
         if (frame.left.shape[1], frame.left.shape[0]) != tuple(pipe.geometry.size):
             raise StereorigError("the calibration is for another image size than the source delivers")
         r = pipe.process(frame.left, frame.right, frame.index)
+        return self._measure(r, pipe.geometry, max(frame.t_left, frame.t_right))
+
+    def _measure(self, r: DepthResult, geometry, t_capture: float) -> DepthFrame:
+        """The box and the two points on a result, as they are set now (off the GUI thread)."""
         with self._lock:
             roi, pts, box_mode = self._roi, list(self._points), self._box_mode
-        box = measure_region(pipe.geometry, r.disparity, roi, r.rect_left, r.rect_right) if box_mode else None
-        p3 = [point_3d(pipe.geometry, r.disparity, p, r.rect_left, r.rect_right) for p in pts]
+        box = measure_region(geometry, r.disparity, roi, r.rect_left, r.rect_right) if box_mode else None
+        p3 = [point_3d(geometry, r.disparity, p, r.rect_left, r.rect_right) for p in pts]
         size = (
             float(np.linalg.norm(p3[0] - p3[1])) if len(p3) == 2 and all(p is not None for p in p3) else None
         )
-        return DepthFrame(r, box, p3, size, max(frame.t_left, frame.t_right))
+        return DepthFrame(r, box, p3, size, t_capture)
 
     # Frames processed in parallel, each with single-threaded OpenCV (make_app): on 2 cores this
     # keeps a 30 fps source at 640x360 with 0-15 % of the frames dropped over 15 runs (0-3 % in 11
