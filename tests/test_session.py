@@ -35,7 +35,11 @@ def test_timed_capture_writes_pairs_and_manifest(tmp_path):
     rig = SyntheticRig(board=SPEC, board_period=10, seed=1)
     s = Session.create(tmp_path / "sess", parse_board_spec(SPEC), rig.name)
     events = []
-    job = timed_capture(rig, s, count=6, interval_s=0.5, clock=FakeClock())
+    # The reader thread renders as fast as it can while the fake clock ticks per frame taken, so
+    # which poses the shots land on depends on the machine's load: a shot just after the board
+    # jumped is (rightly) rejected as moving. Measured 7-18 shots for 6 kept with the CPU loaded,
+    # and a CI run hit the default limit (24) with 5 kept, so the limit here is generous.
+    job = timed_capture(rig, s, count=6, interval_s=0.5, max_shots=200, clock=FakeClock())
     try:
         while True:
             events.append(next(job))
