@@ -296,11 +296,14 @@ def test_capture_then_calibrate_the_session(capsys, tmp_path):
         capsys,
         "capture",
         "--source",
-        "synthetic:board=checkerboard;9x6;30,period=6,paced=1,seed=9",
+        # a pose held 0.67 s, a shot every 0.4 s: with a pose every 0.2 s, a shot right after the
+        # board jumped is (rightly) rejected as moving, and with the CPU loaded 4 of 6 runs kept
+        # fewer than 8 in the 32 shots allowed; like this 3-7 of 32 were rejected
+        "synthetic:board=checkerboard;9x6;30,period=20,paced=1,seed=9",
         "--count",
         "8",
         "--interval",
-        "0.25",
+        "0.4",
         "-o",
         tmp_path / "s",
         "-q",

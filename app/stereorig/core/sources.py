@@ -527,7 +527,8 @@ def list_cameras(backend: str = "any") -> list[CameraInfo]:
 
 SOURCE_SPEC_HELP = (
     "synthetic[:key=value,...] (keys: width, height, fps, seed, board, baseline, roll, pitch, "
-    "toe_in, voffset, noise, paced); usb:LEFT,RIGHT[:WxH[@FPS]][:backend]; sbs:DEVICE[:WxH[@FPS]] "
+    "toe_in, voffset, noise, paced, period = frames a board pose is held); "
+    "usb:LEFT,RIGHT[:WxH[@FPS]][:backend]; sbs:DEVICE[:WxH[@FPS]] "
     "(WxH is the whole side-by-side frame); sbsvideo:FILE; folders:LEFT_DIR,RIGHT_DIR; "
     "videos:LEFT_FILE,RIGHT_FILE"
 )
