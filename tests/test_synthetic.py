@@ -61,3 +61,19 @@ def test_changing_the_board_never_serves_stale_frames():
     assert rig.config.board == "checkerboard:7x5:30"
     assert detect(f.left, parse_board_spec("checkerboard:7x5:30")).found
     assert not detect(f.left, parse_board_spec("checkerboard:9x6:25")).found
+
+
+def test_a_paced_rig_that_falls_behind_stamps_frames_when_grabbed():
+    import time
+
+    class Slow(SyntheticRig):
+        def render(self, index):
+            time.sleep(0.05)  # slower than its 30 fps
+            return super().render(index)
+
+    rig = Slow(width=160, height=120, fps=30, paced=True)
+    for _ in range(10):
+        f = rig.read()
+        # stamped before the 50 ms render, never on the schedule that is now 0.15 s behind
+        assert 0.0 <= time.monotonic() - f.timestamp < 0.2
+    assert f.timestamp - (rig._t0 + 9 / 30) > 0.1

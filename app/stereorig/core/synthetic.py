@@ -509,12 +509,19 @@ class SyntheticRig(FrameSource):
             delay = self._t0 + t - time.monotonic()
             if delay > 0:
                 time.sleep(delay)
+        # Frames carry their schedule time (deterministic); a paced rig stands for a camera, so
+        # one that cannot render at its frame rate (1280x720 with a board here) stamps when the
+        # frame is grabbed: schedule stamps drifted into the past (0.7 s behind after 2.7 s),
+        # which the HUD's latency and the Range check's "frames after Record" read as real time.
+        t_grab = self._t0 + t
+        if self.config.paced:
+            t_grab = max(t_grab, time.monotonic())
         with self._lock:
             if self._pending:
                 self._apply_pending()
-            return self._frame(i, t)
+            return self._frame(i, t_grab)
 
-    def _frame(self, i: int, t: float) -> StereoFrame:
+    def _frame(self, i: int, t_grab: float) -> StereoFrame:
         (lc, ld), (rc, rd) = self.render(i)
         if self._noise is not None:
             k = i % len(self._noise)
@@ -528,5 +535,4 @@ class SyntheticRig(FrameSource):
                 self._noisy[key] = cached
             lc, rc = cached
         lc, rc = lc.copy(), rc.copy()
-        now = self._t0 + t
-        return StereoFrame(lc, rc, now, now, i, truth_depth=(ld, rd))
+        return StereoFrame(lc, rc, t_grab, t_grab, i, truth_depth=(ld, rd))
