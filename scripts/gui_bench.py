@@ -62,20 +62,19 @@ def main() -> int:
 
     from PySide6 import QtCore
 
-    from stereorig.core.matching import preset
-    from stereorig.core.synthetic import SyntheticRig
+    from stereorig.core.acquire.synthetic import SyntheticRig
+    from stereorig.core.depth.matching import preset
     from stereorig.gui.app import make_app
-    from stereorig.gui.controller import RigController
     from stereorig.gui.window import MainWindow
 
     if args.nice is not None:
-        RigController.NICE = args.nice
+        MainWindow.NICE = args.nice
     app = make_app()
     win = MainWindow(settings={}, warnings=[], autostart=False)
     win.resize(1400, 860)
     win.show()
     rig = SyntheticRig(width=w_, height=h_, fps=args.fps, paced=True)
-    win.controller.set_source(rig, {})
+    win.rig.set_source(rig, {})
     page = win.page("depth")
     page.matcher.set_params(
         preset(args.preset, num_disparities=args.disparities, scale=args.scale), emit=True
@@ -89,7 +88,7 @@ def main() -> int:
         "scale": args.scale,
         "cloud_hz": args.cloud_hz,
         "source_fps": args.fps,
-        "workers_nice": RigController.NICE,
+        "workers_nice": MainWindow.NICE,
     }
     rec: dict = {}
 
@@ -98,7 +97,7 @@ def main() -> int:
             rec["n"] += 1
             rec["lat"].append(time.monotonic() - item.t_capture)
             rec["idx"].append(item.result.index)
-            proc = win.controller.processor("depth")
+            proc = win.rig.consumer("depth")
             rec["busy"].append(proc.busy_ms if proc else 0.0)
 
     page.on_shown = shown
@@ -146,8 +145,8 @@ def main() -> int:
         idx = np.array(rec["idx"])
         out[key] = {
             "shown_fps": round(rec["n"] / dt, 1),
-            "processing_fps": round(win.controller.processing_fps(), 1),
-            "capture_fps": round(win.controller.capture_fps(), 1),
+            "processing_fps": round(win.rig.processing_fps(), 1),
+            "capture_fps": round(win.rig.capture_fps(), 1),
             "source_frames_skipped_pct": round(100 * (1 - len(idx) / max(1, idx[-1] - idx[0] + 1)), 1)
             if len(idx)
             else None,

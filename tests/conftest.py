@@ -28,7 +28,7 @@ def shared():
 @pytest.fixture(scope="session")
 def board_rig_frames():
     """30 synthetic board poses (left, right) with the rig that made them."""
-    from stereorig.core.synthetic import SyntheticRig
+    from stereorig.core.acquire.synthetic import SyntheticRig
 
     rig = SyntheticRig(board="checkerboard:9x6:30", board_period=1, seed=3)
     frames = [rig.read() for _ in range(30)]
@@ -37,8 +37,8 @@ def board_rig_frames():
 
 @pytest.fixture(scope="session")
 def synthetic_calibration(board_rig_frames):
-    from stereorig.core.boards import parse_board_spec
-    from stereorig.core.calibration import calibrate, detect_pairs
+    from stereorig.core.calibrate.boards import parse_board_spec
+    from stereorig.core.calibrate.calibration import calibrate, detect_pairs
     from stereorig.core.jobs import run_job
 
     rig, frames = board_rig_frames

@@ -30,7 +30,7 @@ def test_core_sources_import_no_qt():
 
 
 def test_importing_every_core_module_loads_no_qt():
-    mods = [f"stereorig.core.{p.stem}" for p in CORE.glob("*.py") if p.stem != "__init__"]
+    mods = [_module_name(p) for p in CORE.rglob("*.py")]
     code = (
         "import importlib, sys\n"
         f"for m in {mods!r}: importlib.import_module(m)\n"
@@ -40,6 +40,53 @@ def test_importing_every_core_module_loads_no_qt():
     )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+def _module_name(path: Path) -> str:
+    rel = path.relative_to(CORE.parent.parent).with_suffix("")
+    parts = rel.parts[:-1] if rel.name == "__init__" else rel.parts
+    return ".".join(parts)
+
+
+def _module_imports(path: Path) -> set[str]:
+    """stereorig modules imported at module level (imports inside functions are deferred)."""
+    out = set()
+    for node in ast.parse(path.read_text(encoding="utf-8")).body:
+        if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("stereorig"):
+            out.add(node.module)
+        elif isinstance(node, ast.Import):
+            out |= {a.name for a in node.names if a.name.startswith("stereorig")}
+    return out
+
+
+def test_core_modules_import_each_other_without_a_circle():
+    graph = {_module_name(p): _module_imports(p) for p in CORE.rglob("*.py")}
+    mods = set(graph)
+    graph = {m: {d for d in deps if d in mods and d != m} for m, deps in graph.items()}
+    state: dict[str, int] = {}
+    cycles = []
+
+    def visit(m, stack):
+        state[m] = 1
+        for d in graph[m]:
+            if state.get(d) == 1:
+                cycles.append(stack[stack.index(d) :] + [d] if d in stack else [m, d])
+            elif d not in state:
+                visit(d, stack + [d])
+        state[m] = 2
+
+    for m in sorted(graph):
+        if m not in state:
+            visit(m, [m])
+    assert cycles == []
+
+
+def test_core_is_split_by_the_data_path():
+    for pkg in ("acquire", "calibrate", "depth", "io"):
+        assert (CORE / pkg / "__init__.py").exists(), pkg
+    assert not (CORE / "formats.py").exists()
+    # the sources do not know the synthetic rig (the factory knows both)
+    assert "stereorig.core.acquire.synthetic" not in _module_imports(CORE / "acquire" / "sources.py")
 
 
 def test_wheel_contains_resources_and_finds_them_when_installed(tmp_path):
@@ -78,7 +125,7 @@ def test_wheel_contains_resources_and_finds_them_when_installed(tmp_path):
     )
     assert r.returncode == 0, r.stderr[-2000:]
     code = (
-        "import stereorig, stereorig.core.resources as r, stereorig.core.matching as m\n"
+        "import stereorig, stereorig.core.resources as r, stereorig.core.depth.matching as m\n"
         "print(stereorig.__file__); print(r.resources_dir()); print(sorted(m.presets()))\n"
     )
     env = dict(os.environ, PYTHONPATH=str(target))

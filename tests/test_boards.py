@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from stereorig.core.boards import BoardSpec, detect, orient_pair, parse_board_spec, render_board
+from stereorig.core.calibrate.boards import BoardSpec, detect, orient_pair, parse_board_spec, render_board
 from stereorig.core.errors import BoardError
 
 
@@ -133,7 +133,7 @@ def test_a_board_cut_by_the_image_edge_is_never_found_shifted():
     """A board half out of view can be 'found' one square off (the pattern's edge against the
     white margin looks like a row of corners). Seen in a GUI capture: this pose's right view was
     reported 31 px off. Such detections must be refused."""
-    from stereorig.core.synthetic import SyntheticRig
+    from stereorig.core.acquire.synthetic import SyntheticRig
 
     spec = parse_board_spec("checkerboard:9x6:30")
     rig = SyntheticRig(roll_deg=1.5, pitch_deg=0.4, board=spec.to_spec(), board_period=1)

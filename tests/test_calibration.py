@@ -4,8 +4,8 @@ import cv2
 import numpy as np
 import pytest
 
-from stereorig.core.boards import parse_board_spec
-from stereorig.core.calibration import (
+from stereorig.core.calibrate.boards import parse_board_spec
+from stereorig.core.calibrate.calibration import (
     CalibOptions,
     Observations,
     calibrate,
@@ -39,7 +39,7 @@ def test_synthetic_rig_recovers_truth(synthetic_calibration):
 
 def test_exclude_and_recalibrate_needs_no_detection(synthetic_calibration, monkeypatch):
     rig, obs, res = synthetic_calibration
-    import stereorig.core.calibration as cal
+    import stereorig.core.calibrate.calibration as cal
 
     monkeypatch.setattr(cal, "detect", lambda *a, **k: pytest.fail("re-detected"))
     drop = {obs.pairs[0].index, obs.pairs[1].index}
@@ -132,7 +132,7 @@ def test_real_752x480_rig(shared):
 
 
 def test_charuco_board_calibrates_with_partial_views():
-    from stereorig.core.synthetic import SyntheticRig
+    from stereorig.core.acquire.synthetic import SyntheticRig
 
     spec = parse_board_spec("charuco:7x5:40:30:DICT_5X5_100")
     rig = SyntheticRig(board=spec.to_spec(), board_period=1, seed=4)

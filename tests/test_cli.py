@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from stereorig.cli import main
-from stereorig.core.formats import load_calibration, read_pfm
-from stereorig.core.synthetic import SyntheticRig
+from stereorig.core.acquire.synthetic import SyntheticRig
+from stereorig.core.io import load_calibration, read_pfm
 
 
 def run(capsys, *argv):
@@ -343,7 +343,7 @@ def test_bench_json(capsys):
 @pytest.mark.parametrize("workers", [1, 3])
 def test_bench_processes_every_frame_once_and_restores_opencv_threads(workers):
     from stereorig.core.bench import run_bench
-    from stereorig.core.matching import preset
+    from stereorig.core.depth.matching import preset
 
     seen = []
 

@@ -4,8 +4,9 @@ import pytest
 import yaml
 from plyfile import PlyData
 
+from stereorig.core.depth.rectification import stereo_rectify
 from stereorig.core.errors import FormatError
-from stereorig.core.formats import (
+from stereorig.core.io import (
     load_calibration,
     load_ros,
     parse_pfm,
@@ -22,7 +23,6 @@ from stereorig.core.formats import (
     write_pfm,
     write_ply,
 )
-from stereorig.core.rectification import stereo_rectify
 
 KEYS = "M1 D1 M2 D2 R T E F R1 R2 P1 P2 Q".split()
 
@@ -243,8 +243,8 @@ def test_damaged_ply(tmp_path):
 
 
 def test_colour_maps_keep_invalid_black_and_are_monotonic_in_grey():
+    from stereorig.core.colour import COLOUR_MAPS, colour_lut, colourise
     from stereorig.core.errors import StereorigError
-    from stereorig.core.formats import COLOUR_MAPS, colour_lut, colourise
 
     disp = np.tile(np.linspace(0, 64, 65, dtype=np.float32), (4, 1))
     disp[0, 10] = np.nan

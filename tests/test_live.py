@@ -8,10 +8,10 @@ import time
 import numpy as np
 import pytest
 
-from stereorig.core.live import LatestSlot, Processor, ShownStats, SourceReader
-from stereorig.core.matching import preset
-from stereorig.core.pipeline import DepthPipeline
-from stereorig.core.synthetic import SyntheticRig
+from stereorig.core.acquire.live import LatestSlot, Processor, ShownStats, SourceReader
+from stereorig.core.acquire.synthetic import SyntheticRig
+from stereorig.core.depth.matching import preset
+from stereorig.core.depth.pipeline import DepthPipeline
 
 
 def _feed(slot: LatestSlot, n: int, period_s: float):

@@ -4,9 +4,8 @@ import cv2
 import numpy as np
 import pytest
 
-from stereorig.core.errors import FormatError, MatcherError
-from stereorig.core.formats import read_middlebury_calib, read_pfm
-from stereorig.core.matching import (
+from stereorig.core.acquire.synthetic import SyntheticRig
+from stereorig.core.depth.matching import (
     Matcher,
     MatcherParams,
     bad_pixel_rate,
@@ -16,8 +15,9 @@ from stereorig.core.matching import (
     presets,
     round_disparities,
 )
-from stereorig.core.rectification import RectifyMaps
-from stereorig.core.synthetic import SyntheticRig
+from stereorig.core.depth.rectification import RectifyMaps
+from stereorig.core.errors import FormatError, MatcherError
+from stereorig.core.io import read_middlebury_calib, read_pfm
 
 
 @pytest.mark.parametrize(

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from stereorig.cli import main
 from stereorig.core.errors import StereorigError
-from stereorig.core.formats import load_calibration, parse_pfm
+from stereorig.core.io import load_calibration, parse_pfm
 
 CORPUS = Path(__file__).parent / "corpus" / "files"
 C, R, I, S, P = (CORPUS / d for d in ("calib", "ros", "images", "sessions", "clouds"))

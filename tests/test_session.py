@@ -8,14 +8,14 @@ import time
 import numpy as np
 import pytest
 
-from stereorig.core.boards import parse_board_spec
-from stereorig.core.calibration import calibrate
-from stereorig.core.capture import timed_capture
+from stereorig.core.acquire.synthetic import SyntheticRig
+from stereorig.core.calibrate.boards import parse_board_spec
+from stereorig.core.calibrate.calibration import calibrate
+from stereorig.core.calibrate.capture import timed_capture
+from stereorig.core.calibrate.quality import QualityLimits, board_edge_sharpness, coverage, sample_params
+from stereorig.core.calibrate.session import Session
 from stereorig.core.errors import SessionError
 from stereorig.core.jobs import run_job
-from stereorig.core.quality import QualityLimits, board_edge_sharpness, coverage, sample_params
-from stereorig.core.session import Session
-from stereorig.core.synthetic import SyntheticRig
 
 SPEC = "checkerboard:9x6:30"
 
@@ -84,7 +84,7 @@ def test_sharpness_measure_orders_blur(board_rig_frames):
     import cv2
 
     _, frames = board_rig_frames
-    from stereorig.core.boards import detect
+    from stereorig.core.calibrate.boards import detect
 
     spec = parse_board_spec(SPEC)
     g = cv2.cvtColor(frames[0].left, cv2.COLOR_BGR2GRAY)
@@ -97,7 +97,7 @@ def test_sharpness_measure_orders_blur(board_rig_frames):
 
 
 def test_sample_params_and_coverage(board_rig_frames):
-    from stereorig.core.boards import detect
+    from stereorig.core.calibrate.boards import detect
 
     _, frames = board_rig_frames
     spec = parse_board_spec(SPEC)
@@ -200,8 +200,8 @@ def test_killed_capture_loses_no_reported_pair(tmp_path):
 def test_capture_from_a_camera_that_stops_delivering_keeps_what_it_saved(tmp_path):
     import threading
 
+    from stereorig.core.acquire.sources import FrameSource
     from stereorig.core.errors import SourceError as SE
-    from stereorig.core.sources import FrameSource
 
     rig = SyntheticRig(board=SPEC, board_period=1, seed=6)
 

@@ -4,8 +4,8 @@ import cv2
 import numpy as np
 import pytest
 
-from stereorig.core.errors import SourceError
-from stereorig.core.sources import (
+from stereorig.core.acquire.factory import open_source
+from stereorig.core.acquire.sources import (
     CameraSettings,
     EndOfStream,
     ImageFolderSource,
@@ -14,9 +14,9 @@ from stereorig.core.sources import (
     VideoPairSource,
     image_pairs,
     list_cameras,
-    open_source,
 )
-from stereorig.core.synthetic import SyntheticRig
+from stereorig.core.acquire.synthetic import SyntheticRig
+from stereorig.core.errors import SourceError
 
 
 class FakeCapture:

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from stereorig.core.synthetic import SyntheticRig
+from stereorig.core.acquire.synthetic import SyntheticRig
 
 
 def test_deterministic_given_seed():
@@ -52,7 +52,7 @@ def test_frame_timestamps_follow_fps():
 
 
 def test_changing_the_board_never_serves_stale_frames():
-    from stereorig.core.boards import detect, parse_board_spec
+    from stereorig.core.calibrate.boards import detect, parse_board_spec
 
     rig = SyntheticRig(board="checkerboard:9x6:25", board_period=100, seed=2)
     rig.read()

@@ -76,7 +76,7 @@ def _roi(text: str) -> tuple[int, int, int, int]:
 
 
 def _matcher_params(args, num_disparities=None):
-    from stereorig.core.matching import MatcherParams, preset
+    from stereorig.core.depth.matching import MatcherParams, preset
 
     over = {}
     if getattr(args, "num_disparities", None) is not None:
@@ -98,15 +98,15 @@ def _matcher_params(args, num_disparities=None):
 
 # -- commands ---------------------------------------------------------------------------------
 def cmd_calibrate(args):
-    from stereorig.core.boards import parse_board_spec
-    from stereorig.core.calibration import CalibOptions, calibrate, detect_pairs
-    from stereorig.core.formats import save_calibration, save_ros
+    from stereorig.core.acquire.sources import image_pairs
+    from stereorig.core.calibrate.boards import parse_board_spec
+    from stereorig.core.calibrate.calibration import CalibOptions, calibrate, detect_pairs
+    from stereorig.core.io import save_calibration, save_ros
     from stereorig.core.jobs import run_job
-    from stereorig.core.sources import image_pairs
 
     prog = _progress(args)
     if args.session:
-        from stereorig.core.session import Session
+        from stereorig.core.calibrate.session import Session
 
         session = Session.open(args.session)
         obs = session.observations()  # the stored corners: no re-detection
@@ -150,7 +150,7 @@ def cmd_calibrate(args):
 
 
 def _pairs_or_files(left: str, right: str):
-    from stereorig.core.sources import image_pairs
+    from stereorig.core.acquire.sources import image_pairs
 
     lp, rp = Path(left), Path(right)
     if lp.is_file() and rp.is_file():
@@ -159,10 +159,10 @@ def _pairs_or_files(left: str, right: str):
 
 
 def cmd_rectify(args):
+    from stereorig.core.acquire.sources import read_image
     from stereorig.core.atomic import atomic_write_image
-    from stereorig.core.formats import load_calibration
-    from stereorig.core.rectification import RectifyMaps, draw_lines
-    from stereorig.core.sources import read_image
+    from stereorig.core.depth.rectification import RectifyMaps, draw_lines
+    from stereorig.core.io import load_calibration
 
     calib, geom = load_calibration(args.calib)
     maps = RectifyMaps(calib, geom)
@@ -203,9 +203,13 @@ def _check_size(calib, img, path):
 
 
 def cmd_disparity(args):
+    from stereorig.core.acquire.sources import read_image
+    from stereorig.core.colour import colourise
+    from stereorig.core.depth.matching import Matcher, round_disparities
+    from stereorig.core.depth.reconstruction import depth_from_disparity, make_cloud
+    from stereorig.core.depth.rectification import RectifyGeometry, RectifyMaps
     from stereorig.core.errors import FormatError
-    from stereorig.core.formats import (
-        colourise,
+    from stereorig.core.io import (
         load_calibration,
         read_middlebury_calib,
         write_depth_png,
@@ -213,10 +217,6 @@ def cmd_disparity(args):
         write_pfm,
         write_ply,
     )
-    from stereorig.core.matching import Matcher, round_disparities
-    from stereorig.core.reconstruction import depth_from_disparity, make_cloud
-    from stereorig.core.rectification import RectifyGeometry, RectifyMaps
-    from stereorig.core.sources import read_image
 
     li, ri = read_image(args.left), read_image(args.right)
     if li.shape[:2] != ri.shape[:2]:
@@ -279,12 +279,12 @@ def cmd_disparity(args):
 
 
 def cmd_measure(args):
+    from stereorig.core.acquire.sources import read_image
+    from stereorig.core.depth.matching import Matcher
+    from stereorig.core.depth.reconstruction import measure_region, roi_to_rectified
+    from stereorig.core.depth.rectification import RectifyMaps
     from stereorig.core.errors import StereorigError as _E
-    from stereorig.core.formats import load_calibration
-    from stereorig.core.matching import Matcher
-    from stereorig.core.reconstruction import measure_region, roi_to_rectified
-    from stereorig.core.rectification import RectifyMaps
-    from stereorig.core.sources import read_image
+    from stereorig.core.io import load_calibration
 
     calib, geom = load_calibration(args.calib)
     li, ri = read_image(args.left), read_image(args.right)
@@ -309,7 +309,7 @@ def cmd_measure(args):
 
 
 def cmd_board(args):
-    from stereorig.core.boards import parse_board_spec, render_board
+    from stereorig.core.calibrate.boards import parse_board_spec, render_board
 
     spec = parse_board_spec(args.spec)
     p = render_board(spec, args.output, dpi=args.dpi, paper=args.paper)
@@ -321,10 +321,10 @@ def cmd_board(args):
 
 
 def cmd_capture(args):
-    from stereorig.core.boards import parse_board_spec
-    from stereorig.core.capture import timed_capture
-    from stereorig.core.session import Session
-    from stereorig.core.sources import open_source
+    from stereorig.core.acquire.factory import open_source
+    from stereorig.core.calibrate.boards import parse_board_spec
+    from stereorig.core.calibrate.capture import timed_capture
+    from stereorig.core.calibrate.session import Session
 
     source = open_source(args.source)
     board = args.board or getattr(getattr(source, "config", None), "board", None) or "checkerboard:9x6:25"
@@ -367,10 +367,10 @@ def cmd_capture(args):
 
 
 def cmd_bench(args):
+    from stereorig.core.acquire.factory import open_source
     from stereorig.core.bench import run_bench
-    from stereorig.core.formats import load_calibration
-    from stereorig.core.pipeline import PipelineOptions
-    from stereorig.core.sources import open_source
+    from stereorig.core.depth.pipeline import PipelineOptions
+    from stereorig.core.io import load_calibration
 
     w, h = args.size
     spec = args.source
@@ -385,7 +385,7 @@ def cmd_bench(args):
         raise StereorigError("a camera or replay source needs --calib CALIB.yaml")
     params = _matcher_params(args)
     opts = PipelineOptions(make_cloud=not args.no_cloud, cloud_step=args.cloud_step)
-    from stereorig.core.live import default_workers
+    from stereorig.core.acquire.live import default_workers
 
     workers = default_workers() if args.workers is None else args.workers
     if workers < 1:
@@ -402,10 +402,10 @@ def cmd_bench(args):
 
 
 def cmd_rangecheck(args):
-    from stereorig.core.formats import load_calibration
+    from stereorig.core.acquire.factory import open_source
+    from stereorig.core.depth.rangecheck import summarise, synthetic_range_check
+    from stereorig.core.io import load_calibration
     from stereorig.core.jobs import run_job
-    from stereorig.core.rangecheck import summarise, synthetic_range_check
-    from stereorig.core.sources import open_source
 
     rig = open_source(f"synthetic:width={args.size[0]},height={args.size[1]},baseline={args.baseline}")
     calib = load_calibration(args.calib)[0] if args.calib else None
@@ -423,7 +423,7 @@ def cmd_rangecheck(args):
     )
     if args.csv:
         from stereorig.core.atomic import atomic_write_text
-        from stereorig.core.rangecheck import rows_to_csv
+        from stereorig.core.depth.rangecheck import rows_to_csv
 
         csv = rows_to_csv(rows)
         atomic_write_text(args.csv, csv)
@@ -432,14 +432,14 @@ def cmd_rangecheck(args):
 
 def cmd_info(args):
     """Read any file stereorig reads and say what it is (the same readers the GUI uses)."""
-    from stereorig.core.formats import describe_file
+    from stereorig.core.io import describe_file
 
     info = describe_file(args.path)
     _emit(args, info, "\n".join(f"{k}: {v}" for k, v in info.items()))
 
 
 def cmd_import_ros(args):
-    from stereorig.core.formats import load_ros, save_calibration
+    from stereorig.core.io import load_ros, save_calibration
 
     calib, notes = load_ros(args.left, args.right)
     save_calibration(args.output, calib)
@@ -472,7 +472,7 @@ def _progress_fraction(args):
 
 
 def cmd_cameras(args):
-    from stereorig.core.sources import list_cameras
+    from stereorig.core.acquire.sources import list_cameras
 
     cams = list_cameras(args.backend)
     _emit(
@@ -506,8 +506,8 @@ def _add_matcher_args(p, default="balanced"):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from stereorig.core.formats import COLOUR_MAPS
-    from stereorig.core.sources import SOURCE_SPEC_HELP
+    from stereorig.core.acquire.factory import SOURCE_SPEC_HELP
+    from stereorig.core.colour import COLOUR_MAPS
 
     ap = argparse.ArgumentParser(
         prog="stereorig", description="Two USB webcams as a calibrated depth camera."

@@ -10,8 +10,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from stereorig.core.formats import save_calibration, save_ros
-from stereorig.core.synthetic import SyntheticRig
+from stereorig.core.acquire.synthetic import SyntheticRig
+from stereorig.core.io import save_calibration, save_ros
 
 OUT = Path(__file__).parent / "files"
 
@@ -23,7 +23,7 @@ def main():
         (OUT / d).mkdir(parents=True)
     rig = SyntheticRig(width=320, height=240)
     calib = rig.true_calibration()
-    from stereorig.core.rectification import stereo_rectify
+    from stereorig.core.depth.rectification import stereo_rectify
 
     geom = stereo_rectify(calib)
     good = save_calibration(OUT / "calib" / "good.yaml", calib).read_text()
@@ -94,7 +94,9 @@ def main():
     for name in ("good", "missing-projection", "mismatched-size", "not-yaml", "alias-bomb", "positive-tx"):
         (r / name).mkdir()
         save_ros(
-            r / name, calib, __import__("stereorig.core.rectification", fromlist=["x"]).stereo_rectify(calib)
+            r / name,
+            calib,
+            __import__("stereorig.core.depth.rectification", fromlist=["x"]).stereo_rectify(calib),
         )
     t = (r / "missing-projection" / "right.yaml").read_text()
     (r / "missing-projection" / "right.yaml").write_text(t.split("projection_matrix")[0])

@@ -32,7 +32,7 @@ def window(qtbot):
     w = MainWindow(settings={}, warnings=[])
     qtbot.addWidget(w)
     w.show()
-    qtbot.waitUntil(lambda: w.controller.latest() is not None, timeout=10000)
+    qtbot.waitUntil(lambda: w.rig.latest() is not None, timeout=10000)
     yield w
     w.close()
     leftover = [t for t in threading.enumerate() if t.ident not in before and t.name.startswith("stereorig")]

@@ -10,8 +10,8 @@ import yaml
 from PySide6 import QtCore, QtGui
 
 from stereorig.cli import main as cli_main
-from stereorig.core.formats import load_calibration
-from stereorig.core.session import Session
+from stereorig.core.calibrate.session import Session
+from stereorig.core.io import load_calibration
 
 
 def _capture(window, qtbot, folder, count=6, interval=0.4):
@@ -19,7 +19,7 @@ def _capture(window, qtbot, folder, count=6, interval=0.4):
     page = window.page("capture")
     page.folder.setText(str(folder))
     page.board.set_spec("checkerboard:9x6:30")
-    qtbot.waitUntil(lambda: window.controller.source.config.board == "checkerboard:9x6:30", timeout=5000)
+    qtbot.waitUntil(lambda: window.rig.source.config.board == "checkerboard:9x6:30", timeout=5000)
     page.count.setValue(count)
     page.interval.setValue(interval)
     page.start()
@@ -53,7 +53,7 @@ def test_capture_now_and_live_corners(window, qtbot, tmp_path):
     page = window.page("capture")
     page.folder.setText(str(tmp_path / "s"))
     page.board.set_spec("checkerboard:9x6:30")
-    qtbot.waitUntil(lambda: window.controller.source.config.board == "checkerboard:9x6:30", timeout=5000)
+    qtbot.waitUntil(lambda: window.rig.source.config.board == "checkerboard:9x6:30", timeout=5000)
     qtbot.waitUntil(
         lambda: page._last_preview is not None and page._last_preview.left is not None, timeout=5000
     )
@@ -88,7 +88,7 @@ def test_calibrate_in_a_worker_while_the_window_ticks(window, qtbot, tmp_path, c
     c = cal.result.calibration
     assert len(c.pairs_used) == 8 and c.rms < 0.2
     assert c.baseline_mm == pytest.approx(80, rel=2e-3)
-    assert window.controller.calibration is c
+    assert window.rig.calibration is c
     assert cal.chart.indices == list(c.pairs_used)
     assert cal.params.value("baseline (mm)") == f"{c.baseline_mm:.3f}"
     assert "Verdict" in cal.verdict.text()
@@ -149,7 +149,7 @@ def test_gui_calibration_of_the_opencv_pairs_matches_the_cli(window, qtbot, tmp_
     done = []
     page.import_pairs(tmp_path / "left", tmp_path / "right", done=done.append)
     qtbot.waitUntil(lambda: bool(done), timeout=30000)
-    assert len(window.controller.session.pairs) == 13
+    assert len(window.rig.session.pairs) == 13
     window.steps.setCurrentRow(3)
     cal = window.page("calibrate")
     cal.start()

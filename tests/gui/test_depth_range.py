@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from plyfile import PlyData
 
-from stereorig.core.formats import read_pfm
-from stereorig.core.reconstruction import roi_to_rectified
-from stereorig.core.rectification import rectify_points
+from stereorig.core.depth.reconstruction import roi_to_rectified
+from stereorig.core.depth.rectification import rectify_points
+from stereorig.core.io import read_pfm
 
 
 def _depth(window, qtbot):
@@ -17,12 +17,10 @@ def _depth(window, qtbot):
 
 
 def test_box_distance_matches_the_target(window, qtbot):
-    src = window.controller.source
+    src = window.rig.source
     src.set_target(2000.0)
     page = _depth(window, qtbot)
-    page.disparity.set_roi(
-        roi_to_rectified(window.controller.calibration, window.controller.geometry, src.target_roi())
-    )
+    page.disparity.set_roi(roi_to_rectified(window.rig.calibration, window.rig.geometry, src.target_roi()))
     roi = page.disparity.roi_rect()
     assert page.disparity.box_label.pos().x() == roi[0]  # the label moves with the box at once
     # a frame measured on this box (the centred box before it reads about 2 m too)
@@ -37,7 +35,7 @@ def test_box_distance_matches_the_target(window, qtbot):
 
 
 def test_a_frozen_scene_is_measured_again_when_the_box_moves(window, qtbot):
-    src = window.controller.source
+    src = window.rig.source
     src.set_target(2500.0)
     page = _depth(window, qtbot)
     page.disparity.set_roi((520, 40, 40, 30))  # the background wall first
@@ -46,9 +44,7 @@ def test_a_frozen_scene_is_measured_again_when_the_box_moves(window, qtbot):
     )
     page.set_frozen(True)
     frozen = page.last.result
-    page.disparity.set_roi(
-        roi_to_rectified(window.controller.calibration, window.controller.geometry, src.target_roi())
-    )
+    page.disparity.set_roi(roi_to_rectified(window.rig.calibration, window.rig.geometry, src.target_roi()))
     roi = page.disparity.roi_rect()
     qtbot.waitUntil(lambda: page.last.box is not None and page.last.box.roi_rect == roi, timeout=5000)
     assert page.frozen and page.last.result is frozen  # the same frame, measured on the new box
@@ -62,8 +58,8 @@ def test_two_point_size_matches_the_card(window, qtbot):
 
     page = _depth(window, qtbot)
     page.mode.setCurrentIndex(1)
-    calib, geom = window.controller.calibration, window.controller.geometry
-    card = window.controller.source.objects()["card 400 mm"]
+    calib, geom = window.rig.calibration, window.rig.geometry
+    card = window.rig.source.objects()["card 400 mm"]
     pts3 = np.array([card[0] + [40, 100, 0], card[1] + [-40, 100, 0]])
     px, _ = cv2.projectPoints(pts3, np.zeros(3), np.zeros(3), calib.left.K, calib.left.D)
     rect = rectify_points(calib, geom, px.reshape(-1, 2), "left")
@@ -119,7 +115,7 @@ def test_save_scene_and_record(window, qtbot, tmp_path):
     page.start_recording(str(tmp_path / "rec"))
     qtbot.waitUntil(lambda: page.recorder.written >= 5, timeout=20000)
     n = page.stop_recording()
-    from stereorig.core.sources import ImageFolderSource
+    from stereorig.core.acquire.sources import ImageFolderSource
 
     src = ImageFolderSource(tmp_path / "rec" / "left", tmp_path / "rec" / "right").open()
     assert len(src) == n >= 5
@@ -155,13 +151,13 @@ def test_range_check_auto_mode(window, qtbot, tmp_path):
 def test_range_check_auto_says_what_it_needs(window, qtbot):
     window.steps.setCurrentRow(5)
     page = window.page("range")
-    window.controller.calibration = None
+    window.rig.set_calibration(None)
     assert page.auto() is None and "needs a calibration" in page.banner.message
 
 
 def test_range_check_record_a_row(window, qtbot):
-    src = window.controller.source
-    calib, geom = window.controller.calibration, window.controller.geometry
+    src = window.rig.source
+    calib, geom = window.rig.calibration, window.rig.geometry
     window.steps.setCurrentRow(5)
     page = window.page("range")
     page.frames.setValue(3)
@@ -187,7 +183,7 @@ def test_range_check_record_without_valid_disparity_says_so(window, qtbot):
     qtbot.waitUntil(lambda: "no valid" in page.live.text(), timeout=20000)
     page.record()
     qtbot.waitUntil(lambda: page.record_button.isEnabled(), timeout=20000)
-    assert page.rows == [] and "nothing recorded" in page.banner.message
+    assert page.rows == () and "nothing recorded" in page.banner.message
 
 
 def _qimage_rgb(img) -> np.ndarray:
@@ -249,7 +245,7 @@ def test_3d_views_are_safe_after_the_window_closed(window, qtbot):
     window.close()
     assert page.cloud.view is None and ext.view is None
     page.cloud.set_cloud(np.zeros((10, 3)), None)
-    calib = window.controller.calibration
+    calib = window.rig.calibration
     ext.set_result(calib, [np.zeros((4, 3))], [np.zeros(3)], [np.array([0.0, 0.0, 500.0])])
     assert page.cloud.camera() == {}
 
@@ -273,7 +269,7 @@ def test_the_colour_map_choice_reaches_the_view_the_bar_and_the_saved_png(window
 
     page = _depth(window, qtbot)
     page.colour_map.setCurrentText("grey")
-    qtbot.waitUntil(lambda: page.pipeline.options.colour_map == "grey", timeout=3000)
+    qtbot.waitUntil(lambda: page.job.options.colour_map == "grey", timeout=3000)
     shown = page.last
     qtbot.waitUntil(lambda: page.last is not shown, timeout=5000)
     img = page.disparity.image.image
@@ -294,7 +290,7 @@ def test_the_colour_map_choice_reaches_the_view_the_bar_and_the_saved_png(window
 
 
 def test_a_matcher_that_cannot_keep_up_is_named_with_what_to_change(window, qtbot):
-    from stereorig.core.matching import preset
+    from stereorig.core.depth.matching import preset
 
     page = _depth(window, qtbot)
     # 8-path SGBM with a left-right check at 640x480, 128 disparities: far slower than 30 fps here
@@ -312,8 +308,7 @@ def test_the_box_starts_in_the_middle_and_stays_where_it_was_put(window, qtbot):
     w, h = page.last.result.disparity.shape[1], page.last.result.disparity.shape[0]
     x, y, bw, bh = page.disparity.roi_rect()
     assert abs(x + bw / 2 - w / 2) <= 2 and abs(y + bh / 2 - h / 2) <= 2 and bw == w // 6
-    with page._lock:
-        assert page._roi == (x, y, bw, bh)  # the processing thread measures that box
+    assert page.job.roi == (x, y, bw, bh)  # the live loop's consumer measures that box
     page.disparity.set_roi((20, 30, 40, 50))
     assert page.disparity.roi_rect() == (20, 30, 40, 50)
     page.disparity._size = None  # a new image size must not move a placed box

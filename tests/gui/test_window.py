@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from PySide6 import QtCore, QtWidgets
 
+from stereorig.core.acquire.sources import FrameSource, StereoFrame
 from stereorig.core.errors import SourceError
-from stereorig.core.sources import FrameSource, StereoFrame
 from stereorig.gui.pages.rig_page import KINDS
 from stereorig.gui.steps import STEPS
 
@@ -84,7 +84,7 @@ def test_steps_and_status(window, qtbot):
         s.title for s in STEPS
     ]
     qtbot.waitUntil(
-        lambda: "fps" in window.status_capture.text() and window.controller.capture_fps() > 5, timeout=5000
+        lambda: "fps" in window.status_capture.text() and window.rig.capture_fps() > 5, timeout=5000
     )
     for i, step in enumerate(STEPS):
         window.steps.setCurrentRow(i)
@@ -100,8 +100,8 @@ def test_roll_gauge_follows_the_misalignment(window, qtbot, roll):
     window.steps.setCurrentRow(1)
     page = window.page("align")
     assert page.misalignment.isVisible()
-    page.misalignment.set_values({"roll_deg": roll}, emit=True)
-    qtbot.waitUntil(lambda: window.controller.source.config.roll_deg == roll, timeout=5000)
+    page.misalignment.set_values({"roll_deg": roll})
+    qtbot.waitUntil(lambda: window.rig.source.config.roll_deg == roll, timeout=5000)
     # the gauge reads within 0.3 degrees (measured: 1.99 for 2, -1.00 for -1)
     qtbot.waitUntil(lambda: abs(page.gauges.roll.value - roll) < 0.3, timeout=10000)
     assert page.gauges.roll.ok is False
@@ -141,7 +141,7 @@ def test_event_loop_keeps_ticking_under_live_load(window, qtbot, step):
     qtbot.wait(3000)
     t.stop()
     gaps_ms = np.array(gaps[1:]) * 1e3
-    assert window.controller.processing_fps() > 2
+    assert window.rig.processing_fps() > 2
     # Issue 3 asks that the event loop never stall for more than 50 ms. The window's own work per
     # tick is short (Depth step, longest single handler: GL paint 10 ms, image views 7 ms, frame
     # display 1.3 ms), but with both cores saturated on purpose the GUI thread is sometimes not
@@ -164,11 +164,11 @@ def test_close_while_streaming_releases_everything_quickly(qtbot):
     make_app()
     w = MainWindow(settings={}, warnings=[])
     w.show()
-    qtbot.waitUntil(lambda: w.controller.latest() is not None, timeout=10000)
+    qtbot.waitUntil(lambda: w.rig.latest() is not None, timeout=10000)
     w.steps.setCurrentRow(1)
     qtbot.wait(300)
-    reader = w.controller.reader
-    src = w.controller.source
+    reader = w.rig.reader
+    src = w.rig.source
     t0 = time.perf_counter()
     w.close()
     elapsed = time.perf_counter() - t0
@@ -180,35 +180,35 @@ def test_close_while_streaming_releases_everything_quickly(qtbot):
 def test_camera_disappearing_shows_a_message_within_a_second_and_reconnects(window, qtbot):
     page = window.page("rig")
     fake = FakeSource(fail_after=20)
-    window.controller.set_source(fake, {})
+    window.rig.set_source(fake, {})
     qtbot.waitUntil(lambda: fake.n >= 20, timeout=3000)
     t0 = time.monotonic()
     qtbot.waitUntil(lambda: page.banner.isVisible(), timeout=1000)
     assert time.monotonic() - t0 < 1.0
     assert "stopped delivering frames" in page.banner.message
     fake.fail_after = None
-    window.controller.reconnect()
-    qtbot.waitUntil(lambda: not page.banner.isVisible() and window.controller.capture_fps() > 5, timeout=3000)
+    window.rig.reconnect()
+    qtbot.waitUntil(lambda: not page.banner.isVisible() and window.rig.capture_fps() > 5, timeout=3000)
     assert fake.opens == 2
 
 
 def test_camera_failing_on_open_and_mismatched_sizes(window, qtbot):
     page = window.page("rig")
-    window.controller.set_source(FakeSource(fail_on_open=True), {})
+    window.rig.set_source(FakeSource(fail_on_open=True), {})
     qtbot.waitUntil(lambda: page.banner.isVisible(), timeout=1000)
     assert "could not be opened" in page.banner.message
-    window.controller.set_source(FakeSource(right_size=(32, 24)), {})
+    window.rig.set_source(FakeSource(right_size=(32, 24)), {})
     qtbot.waitUntil(lambda: "same resolution" in page.banner.message, timeout=1000)
     # the technician picks the synthetic rig again without restarting
     page.kind.setCurrentIndex(0)
     page.apply()
-    qtbot.waitUntil(lambda: window.controller.capture_fps() > 5 and not page.banner.isVisible(), timeout=5000)
+    qtbot.waitUntil(lambda: window.rig.capture_fps() > 5 and not page.banner.isVisible(), timeout=5000)
 
 
 def test_replay_folders_source(window, qtbot, tmp_path):
     import cv2
 
-    from stereorig.core.synthetic import SyntheticRig
+    from stereorig.core.acquire.synthetic import SyntheticRig
 
     rig = SyntheticRig(width=320, height=240)
     for d in ("L", "R"):
@@ -223,9 +223,7 @@ def test_replay_folders_source(window, qtbot, tmp_path):
     page.right_folder.setText(str(tmp_path / "R"))
     page.apply()
     qtbot.waitUntil(
-        lambda: (
-            window.controller.latest() is not None and window.controller.latest().left.shape == (240, 320, 3)
-        ),
+        lambda: window.rig.latest() is not None and window.rig.latest().left.shape == (240, 320, 3),
         timeout=5000,
     )
     page.right_folder.setText(str(tmp_path / "missing"))
@@ -289,15 +287,15 @@ def test_screenshots_of_each_page(window, qtbot, tmp_path):
 def test_a_frame_that_never_comes_is_reported_within_a_second(window, qtbot):
     page = window.page("rig")
     fake = FakeSource(hang_after=10)
-    window.controller.set_source(fake, {})
+    window.rig.set_source(fake, {})
     qtbot.waitUntil(lambda: fake.n >= 10, timeout=3000)
     t_last = fake.last_frame_t
     qtbot.waitUntil(lambda: page.banner.isVisible(), timeout=1500)
     assert time.monotonic() - t_last < 1.0 + 0.15  # measured ~0.9 s: 0.8 s limit + the 100 ms poll
     assert "no frame from fake cameras" in page.banner.message
     fake2 = FakeSource()
-    window.controller.set_source(fake2, {})  # the technician picks again: no restart
-    qtbot.waitUntil(lambda: window.controller.capture_fps() > 5 and not page.banner.isVisible(), timeout=3000)
+    window.rig.set_source(fake2, {})  # the technician picks again: no restart
+    qtbot.waitUntil(lambda: window.rig.capture_fps() > 5 and not page.banner.isVisible(), timeout=3000)
     assert fake.released.is_set() and not fake.is_open
 
 
@@ -317,10 +315,10 @@ def test_opening_and_closing_the_window_20_times_leaves_nothing_behind(qtbot):
     for _ in range(20):
         w = MainWindow(settings={}, warnings=[], autostart=False)
         fake = FakeSource()
-        w.controller.set_source(fake, {})
+        w.rig.set_source(fake, {})
         sources.append(fake)
         w.show()
-        qtbot.waitUntil(lambda w=w: w.controller.latest() is not None, timeout=5000)
+        qtbot.waitUntil(lambda w=w: w.rig.latest() is not None, timeout=5000)
         w.steps.setCurrentRow(1)
         qtbot.wait(20)
         w.close()
@@ -346,10 +344,10 @@ def test_broken_calibration_files_give_a_dialog_not_a_crash(window, monkeypatch)
     )
     corpus = Path(__file__).parent.parent / "corpus" / "files" / "calib"
     bad = sorted(p for p in corpus.iterdir() if p.name != "good.yaml")
-    before = window.controller.calibration
+    before = window.rig.calibration
     for p in bad:
         assert window.load_calibration(str(p)) is False
     assert len(shown) == len(bad) >= 14
     assert all(title == "Cannot load the calibration" and str(corpus) in text for title, text in shown)
-    assert window.controller.calibration is before  # the current calibration is untouched
+    assert window.rig.calibration is before  # the current calibration is untouched
     assert window.load_calibration(str(corpus / "good.yaml"))

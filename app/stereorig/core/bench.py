@@ -11,9 +11,9 @@ import time
 
 import numpy as np
 
-from stereorig.core.matching import Matcher, MatcherParams
-from stereorig.core.pipeline import STAGES, DepthPipeline, PipelineOptions
-from stereorig.core.sources import FrameSource
+from stereorig.core.acquire.sources import FrameSource
+from stereorig.core.depth.matching import Matcher, MatcherParams
+from stereorig.core.depth.pipeline import STAGES, DepthPipeline, PipelineOptions
 
 
 def run_bench(

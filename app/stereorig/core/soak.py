@@ -7,9 +7,9 @@ import time
 
 import numpy as np
 
-from stereorig.core.live import Processor, SourceReader
-from stereorig.core.matching import preset
-from stereorig.core.pipeline import DepthPipeline, PipelineOptions
+from stereorig.core.acquire.live import Processor, SourceReader
+from stereorig.core.depth.matching import preset
+from stereorig.core.depth.pipeline import DepthPipeline, PipelineOptions
 
 
 def run_soak(
@@ -19,7 +19,7 @@ def run_soak(
     Growth is measured from the second sample (after warm-up) to the last."""
     import psutil
 
-    from stereorig.core.synthetic import SyntheticRig
+    from stereorig.core.acquire.synthetic import SyntheticRig
 
     rig = SyntheticRig(width=width, height=height)
     pipe = DepthPipeline(

@@ -48,9 +48,9 @@ def run(args=None) -> int:
         from PySide6 import QtCore
 
         def report_and_quit():
-            f = w.controller.latest()
+            f = w.rig.latest()
             size = f"{f.left.shape[1]}x{f.left.shape[0]}" if f is not None else "no frames"
-            name = w.controller.source.name if w.controller.source else "-"
+            name = w.rig.source.name if w.rig.source else "-"
             print(f"stereorig: main window shown, {w.steps.count()} steps, source {name}, {size}", flush=True)
             w.close()
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from PySide6 import QtWidgets
 
-from stereorig.core.formats import export_calibration
+from stereorig.core.io import export_calibration
 
 
 def export_with_dialog(parent, calib, geometry, path: str | None = None) -> str:

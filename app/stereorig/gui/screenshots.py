@@ -22,7 +22,7 @@ def save_page_screenshots(window, folder, wait) -> list[Path]:
     window.steps.setCurrentRow(1)
     page = window.page("align")
     if page.misalignment.isVisible():
-        page.misalignment.set_values({"roll_deg": 1.5, "pitch_deg": 0.4}, emit=True)
+        page.misalignment.set_values({"roll_deg": 1.5, "pitch_deg": 0.4})
         page.mode.setCurrentText("Anaglyph (red-cyan)")
         wait(3500)
     p = folder / "2-align-anaglyph.png"
@@ -75,9 +75,9 @@ def save_workflow_screenshots(window, folder, wait, session_folder) -> list[Path
         grab_with_gl(window).save(str(out[-1]))
     cal.tabs.setCurrentIndex(0)
     # the Depth step with a target at 2 m and a box on it
-    from stereorig.core.reconstruction import roi_to_rectified
+    from stereorig.core.depth.reconstruction import roi_to_rectified
 
-    src = window.controller.source
+    src = window.rig.source
     if hasattr(src, "set_target"):
         src.set_target(2000.0)
     window.steps.setCurrentRow(4)
@@ -85,7 +85,7 @@ def save_workflow_screenshots(window, folder, wait, session_folder) -> list[Path
     wait(1500)
     if hasattr(src, "target_roi"):
         depth.disparity.set_roi(
-            roi_to_rectified(window.controller.calibration, window.controller.geometry, src.target_roi())
+            roi_to_rectified(window.rig.calibration, window.rig.geometry, src.target_roi())
         )
     wait(3000)
     out.append(folder / "5-depth.png")

@@ -4,13 +4,11 @@ are built from this list."""
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import partial
 
 from stereorig.gui.pages.align_page import AlignPage
 from stereorig.gui.pages.calibrate_page import CalibratePage
 from stereorig.gui.pages.capture_page import CapturePage
 from stereorig.gui.pages.depth_page import DepthPage
-from stereorig.gui.pages.placeholder_page import PlaceholderPage
 from stereorig.gui.pages.range_page import RangePage
 from stereorig.gui.pages.rig_page import RigPage
 
@@ -19,12 +17,8 @@ from stereorig.gui.pages.rig_page import RigPage
 class Step:
     key: str
     title: str
-    factory: object  # callable(controller=...) -> QWidget
+    factory: object  # callable(rig=..., bridge=...) -> Page
     shortcut: str
-
-
-def _placeholder(title, text, cli=""):
-    return partial(PlaceholderPage, title=title, text=text, cli=cli)
 
 
 STEPS: tuple[Step, ...] = (

@@ -11,9 +11,11 @@ from PySide6 import QtCore, QtGui, QtWidgets
 
 from stereorig import __version__
 from stereorig.core.errors import StereorigError
+from stereorig.core.rig import Rig
 from stereorig.core.settings import load_settings, save_settings
-from stereorig.gui.controller import RigController
+from stereorig.gui.bridge import RigBridge
 from stereorig.gui.export import export_with_dialog
+from stereorig.gui.pages.page import Page
 from stereorig.gui.steps import STEPS
 from stereorig.gui.widgets.gl_view import dispose_gl_views
 
@@ -24,8 +26,19 @@ class MainWindow(QtWidgets.QMainWindow):
     REPAINT_MS = 33
     STATUS_MS = 500
 
+    # Live consumers run below the GUI thread's priority: they have a frame of slack, the event
+    # loop and the X server/software GL do not. Depth step with the 3D view, longest event-loop
+    # gap in 3 s: 25-28 ms at equal priority with outliers of 66-77 ms in the full suite, 20-26 ms
+    # with the workers at nice +5; frames shown and latency unchanged within run-to-run noise
+    # (scripts/gui_bench.py --nice 0 / 5).
+    NICE = 5
+
     def __init__(
-        self, settings: dict | None = None, warnings: list[str] | None = None, autostart: bool = True
+        self,
+        settings: dict | None = None,
+        warnings: list[str] | None = None,
+        autostart: bool = True,
+        rig: Rig | None = None,
     ):
         super().__init__()
         self.setWindowTitle("stereorig")
@@ -33,14 +46,15 @@ class MainWindow(QtWidgets.QMainWindow):
         if settings is None:
             settings, warnings = load_settings()
         self.settings_data = settings
-        self.controller = RigController(self)
-        self.pages: dict[str, QtWidgets.QWidget] = {}
+        self.rig = rig if rig is not None else Rig(nice=self.NICE)
+        self.bridge = RigBridge(self.rig, self)
+        self.pages: dict[str, Page] = {}
         self.steps = QtWidgets.QListWidget()
         self.steps.setFixedWidth(150)
         self.steps.setStyleSheet("QListWidget{font-size:15px;} QListWidget::item{padding:10px 8px;}")
         self.stack = QtWidgets.QStackedWidget()
         for i, step in enumerate(STEPS):
-            page = step.factory(controller=self.controller)
+            page = step.factory(rig=self.rig, bridge=self.bridge)
             self.pages[step.key] = page
             self.stack.addWidget(page)
             self.steps.addItem(f"{i + 1}  {step.title}")
@@ -54,13 +68,14 @@ class MainWindow(QtWidgets.QMainWindow):
         self.steps.currentRowChanged.connect(self._step_changed)
         self._build_menus()
         self._build_status()
-        self.controller.sourceChanged.connect(lambda name: self.status_source.setText(name))
-        self.controller.sourceFailed.connect(self._source_failed)
-        self.controller.calibrationChanged.connect(self._calibration_changed)
+        self.bridge.connect("sourceChanged", lambda name: self.status_source.setText(name or "no source"))
+        self.bridge.connect("sourceFailed", self._source_failed)
+        self.bridge.connect("calibrationChanged", self._calibration_changed)
+        self.bridge.connect("sessionChanged", self._session_changed)
         self._repaint = QtCore.QTimer(self, interval=self.REPAINT_MS)
         self._repaint.timeout.connect(self._refresh)
         self._repaint.start()
-        self.controller.resultReady.connect(self._result_ready)
+        self.bridge.connect("resultReady", self._result_ready)
         self._status_timer = QtCore.QTimer(self, interval=self.STATUS_MS)
         self._status_timer.timeout.connect(self._update_status)
         self._status_timer.start()
@@ -76,9 +91,9 @@ class MainWindow(QtWidgets.QMainWindow):
     def _build_menus(self):
         mb = self.menuBar()
         f = mb.addMenu("&File")
-        f.addAction("Open session…", self.open_session, QtGui.QKeySequence.Open)
-        f.addAction("Load calibration…", self.load_calibration, "Ctrl+L")
-        self.export_action = f.addAction("Export calibration…", self.export_calibration, "Ctrl+E")
+        f.addAction("Open session…", lambda: self.open_session(), QtGui.QKeySequence.Open)
+        f.addAction("Load calibration…", lambda: self.load_calibration(), "Ctrl+L")
+        self.export_action = f.addAction("Export calibration…", lambda: self.export_calibration(), "Ctrl+E")
         f.addSeparator()
         f.addAction("Quit", self.close, QtGui.QKeySequence.Quit)
         v = mb.addMenu("&View")
@@ -119,58 +134,58 @@ class MainWindow(QtWidgets.QMainWindow):
 
     # -- behaviour --------------------------------------------------------------------------
     def _step_changed(self, row: int):
-        if self._current is not None and hasattr(self._current, "deactivate"):
+        if self._current is not None:
             self._current.deactivate()
         self.stack.setCurrentIndex(row)
         self._current = self.stack.currentWidget()
-        if hasattr(self._current, "activate"):
-            self._current.activate()
+        self._current.activate()
+
+    def current_page(self) -> Page:
+        return self.stack.currentWidget()
 
     def _refresh(self):
-        page = self.stack.currentWidget()
-        if hasattr(page, "refresh_view"):
-            page.refresh_view()
+        self.current_page().refresh_view()
 
     def _result_ready(self, key: str):
-        page = self.stack.currentWidget()
-        if getattr(page, "KEY", None) == key and hasattr(page, "refresh_view"):
+        page = self.current_page()
+        if page.KEY and page.KEY == key:
             page.refresh_view()
 
     def _update_status(self):
-        f = self.controller.latest()
+        f = self.rig.latest()
         if f is not None:
             self.status_size.setText(f"{f.left.shape[1]}x{f.left.shape[0]}")
-        self.status_capture.setText(f"capture {self.controller.capture_fps():.1f} fps")
-        self.status_process.setText(f"processing {self.controller.processing_fps():.1f} fps")
+        self.status_capture.setText(f"capture {self.rig.capture_fps():.1f} fps")
+        self.status_process.setText(f"processing {self.rig.processing_fps():.1f} fps")
 
     def _source_failed(self, msg: str):
         self.statusBar().showMessage(f"Source stopped: {msg}", 8000)
 
-    def _calibration_changed(self):
-        c = self.controller.calibration
+    def _calibration_changed(self, c):
         self.status_calib.setText(
             f"calibration: baseline {c.baseline_mm:.1f} mm" if c is not None else "no calibration"
         )
 
-    def open_session(self):
-        from stereorig.core.session import Session
+    def _session_changed(self, s):
+        if s is not None:
+            self.statusBar().showMessage(
+                f"Session {s.folder}: {len(s.pairs)} pairs, board {s.board.to_spec()}", 8000
+            )
 
-        folder = QtWidgets.QFileDialog.getExistingDirectory(self, "Open capture session")
+    def open_session(self, folder: str | None = None) -> bool:
+        """File > Open session: the session becomes the rig's, so Capture and Calibrate show it."""
         if not folder:
-            return
+            folder = QtWidgets.QFileDialog.getExistingDirectory(self, "Open capture session")
+        if not folder:
+            return False
         try:
-            s = Session.open(folder)
+            self.rig.open_session(folder)
         except StereorigError as e:
             QtWidgets.QMessageBox.warning(self, "Cannot open the session", str(e))
-            return
-        self.session = s
-        self.statusBar().showMessage(
-            f"Session {folder}: {len(s.pairs)} pairs, board {s.board.to_spec()}", 8000
-        )
+            return False
+        return True
 
     def load_calibration(self, path: str | None = None):
-        from stereorig.core.formats import load_calibration
-
         if not path:
             path, _ = QtWidgets.QFileDialog.getOpenFileName(
                 self, "Load calibration", "", "Calibration (*.yaml *.yml *.xml)"
@@ -178,24 +193,23 @@ class MainWindow(QtWidgets.QMainWindow):
         if not path:
             return False
         try:
-            calib, geom = load_calibration(path)
+            self.rig.load_calibration(path)
         except StereorigError as e:
             QtWidgets.QMessageBox.warning(self, "Cannot load the calibration", str(e))
             return False
-        self.controller.use_calibration(calib, geom)
         self.settings_data["recent_calibration"] = str(path)
         self.statusBar().showMessage(f"Loaded {path}", 5000)
         return True
 
     def export_calibration(self, path: str | None = None):
-        c = self.controller.calibration
+        c = self.rig.calibration
         if c is None:
             QtWidgets.QMessageBox.information(
                 self, "Export calibration", "There is no calibration to export yet."
             )
             return False
         try:
-            path = export_with_dialog(self, c, self.controller.geometry, path)
+            path = export_with_dialog(self, c, self.rig.geometry, path)
         except (StereorigError, OSError) as e:
             QtWidgets.QMessageBox.warning(self, "Cannot export the calibration", str(e))
             return False
@@ -230,7 +244,7 @@ class MainWindow(QtWidgets.QMainWindow):
             if isinstance(s.get("last_source"), dict):
                 self.pages["rig"].restore(s["last_source"])
             for key, page in self.pages.items():
-                if key != "rig" and hasattr(page, "restore"):
+                if key != "rig":
                     page.restore(s.get("pages", {}).get(key, {}))
         except (ValueError, TypeError, AttributeError) as e:  # a bad value in the file: ignore it
             log.warning("settings ignored: %s", e)
@@ -242,9 +256,7 @@ class MainWindow(QtWidgets.QMainWindow):
             "step": self.steps.currentRow(),
         }
         out["last_source"] = self.pages["rig"].settings()
-        out["pages"] = {
-            k: p.settings() for k, p in self.pages.items() if k != "rig" and hasattr(p, "settings")
-        }
+        out["pages"] = {k: p.settings() for k, p in self.pages.items() if k != "rig"}
         return out
 
     def closeEvent(self, event):
@@ -254,11 +266,11 @@ class MainWindow(QtWidgets.QMainWindow):
             log.warning("could not save settings: %s", e)
         self._repaint.stop()
         self._status_timer.stop()
-        if self._current is not None and hasattr(self._current, "deactivate"):
+        if self._current is not None:
             self._current.deactivate()
-        self.controller.shutdown(2.0)
+        self.bridge.stop()
+        self.rig.shutdown(2.0)
         for page in self.pages.values():
-            if hasattr(page, "shutdown"):
-                page.shutdown()
+            page.shutdown()
         dispose_gl_views(self)
         super().closeEvent(event)

@@ -1,46 +1,34 @@
 """Align step (the thesis' Appendix A): live left and right views with centre cross, horizontal
 guide lines and grid; anaglyph and blend; edge view; rectified view once calibrated; live
-gauges for vertical offset, roll, scale, focus and brightness."""
+gauges for vertical offset, roll, scale, focus and brightness. Both the views and the gauges are
+computed by consumers in the rig's live loop; the page only draws them."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
-import cv2
-import numpy as np
 from PySide6 import QtWidgets
 
-from stereorig.core.alignment import AlignmentReport, anaglyph, analyse, blend, edge_view
-from stereorig.core.rectification import RectifyMaps, draw_lines
+from stereorig.core.calibrate.alignment import (
+    ALIGN_MODES,
+    SINGLE_VIEW_MODES,
+    AlignDisplay,
+    align_analysis,
+)
+from stereorig.gui.pages.page import Page
 from stereorig.gui.widgets.gauge_panel import AlignmentGauges
 from stereorig.gui.widgets.image_pane import ImagePane
 from stereorig.gui.widgets.misalignment_panel import MisalignmentPanel
 
-MODES = ["Side by side", "Anaglyph (red-cyan)", "Blend", "Edges", "Rectified"]
+MODES = list(ALIGN_MODES)
 
 
-@dataclass
-class AlignResult:
-    index: int
-    report: AlignmentReport
-    edges: tuple | None
-    poor: tuple[float, float]
-
-
-def align_job(frame) -> AlignResult:
-    """Processor function (off the GUI thread)."""
-    r = analyse(frame.left, frame.right)
-    el, er = edge_view(frame.left), edge_view(frame.right)
-    return AlignResult(frame.index, r, (el[0], el[1], er[0], er[1]), (el[2], er[2]))
-
-
-class AlignPage(QtWidgets.QWidget):
+class AlignPage(Page):
     title = "Align"
-    KEY = "align"
+    KEY = "align-view"  # the views; the gauges come from the "align" consumer
+    GAUGES = "align"
 
-    def __init__(self, *, controller, parent=None):
-        super().__init__(parent)
-        self.controller = controller
+    def __init__(self, *, rig, bridge, parent=None):
+        super().__init__(rig=rig, bridge=bridge, parent=parent)
+        self.display = AlignDisplay()
         outer = QtWidgets.QHBoxLayout(self)
         main = QtWidgets.QVBoxLayout()
         outer.addLayout(main, 1)
@@ -64,104 +52,65 @@ class AlignPage(QtWidgets.QWidget):
         self.gauges = AlignmentGauges()
         self.gauges.setMinimumWidth(330)
         side.addWidget(self.gauges, 1)
-        self.misalignment = MisalignmentPanel()
-        self.misalignment.changed.connect(self._misalign)
+        self.misalignment = MisalignmentPanel(rig=rig, bridge=bridge)
         side.addWidget(self.misalignment)
         self.mode.currentIndexChanged.connect(self._mode_changed)
-        controller.calibrationChanged.connect(self._calibration_changed)
-        controller.sourceChanged.connect(self._source_changed)
-        self._maps = None
-        self._shown_seq = -1
+        bridge.connect("calibrationChanged", self._calibration_changed, owner=self)
+        bridge.connect("sourceChanged", self._source_changed, owner=self)
+        self._shown = None
         self._last_result = None
-        self._calibration_changed()
+        self._calibration_changed(rig.calibration)
+        self._source_changed()
 
     # -- lifecycle --------------------------------------------------------------------------
     def activate(self):
-        """The page became visible: start analysing."""
-        self.controller.start_processor(self.KEY, align_job)
+        """The page became visible: start the views and the gauges."""
+        self.rig.start_consumer(self.KEY, self.display)
+        self.rig.start_consumer(self.GAUGES, align_analysis)
         self._source_changed()
 
     def deactivate(self):
-        self.controller.stop_processor(self.KEY)
+        self.rig.stop_consumer(self.KEY)
+        self.rig.stop_consumer(self.GAUGES)
 
     def _source_changed(self, *_):
-        src = self.controller.source
-        synthetic = src is not None and getattr(src, "kind", "") == "synthetic"
-        self.misalignment.setVisible(synthetic)
-        if synthetic:
-            cfg = src.config
-            self.misalignment.set_values(
-                {
-                    "roll_deg": cfg.roll_deg,
-                    "pitch_deg": cfg.pitch_deg,
-                    "toe_in_deg": cfg.toe_in_deg,
-                    "vertical_offset_mm": cfg.vertical_offset_mm,
-                }
-            )
+        self.misalignment.setVisible(self.rig.synthetic is not None)
 
-    def _misalign(self, values):
-        src = self.controller.source
-        if src is not None and getattr(src, "kind", "") == "synthetic":
-            src.request(**values)
-            self.controller.source_spec["misalignment"] = values
-
-    def _calibration_changed(self):
-        c = self.controller.calibration
-        self._maps = None  # built when the rectified view is first shown
+    def _calibration_changed(self, c):
+        self.display.set_calibration(c, self.rig.geometry)
         item = self.mode.model().item(MODES.index("Rectified"))
         item.setEnabled(c is not None)
         if c is None and self.mode.currentText() == "Rectified":
             self.mode.setCurrentIndex(0)
 
-    def _rectify_maps(self):
-        c = self.controller.calibration
-        if c is None:
-            return None
-        if self._maps is None or self._maps.calib is not c:
-            self._maps = RectifyMaps(c, self.controller.geometry)
-        return self._maps
-
     def _mode_changed(self, *_):
-        single = self.mode.currentText() in ("Anaglyph (red-cyan)", "Blend")
-        self.right_view.setVisible(not single)
-        self._shown_seq = -1
+        mode = self.mode.currentText()
+        self.display.set_mode(mode)
+        self.right_view.setVisible(mode not in SINGLE_VIEW_MODES)
 
     # -- live -------------------------------------------------------------------------------
     def refresh_view(self):
-        proc = self.controller.processor(self.KEY)
-        if proc is not None:
-            _, res = proc.outbox.peek()
+        gauges = self.rig.consumer(self.GAUGES)
+        if gauges is not None:
+            _, res = gauges.outbox.peek()
             if res is not None and res is not self._last_result:
                 self._last_result = res
                 self.gauges.show_report(res.report, res.poor)
-        self._shown_seq, f = self.controller.frame_since(self._shown_seq)
-        if f is None:
+        view = self.rig.consumer(self.KEY)
+        if view is None:
             return
-        mode = self.mode.currentText()
-        L, R = f.left, f.right
-        titles = ("left", "right")
-        maps = self._rectify_maps() if mode == "Rectified" else None
-        if maps is not None and L.shape[1::-1] == tuple(maps.geometry.size):
-            L, R = maps.rectify(L, R)
-            L, R = draw_lines(L, 24), draw_lines(R, 24)
-            titles = ("left, rectified", "right, rectified")
-        elif mode == "Anaglyph (red-cyan)":
-            L, titles = anaglyph(L, R), ("anaglyph: left red, right cyan", "")
-        elif mode == "Blend":
-            L, titles = blend(L, R), ("blend of left and right", "")
-        elif mode == "Edges" and self._last_result is not None and self._last_result.edges is not None:
-            ml, el, mr, er = self._last_result.edges
-            L = _edge_rgb(ml, el)
-            R = _edge_rgb(mr, er)
-            titles = ("left: gradient (grey), edges (yellow)", "right")
-        self.left_view.set_title(titles[0])
-        self.right_view.set_title(titles[1])
+        _, f = view.outbox.peek()
+        if f is None or f is self._shown or f.mode != self.mode.currentText():
+            return
+        self._shown = f
+        self.left_view.set_title(f.titles[0])
+        self.right_view.set_title(f.titles[1])
         over = (self.centre.isChecked(), self.lines.isChecked(), self.grid.isChecked())
         self.left_view.set_overlays(*over)
         self.right_view.set_overlays(*over)
-        self.left_view.set_image(L)
-        if self.right_view.isVisible():
-            self.right_view.set_image(R)
+        self.left_view.set_image(f.left)
+        if f.right is not None and self.right_view.isVisible():
+            self.right_view.set_image(f.right)
 
     # -- settings ---------------------------------------------------------------------------
     def settings(self) -> dict:
@@ -180,9 +129,3 @@ class AlignPage(QtWidgets.QWidget):
         for key, box in (("centre", self.centre), ("lines", self.lines), ("grid", self.grid)):
             if isinstance(s.get(key), bool):
                 box.setChecked(s[key])
-
-
-def _edge_rgb(mag: np.ndarray, edges: np.ndarray) -> np.ndarray:
-    out = cv2.cvtColor(mag, cv2.COLOR_GRAY2BGR)
-    out[edges > 0] = (0, 220, 255)
-    return out

@@ -10,12 +10,13 @@ from pathlib import Path
 
 import numpy as np
 from PySide6 import QtCore, QtWidgets
-from superqt.utils import create_worker
 
-from stereorig.core.calibration import CalibOptions, calibrate, verdict
+from stereorig.core.calibrate.calibration import CalibOptions, calibrate, verdict
+from stereorig.core.depth.rectification import RectifyMaps, draw_lines
 from stereorig.core.errors import StereorigError
-from stereorig.core.rectification import RectifyMaps, draw_lines
 from stereorig.gui.export import export_with_dialog
+from stereorig.gui.jobs import start_job
+from stereorig.gui.pages.page import Page
 from stereorig.gui.widgets.banner import Banner
 from stereorig.gui.widgets.depth_resolution_plot import DepthResolutionPlot
 from stereorig.gui.widgets.error_chart import ErrorChart
@@ -32,16 +33,16 @@ MODELS = [
 VERDICT_COLOUR = {"good": "#188038", "usable": "#b06000", "redo": "#c5221f"}
 
 
-class CalibratePage(QtWidgets.QWidget):
+class CalibratePage(Page):
     title = "Calibrate"
     calibrated = QtCore.Signal(object)  # CalibrationResult
 
-    def __init__(self, *, controller, parent=None):
-        super().__init__(parent)
-        self.controller = controller
+    def __init__(self, *, rig, bridge, parent=None):
+        super().__init__(rig=rig, bridge=bridge, parent=parent)
         self.result = None
-        self.excluded: set[int] = set()
         self.worker = None
+        self._images: dict = {}  # pair index -> (left, right) images of the result's session
+        self._rect: dict = {}  # pair index -> rectified pair with lines (drawn once computed)
         outer = QtWidgets.QHBoxLayout(self)
         side = QtWidgets.QVBoxLayout()
         outer.addLayout(side, 0)
@@ -128,6 +129,25 @@ class CalibratePage(QtWidgets.QWidget):
         self.tabs.addTab(rect_tab, "Rectification")
         self.depth_plot = DepthResolutionPlot()
         self.tabs.addTab(self.depth_plot, "Depth resolution")
+        bridge.connect("sessionChanged", self._session_changed, owner=self)
+        bridge.connect("pairsChanged", lambda s: self._update_exclusion_buttons(), owner=self)
+
+    @property
+    def excluded(self) -> frozenset:
+        """The pairs left out: the current session's (each session keeps its own)."""
+        return self.rig.excluded
+
+    def _session_changed(self, s):
+        self._update_exclusion_buttons()
+        if s is not None and self.result is not None and self.worker is None:
+            self.status.setText(
+                f"Session {s.folder.name}: {len(s.pairs)} pairs"
+                + (f", {len(s.excluded)} excluded" if s.excluded else "")
+                + ". Press Calibrate to solve it (the result shown is the previous session's)."
+            )
+
+    def _update_exclusion_buttons(self):
+        self.restore_button.setEnabled(bool(self.excluded) and self.worker is None)
 
     # -- calibration ------------------------------------------------------------------------
     def options(self) -> CalibOptions:
@@ -144,7 +164,7 @@ class CalibratePage(QtWidgets.QWidget):
         """Calibrate in a worker thread; the window stays responsive. Returns the worker."""
         if self.worker is not None:
             return None
-        session = getattr(self.controller, "session", None)
+        session = self.rig.session
         try:
             obs = observations or (session.observations() if session is not None else None)
             if obs is None:
@@ -155,50 +175,52 @@ class CalibratePage(QtWidgets.QWidget):
             return None
         self._obs = obs
 
-        load = self._pair_images
-
         def job():
             res = yield from calibrate(obs, opts)
             # what the result views need, prepared here so the GUI thread only draws it
             first = res.calibration.pairs_used[0] if res.calibration.pairs_used else None
-            return res, res.residuals(), (first, load(first) if first is not None else None)
+            return res, res.residuals(), _pair_view(session, res, first)
 
-        w = create_worker(job, _start_thread=False)
-        w.yielded.connect(
-            lambda p: (self.progress.setValue(int(1000 * p.fraction)), self.status.setText(p.message))
-        )
-        w.returned.connect(self._done)
-        w.errored.connect(self._failed)
-        w.aborted.connect(lambda: self.status.setText("Calibration cancelled."))
-        w.finished.connect(self._finished)
-        self.worker = w
         self.calibrate_button.setEnabled(False)
         self.cancel_button.setEnabled(True)
+        self.restore_button.setEnabled(False)
         self.banner.hide()
         self.progress.setValue(0)
-        w.start()
-        return w
+        self.worker = start_job(
+            job,
+            done=self._done,
+            failed=self._failed,
+            progress=self._progress,
+            cancelled=lambda: self.status.setText("Calibration cancelled."),
+            finished=self._finished,
+        )
+        return self.worker
 
     def cancel(self):
         if self.worker is not None:
             self.worker.quit()
 
+    def _progress(self, p):
+        self.progress.setValue(int(1000 * p.fraction))
+        self.status.setText(p.message)
+
     def _finished(self):
         self.worker = None
         self.calibrate_button.setEnabled(True)
         self.cancel_button.setEnabled(False)
+        self._update_exclusion_buttons()
 
-    def _failed(self, exc):
-        msg = str(exc) if isinstance(exc, StereorigError) else f"calibration failed unexpectedly: {exc}"
+    def _failed(self, msg: str):
         self.banner.show_message(msg, "error")
         self.status.setText("Calibration failed.")
 
     def _done(self, out):
         """Show a result in small steps, each its own event, so the window never freezes."""
-        res, residuals, (first, images) = out
+        res, residuals, first_view = out
         self.result = res
         self._residuals = residuals
-        self._images = {first: images} if images is not None else {}
+        self._images, self._rect = {}, {}
+        self._store_view(first_view)
         c = res.calibration
         self.status.setText(
             f"Stereo RMS {c.rms:.4f} px from {len(c.pairs_used)} pairs "
@@ -215,10 +237,10 @@ class CalibratePage(QtWidgets.QWidget):
             lambda: self.params.set_calibration(c),
             lambda: self.depth_plot.set_rig(res.rectification.focal_px, res.rectification.baseline_mm),
             self._show_verdict,
-            lambda: self.controller.use_calibration(c, res.rectification),
+            lambda: self.rig.set_calibration(c, res.rectification),
             lambda: self.calibrated.emit(res),
         ]
-        self.restore_button.setEnabled(bool(self.excluded))
+        self._update_exclusion_buttons()
         for b in (self.export_button, self.report_button):
             b.setEnabled(True)
         self._run_steps(steps, res)
@@ -231,7 +253,7 @@ class CalibratePage(QtWidgets.QWidget):
         QtCore.QTimer.singleShot(15, self, lambda: self._run_steps(steps[1:], res))
 
     def _show_verdict(self):
-        session = getattr(self.controller, "session", None)
+        session = self.rig.session
         cov = session.coverage() if session is not None and session.pairs else None
         v = verdict(self.result, cov, self.measured.value() or None)
         items = "".join(f"<li>{html.escape(r)}</li>" for r in v.reasons)
@@ -242,73 +264,65 @@ class CalibratePage(QtWidgets.QWidget):
         self.current_verdict = v
 
     def exclude_selected(self):
+        """Leave the selected pairs out (the session remembers it) and calibrate again."""
         sel = set(self.chart.selected)
         if not sel:
             return None
-        self.excluded |= sel
+        try:
+            self.rig.exclude_pairs(sel)
+        except StereorigError as e:
+            self.banner.show_message(str(e), "error")
+            return None
         return self.start(self._obs)
 
     def restore_excluded(self):
-        self.excluded.clear()
+        try:
+            self.rig.bring_back_excluded()
+        except StereorigError as e:
+            self.banner.show_message(str(e), "error")
+            return None
         return self.start(self._obs)
 
     # -- views ------------------------------------------------------------------------------
-    def _cached_images(self, index: int):
-        cache = getattr(self, "_images", {})
-        if index not in cache:
-            cache[index] = self._pair_images(index)
-            self._images = cache
-        return cache[index]
-
-    def _pair_images(self, index: int):
-        from stereorig.core.sources import read_image
-
-        session = getattr(self.controller, "session", None)
-        if session is None:
-            return None
-        rec = next((p for p in session.pairs if p.index == index), None)
-        if rec is None:
-            return None
-        try:
-            return read_image(session.path(rec.left)), read_image(session.path(rec.right))
-        except StereorigError:
-            return None
+    def _store_view(self, view):
+        if view is None:
+            return
+        index, images, rectified = view
+        self._images[index] = images
+        self._rect[index] = rectified
 
     def show_pair(self, index: int):
+        """Residuals and the rectification check of a pair; its images are read and rectified
+        in a worker the first time."""
         if self.result is None or index not in self.result.calibration.pairs_used:
             return
-        k = list(self.result.calibration.pairs_used).index(index)
-        pair = self.result.used_pairs()[k]
+        if index not in self._images:
+            res, session = self.result, self.rig.session
+
+            def loaded(view):
+                if self.result is res:
+                    self._store_view(view)
+                    self._draw_pair(index)
+
+            start_job(lambda: _pair_view(session, res, index), done=loaded)
+            return
+        self._draw_pair(index)
+
+    def _draw_pair(self, index: int):
+        res = self.result
+        k = list(res.calibration.pairs_used).index(index)
+        pair = res.used_pairs()[k]
         res_l, _ = self._residuals[k]
-        imgs = self._cached_images(index)
+        imgs = self._images.get(index)
         if imgs is not None:
             self.residuals.show_pair(f"pair {index}, left", imgs[0], pair.left, res_l)
-        self._rectification_check(index)
-
-    def _rectification_check(self, index):
-        if self.result is None or index is None:
-            return
-        imgs = self._cached_images(index)
-        res = self.result
         self.rect_label.setText(
             f"Epipolar error over all used pairs: {res.epipolar_rms_px:.3f} px RMS, "
             f"{res.epipolar_max_px:.3f} px max; valid region {res.rectification.valid_roi}"
         )
-        if imgs is None:
-            return
-        if getattr(self, "_maps_for", None) is not res:
-            self._maps, self._maps_for = RectifyMaps(res.calibration, res.rectification), res
-        rl, rr = self._maps.rectify(*imgs)
-        import cv2
-
-        x, y, w, h = res.rectification.valid_roi
-        both = []
-        for im in (rl, rr):
-            im = draw_lines(im, 24)
-            cv2.rectangle(im, (x, y), (x + w - 1, y + h - 1), (255, 0, 255), 1)
-            both.append(im)
-        self.rect_view.set_title(f"pair {index} rectified (valid region in magenta)")
-        self.rect_view.set_image(np.hstack(both))
+        if self._rect.get(index) is not None:
+            self.rect_view.set_title(f"pair {index} rectified (valid region in magenta)")
+            self.rect_view.set_image(self._rect[index])
 
     # -- export -----------------------------------------------------------------------------
     def export(self, path: str | None = None) -> bool:
@@ -373,3 +387,29 @@ class CalibratePage(QtWidgets.QWidget):
             self.alpha.setValue(float(s["alpha"]))
         if isinstance(s.get("measured_baseline_mm"), (int, float)):
             self.measured.setValue(float(s["measured_baseline_mm"]))
+
+
+def _pair_view(session, res, index):
+    """(index, (left, right) or None, rectified pair with lines and the valid region or None),
+    read and computed off the GUI thread; images that cannot be read give None."""
+    import cv2
+
+    from stereorig.core.acquire.sources import read_image
+
+    if index is None:
+        return None
+    rec = next((p for p in session.pairs if p.index == index), None) if session is not None else None
+    if rec is None:
+        return index, None, None
+    try:
+        imgs = read_image(session.path(rec.left)), read_image(session.path(rec.right))
+    except StereorigError:
+        return index, None, None
+    rl, rr = RectifyMaps(res.calibration, res.rectification).rectify(*imgs)
+    x, y, w, h = res.rectification.valid_roi
+    both = []
+    for im in (rl, rr):
+        im = draw_lines(im, 24)
+        cv2.rectangle(im, (x, y), (x + w - 1, y + h - 1), (255, 0, 255), 1)
+        both.append(im)
+    return index, imgs, np.hstack(both)

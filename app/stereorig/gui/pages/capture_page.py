@@ -6,17 +6,19 @@ session folder before it is shown as kept."""
 from __future__ import annotations
 
 import datetime as dt
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from PySide6 import QtCore, QtGui, QtWidgets
 
-from stereorig.core.boards import BoardSpec, detect, orient_pair
+from stereorig.core.calibrate.boards import BoardSpec, detect, orient_pair
+from stereorig.core.calibrate.capture import CaptureSchedule
+from stereorig.core.calibrate.quality import corner_heatmap
+from stereorig.core.calibrate.session import Session
 from stereorig.core.errors import StereorigError
-from stereorig.core.quality import corner_heatmap
-from stereorig.core.session import Session
+from stereorig.gui.jobs import start_job
+from stereorig.gui.pages.page import Page
 from stereorig.gui.widgets.banner import Banner
 from stereorig.gui.widgets.board_editor import BoardEditor
 from stereorig.gui.widgets.coverage_bars import CoverageBars
@@ -49,14 +51,12 @@ def default_session_folder() -> Path:
     return Path.home() / "stereorig-sessions" / dt.datetime.now().strftime("%Y%m%d-%H%M%S")
 
 
-class CapturePage(QtWidgets.QWidget):
+class CapturePage(Page):
     title = "Capture"
     KEY = "capture-preview"
-    sessionChanged = QtCore.Signal()
 
-    def __init__(self, *, controller, parent=None):
-        super().__init__(parent)
-        self.controller = controller
+    def __init__(self, *, rig, bridge, parent=None):
+        super().__init__(rig=rig, bridge=bridge, parent=parent)
         outer = QtWidgets.QHBoxLayout(self)
         side = QtWidgets.QVBoxLayout()
         outer.addLayout(side, 0)
@@ -64,9 +64,11 @@ class CapturePage(QtWidgets.QWidget):
         sbox = QtWidgets.QGroupBox("Session folder")
         sl = QtWidgets.QVBoxLayout(sbox)
         self.folder = QtWidgets.QLineEdit(str(default_session_folder()))
+        self.folder.setToolTip("Press Enter (or leave the field) to switch to the session in this folder")
+        self.folder.editingFinished.connect(lambda: self.choose_folder(self.folder.text()))
         row = QtWidgets.QHBoxLayout()
         choose = QtWidgets.QPushButton("Choose…")
-        choose.clicked.connect(self._choose_folder)
+        choose.clicked.connect(self._choose_folder_dialog)
         imp = QtWidgets.QPushButton("Import pairs…")
         imp.clicked.connect(self._import_dialog)
         row.addWidget(choose)
@@ -150,62 +152,92 @@ class CapturePage(QtWidgets.QWidget):
         )
         self._timer = QtCore.QTimer(self, interval=100)
         self._timer.timeout.connect(self._tick)
-        self.running = False
-        self.paused = False
+        self.plan: CaptureSchedule | None = None
         self.busy = False
-        self.next_shot = 0.0
-        self.kept_in_run = 0
-        self.shots = 0
         self._shown_seq = -1
         self._last_preview = None
+        self._thumbs_for = None  # the session whose thumbnails are being loaded
         self.log: list[tuple[bool, str]] = []
-        controller.sourceChanged.connect(lambda _: self._sync_synthetic_board())
+        bridge.connect("sourceChanged", lambda _: self._sync_synthetic_board(), owner=self)
+        bridge.connect("sessionChanged", self._show_session, owner=self)
+        bridge.connect("pairsChanged", lambda s: self._refresh_stats(), owner=self)
         self._update_buttons()
+        if rig.session is not None:
+            self._show_session(rig.session)
 
     # -- session ----------------------------------------------------------------------------
     @property
     def session(self) -> Session | None:
-        return getattr(self.controller, "session", None)
+        return self.rig.session
+
+    @property
+    def running(self) -> bool:
+        return self.plan is not None and self.plan.running
+
+    @property
+    def paused(self) -> bool:
+        return self.plan is not None and self.plan.paused
+
+    @property
+    def kept_in_run(self) -> int:
+        return self.plan.kept if self.plan is not None else 0
 
     def ensure_session(self) -> Session:
-        s = self.session
-        folder = Path(self.folder.text()).expanduser()
-        if s is None or s.folder.resolve() != folder.resolve() or s.board != self.board.spec():
-            s = Session.create(
-                folder, self.board.spec(), self.controller.source.name if self.controller.source else ""
-            )
-            self.set_session(s)
-        return s
+        """The rig's session for the folder and board shown (switching to it if need be)."""
+        return self.rig.use_session_folder(self.folder.text(), self.board.spec())
 
-    def set_session(self, s: Session):
-        self.controller.session = s
+    def choose_folder(self, folder: str) -> bool:
+        """Switch to the session in *folder* at once: its pairs if it holds one, else a new,
+        empty session (written when its first pair is kept)."""
+        folder = folder.strip()
+        if not folder:
+            return False
+        if self.session is not None and str(self.session.folder) == folder:
+            return True
+        try:
+            board = self.board.spec()
+        except StereorigError:
+            board = self.session.board if self.session is not None else None
+        try:
+            if board is None:
+                self.rig.open_session(folder)
+            else:
+                self.rig.use_session_folder(folder, board)
+        except StereorigError as e:
+            self.banner.show_message(str(e), "error")
+            return False
+        return True
+
+    def _show_session(self, s: Session | None):
+        if s is None:
+            return
+        self.folder.blockSignals(True)
         self.folder.setText(str(s.folder))
-        self.board.set_spec(s.board)
+        self.folder.blockSignals(False)
+        if s.pairs:
+            self.board.set_spec(s.board)
         self.strip.clear()
-        from stereorig.core.sources import read_image
-
-        for p in s.pairs:
-            try:
-                self.strip.add(p.index, read_image(s.path(p.left)))
-            except StereorigError:
-                pass
+        self._thumbs_for = s
         self._refresh_stats()
-        self.sessionChanged.emit()
+        pairs = list(s.pairs)
+        if pairs:  # images are read in a worker; the strip fills when they are in
+            start_job(lambda: _thumbnails(s, pairs), done=lambda th: self._add_thumbnails(s, th))
+
+    def _add_thumbnails(self, s, thumbs):
+        if s is not self.session or self._thumbs_for is not s:
+            return
+        have = set(self.strip.indices())
+        for index, img in thumbs:
+            if index not in have and any(p.index == index for p in s.pairs):
+                self.strip.add(index, img)
 
     def open_session(self, folder):
-        self.set_session(Session.open(folder))
+        self.rig.open_session(folder)
 
-    def _choose_folder(self):
+    def _choose_folder_dialog(self):
         d = QtWidgets.QFileDialog.getExistingDirectory(self, "Session folder", self.folder.text())
-        if not d:
-            return
-        if (Path(d) / "session.json").exists():
-            try:
-                self.open_session(d)
-            except StereorigError as e:
-                self.banner.show_message(str(e), "error")
-        else:
-            self.folder.setText(d)
+        if d:
+            self.choose_folder(d)
 
     def _refresh_stats(self):
         s = self.session
@@ -220,39 +252,40 @@ class CapturePage(QtWidgets.QWidget):
             self.heat_right.set_counts(
                 corner_heatmap([p.corners_right for p in s.pairs], s.image_size), s.image_size
             )
+        else:
+            self.heat_left.set_image(None)
+            self.heat_right.set_image(None)
 
     def delete_pair(self, index: int):
         try:
-            self.session.delete_pair(index)
+            self.rig.delete_pair(index)
         except StereorigError as e:
             self.banner.show_message(str(e), "error")
             return
         self.strip.remove(index)
-        self._refresh_stats()
-        self.sessionChanged.emit()
 
     def import_pairs(self, left_dir, right_dir, done=None):
-        from stereorig.core.jobs import run_job
-        from stereorig.core.sources import image_pairs
+        from stereorig.core.acquire.sources import image_pairs
 
         try:
             pairs = image_pairs(left_dir, right_dir)
-            s = self.ensure_session()
+            self.ensure_session()
         except StereorigError as e:
             self.banner.show_message(str(e), "error")
             return None
 
+        def job():
+            return (yield from self.rig.import_pairs(pairs))
+
         def finished(results):
             bad = [f"{Path(p).name}: {r.reason}" for p, r in results if not r.accepted]
-            self.set_session(s)
+            self._show_session(self.session)
             msg = f"imported {len(results) - len(bad)} of {len(results)} pairs"
             self.banner.show_message(msg + (f"; skipped {'; '.join(bad[:4])}" if bad else ""), "info")
             if done:
                 done(results)
 
-        return self.controller.run_in_background(
-            lambda: run_job(s.import_pairs(pairs)), finished, lambda m: self.banner.show_message(m, "error")
-        )
+        return start_job(job, done=finished, failed=lambda m: self.banner.show_message(m, "error"))
 
     def _import_dialog(self):
         a = QtWidgets.QFileDialog.getExistingDirectory(self, "Folder of LEFT images")
@@ -263,7 +296,7 @@ class CapturePage(QtWidgets.QWidget):
             self.import_pairs(a, b)
 
     def _print_board(self):
-        from stereorig.core.boards import render_board
+        from stereorig.core.calibrate.boards import render_board
 
         path, _ = QtWidgets.QFileDialog.getSaveFileName(
             self, "Print board", "board.pdf", "PDF (*.pdf);;PNG (*.png);;SVG (*.svg)"
@@ -282,24 +315,22 @@ class CapturePage(QtWidgets.QWidget):
             spec = self.board.spec()
         except StereorigError:
             return
-        if self.controller.processor(self.KEY) is not None:
-            self.controller.start_processor(self.KEY, preview_job(spec))
+        if self.rig.consumer(self.KEY) is not None:
+            self.rig.start_consumer(self.KEY, preview_job(spec))
         self._sync_synthetic_board()
 
     def _sync_synthetic_board(self):
-        src = self.controller.source
-        if src is None or getattr(src, "kind", "") != "synthetic" or not self.isVisible():
+        if self.rig.synthetic is None or not self.isVisible():
             return
         try:
             spec = self.board.spec().to_spec()
         except StereorigError:
             return
-        want = spec if self.synthetic_board.isChecked() else None
-        src.request(board=want, board_period=max(1, int(round(src.fps * 1.0))))
+        self.rig.show_synthetic_board(spec if self.synthetic_board.isChecked() else None)
 
     def activate(self):
         try:
-            self.controller.start_processor(self.KEY, preview_job(self.board.spec()))
+            self.rig.start_consumer(self.KEY, preview_job(self.board.spec()))
         except StereorigError:
             pass
         self._sync_synthetic_board()
@@ -307,10 +338,8 @@ class CapturePage(QtWidgets.QWidget):
     def deactivate(self):
         if self.running and not self.paused:
             self.toggle_pause()
-        self.controller.stop_processor(self.KEY)
-        src = self.controller.source
-        if src is not None and getattr(src, "kind", "") == "synthetic" and src.config.board:
-            src.request(board=None)
+        self.rig.stop_consumer(self.KEY)
+        self.rig.show_synthetic_board(None)
 
     # -- timed capture ----------------------------------------------------------------------
     def start(self):
@@ -319,24 +348,25 @@ class CapturePage(QtWidgets.QWidget):
         except StereorigError as e:
             self.banner.show_message(str(e), "error")
             return
-        self.running, self.paused = True, False
-        self.kept_in_run = self.shots = 0
+        self.plan = CaptureSchedule(self.count.value(), self.interval.value(), max_shots=10**6)
+        self.plan.start()
         self.progress.setRange(0, self.count.value())
         self.progress.setValue(0)
-        self.next_shot = time.monotonic() + self.interval.value()
         self._timer.start()
         self._update_buttons()
 
     def toggle_pause(self):
         if not self.running:
             return
-        self.paused = not self.paused
-        if not self.paused:
-            self.next_shot = time.monotonic() + self.interval.value()
+        if self.plan.paused:
+            self.plan.resume()
+        else:
+            self.plan.pause()
         self._update_buttons()
 
     def stop(self):
-        self.running = self.paused = False
+        if self.plan is not None:
+            self.plan.stop()
         self._timer.stop()
         self.countdown.setText("–")
         self._update_buttons()
@@ -351,11 +381,9 @@ class CapturePage(QtWidgets.QWidget):
         if not self.running or self.paused:
             self.countdown.setText("paused" if self.paused else "–")
             return
-        left = self.next_shot - time.monotonic()
-        self.countdown.setText(f"{max(0.0, left):.1f} s")
-        if left <= 0 and not self.busy:
+        self.countdown.setText(f"{self.plan.seconds_to_shot():.1f} s")
+        if self.plan.due() and not self.busy:
             self.shoot()
-            self.next_shot = time.monotonic() + self.interval.value()
 
     def capture_now(self):
         try:
@@ -367,20 +395,20 @@ class CapturePage(QtWidgets.QWidget):
             self.shoot()
 
     def shoot(self):
-        frame = self.controller.latest()
+        frame = self.rig.latest()
         if frame is None:
             self.banner.show_message("No frames: start a source on the Rig step.", "warning")
             return
-        s = self.ensure_session()
+        self.ensure_session()
         prev = self._last_preview
         prev_corners = prev.left if prev is not None and prev.index < frame.index else None
         self.busy = True
-        self.shots += 1
         self.countdown.setText("shot!")
-        self.controller.run_in_background(
-            lambda: (frame, s.add_pair(frame.left, frame.right, prev_left_corners=prev_corners)),
-            self._shot_done,
-            self._shot_failed,
+        rig = self.rig
+        start_job(
+            lambda: (frame, rig.add_pair(frame.left, frame.right, prev_left_corners=prev_corners)),
+            done=self._shot_done,
+            failed=self._shot_failed,
         )
 
     def _shot_failed(self, msg):
@@ -392,30 +420,30 @@ class CapturePage(QtWidgets.QWidget):
         self.busy = False
         frame, res = out
         self.log.append((res.accepted, res.reason))
+        timed = self.running
+        if timed:
+            self.plan.shot_taken(res.accepted)
         if res.accepted:
-            self.kept_in_run += 1
-            self.strip.add(res.record.index, frame.left)
+            self.strip.add(res.record.index, _thumbnail(frame.left))
             self.last.setText(f"<span style='color:#188038'>Kept pair {res.record.index:02d}</span>")
-            self._refresh_stats()
-            self.sessionChanged.emit()
         else:
             self.last.setText(f"<span style='color:#c5221f'>Rejected: {res.reason}</span>")
-        if self.running:
-            self.progress.setValue(self.kept_in_run)
-            if self.kept_in_run >= self.count.value():
+        if timed:
+            self.progress.setValue(self.plan.kept)
+            if not self.plan.running:
                 self.stop()
-                self.last.setText(self.last.text() + f" — done: {self.kept_in_run} pairs kept")
+                self.last.setText(self.last.text() + f" — done: {self.plan.kept} pairs kept")
 
     # -- live -------------------------------------------------------------------------------
     def refresh_view(self):
-        proc = self.controller.processor(self.KEY)
+        proc = self.rig.consumer(self.KEY)
         if proc is not None:
             _, pv = proc.outbox.peek()
             if pv is not None and pv is not self._last_preview:
                 self._last_preview = pv
                 self.left_view.set_markers(pv.left)
                 self.right_view.set_markers(pv.right)
-        self._shown_seq, f = self.controller.frame_since(self._shown_seq)
+        self._shown_seq, f = self.rig.frame_since(self._shown_seq)
         if f is None:
             return
         self.left_view.set_image(f.left)
@@ -444,3 +472,26 @@ class CapturePage(QtWidgets.QWidget):
             self.interval.setValue(float(s["interval"]))
         if isinstance(s.get("synthetic_board"), bool):
             self.synthetic_board.setChecked(s["synthetic_board"])
+
+
+THUMB_WIDTH = 160
+
+
+def _thumbnail(img: np.ndarray) -> np.ndarray:
+    import cv2
+
+    h, w = img.shape[:2]
+    return cv2.resize(img, (THUMB_WIDTH, max(1, round(h * THUMB_WIDTH / w))), interpolation=cv2.INTER_AREA)
+
+
+def _thumbnails(s: Session, pairs) -> list[tuple[int, np.ndarray]]:
+    """Small copies of the pairs' left images (worker thread); unreadable images are skipped."""
+    from stereorig.core.acquire.sources import read_image
+
+    out = []
+    for p in pairs:
+        try:
+            out.append((p.index, _thumbnail(read_image(s.path(p.left)))))
+        except StereorigError:
+            pass
+    return out

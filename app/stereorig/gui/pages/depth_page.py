@@ -5,49 +5,35 @@ record, and a performance read-out."""
 
 from __future__ import annotations
 
-import threading
 import time
-from dataclasses import dataclass
 
-import numpy as np
 from PySide6 import QtCore, QtGui, QtWidgets
 
+from stereorig.core.acquire.live import ShownStats, default_workers
+from stereorig.core.colour import COLOUR_MAPS, auto_range, colourise
+from stereorig.core.depth.live import DepthFrame, DepthJob, keep_up_message
+from stereorig.core.depth.pipeline import PipelineOptions
+from stereorig.core.depth.scene import Recorder, process_stats, save_scene
 from stereorig.core.errors import StereorigError
-from stereorig.core.formats import COLOUR_MAPS, auto_range, colourise
-from stereorig.core.live import ShownStats, default_workers
-from stereorig.core.matching import preset
-from stereorig.core.pipeline import DepthPipeline, DepthResult, PipelineOptions
-from stereorig.core.reconstruction import measure_region, point_3d
-from stereorig.core.scene import Recorder, process_stats, save_scene
+from stereorig.gui.jobs import start_job
+from stereorig.gui.pages.page import Page
 from stereorig.gui.widgets.banner import Banner
 from stereorig.gui.widgets.cloud_view import CloudView
 from stereorig.gui.widgets.disparity_view import DisparityView
 from stereorig.gui.widgets.image_pane import ImagePane
 from stereorig.gui.widgets.matcher_panel import MatcherPanel
 
-
-@dataclass
-class DepthFrame:
-    result: DepthResult
-    box: object  # RegionMeasurement | None
-    points: list  # 3D points (m, rectified frame) of the picked pixels
-    size_m: float | None
-    t_capture: float = 0.0  # time.monotonic() of the grab (latency = shown - grabbed)
+__all__ = ["DepthFrame", "DepthPage"]
 
 
-class DepthPage(QtWidgets.QWidget):
+class DepthPage(Page):
     title = "Depth"
     KEY = "depth"
 
-    def __init__(self, *, controller, parent=None):
-        super().__init__(parent)
-        self.controller = controller
-        self._lock = threading.Lock()
-        self._roi = (100, 100, 80, 60)
-        self._points: list = []
-        self._box_mode = True  # read by the processing thread (never a widget from there)
-        self.pipeline: DepthPipeline | None = None
-        self.params = preset("fast")
+    def __init__(self, *, rig, bridge, parent=None):
+        super().__init__(rig=rig, bridge=bridge, parent=parent)
+        # the consumer the live loop runs (a core object: the page only sets it and draws)
+        self.job = DepthJob(rig.matcher, PipelineOptions(make_cloud=True))
         self.frozen = False
         self.last: DepthFrame | None = None
         self.recorder: Recorder | None = None
@@ -137,6 +123,7 @@ class DepthPage(QtWidgets.QWidget):
         scroll = QtWidgets.QScrollArea()
         scroll.setWidgetResizable(True)
         self.matcher = MatcherPanel()
+        self.matcher.set_params(rig.matcher)
         self.matcher.paramsChanged.connect(self.set_params)
         scroll.setWidget(self.matcher)
         scroll.setMinimumWidth(300)
@@ -178,8 +165,11 @@ class DepthPage(QtWidgets.QWidget):
             lambda: self.freeze_button.toggle(),
             context=QtCore.Qt.ApplicationShortcut,  # also with the focus in the 3D view (native window)
         )
-        controller.calibrationChanged.connect(self._rebuild)
-        controller.sourceChanged.connect(lambda *_: self.recorder is not None and self.stop_recording())
+        bridge.connect("calibrationChanged", self.job.set_calibration, owner=self)
+        bridge.connect("matcherChanged", self._matcher_changed, owner=self)
+        bridge.connect("sourceChanged", self._source_changed, owner=self)
+        self.job.set_calibration(rig.calibration)
+        self._rebuild()
         self._shown = None
         self.on_shown = None  # optional callback(DepthFrame) after a frame is shown (benchmark)
         self._remeasure_gen = 0  # newest measurement request on a frozen scene
@@ -189,81 +179,69 @@ class DepthPage(QtWidgets.QWidget):
         self.cloud.setVisible(True)
 
     # -- pipeline ---------------------------------------------------------------------------
+    @property
+    def params(self):
+        """The matcher parameters: the rig's (one value, shared with the Range check)."""
+        return self.rig.matcher
+
     def _rebuild(self, *_):
-        c = self.controller.calibration
-        if c is None:
-            self.pipeline = None
-            return
         xr = (-self.x_crop.value(), self.x_crop.value()) if self.x_crop.value() else None
         yr = (-self.y_crop.value(), self.y_crop.value()) if self.y_crop.value() else None
-        opts = PipelineOptions(
+        self.job.set_options(
             max_depth_m=self.max_depth.value(),
             cloud_step=self.step.value(),
             make_cloud=True,
             colour_map=self.colour_map.currentText(),
+            x_range_m=xr,
+            y_range_m=yr,
         )
-        opts.x_range_m, opts.y_range_m = xr, yr
-        maps = self.pipeline.maps if self.pipeline is not None and self.pipeline.calib is c else None
-        self.pipeline = DepthPipeline(c, self.params, opts, maps=maps)
+
+    def _source_changed(self, *_):
+        if self.recorder is not None:
+            self.stop_recording()
 
     def set_params(self, params):
-        self.params = params
-        if self.pipeline is not None:
-            self.pipeline.set_params(params)
+        """The matcher panel was edited: the rig takes the parameters (every view follows)."""
+        self.rig.set_matcher(params)
+
+    def _matcher_changed(self, params):
+        self.job.set_params(params)
+        if self.matcher.params() != params:
+            self.matcher.set_params(params)
 
     def _mode_changed(self, i: int):
         self.disparity.set_mode("box" if i == 0 else "points")
-        with self._lock:
-            self._box_mode = i == 0
+        self.job.set_box_mode(i == 0)
         self._remeasure_frozen()
 
     def _roi_changed(self, roi):
-        with self._lock:
-            self._roi = roi
+        self.job.set_roi(roi)
         self._remeasure_frozen()
 
     def _points_changed(self, pts):
-        with self._lock:
-            self._points = list(pts)
+        self.job.set_points(pts)
         self._remeasure_frozen()
 
     def _remeasure_frozen(self):
         """A frozen scene is for inspection: moving the box or picking points measures it again
         (in a worker; the newest request wins)."""
-        if not self.frozen or self.last is None or self.pipeline is None:
+        geom = self.job.geometry
+        if not self.frozen or self.last is None or geom is None:
             return
         self._remeasure_gen += 1
-        gen, r, geom, t = self._remeasure_gen, self.last.result, self.pipeline.geometry, self.last.t_capture
+        gen, r, t = self._remeasure_gen, self.last.result, self.last.t_capture
 
         def done(item):
             if self.frozen and gen == self._remeasure_gen:
                 self.last = item
                 self._show(item)
 
-        self.controller.run_in_background(
-            lambda: self._measure(r, geom, t), done, lambda msg: self.banner.show_message(msg, "warning")
+        job = self.job
+        start_job(
+            lambda: job.measure(r, geom, t),
+            done=done,
+            failed=lambda msg: self.banner.show_message(msg, "warning"),
         )
-
-    def process(self, frame) -> DepthFrame:
-        """Processor function (off the GUI thread)."""
-        pipe = self.pipeline
-        if pipe is None:
-            raise StereorigError("no calibration: calibrate on the Calibrate step or load one (File menu)")
-        if (frame.left.shape[1], frame.left.shape[0]) != tuple(pipe.geometry.size):
-            raise StereorigError("the calibration is for another image size than the source delivers")
-        r = pipe.process(frame.left, frame.right, frame.index)
-        return self._measure(r, pipe.geometry, max(frame.t_left, frame.t_right))
-
-    def _measure(self, r: DepthResult, geometry, t_capture: float) -> DepthFrame:
-        """The box and the two points on a result, as they are set now (off the GUI thread)."""
-        with self._lock:
-            roi, pts, box_mode = self._roi, list(self._points), self._box_mode
-        box = measure_region(geometry, r.disparity, roi, r.rect_left, r.rect_right) if box_mode else None
-        p3 = [point_3d(geometry, r.disparity, p, r.rect_left, r.rect_right) for p in pts]
-        size = (
-            float(np.linalg.norm(p3[0] - p3[1])) if len(p3) == 2 and all(p is not None for p in p3) else None
-        )
-        return DepthFrame(r, box, p3, size, t_capture)
 
     # Frames processed in parallel, each with single-threaded OpenCV (make_app): on 2 cores this
     # keeps a 30 fps source at 640x360 with 0-15 % of the frames dropped over 15 runs (0-3 % in 11
@@ -272,14 +250,13 @@ class DepthPage(QtWidgets.QWidget):
     WORKERS = default_workers()
 
     def activate(self):
-        if self.pipeline is None or self.pipeline.calib is not self.controller.calibration:
-            self._rebuild()
-        self.controller.start_processor(self.KEY, self.process, workers=self.WORKERS)
+        self.job.set_calibration(self.rig.calibration)
+        self.rig.start_consumer(self.KEY, self.job, workers=self.WORKERS)
         self.shown_stats.reset()
         self._hud_timer.start()
 
     def deactivate(self):
-        self.controller.stop_processor(self.KEY)
+        self.rig.stop_consumer(self.KEY)
         self._hud_timer.stop()
 
     def shutdown(self):
@@ -289,7 +266,7 @@ class DepthPage(QtWidgets.QWidget):
 
     # -- live -------------------------------------------------------------------------------
     def refresh_view(self):
-        proc = self.controller.processor(self.KEY)
+        proc = self.rig.consumer(self.KEY)
         if proc is None:
             return
         if proc.error:
@@ -320,9 +297,7 @@ class DepthPage(QtWidgets.QWidget):
         colour, cmap = r.colour, self.colour_map.currentText()
         if self.range_mode.currentIndex() != 0 or r.colour_map != cmap:
             colour = colourise(r.disparity, *drange, cmap)
-        self.disparity.set_disparity(
-            r.disparity, colour, self.pipeline.geometry if self.pipeline else None, drange, cmap
-        )
+        self.disparity.set_disparity(r.disparity, colour, self.job.geometry, drange, cmap)
         now = time.monotonic()
         if (
             r.cloud is not None
@@ -369,7 +344,7 @@ class DepthPage(QtWidgets.QWidget):
 
     def _update_hud(self):
         st = process_stats()
-        proc = self.controller.processor(self.KEY)
+        proc = self.rig.consumer(self.KEY)
         stages = ""
         if self.last is not None:
             stages = "  ".join(f"{k} {v:.1f}" for k, v in self.last.result.stages_ms.items() if k != "grab")
@@ -386,7 +361,7 @@ class DepthPage(QtWidgets.QWidget):
             else ""
         )
         self.hud.setText(
-            f"capture {self.controller.capture_fps():5.1f} fps  "
+            f"capture {self.rig.capture_fps():5.1f} fps  "
             f"processing {proc.fps.rate() if proc else 0:5.1f} fps{keep}  "
             f"[ms] {stages}  CPU {st['cpu_percent']:.0f} %  memory {st['rss_mb']:.0f} MB{rec}"
         )
@@ -400,38 +375,21 @@ class DepthPage(QtWidgets.QWidget):
             self.keep_up_hint.hide()
             return
         if skipped >= self.SKIP_HINT_ON or (self.keep_up_hint.isVisible() and skipped > self.SKIP_HINT_OFF):
-            p = self.params
-            tips = []
-            if p.scale > 0.5:
-                tips.append("set scale to 0.5 (match at half resolution)")
-            if p.num_disparities > 64:
-                tips.append(f"fewer disparities ({p.num_disparities} now)")
-            if p.algorithm == "sgbm" and p.mode in ("hh", "sgbm", "hh4"):
-                tips.append("the 3way mode")
-            if p.lr_check:
-                tips.append("no lr check (it matches twice)")
-            if p.algorithm == "sgbm":
-                tips.append("the bm algorithm (fastest, sparser)")
-            self.keep_up_hint.setText(
-                f"The matcher cannot keep up with the source: {skipped:.0f} % of the frames of the last "
-                f"2 s were skipped (never queued). Faster: " + "; ".join(tips[:3]) + "."
-                if tips
-                else f"The matcher cannot keep up with the source: {skipped:.0f} % of the frames skipped."
-            )
+            self.keep_up_hint.setText(keep_up_message(self.params, skipped))
             self.keep_up_hint.show()
         else:
             self.keep_up_hint.hide()
 
     # -- files ------------------------------------------------------------------------------
     def save_scene_dialog(self, folder: str | None = None):
-        if self.last is None or self.pipeline is None:
+        if self.last is None or self.job.geometry is None:
             return None
         if not folder:
             folder = QtWidgets.QFileDialog.getExistingDirectory(self, "Save scene into folder")
         if not folder:
             return None
         fmt = self.cloud_format.currentIndex()
-        item, geom = self.last, self.pipeline.geometry
+        item, geom = self.last, self.job.geometry
         drange = self._drange(item.result)
         cmap = self.colour_map.currentText()
 
@@ -447,10 +405,10 @@ class DepthPage(QtWidgets.QWidget):
                 colour_map=cmap,
             )
 
-        return self.controller.run_in_background(
+        return start_job(
             job,
-            lambda files: self.banner.show_message(f"Saved {len(files)} files in {folder}", "info"),
-            lambda m: self.banner.show_message(f"Could not save the scene: {m}", "error"),
+            done=lambda files: self.banner.show_message(f"Saved {len(files)} files in {folder}", "info"),
+            failed=lambda m: self.banner.show_message(f"Could not save the scene: {m}", "error"),
         )
 
     def _record_toggled(self, on: bool, folder: str | None = None):
@@ -464,7 +422,7 @@ class DepthPage(QtWidgets.QWidget):
             self.stop_recording()
 
     def start_recording(self, folder):
-        reader = self.controller.reader
+        reader = self.rig.reader
         if reader is None:
             self.record_button.setChecked(False)
             self.banner.show_message("Nothing to record: no source is streaming", "warning")
@@ -509,12 +467,11 @@ class DepthPage(QtWidgets.QWidget):
     def restore(self, s: dict):
         if not isinstance(s, dict):
             return
-        from stereorig.core.matching import MatcherParams
+        from stereorig.core.depth.matching import MatcherParams
 
         try:
             if isinstance(s.get("matcher"), dict):
-                self.matcher.set_params(MatcherParams.from_dict(s["matcher"]))
-                self.params = self.matcher.params()
+                self.rig.set_matcher(MatcherParams.from_dict(s["matcher"]))
         except StereorigError:
             pass
         for key, w in (("max_depth", self.max_depth), ("point_size", self.point_size)):

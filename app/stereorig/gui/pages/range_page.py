@@ -4,19 +4,16 @@ row; plots, summary, CSV export; on the synthetic rig an automatic run from 1.0 
 
 from __future__ import annotations
 
-import threading
 import time
 from dataclasses import replace
 
-import numpy as np
 from PySide6 import QtWidgets
-from superqt.utils import create_worker
 
-from stereorig.core.errors import StereorigError
-from stereorig.core.matching import preset
-from stereorig.core.pipeline import DepthPipeline, PipelineOptions
-from stereorig.core.rangecheck import RangeRow, rows_to_csv, summarise, synthetic_range_check
-from stereorig.core.reconstruction import measure_region
+from stereorig.core.depth.live import DepthJob
+from stereorig.core.depth.pipeline import PipelineOptions
+from stereorig.core.depth.rangecheck import RangeRecording, rows_to_csv, summarise, synthetic_range_check
+from stereorig.gui.jobs import start_job
+from stereorig.gui.pages.page import Page
 from stereorig.gui.widgets.banner import Banner
 from stereorig.gui.widgets.disparity_view import DisparityView
 from stereorig.gui.widgets.range_plot import RangePlot
@@ -24,22 +21,16 @@ from stereorig.gui.widgets.range_plot import RangePlot
 COLUMNS = ["real m", "measured m", "abs error mm", "rel error %", "valid", "predicted σ mm", "frames"]
 
 
-class RangePage(QtWidgets.QWidget):
+class RangePage(Page):
     title = "Range check"
     KEY = "range"
 
-    def __init__(self, *, controller, parent=None):
-        super().__init__(parent)
-        self.controller = controller
-        self.rows: list[RangeRow] = []
-        self.pipeline = None
-        self.params = preset("balanced")
-        self._roi = (280, 200, 80, 60)
-        self._lock = threading.Lock()
-        self._collect: list = []
-        self._want = 0
-        self._since = 0.0  # Record counts frames grabbed after this time.monotonic()
-        self._misses = 0
+    def __init__(self, *, rig, bridge, parent=None):
+        super().__init__(rig=rig, bridge=bridge, parent=parent)
+        # the live loop's consumer: the depth at the box, with the rig's matcher
+        self.job = DepthJob(rig.matcher, PipelineOptions(make_cloud=False), roi=(280, 200, 80, 60))
+        self.job.set_calibration(rig.calibration)
+        self.recording: RangeRecording | None = None
         self.worker = None
         outer = QtWidgets.QHBoxLayout(self)
         side = QtWidgets.QVBoxLayout()
@@ -89,40 +80,31 @@ class RangePage(QtWidgets.QWidget):
         main.addWidget(self.table, 2)
         self.live = QtWidgets.QLabel("")
         main.addWidget(self.live)
-        controller.calibrationChanged.connect(lambda: setattr(self, "pipeline", None))
+        bridge.connect("calibrationChanged", self.job.set_calibration, owner=self)
+        bridge.connect("matcherChanged", self.job.set_params, owner=self)
+        bridge.connect("rangeRowsChanged", lambda rows: self._refresh_rows(), owner=self)
         self._shown = None
+        self._refresh_rows()
+
+    @property
+    def rows(self):
+        """The range-check table: the rig's (the command line and scripts share it)."""
+        return self.rig.range_rows
 
     # -- live -------------------------------------------------------------------------------
     def _roi_changed(self, roi):
-        with self._lock:
-            self._roi = roi
-        if self._want > 0:  # the box moved while recording: the row is for where it is now
-            self._collect, self._misses = [], 0
-
-    def _pipe(self):
-        c = self.controller.calibration
-        if c is None:
-            raise StereorigError("no calibration: calibrate on the Calibrate step or load one (File menu)")
-        if self.pipeline is None or self.pipeline.calib is not c:
-            self.pipeline = DepthPipeline(c, self.params, PipelineOptions(make_cloud=False))
-        return self.pipeline
-
-    def process(self, frame):
-        pipe = self._pipe()
-        r = pipe.process(frame.left, frame.right, frame.index)
-        with self._lock:
-            roi = self._roi
-        m = measure_region(pipe.geometry, r.disparity, roi, r.rect_left, r.rect_right)
-        return r, m, pipe.geometry, min(frame.t_left, frame.t_right)
+        self.job.set_roi(roi)
+        if self.recording is not None:  # the box moved while recording: the row is for where it is now
+            self.recording.box_moved(roi)
 
     def activate(self):
-        self.controller.start_processor(self.KEY, self.process)
+        self.rig.start_consumer(self.KEY, self.job)
 
     def deactivate(self):
-        self.controller.stop_processor(self.KEY)
+        self.rig.stop_consumer(self.KEY)
 
     def refresh_view(self):
-        proc = self.controller.processor(self.KEY)
+        proc = self.rig.consumer(self.KEY)
         if proc is None:
             return
         if proc.error:
@@ -132,63 +114,50 @@ class RangePage(QtWidgets.QWidget):
         if item is None or item is self._shown:
             return
         self._shown = item
-        r, m, geom, t_grab = item
-        lo, hi = float(self.params.min_disparity), float(self.params.max_disparity)
-        self.view.set_disparity(r.disparity, r.colour, geom, (lo, hi))
+        r, m = item.result, item.box
+        lo, hi = float(self.job.params.min_disparity), float(self.job.params.max_disparity)
+        self.view.set_disparity(r.disparity, r.colour, self.job.geometry, (lo, hi))
         self.live.setText(
             f"live: depth {m.depth_m:.4f} m, {100 * m.valid_fraction:.0f} % valid"
             if m
             else "live: no valid disparity in the box"
         )
         self.view.show_measurements(f"{m.depth_m:.3f} m" if m else "no valid disparity", None)
-        if self._want > 0 and t_grab >= self._since:
-            # only frames grabbed after Record was pressed, measured on the box as it is now
-            if m is not None and m.roi_rect == tuple(self.view.roi_rect()):
-                self._collect.append(m)
-                self.record_button.setText(f"Recording… {len(self._collect)}/{self._want}")
-                if len(self._collect) >= self._want:
-                    self._finish_record()
-            elif m is None:
-                self._misses += 1
-                if self._misses >= max(10, 2 * self._want):
-                    self._stop_record()
-                    self.banner.show_message(
-                        f"nothing recorded: no valid disparity in the box in {self._misses} frames; "
-                        "put the box on the target (textured, within the matcher's range)",
-                        "warning",
-                    )
+        rec = self.recording
+        if rec is None:
+            return
+        # only frames grabbed after Record was pressed, measured on the box as it is now
+        if rec.offer(m, item.t_capture, item.roi):
+            self.record_button.setText(f"Recording… {len(rec.collected)}/{rec.want}")
+        if rec.done:
+            self._stop_record()
+            self.add_rows([rec.row()])
+        elif rec.failed:
+            self._stop_record()
+            self.banner.show_message(rec.failed, "warning")
 
     def record(self):
         """Average the box's depth over the next N frames (grabbed after this call) and add a row."""
-        self._collect, self._want, self._misses = [], self.frames.value(), 0
-        self._since = time.monotonic()
+        self.recording = RangeRecording(
+            self.real.value(), self.frames.value(), time.monotonic(), self.view.roi_rect()
+        )
         self.banner.hide()
         self.record_button.setEnabled(False)
         self.record_button.setText("Recording…")
 
     def _stop_record(self):
-        self._want = 0
+        self.recording = None
         self.record_button.setEnabled(True)
         self.record_button.setText("Record")
 
-    def _finish_record(self):
-        ms = self._collect
-        self._stop_record()
-        n = len(ms)
-        row = RangeRow(
-            self.real.value(),
-            float(np.mean([m.depth_m for m in ms])),
-            float(np.mean([m.valid_fraction for m in ms])),
-            float(np.mean([m.uncertainty_m for m in ms]) / np.sqrt(n)),
-            n,
-        )
-        self.add_rows([row])
-
     # -- rows -------------------------------------------------------------------------------
     def add_rows(self, rows):
-        self.rows.extend(rows)
-        self.rows.sort(key=lambda r: r.real_m)
-        self._refresh_rows()
+        """Add rows to the rig's table; a distance measured again replaces its row (said so)."""
+        added, replaced = self.rig.add_range_rows(rows)
+        if replaced:
+            self.banner.show_message(
+                f"{replaced} row(s) at distances already in the table were replaced, {added} added", "info"
+            )
 
     def _refresh_rows(self):
         self.table.setRowCount(len(self.rows))
@@ -214,10 +183,7 @@ class RangePage(QtWidgets.QWidget):
         )
 
     def delete_selected(self):
-        keep = sorted({i.row() for i in self.table.selectedIndexes()}, reverse=True)
-        for i in keep:
-            del self.rows[i]
-        self._refresh_rows()
+        self.rig.delete_range_rows({i.row() for i in self.table.selectedIndexes()})
 
     def export_csv(self, path: str | None = None) -> bool:
         from stereorig.core.atomic import atomic_write_text
@@ -234,38 +200,40 @@ class RangePage(QtWidgets.QWidget):
     # -- auto -------------------------------------------------------------------------------
     def auto(self):
         """On the synthetic rig: move a target through 1.0-4.0 m in 0.2 m steps and fill the table."""
-        from stereorig.core.synthetic import SyntheticRig
-
-        src = self.controller.source
-        if src is None or getattr(src, "kind", "") != "synthetic":
+        src = self.rig.synthetic
+        if src is None:
             self.banner.show_message(
                 "The automatic range check needs the synthetic rig (Rig step).", "warning"
             )
             return None
         if self.worker is not None:
             return None
-        if self.controller.calibration is None:
+        if self.rig.calibration is None:
             self.banner.show_message(
                 "The automatic range check needs a calibration: calibrate on the Calibrate step or "
                 "load one (File menu).",
                 "warning",
             )
             return None
-        rig = SyntheticRig(replace(src.config, board=None, paced=False))
-        calib, params = self.controller.calibration, self.params
+        rig = type(src)(replace(src.config, board=None, paced=False))
+        calib, params = self.rig.calibration, self.rig.matcher
 
         def job():
             return (yield from synthetic_range_check(rig, calib, params, frames_per_step=3))
 
-        w = create_worker(job, _start_thread=False)
-        w.yielded.connect(lambda p: self.progress.setValue(int(100 * p.fraction)))
-        w.returned.connect(lambda rows: (self.add_rows(rows), self.progress.setValue(100)))
-        w.errored.connect(lambda e: self.banner.show_message(str(e), "error"))
-        w.finished.connect(lambda: (setattr(self, "worker", None), self.auto_button.setEnabled(True)))
-        self.worker = w
+        def finished():
+            self.worker = None
+            self.auto_button.setEnabled(True)
+
         self.auto_button.setEnabled(False)
-        w.start()
-        return w
+        self.worker = start_job(
+            job,
+            done=lambda rows: (self.add_rows(rows), self.progress.setValue(100)),
+            failed=lambda m: self.banner.show_message(m, "error"),
+            progress=lambda p: self.progress.setValue(int(100 * p.fraction)),
+            finished=finished,
+        )
+        return self.worker
 
     def settings(self) -> dict:
         return {"frames": self.frames.value()}

@@ -5,16 +5,10 @@ from __future__ import annotations
 
 from PySide6 import QtWidgets
 
+from stereorig.core.acquire.factory import source_from_dict
+from stereorig.core.acquire.sources import RESOLUTION_PRESETS, default_backend
 from stereorig.core.errors import StereorigError
-from stereorig.core.sources import (
-    RESOLUTION_PRESETS,
-    CameraSettings,
-    ImageFolderSource,
-    SideBySideSource,
-    UsbStereoSource,
-    VideoPairSource,
-    default_backend,
-)
+from stereorig.gui.pages.page import Page
 from stereorig.gui.widgets.banner import Banner
 from stereorig.gui.widgets.camera_list import CameraList
 from stereorig.gui.widgets.image_pane import ImagePane
@@ -52,12 +46,11 @@ def _path_row(parent, label, folder: bool):
     return row, edit
 
 
-class RigPage(QtWidgets.QWidget):
+class RigPage(Page):
     title = "Rig"
 
-    def __init__(self, *, controller, parent=None):
-        super().__init__(parent)
-        self.controller = controller
+    def __init__(self, *, rig, bridge, parent=None):
+        super().__init__(rig=rig, bridge=bridge, parent=parent)
         outer = QtWidgets.QHBoxLayout(self)
         left = QtWidgets.QVBoxLayout()
         outer.addLayout(left, 0)
@@ -91,15 +84,14 @@ class RigPage(QtWidgets.QWidget):
         self.baseline = QtWidgets.QDoubleSpinBox(minimum=20, maximum=500, value=80, suffix=" mm")
         sf.addRow("Baseline", self.baseline)
         sl.addLayout(sf)
-        self.misalignment = MisalignmentPanel()
-        self.misalignment.changed.connect(self._misalign)
+        self.misalignment = MisalignmentPanel(rig=rig, bridge=bridge)
         sl.addWidget(self.misalignment)
         sl.addStretch(1)
         self.stack.addWidget(syn)
         # usb
         usb = QtWidgets.QWidget()
         ul = QtWidgets.QFormLayout(usb)
-        self.cameras = CameraList(controller)
+        self.cameras = CameraList()
         self.cameras.camerasFound.connect(self._cameras_found)
         self.backend = QtWidgets.QComboBox()
         self.backend.addItems(["any", "v4l2", "dshow", "msmf"])
@@ -165,7 +157,7 @@ class RigPage(QtWidgets.QWidget):
         self.start_button.setDefault(True)
         self.start_button.clicked.connect(self.apply)
         self.stop_button = QtWidgets.QPushButton("Stop")
-        self.stop_button.clicked.connect(self.controller.stop_source)
+        self.stop_button.clicked.connect(lambda: self.rig.stop_source())
         buttons.addWidget(self.start_button)
         buttons.addWidget(self.stop_button)
         left.addLayout(buttons)
@@ -181,9 +173,9 @@ class RigPage(QtWidgets.QWidget):
         views.addWidget(self.left_view)
         views.addWidget(self.right_view)
         right.addLayout(views, 1)
-        controller.sourceFailed.connect(self._failed)
-        controller.sourceChanged.connect(lambda _: self.banner.hide())
-        controller.sourceRecovered.connect(self.banner.hide)
+        bridge.connect("sourceFailed", self._failed, owner=self)
+        bridge.connect("sourceChanged", lambda _: self.banner.hide(), owner=self)
+        bridge.connect("sourceRecovered", self.banner.hide, owner=self)
         self._shown_seq = -1
 
     # -- actions ----------------------------------------------------------------------------
@@ -211,7 +203,7 @@ class RigPage(QtWidgets.QWidget):
             "fps": self.fps.value(),
             "seed": self.seed.value(),
             "baseline_mm": self.baseline.value(),
-            "misalignment": self.misalignment.values(),
+            "misalignment": dict(self.rig.misalignment),  # the rig's one value
             "left": self.left_cam.value(),
             "right": self.right_cam.value(),
             "backend": self.backend.currentText(),
@@ -227,76 +219,28 @@ class RigPage(QtWidgets.QWidget):
             "sbs_video": self.sbs_video.text(),
         }
 
-    def build_source(self, spec: dict):
-        kind = spec["kind"]
-        size = (int(spec["width"]), int(spec["height"]))
-        if kind == "synthetic":
-            from stereorig.core.synthetic import SyntheticRig
-
-            return SyntheticRig(
-                width=size[0],
-                height=size[1],
-                fps=float(spec["fps"]),
-                seed=int(spec["seed"]),
-                baseline_mm=float(spec["baseline_mm"]),
-                paced=True,
-                **{k: float(v) for k, v in spec.get("misalignment", {}).items()},
-            )
-        if kind == "usb":
-
-            def cam(i):
-                return CameraSettings(
-                    int(i),
-                    spec["backend"],
-                    size,
-                    float(spec["fps"]),
-                    "MJPG" if spec["mjpg"] else "",
-                    not spec["autofocus_lock"],
-                    None if spec["exposure"] == -20 else spec["exposure"],
-                    None if spec["gain"] < 0 else spec["gain"],
-                )
-
-            return UsbStereoSource(cam(spec["left"]), cam(spec["right"]))
-        if kind == "sbs":
-            d = int(spec["sbs_device"])
-            return SideBySideSource(d, CameraSettings(d, spec["backend"], size, float(spec["fps"])))
-        if kind == "folders":
-            return ImageFolderSource(spec["left_folder"], spec["right_folder"], loop=True)
-        if kind == "videos":
-            return VideoPairSource(spec["left_video"], spec["right_video"])
-        if kind == "sbsvideo":
-            return SideBySideSource(spec["sbs_video"])
-        raise StereorigError(f"unknown source type {kind}")
-
     def apply(self):
         spec = self.spec()
         try:
-            src = self.build_source(spec)
+            src = source_from_dict(spec)
         except StereorigError as e:
             self._failed(str(e))
             return
-        self.controller.set_source(src, spec)
-
-    def _misalign(self, values: dict):
-        src = self.controller.source
-        if src is not None and getattr(src, "kind", "") == "synthetic":
-            src.request(**values)
-            self.controller.source_spec["misalignment"] = values
+        self.rig.set_source(src, spec)
 
     def _failed(self, msg: str):
         self.banner.show_message(f"{msg}", "error", "Reconnect")
 
     # -- live -------------------------------------------------------------------------------
     def refresh_view(self):
-        self._shown_seq, f = self.controller.frame_since(self._shown_seq)
+        self._shown_seq, f = self.rig.frame_since(self._shown_seq)
         if f is None:
             return
         self.left_view.set_image(f.left)
         self.right_view.set_image(f.right)
         w, h = f.left.shape[1], f.left.shape[0]
         self.stats.setText(
-            f"{w}x{h}, {self.controller.capture_fps():.1f} fps measured, "
-            f"left/right skew {self.controller.skew_ms():.1f} ms"
+            f"{w}x{h}, {self.rig.capture_fps():.1f} fps measured, left/right skew {self.rig.skew_ms():.1f} ms"
         )
 
     # -- settings ---------------------------------------------------------------------------
@@ -323,8 +267,9 @@ class RigPage(QtWidgets.QWidget):
                 w.setValue(int(s[key]))
         if isinstance(s.get("baseline_mm"), (int, float)):
             self.baseline.setValue(float(s["baseline_mm"]))
-        if isinstance(s.get("misalignment"), dict):
-            self.misalignment.set_values(s["misalignment"])
+        mis = s.get("misalignment")
+        if isinstance(mis, dict) and all(isinstance(v, (int, float)) for v in mis.values()):
+            self.rig.set_misalignment(**{k: v for k, v in mis.items() if k in self.misalignment.boxes})
         for key, w in (
             ("left_folder", self.left_folder),
             ("right_folder", self.right_folder),

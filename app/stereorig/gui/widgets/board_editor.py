@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from PySide6 import QtCore, QtWidgets
 
-from stereorig.core.boards import ARUCO_DICTS, BoardSpec, parse_board_spec
+from stereorig.core.calibrate.boards import ARUCO_DICTS, BoardSpec, parse_board_spec
 from stereorig.core.errors import BoardError
 
 

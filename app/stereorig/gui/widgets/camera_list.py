@@ -7,7 +7,8 @@ import cv2
 import numpy as np
 from PySide6 import QtCore, QtGui, QtWidgets
 
-from stereorig.core.sources import CameraInfo, CameraSettings, list_cameras, open_capture
+from stereorig.core.acquire.sources import CameraInfo, CameraSettings, list_cameras, open_capture
+from stereorig.gui.jobs import start_job
 
 
 def probe_thumbnail(index: int, backend: str, size=(160, 120)) -> np.ndarray | None:
@@ -37,9 +38,8 @@ class CameraList(QtWidgets.QListWidget):
 
     camerasFound = QtCore.Signal(list)
 
-    def __init__(self, controller, parent=None):
+    def __init__(self, parent=None):
         super().__init__(parent)
-        self.controller = controller
         self.setViewMode(QtWidgets.QListView.IconMode)
         self.setIconSize(QtCore.QSize(160, 120))
         self.setResizeMode(QtWidgets.QListView.Adjust)
@@ -51,7 +51,7 @@ class CameraList(QtWidgets.QListWidget):
         self.backend = backend
         self.clear()
         self.addItem("looking for cameras…")
-        self.controller.run_in_background(lambda: self._scan(backend, thumbnails), self._show, self._failed)
+        start_job(lambda: self._scan(backend, thumbnails), done=self._show, failed=self._failed)
 
     @staticmethod
     def _scan(backend, thumbnails):

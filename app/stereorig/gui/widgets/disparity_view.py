@@ -8,7 +8,7 @@ import numpy as np
 import pyqtgraph as pg
 from PySide6 import QtCore
 
-from stereorig.core.formats import colour_lut
+from stereorig.core.colour import colour_lut
 
 
 class _DisparityAxis(pg.AxisItem):

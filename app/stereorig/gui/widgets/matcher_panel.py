@@ -7,8 +7,8 @@ from dataclasses import fields
 
 from PySide6 import QtCore, QtWidgets
 
+from stereorig.core.depth.matching import PARAM_HELP, SGBM_MODES, MatcherParams, preset, presets
 from stereorig.core.errors import StereorigError
-from stereorig.core.matching import PARAM_HELP, SGBM_MODES, MatcherParams, preset, presets
 
 RANGES = {  # minimum, maximum, step of each integer parameter's control
     "min_disparity": (-128, 256, 1),

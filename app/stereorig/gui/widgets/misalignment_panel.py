@@ -1,4 +1,5 @@
 """MisalignmentPanel: the synthetic rig's right-camera roll, pitch, toe-in and vertical offset,
+bound to the rig model (every panel shows the rig's one value; an edit on any of them sets it),
 so the alignment step can be tried with no hardware."""
 
 from __future__ import annotations
@@ -14,12 +15,12 @@ FIELDS = (
 
 
 class MisalignmentPanel(QtWidgets.QGroupBox):
-    """Emits ``changed(dict)`` a moment after the user stops editing."""
+    """Sets ``rig.set_misalignment`` a moment after the user stops editing; shows the rig's
+    value whenever it changes (from this panel, another one, a restored setting or a source)."""
 
-    changed = QtCore.Signal(dict)
-
-    def __init__(self, parent=None):
+    def __init__(self, *, rig, bridge, parent=None):
         super().__init__("Synthetic rig: right camera misalignment", parent)
+        self.rig = rig
         form = QtWidgets.QFormLayout(self)
         self.boxes: dict[str, QtWidgets.QDoubleSpinBox] = {}
         for key, label, unit, lo, hi, step in FIELDS:
@@ -33,20 +34,30 @@ class MisalignmentPanel(QtWidgets.QGroupBox):
             form.addRow(label, b)
             self.boxes[key] = b
         self._timer = QtCore.QTimer(self, singleShot=True, interval=250)
-        self._timer.timeout.connect(lambda: self.changed.emit(self.values()))
+        self._timer.timeout.connect(self.apply)
+        bridge.connect("syntheticChanged", self.show_values, owner=self)
+        self.show_values(rig.misalignment)
 
     def _schedule(self, *_):
         self._timer.start()
 
+    def apply(self):
+        """Send the edited values to the rig now."""
+        self._timer.stop()
+        self.rig.set_misalignment(**self.values())
+
     def values(self) -> dict:
         return {k: b.value() for k, b in self.boxes.items()}
 
-    def set_values(self, values: dict, emit: bool = False):
+    def set_values(self, values: dict):
+        """Edit the values as the user would (the rig follows)."""
+        self.show_values(values)
+        self.apply()
+
+    def show_values(self, values: dict):
         for k, v in values.items():
             if k in self.boxes:
                 b = self.boxes[k]
                 b.blockSignals(True)
                 b.setValue(float(v))
                 b.blockSignals(False)
-        if emit:
-            self.changed.emit(self.values())

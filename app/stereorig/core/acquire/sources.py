@@ -1,5 +1,5 @@
 """Frame sources behind one interface: two USB cameras, one side-by-side camera, replay of
-folders or videos, and the synthetic rig (``stereorig.core.synthetic``).
+folders or videos, and the synthetic rig (``stereorig.core.acquire.synthetic``).
 
 ``read()`` returns a :class:`StereoFrame` (BGR uint8 images, timestamps in seconds on the
 monotonic clock) or raises :class:`SourceError` with a sentence for the technician.
@@ -523,84 +523,3 @@ def list_cameras(backend: str = "any") -> list[CameraInfo]:
         seen.add(c.index)
         out.append(CameraInfo(int(c.index), str(c.name or f"camera {c.index}"), backend, str(c.path or "")))
     return out
-
-
-SOURCE_SPEC_HELP = (
-    "synthetic[:key=value,...] (keys: width, height, fps, seed, board, baseline, roll, pitch, "
-    "toe_in, voffset, noise, paced, period = frames a board pose is held); "
-    "usb:LEFT,RIGHT[:WxH[@FPS]][:backend]; sbs:DEVICE[:WxH[@FPS]] "
-    "(WxH is the whole side-by-side frame); sbsvideo:FILE; folders:LEFT_DIR,RIGHT_DIR; "
-    "videos:LEFT_FILE,RIGHT_FILE"
-)
-
-
-def _parse_mode(text: str) -> tuple[tuple[int, int], float | None]:
-    m = re.fullmatch(r"(\d+)x(\d+)(?:@(\d+(?:\.\d+)?))?", text)
-    if not m:
-        raise SourceError(f"cannot read the mode '{text}': use WIDTHxHEIGHT or WIDTHxHEIGHT@FPS")
-    return (int(m[1]), int(m[2])), (float(m[3]) if m[3] else None)
-
-
-def open_source(spec: str) -> FrameSource:
-    """Build (not open) a source from a command-line spec; see SOURCE_SPEC_HELP."""
-    kind, _, rest = spec.partition(":")
-    kind = kind.strip().lower()
-    try:
-        if kind == "synthetic":
-            from stereorig.core.synthetic import RigConfig, SyntheticRig
-
-            keys = {
-                "width": ("width", int),
-                "height": ("height", int),
-                "fps": ("fps", float),
-                "seed": ("seed", int),
-                "board": ("board", str),
-                "baseline": ("baseline_mm", float),
-                "roll": ("roll_deg", float),
-                "pitch": ("pitch_deg", float),
-                "toe_in": ("toe_in_deg", float),
-                "voffset": ("vertical_offset_mm", float),
-                "noise": ("noise_sigma", float),
-                "period": ("board_period", int),
-                "paced": ("paced", lambda v: v.lower() in ("1", "true", "yes")),
-            }
-            kw = {}
-            for item in filter(None, rest.split(",")) if rest else []:
-                k, _, v = item.partition("=")
-                if k not in keys:
-                    raise SourceError(f"unknown synthetic rig option '{k}'; {SOURCE_SPEC_HELP}")
-                name, conv = keys[k]
-                kw[name] = conv(v.replace(";", ":")) if name == "board" else conv(v)
-            return SyntheticRig(RigConfig(**kw))
-        if kind == "usb":
-            parts = rest.split(":")
-            ids = [int(x) for x in parts[0].split(",")]
-            if len(ids) != 2:
-                raise SourceError("usb: give two device numbers, e.g. usb:0,1")
-            size, fps, backend = (640, 480), 30.0, default_backend()
-            for p in parts[1:]:
-                if p in BACKENDS:
-                    backend = p
-                else:
-                    size, f = _parse_mode(p)
-                    fps = f or fps
-            mk = lambda i: CameraSettings(i, backend, size, fps)  # noqa: E731
-            return UsbStereoSource(mk(ids[0]), mk(ids[1]))
-        if kind == "sbs":
-            parts = rest.split(":")
-            size, fps = ((1280, 480), 30.0)
-            if len(parts) > 1:
-                size, f = _parse_mode(parts[1])
-                fps = f or fps
-            dev = int(parts[0])
-            return SideBySideSource(dev, CameraSettings(dev, default_backend(), size, fps))
-        if kind == "sbsvideo":
-            return SideBySideSource(rest)
-        if kind in ("folders", "videos"):
-            a, sep, b = rest.partition(",")
-            if not sep:
-                raise SourceError(f"{kind}: give two paths separated by a comma")
-            return ImageFolderSource(a, b) if kind == "folders" else VideoPairSource(a, b)
-    except ValueError as e:
-        raise SourceError(f"cannot read the source '{spec}' ({e}); {SOURCE_SPEC_HELP}") from None
-    raise SourceError(f"unknown source '{spec}'; {SOURCE_SPEC_HELP}")

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from stereorig.core.boards import BoardSpec
+from stereorig.core.calibrate.boards import BoardSpec
 
 PARAM_RANGES = (0.7, 0.7, 0.4, 0.5)  # x, y, size, skew ranges that count as full coverage
 DUPLICATE_DISTANCE = 0.2  # ROS: a new sample must differ by this much (sum of |dp|)

@@ -13,8 +13,8 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from stereorig.core.acquire.sources import EndOfStream, FrameSource
 from stereorig.core.errors import StereorigError
-from stereorig.core.sources import EndOfStream, FrameSource
 
 
 class LatestSlot:
@@ -172,38 +172,61 @@ class SourceReader:
         self._thread.start()
         return self
 
+    def _deliver(self, frame):
+        """Hand one frame to the slot, the taps and every subscriber's inbox."""
+        self.state.frames += 1
+        self.state.last_skew_s = frame.skew_s
+        self.state.last_frame_t = time.monotonic()
+        self.fps.tick()
+        self.slot.put(frame)
+        with self._sub_lock:
+            subs, taps = list(self._subscribers), list(self._taps)
+        for tap in taps:
+            tap(frame)
+        for sub in subs:
+            sub.put(frame)
+
+    def _fail(self, e: BaseException):
+        if isinstance(e, EndOfStream):
+            self.state.error = str(e)
+            self.state.ended = True
+        elif isinstance(e, StereorigError):
+            self.state.error = str(e)
+        else:  # a driver can fail in unexpected ways: report, never kill the app
+            self.state.error = f"the source failed: {e}"
+
     def _run(self):
         try:
             if not self.source.is_open:
                 self.source.open()
             while not self._stop.is_set():
-                frame = self.source.read()
-                self.state.frames += 1
-                self.state.last_skew_s = frame.skew_s
-                self.state.last_frame_t = time.monotonic()
-                self.fps.tick()
-                self.slot.put(frame)
-                with self._sub_lock:
-                    subs, taps = list(self._subscribers), list(self._taps)
-                for tap in taps:
-                    tap(frame)
-                for sub in subs:
-                    sub.put(frame)
+                self._deliver(self.source.read())
                 if not self.source.fps or getattr(self.source, "kind", "") in ("folders",):
                     time.sleep(1.0 / 30)  # replay of still images: play at about 30 fps
-        except EndOfStream as e:
-            self.state.error = str(e)
-            self.state.ended = True
-        except StereorigError as e:
-            self.state.error = str(e)
-        except Exception as e:  # a driver can fail in unexpected ways: report, never kill the app
-            self.state.error = f"the source failed: {e}"
+        except Exception as e:
+            self._fail(e)
         finally:
             self.state.running = False
             try:
                 self.source.close()
             except Exception:
                 pass
+
+    def step(self) -> bool:
+        """Synchronous mode (no thread): read one frame now and deliver it. False (with
+        ``state.error`` set) when the source failed or ended."""
+        if self.state.error:
+            return False
+        try:
+            if not self.source.is_open:
+                self.source.open()
+                self.state = ReaderState(running=True, last_frame_t=time.monotonic())
+            self._deliver(self.source.read())
+            return True
+        except Exception as e:
+            self._fail(e)
+            self.state.running = False
+            return False
 
     def stop(self, timeout: float = 2.0) -> bool:
         """Stop reading and release the source; True if the thread ended within *timeout*."""
@@ -307,28 +330,37 @@ class Processor:
         # every worker is busy replaces the waiting one (dropped, never queued)
         while not self._stop.is_set():
             seq, item = self.inbox.take(timeout=0.1)
-            if item is None:
-                continue
-            t = time.perf_counter()
-            try:
-                out = self.fn(item)
-                self.error = ""
-            except StereorigError as e:
-                self.error = str(e)
-                continue
-            except Exception as e:  # keep the live view alive; the GUI shows the message
-                self.error = f"processing failed: {e}"
-                continue
-            with self._pub_lock:
-                if seq <= self._published:  # a later frame finished first (workers > 1)
-                    self.stale += 1
-                    continue
-                self._published = seq
-                self.busy_ms = (time.perf_counter() - t) * 1e3
-                self.fps.tick()
-                self.outbox.put(out)
-            if self.on_result is not None:
-                self.on_result()
+            if item is not None:
+                self._handle(seq, item)
+
+    def _handle(self, seq: int, item) -> bool:
+        t = time.perf_counter()
+        try:
+            out = self.fn(item)
+            self.error = ""
+        except StereorigError as e:
+            self.error = str(e)
+            return False
+        except Exception as e:  # keep the live view alive; the GUI shows the message
+            self.error = f"processing failed: {e}"
+            return False
+        with self._pub_lock:
+            if seq <= self._published:  # a later frame finished first (workers > 1)
+                self.stale += 1
+                return False
+            self._published = seq
+            self.busy_ms = (time.perf_counter() - t) * 1e3
+            self.fps.tick()
+            self.outbox.put(out)
+        if self.on_result is not None:
+            self.on_result()
+        return True
+
+    def run_once(self) -> bool:
+        """Synchronous mode: process the item waiting in the inbox, if any, in this thread.
+        True if a result was published."""
+        seq, item = self.inbox.take(timeout=0)
+        return item is not None and self._handle(seq, item)
 
     def stop(self, timeout: float = 2.0) -> bool:
         self._stop.set()

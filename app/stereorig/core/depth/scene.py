@@ -8,8 +8,9 @@ import threading
 from pathlib import Path
 
 from stereorig.core.atomic import atomic_write_image
-from stereorig.core.formats import colourise, write_depth_png, write_pcd, write_pfm, write_ply
-from stereorig.core.reconstruction import depth_from_disparity, make_cloud
+from stereorig.core.colour import colourise
+from stereorig.core.depth.reconstruction import depth_from_disparity, make_cloud
+from stereorig.core.io import write_depth_png, write_pcd, write_pfm, write_ply
 
 
 def save_scene(

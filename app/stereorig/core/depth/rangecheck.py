@@ -7,10 +7,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from stereorig.core.depth.matching import MatcherParams
+from stereorig.core.depth.pipeline import DepthPipeline, PipelineOptions
+from stereorig.core.depth.reconstruction import measure_region, roi_to_rectified
 from stereorig.core.jobs import Progress
-from stereorig.core.matching import MatcherParams
-from stereorig.core.pipeline import DepthPipeline, PipelineOptions
-from stereorig.core.reconstruction import measure_region, roi_to_rectified
 
 
 @dataclass(frozen=True)
@@ -39,6 +39,56 @@ class RangeRow:
             "uncertainty_m": self.uncertainty_m,
             "frames": self.frames,
         }
+
+
+class RangeRecording:
+    """Record one range-check row: the box's depth averaged over the next *frames* frames
+    grabbed after *since* (time.monotonic()) and measured on the box as it is now. Moving the
+    box restarts the count; 2 x frames (at least 10) frames without a valid disparity fail."""
+
+    def __init__(self, real_m: float, frames: int, since: float, roi):
+        self.real_m, self.want, self.since = float(real_m), max(1, int(frames)), float(since)
+        self.roi = tuple(roi)
+        self.collected: list = []
+        self.misses = 0
+        self.failed = ""
+
+    def box_moved(self, roi):
+        """The row is for where the box is now: start counting again."""
+        self.roi = tuple(roi)
+        self.collected, self.misses = [], 0
+
+    @property
+    def done(self) -> bool:
+        return len(self.collected) >= self.want
+
+    def offer(self, measurement, t_grab: float, roi) -> bool:
+        """A frame's measurement of the box *roi*; True if it was counted."""
+        if self.done or self.failed or t_grab < self.since or tuple(roi or ()) != self.roi:
+            return False
+        if measurement is None:
+            self.misses += 1
+            if self.misses >= max(10, 2 * self.want):
+                self.failed = (
+                    f"nothing recorded: no valid disparity in the box in {self.misses} frames; "
+                    "put the box on the target (textured, within the matcher's range)"
+                )
+            return False
+        self.collected.append(measurement)
+        return True
+
+    def row(self) -> RangeRow:
+        """The averaged row: mean depth and valid share, σ of the mean (σ / √n)."""
+        ms, n = self.collected, len(self.collected)
+        if not n:
+            raise ValueError("no frames recorded")
+        return RangeRow(
+            self.real_m,
+            float(np.mean([m.depth_m for m in ms])),
+            float(np.mean([m.valid_fraction for m in ms])),
+            float(np.mean([m.uncertainty_m for m in ms]) / np.sqrt(n)),
+            n,
+        )
 
 
 CSV_HEADER = "real_m,measured_m,abs_error_m,rel_error_pct,valid_fraction,uncertainty_m,frames\n"

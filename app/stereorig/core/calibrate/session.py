@@ -13,10 +13,9 @@ import cv2
 import numpy as np
 
 from stereorig.core.atomic import atomic_write_image, atomic_write_text
-from stereorig.core.boards import BoardSpec, parse_board_spec
-from stereorig.core.calibration import Observations, PairObservation, observe_pair
-from stereorig.core.errors import SessionError, StereorigError
-from stereorig.core.quality import (
+from stereorig.core.calibrate.boards import BoardSpec, parse_board_spec
+from stereorig.core.calibrate.calibration import Observations, PairObservation, observe_pair
+from stereorig.core.calibrate.quality import (
     QualityLimits,
     board_edge_sharpness,
     coverage,
@@ -24,6 +23,7 @@ from stereorig.core.quality import (
     motion_px,
     sample_params,
 )
+from stereorig.core.errors import SessionError, StereorigError
 
 MANIFEST = "session.json"
 SESSION_VERSION = 1
@@ -81,6 +81,7 @@ class Session:
         self.image_size = tuple(image_size) if image_size else None
         self.source = source
         self.pairs: list[PairRecord] = []
+        self.excluded: set[int] = set()  # pairs left out of the calibration (kept on disk)
         self.limits = QualityLimits()
         self._prev_corners = None
 
@@ -147,6 +148,10 @@ class Session:
                 s.pairs.append(
                     PairRecord(idx, p["left"], p["right"], float(p.get("timestamp", 0)), ids, cl, cr, params)
                 )
+            excluded = data.get("excluded", [])
+            if not isinstance(excluded, list):
+                raise SessionError(f"{path}: 'excluded' should be a list of pair numbers")
+            s.excluded = {int(i) for i in excluded} & seen
         except StereorigError:
             raise
         except (KeyError, TypeError, ValueError) as e:
@@ -161,6 +166,7 @@ class Session:
             "image_size": list(self.image_size) if self.image_size else None,
             "source": self.source,
             "pairs": [p.to_json() for p in self.pairs],
+            "excluded": sorted(self.excluded),
         }
 
     def save(self):
@@ -245,6 +251,7 @@ class Session:
         if rec is None:
             raise SessionError(f"there is no pair {index} in this session")
         self.pairs.remove(rec)
+        self.excluded.discard(index)
         self.save()
         trash = self.folder / "deleted"
         trash.mkdir(exist_ok=True)
@@ -256,8 +263,8 @@ class Session:
     def import_pairs(self, pairs):
         """Job: copy image pairs (paths) into the session, keeping those where the board is
         found in both views (no quality filtering: they are someone's chosen set)."""
+        from stereorig.core.acquire.sources import read_image
         from stereorig.core.jobs import Progress
-        from stereorig.core.sources import read_image
 
         results = []
         for k, (lp, rp) in enumerate(pairs):
@@ -273,6 +280,15 @@ class Session:
             results.append((lp, self.add_pair(li, ri, check_quality=False)))
         yield Progress("import", 1.0, "done")
         return results
+
+    def set_excluded(self, indices) -> None:
+        """Leave these pairs out of the calibration (the manifest remembers it)."""
+        known = {p.index for p in self.pairs}
+        unknown = sorted(set(indices) - known)
+        if unknown:
+            raise SessionError(f"there is no pair {unknown[0]} in this session")
+        self.excluded = set(indices)
+        self.save()
 
     def observations(self) -> Observations:
         """The stored corners, ready for calibrate() — no re-detection."""

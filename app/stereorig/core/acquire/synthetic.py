@@ -18,9 +18,9 @@ from dataclasses import dataclass, field, replace
 import cv2
 import numpy as np
 
-from stereorig.core.boards import BoardSpec, parse_board_spec
+from stereorig.core.acquire.sources import FrameSource, StereoFrame
+from stereorig.core.calibrate.boards import BoardSpec, parse_board_spec
 from stereorig.core.model import CameraIntrinsics, StereoCalibration
-from stereorig.core.sources import FrameSource, StereoFrame
 
 _UNDISTORT_CRIT = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 60, 1e-12)
 

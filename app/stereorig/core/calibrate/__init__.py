@@ -1,0 +1,2 @@
+"""Calibration: boards and their rendering, capture sessions, quality checks, alignment gauges
+and the stereo solve."""

@@ -1,0 +1,1 @@
+"""Depth: rectification, matching, reconstruction, the live depth pipeline, scenes and the range check."""

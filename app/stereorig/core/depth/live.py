@@ -1,0 +1,167 @@
+"""The live depth consumer: what the Depth and Range check steps run on each frame in the
+rig's live loop (rectify, match, reconstruct, then measure the box and the picked points as
+they are set now), and the advice shown when the matcher cannot keep up. Qt-free and
+thread-safe: the GUI changes the settings while frame-parallel workers call it."""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from stereorig.core.depth.matching import MatcherParams
+from stereorig.core.depth.pipeline import DepthPipeline, DepthResult, PipelineOptions
+from stereorig.core.depth.reconstruction import measure_region, point_3d
+from stereorig.core.errors import StereorigError
+
+NO_CALIBRATION = "no calibration: calibrate on the Calibrate step or load one (File menu)"
+
+
+@dataclass
+class DepthFrame:
+    """One processed frame with its measurements: the box (RegionMeasurement or None), the 3D
+    points of the picked pixels (metres, rectified left frame), their distance apart (m) and the
+    grab time (time.monotonic(); latency = shown - grabbed)."""
+
+    result: DepthResult
+    box: object
+    points: list
+    size_m: float | None
+    t_capture: float = 0.0
+    roi: tuple[int, int, int, int] | None = None  # the box the measurement was made on
+
+
+class DepthJob:
+    """Consumer: ``job(frame) -> DepthFrame``. Settings (calibration, matcher, options, the box,
+    the points, box or points mode) may change from any thread; each call uses one consistent
+    snapshot of them. The rectify maps are kept while the calibration stays the same."""
+
+    def __init__(
+        self,
+        params: MatcherParams,
+        options: PipelineOptions | None = None,
+        roi: tuple[int, int, int, int] = (100, 100, 80, 60),
+        measure_box: bool = True,
+        measure_points: bool = True,
+    ):
+        self._lock = threading.Lock()
+        self._params = params
+        self._options = options or PipelineOptions()
+        self._calib = None
+        self._pipeline: DepthPipeline | None = None
+        self._roi = tuple(roi)
+        self._points: tuple = ()
+        self._box = measure_box
+        self._measure_points = measure_points
+
+    # -- settings (any thread) ---------------------------------------------------------------
+    def set_calibration(self, calib):
+        with self._lock:
+            if calib is not self._calib:
+                self._calib, self._pipeline = calib, None
+
+    def set_params(self, params: MatcherParams):
+        with self._lock:
+            self._params = params
+            if self._pipeline is not None:
+                self._pipeline = self._rebuilt(self._pipeline.maps)
+
+    def set_options(self, **changes):
+        with self._lock:
+            self._options = replace(self._options, **changes)
+            if self._pipeline is not None:
+                self._pipeline = self._rebuilt(self._pipeline.maps)
+
+    def set_roi(self, roi):
+        with self._lock:
+            self._roi = tuple(int(v) for v in roi)
+
+    def set_points(self, points):
+        with self._lock:
+            self._points = tuple(tuple(float(v) for v in p) for p in points)
+
+    def set_box_mode(self, on: bool):
+        with self._lock:
+            self._box = bool(on)
+
+    @property
+    def params(self) -> MatcherParams:
+        return self._params
+
+    @property
+    def options(self) -> PipelineOptions:
+        return self._options
+
+    @property
+    def roi(self):
+        return self._roi
+
+    @property
+    def geometry(self):
+        """The rectified geometry the results are in (None before the first frame)."""
+        p = self._pipeline
+        return p.geometry if p is not None else None
+
+    def _rebuilt(self, maps=None) -> DepthPipeline:
+        return DepthPipeline(self._calib, self._params, self._options, maps=maps)
+
+    def pipeline(self) -> DepthPipeline:
+        """The pipeline for the current settings (built on first use, in the caller's thread,
+        outside the lock: building the rectify maps takes ~100 ms)."""
+        with self._lock:
+            if self._calib is None:
+                raise StereorigError(NO_CALIBRATION)
+            if self._pipeline is not None:
+                return self._pipeline
+            calib, params, options = self._calib, self._params, self._options
+        built = DepthPipeline(calib, params, options)
+        with self._lock:
+            current = (self._calib, self._params, self._options) == (calib, params, options)
+            if self._pipeline is None and current:
+                self._pipeline = built
+        return built
+
+    # -- work (worker threads) ---------------------------------------------------------------
+    def __call__(self, frame) -> DepthFrame:
+        pipe = self.pipeline()
+        if (frame.left.shape[1], frame.left.shape[0]) != tuple(pipe.geometry.size):
+            raise StereorigError("the calibration is for another image size than the source delivers")
+        r = pipe.process(frame.left, frame.right, frame.index)
+        return self.measure(r, pipe.geometry, max(frame.t_left, frame.t_right))
+
+    def measure(self, r: DepthResult, geometry, t_capture: float) -> DepthFrame:
+        """The box and the points on a result, as they are set now (a frozen scene too)."""
+        with self._lock:
+            roi, pts, box_mode, want_pts = self._roi, self._points, self._box, self._measure_points
+        box = measure_region(geometry, r.disparity, roi, r.rect_left, r.rect_right) if box_mode else None
+        p3 = [point_3d(geometry, r.disparity, p, r.rect_left, r.rect_right) for p in pts] if want_pts else []
+        size = (
+            float(np.linalg.norm(p3[0] - p3[1])) if len(p3) == 2 and all(p is not None for p in p3) else None
+        )
+        return DepthFrame(r, box, p3, size, t_capture, roi if box_mode else None)
+
+
+def speed_advice(params: MatcherParams) -> list[str]:
+    """The matcher changes that would make it faster, most effective first."""
+    tips = []
+    if params.scale > 0.5:
+        tips.append("set scale to 0.5 (match at half resolution)")
+    if params.num_disparities > 64:
+        tips.append(f"fewer disparities ({params.num_disparities} now)")
+    if params.algorithm == "sgbm" and params.mode in ("hh", "sgbm", "hh4"):
+        tips.append("the 3way mode")
+    if params.lr_check:
+        tips.append("no lr check (it matches twice)")
+    if params.algorithm == "sgbm":
+        tips.append("the bm algorithm (fastest, sparser)")
+    return tips
+
+
+def keep_up_message(params: MatcherParams, skipped_pct: float) -> str:
+    """The sentence the Depth step shows when the matcher skips too many source frames."""
+    tips = speed_advice(params)
+    head = f"The matcher cannot keep up with the source: {skipped_pct:.0f} % of the frames"
+    if tips:
+        return f"{head} of the last 2 s were skipped (never queued). Faster: " + "; ".join(tips[:3]) + "."
+    return f"{head} skipped."

@@ -1,0 +1,411 @@
+"""The rig model: one Qt-free object that owns the workflow's state.
+
+A script, the command line, the benchmarks and the window all drive the same :class:`Rig`:
+the frame source and its reader thread, the live loop (consumers with one-slot inboxes), the
+current calibration and the file it came from, the current capture session with its excluded
+pairs, the matcher parameters, the synthetic rig's misalignment and the range-check table.
+Every change is announced on ``rig.events`` (psygnal signals, no Qt):
+
+=====================  ==========================  =============================================
+signal                 argument                    emitted when
+=====================  ==========================  =============================================
+``sourceChanged``      source name (str)           a source was started (or "" when stopped)
+``sourceFailed``       message (str)               the source reported an error or stalled
+``sourceRecovered``    –                           frames flow again after a stall
+``calibrationChanged`` StereoCalibration or None   a calibration was solved, loaded or cleared
+``sessionChanged``     Session or None             another session was opened or started
+``pairsChanged``       Session                     pairs were kept, deleted, imported or excluded
+``matcherChanged``     MatcherParams               the matcher parameters changed
+``syntheticChanged``   misalignment (dict)         the synthetic rig's misalignment changed
+``rangeRowsChanged``   rows (tuple of RangeRow)    range-check rows were added, replaced, deleted
+``resultReady``        consumer key (str)          a consumer published a result (worker thread)
+=====================  ==========================  =============================================
+
+Signals are emitted in the thread that made the change; ``resultReady`` and the ``pairsChanged``
+of a shot come from worker threads. The GUI delivers them on its own thread (one adapter).
+
+``Rig(sync=True)`` runs no threads: :meth:`Rig.step` reads one frame and runs every consumer
+on it in the caller's thread, so tests are exact and need no waiting.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from psygnal import Signal, SignalGroup
+
+from stereorig.core.acquire.live import Processor, SourceReader
+from stereorig.core.acquire.sources import FrameSource, StereoFrame
+from stereorig.core.acquire.synthetic import SyntheticRig
+from stereorig.core.calibrate.boards import BoardSpec
+from stereorig.core.calibrate.session import AddResult, Session
+from stereorig.core.depth.matching import MatcherParams, preset
+from stereorig.core.depth.rangecheck import RangeRow
+from stereorig.core.errors import SessionError
+
+MISALIGNMENT_KEYS = ("roll_deg", "pitch_deg", "toe_in_deg", "vertical_offset_mm")
+SAME_DISTANCE_M = 5e-4  # range rows closer than this are the same tape distance
+
+
+class RigEvents(SignalGroup):
+    """The rig's signals; see the module docstring for when each is emitted."""
+
+    sourceChanged = Signal(str)
+    sourceFailed = Signal(str)
+    sourceRecovered = Signal()
+    calibrationChanged = Signal(object)
+    sessionChanged = Signal(object)
+    pairsChanged = Signal(object)
+    matcherChanged = Signal(object)
+    syntheticChanged = Signal(dict)
+    rangeRowsChanged = Signal(tuple)
+    resultReady = Signal(str)
+
+
+class Rig:
+    """The workflow's state and its one live loop. ``sync=True``: no threads, see :meth:`step`.
+    ``nice`` > 0 runs the consumers' workers below the caller's priority (Linux)."""
+
+    STALL_S = 0.8  # a stalled source is reported within a second of its last frame
+
+    def __init__(self, *, sync: bool = False, nice: int = 0):
+        self.events = RigEvents()
+        self.sync = sync
+        self.nice = nice
+        self.source: FrameSource | None = None
+        self.source_spec: dict = {}
+        self.reader: SourceReader | None = None
+        self._consumers: dict[str, Processor] = {}
+        self._reported_error = ""
+        self.calibration = None  # StereoCalibration
+        self.geometry = None  # RectifyGeometry of the current calibration
+        self.calibration_path: Path | None = None
+        self.session: Session | None = None
+        self.matcher: MatcherParams = preset("fast")
+        self.misalignment: dict = dict.fromkeys(MISALIGNMENT_KEYS, 0.0)
+        self.range_rows: tuple[RangeRow, ...] = ()
+
+    # -- source ----------------------------------------------------------------------------
+    @property
+    def synthetic(self) -> SyntheticRig | None:
+        """The current source if it is the synthetic rig, else None."""
+        return self.source if isinstance(self.source, SyntheticRig) else None
+
+    def open_source(self, spec: str | dict) -> FrameSource:
+        """Build a source from a spec string or settings dict (the one factory) and start it."""
+        from stereorig.core.acquire.factory import open_source
+
+        src = open_source(spec)
+        self.set_source(src, spec if isinstance(spec, dict) else {"spec": spec})
+        return src
+
+    def set_source(self, source: FrameSource, spec: dict | None = None):
+        """Stop the current source (releasing its devices) and stream from *source*. The
+        synthetic rig takes the rig's misalignment; with no calibration yet, its true one."""
+        self.stop_source()
+        self.source = source
+        self.source_spec = dict(spec or {})
+        self._reported_error = ""
+        if isinstance(source, SyntheticRig):
+            # the spec's misalignment if it gives one (the Rig step's), else the rig's own (a spec
+            # string such as synthetic:roll=1.5)
+            cfg = source.config
+            current = {k: float(getattr(cfg, k)) for k in MISALIGNMENT_KEYS}
+            want = dict(current)
+            given = self.source_spec.get("misalignment")
+            if isinstance(given, dict):
+                want.update({k: float(v) for k, v in given.items() if k in MISALIGNMENT_KEYS})
+            if want != current:
+                source.request(**want)
+            if self._store_misalignment(want):
+                self.events.syntheticChanged.emit(dict(self.misalignment))
+            self.source_spec["misalignment"] = dict(self.misalignment)
+        self.reader = SourceReader(source)
+        if not self.sync:
+            self.reader.start()
+        for key, proc in list(self._consumers.items()):
+            proc.stop()
+            self._consumers[key] = self._new_consumer(key, proc.fn, proc.workers)
+        self.events.sourceChanged.emit(source.name)
+        if isinstance(source, SyntheticRig) and self.calibration is None:
+            self.set_calibration(source.true_calibration())
+
+    def stop_source(self, timeout: float = 2.0) -> bool:
+        """Stop reading (consumers stay registered and resume with the next source)."""
+        ok = True
+        for proc in self._consumers.values():
+            ok &= proc.stop(timeout)
+        if self.reader is not None:
+            ok &= self.reader.stop(timeout)
+            if self.sync:
+                try:
+                    self.reader.source.close()
+                except Exception:
+                    pass
+        self.reader = None
+        return ok
+
+    def reconnect(self):
+        if self.source is not None:
+            self.set_source(self.source, self.source_spec)
+
+    def step(self, n: int = 1) -> int:
+        """Synchronous mode: read *n* frames, each delivered to every consumer and processed
+        in this thread before the next is read. Returns the frames read."""
+        if not self.sync:
+            raise RuntimeError("step() is for a Rig made with sync=True")
+        done = 0
+        for _ in range(n):
+            if self.reader is None or not self.reader.step():
+                break
+            done += 1
+            for proc in list(self._consumers.values()):
+                proc.run_once()
+        self.poll()
+        return done
+
+    def latest(self) -> StereoFrame | None:
+        return None if self.reader is None else self.reader.slot.peek()[1]
+
+    def frame_since(self, seq: int):
+        """(sequence, frame) of the newest frame if it is newer than *seq*, else (seq, None)."""
+        if self.reader is None:
+            return seq, None
+        s, f = self.reader.slot.peek()
+        return (s, f) if s != seq and f is not None else (seq, None)
+
+    @property
+    def error(self) -> str:
+        return self.reader.state.error if self.reader is not None else ""
+
+    def capture_fps(self) -> float:
+        return self.reader.fps.rate() if self.reader is not None else 0.0
+
+    def skew_ms(self) -> float:
+        return 1e3 * self.reader.state.last_skew_s if self.reader is not None else 0.0
+
+    def poll(self):
+        """Check the source's health; emits sourceFailed once per new problem (an error, or no
+        frame for longer than STALL_S or three frame periods) and sourceRecovered after a stall.
+        The GUI calls it on a timer; a script may call it whenever it likes."""
+        err = self.error
+        if not err and self.reader is not None and not self.sync:
+            fps = self.source.fps if self.source is not None else 0
+            limit = max(self.STALL_S, 3.0 / fps) if fps else self.STALL_S * 3
+            stalled = self.reader.stalled_for()
+            if stalled > limit:
+                err = f"no frame from {self.source.name} for {stalled:.1f} s: is the camera still connected?"
+            elif self._reported_error.startswith("no frame from"):
+                self._reported_error = ""
+                self.events.sourceRecovered.emit()
+        if err and err != self._reported_error:
+            self._reported_error = err
+            self.events.sourceFailed.emit(err)
+
+    # -- the live loop ---------------------------------------------------------------------
+    def _new_consumer(self, key: str, fn, workers: int = 1) -> Processor:
+        inbox = self.reader.subscribe() if self.reader is not None else None
+        proc = Processor(
+            inbox, fn, name=f"stereorig-{key}", on_result=lambda: self.events.resultReady.emit(key),
+            workers=workers, nice=self.nice,
+        )  # fmt: skip
+        if inbox is not None and not self.sync:
+            proc.start()
+        return proc
+
+    def start_consumer(self, key: str, fn, workers: int = 1) -> Processor:
+        """Run fn(frame) on the newest frames (one consumer per key; replaces an earlier one).
+        Frames arriving while every worker is busy are dropped, never queued. With workers > 1,
+        *fn* runs on consecutive frames in parallel and must be thread-safe."""
+        self.stop_consumer(key)
+        proc = self._new_consumer(key, fn, workers)
+        self._consumers[key] = proc
+        return proc
+
+    def stop_consumer(self, key: str):
+        proc = self._consumers.pop(key, None)
+        if proc is not None:
+            proc.stop()
+            if self.reader is not None and proc.inbox is not None:
+                self.reader.unsubscribe(proc.inbox)
+
+    def consumer(self, key: str) -> Processor | None:
+        return self._consumers.get(key)
+
+    def processing_fps(self) -> float:
+        rates = [p.fps.rate() for p in self._consumers.values()]
+        return max(rates) if rates else 0.0
+
+    # -- calibration -----------------------------------------------------------------------
+    def set_calibration(self, calib, geometry=None, path: str | Path | None = None):
+        """Make *calib* (or None) the current calibration; the rectification is computed from
+        its alpha when not given."""
+        from stereorig.core.depth.rectification import stereo_rectify
+
+        self.calibration = calib
+        self.calibration_path = Path(path) if path else None
+        if calib is None:
+            self.geometry = None
+        else:
+            alpha = float(calib.options.get("alpha", 0.0) or 0.0)
+            self.geometry = geometry or stereo_rectify(calib, alpha)
+        self.events.calibrationChanged.emit(calib)
+
+    def load_calibration(self, path: str | Path):
+        """Read a calibration file and make it current (FormatError with a sentence if not)."""
+        from stereorig.core.io import load_calibration
+
+        calib, geom = load_calibration(path)
+        self.set_calibration(calib, geom, path)
+        return calib
+
+    # -- session ---------------------------------------------------------------------------
+    def set_session(self, session: Session | None):
+        self.session = session
+        self.events.sessionChanged.emit(session)
+
+    def open_session(self, folder: str | Path) -> Session:
+        """Open the session in *folder* (SessionError if it holds none) and make it current."""
+        s = Session.open(folder)
+        self.set_session(s)
+        return s
+
+    def use_session_folder(self, folder: str | Path, board: BoardSpec) -> Session:
+        """The session in *folder*: opened if the folder holds one, else a new empty one for
+        *board* (written when its first pair is kept). It becomes current at once."""
+        folder = Path(folder).expanduser()
+        s = self.session
+        if s is not None and _same_folder(s.folder, folder):
+            if s.board != board:
+                if s.pairs:
+                    raise SessionError(
+                        f"{folder} already holds a session with the board {s.board.to_spec()}; choose "
+                        "another folder or the same board"
+                    )
+                s.board = board
+                self.events.sessionChanged.emit(s)
+            return s
+        if (folder / "session.json").exists():
+            return self.open_session(folder)
+        s = Session(folder, board, source=self.source.name if self.source is not None else "")
+        self.set_session(s)
+        return s
+
+    def _require_session(self) -> Session:
+        if self.session is None:
+            raise SessionError("there is no session: choose a session folder on the Capture step")
+        return self.session
+
+    def add_pair(self, left, right, **kw) -> AddResult:
+        """Judge a shot for the current session and keep it if good (see Session.add_pair).
+        Safe in a worker thread; pairsChanged follows a kept pair."""
+        s = self._require_session()
+        res = s.add_pair(left, right, **kw)
+        if res.accepted:
+            self.events.pairsChanged.emit(s)
+        return res
+
+    def delete_pair(self, index: int):
+        s = self._require_session()
+        s.delete_pair(index)
+        self.events.pairsChanged.emit(s)
+
+    def import_pairs(self, pairs):
+        """Job: copy image pairs (paths) into the current session; pairsChanged at the end."""
+        s = self._require_session()
+        results = yield from s.import_pairs(pairs)
+        self.events.pairsChanged.emit(s)
+        return results
+
+    @property
+    def excluded(self) -> frozenset:
+        return frozenset(self.session.excluded) if self.session is not None else frozenset()
+
+    def exclude_pairs(self, indices):
+        """Leave these pairs of the current session out of the calibration (remembered in its
+        manifest, so they belong to that session and to no other)."""
+        s = self._require_session()
+        s.set_excluded(set(s.excluded) | set(indices))
+        self.events.pairsChanged.emit(s)
+
+    def bring_back_excluded(self):
+        s = self._require_session()
+        s.set_excluded(set())
+        self.events.pairsChanged.emit(s)
+
+    # -- matcher, synthetic rig ------------------------------------------------------------
+    def set_matcher(self, params: MatcherParams):
+        if params != self.matcher:
+            self.matcher = params
+            self.events.matcherChanged.emit(params)
+
+    def _store_misalignment(self, values: dict) -> bool:
+        new = dict(self.misalignment)
+        new.update({k: float(v) for k, v in values.items() if k in MISALIGNMENT_KEYS})
+        changed = new != self.misalignment
+        self.misalignment = new
+        return changed
+
+    def set_misalignment(self, **values):
+        """The synthetic rig's right-camera misalignment (roll_deg, pitch_deg, toe_in_deg,
+        vertical_offset_mm); applied to the running synthetic rig before its next frame."""
+        unknown = set(values) - set(MISALIGNMENT_KEYS)
+        if unknown:
+            raise ValueError(f"unknown misalignment keys {sorted(unknown)}")
+        if not self._store_misalignment(values):
+            return
+        if self.synthetic is not None:
+            self.synthetic.request(**self.misalignment)
+            self.source_spec["misalignment"] = dict(self.misalignment)
+        self.events.syntheticChanged.emit(dict(self.misalignment))
+
+    def show_synthetic_board(self, spec: str | None, hold_s: float = 1.0):
+        """On the synthetic rig, move a board (or none) through the scene, a pose per *hold_s*."""
+        rig = self.synthetic
+        if rig is None:
+            return
+        if spec is None and not rig.config.board:
+            return
+        rig.request(board=spec, board_period=max(1, int(round(rig.fps * hold_s))))
+
+    # -- range check -----------------------------------------------------------------------
+    def add_range_rows(self, rows) -> tuple[int, int]:
+        """Add rows; a row at a distance already in the table replaces that row (a second run
+        measures the same distances again, it does not add copies). Returns (added, replaced)."""
+        table = list(self.range_rows)
+        added = replaced = 0
+        for r in rows:
+            same = [i for i, old in enumerate(table) if abs(old.real_m - r.real_m) < SAME_DISTANCE_M]
+            for i in reversed(same):
+                del table[i]
+            replaced += bool(same)
+            added += not same
+            table.append(r)
+        self._set_rows(table)
+        return added, replaced
+
+    def delete_range_rows(self, indices):
+        drop = set(indices)
+        self._set_rows([r for i, r in enumerate(self.range_rows) if i not in drop])
+
+    def clear_range_rows(self):
+        self._set_rows([])
+
+    def _set_rows(self, rows):
+        self.range_rows = tuple(sorted(rows, key=lambda r: r.real_m))
+        self.events.rangeRowsChanged.emit(self.range_rows)
+
+    # -- end -------------------------------------------------------------------------------
+    def shutdown(self, timeout: float = 2.0) -> bool:
+        """Stop every thread and release the source (within *timeout*)."""
+        ok = self.stop_source(timeout)
+        for key in list(self._consumers):
+            self.stop_consumer(key)
+        return ok
+
+
+def _same_folder(a: Path, b: Path) -> bool:
+    try:
+        return a.resolve() == b.resolve()
+    except OSError:
+        return str(a) == str(b)

@@ -1,0 +1,46 @@
+"""Run any core job in a worker thread, with progress and cancel: the one helper every page
+uses. A job is a generator (each ``yield`` a Progress, its return value the result) or a plain
+callable; callbacks arrive on the GUI thread (superqt's thread_worker)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from superqt.utils import create_worker
+
+from stereorig.core.errors import StereorigError
+
+_running: list = []  # workers are kept alive until they finish
+
+
+def start_job(
+    job: Callable,
+    *,
+    done: Callable | None = None,
+    failed: Callable[[str], None] | None = None,
+    progress: Callable | None = None,
+    cancelled: Callable[[], None] | None = None,
+    finished: Callable[[], None] | None = None,
+):
+    """Start *job* (a callable; a generator function reports progress and can be cancelled
+    between yields with ``worker.quit()``). A StereorigError reaches *failed* as its sentence;
+    any other error as "unexpected error: ...". Returns the worker."""
+    worker = create_worker(job, _start_thread=False)
+    if done is not None:
+        worker.returned.connect(done)
+    if progress is not None and hasattr(worker, "yielded"):
+        worker.yielded.connect(progress)
+    if cancelled is not None and hasattr(worker, "aborted"):
+        worker.aborted.connect(cancelled)
+
+    def on_error(exc):
+        if failed is not None:
+            failed(str(exc) if isinstance(exc, StereorigError) else f"unexpected error: {exc}")
+
+    worker.errored.connect(on_error)
+    if finished is not None:
+        worker.finished.connect(finished)
+    worker.finished.connect(lambda: _running.remove(worker) if worker in _running else None)
+    _running.append(worker)
+    worker.start()
+    return worker
