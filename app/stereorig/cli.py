@@ -325,6 +325,7 @@ def cmd_capture(args):
     from stereorig.core.calibrate.boards import parse_board_spec
     from stereorig.core.calibrate.capture import timed_capture
     from stereorig.core.calibrate.session import Session
+    from stereorig.core.rig import Rig
 
     source = open_source(args.source)
     board = args.board or getattr(getattr(source, "config", None), "board", None) or "checkerboard:9x6:25"
@@ -333,9 +334,10 @@ def cmd_capture(args):
     before = len(session.pairs)
     rejected = []
     kept = 0
+    rig = Rig()  # the same model the window drives
     try:
-        source.open()
-        job = timed_capture(source, session, args.count, args.interval, check_quality=not args.no_quality)
+        rig.set_source(source)
+        job = timed_capture(rig, session, args.count, args.interval, check_quality=not args.no_quality)
         try:
             while True:
                 ev = next(job)
@@ -350,7 +352,7 @@ def cmd_capture(args):
     except StereorigError as e:
         raise StereorigError(f"{e} ({len(session.pairs) - before} pair(s) kept in {args.output})") from None
     finally:
-        source.close()
+        rig.shutdown()
     data = {
         "output": str(args.output),
         "kept": kept,

@@ -84,7 +84,9 @@ def test_calibrate_in_a_worker_while_the_window_ticks(window, qtbot, tmp_path, c
         f"event loop during the solve: {len(during)} ticks in {1e3 * (returned[0] - t_start):.0f} ms, "
         f"longest gap {gaps.max():.0f} ms"
     )
-    assert len(during) >= 3 and gaps.max() < 100  # the window kept running during the solve
+    # the window kept running during the solve (measured: longest gap 20-40 ms; a solve on the
+    # GUI thread would block it for its whole 1-3 s); speed belongs to the benchmarks
+    assert len(during) >= 3 and gaps.max() < 1000
     c = cal.result.calibration
     assert len(c.pairs_used) == 8 and c.rms < 0.2
     assert c.baseline_mm == pytest.approx(80, rel=2e-3)

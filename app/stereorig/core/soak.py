@@ -1,4 +1,4 @@
-"""Soak run: the live pipeline (reader thread -> one-slot buffer -> processing with the cloud)
+"""Soak run: the rig's live loop (reader thread -> one-slot buffer -> processing with the cloud)
 on the synthetic rig for many frames, sampling memory and throughput."""
 
 from __future__ import annotations
@@ -7,9 +7,9 @@ import time
 
 import numpy as np
 
-from stereorig.core.acquire.live import Processor, SourceReader
 from stereorig.core.depth.matching import preset
 from stereorig.core.depth.pipeline import DepthPipeline, PipelineOptions
+from stereorig.core.rig import Rig
 
 
 def run_soak(
@@ -27,12 +27,12 @@ def run_soak(
         preset("fast", num_disparities=32 if width <= 320 else 64),
         PipelineOptions(make_cloud=True, cloud_step=2),
     )
-    reader = SourceReader(rig)
-    proc = Processor(reader.subscribe(), lambda f: pipe.process(f.left, f.right, f.index))
+    live = Rig()
+    live.set_source(rig)
+    proc = live.start_consumer("soak", lambda f: pipe.process(f.left, f.right, f.index))
+    reader = live.reader
     me = psutil.Process()
     samples = []
-    reader.start()
-    proc.start()
     done, t_last, seq = 0, time.perf_counter(), -1
     try:
         while done < frames:
@@ -54,8 +54,7 @@ def run_soak(
                 if progress:
                     progress(done / frames)
     finally:
-        proc.stop()
-        reader.stop()
+        live.shutdown()
     rss = np.array([s["rss_mb"] for s in samples])
     fps = np.array([s["fps"] for s in samples])
     ref = rss[1] if len(rss) > 2 else rss[0]

@@ -7,11 +7,11 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
-from stereorig.core.acquire.live import SourceReader
 from stereorig.core.acquire.sources import FrameSource
 from stereorig.core.calibrate.boards import detect
 from stereorig.core.calibrate.session import AddResult, Session
 from stereorig.core.errors import SourceError
+from stereorig.core.rig import Rig
 
 
 @dataclass(frozen=True)
@@ -79,7 +79,7 @@ class CaptureSchedule:
 
 
 def timed_capture(
-    source: FrameSource,
+    source: FrameSource | Rig,
     session: Session,
     count: int = 50,
     interval_s: float = 2.0,
@@ -89,28 +89,38 @@ def timed_capture(
     read_timeout_s: float = 5.0,
 ):
     """Job: read frames continuously and take a shot every *interval_s* until *count* pairs are
-    kept (or *max_shots* shots were taken, default 4 x count). Frames come from one reader thread
-    (as in the GUI), so a driver that blocks cannot hang the job: after *read_timeout_s* without a
-    frame it raises SourceError. Yields CaptureEvents; returns the number of pairs kept."""
+    kept (or *max_shots* shots were taken, default 4 x count). *source* is a Rig (its live loop
+    feeds the job) or a source (a Rig is made for it). Frames come from one reader thread, so a
+    driver that blocks cannot hang the job: after *read_timeout_s* without a frame it raises
+    SourceError. Yields CaptureEvents; returns the number of pairs kept."""
     plan = CaptureSchedule(count, interval_s, max_shots, clock)
     plan.start()
     last_tick = -1.0
     prev_corners = None
-    reader = SourceReader(source)
+    own = not isinstance(source, Rig)
+    rig = Rig() if own else source
+    if own:
+        rig.set_source(source)
+    if rig.reader is None:
+        raise SourceError("no source is streaming: start one first")
+    reader = rig.reader
     inbox = reader.subscribe()
-    reader.start()
-    seq = -1
+    seq, waited = -1, 0.0
     try:
         while not plan.done:
-            seq, frame = inbox.take(timeout=read_timeout_s, after_seq=seq)
+            seq, frame = inbox.take(timeout=min(0.25, read_timeout_s), after_seq=seq)
             if frame is None:
                 if reader.state.ended:
                     break
                 if reader.state.error:
                     raise SourceError(reader.state.error)
+                waited += min(0.25, read_timeout_s)
+                if waited < read_timeout_s:
+                    continue
                 raise SourceError(
-                    f"no frame from {source.name} for {read_timeout_s:.0f} s: is the camera connected?"
+                    f"no frame from {rig.source.name} for {read_timeout_s:.0f} s: is the camera connected?"
                 )
+            waited = 0.0
             if not plan.due():
                 now = clock()
                 if now - last_tick >= 0.1:
@@ -130,5 +140,7 @@ def timed_capture(
                 "kept" if res.accepted else "rejected", plan.kept, count, interval_s, res, plan.shots
             )
     finally:
-        reader.stop()
+        reader.unsubscribe(inbox)
+        if own:
+            rig.shutdown()
     return plan.kept

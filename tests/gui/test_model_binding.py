@@ -1,0 +1,120 @@
+"""Pages are views of the one rig model: a change made anywhere (a page, the menu, a loaded
+file) shows on every page. Each test is a bug the pages once had while they owned the state."""
+
+import pytest
+from PySide6 import QtWidgets
+
+from stereorig.core.calibrate.boards import parse_board_spec
+from stereorig.core.calibrate.session import Session
+from stereorig.core.depth.rangecheck import RangeRow
+
+SPEC = "checkerboard:9x6:30"
+
+
+@pytest.fixture
+def sessions(tmp_path, board_rig_frames):
+    """Two sessions on disk: a (8 pairs) and b (6 pairs), from the synthetic rig's board poses."""
+    _, frames = board_rig_frames
+    out = []
+    for name, chosen in (("a", frames[:8]), ("b", frames[10:16])):
+        s = Session.create(tmp_path / name, parse_board_spec(SPEC))
+        for f in chosen:
+            assert s.add_pair(f.left, f.right, check_quality=False).accepted
+        out.append(s.folder)
+    return out
+
+
+def _menu_open(window, monkeypatch, folder):
+    """File > Open session… with the dialog answered by *folder*."""
+    monkeypatch.setattr(QtWidgets.QFileDialog, "getExistingDirectory", lambda *a, **k: str(folder))
+    (act,) = [a for a in window.menuBar().actions()[0].menu().actions() if a.text() == "Open session…"]
+    act.trigger()
+
+
+def _calibrate(window, qtbot):
+    window.steps.setCurrentRow(3)
+    cal = window.page("calibrate")
+    assert cal.start() is not None
+    qtbot.waitUntil(lambda: cal.worker is None, timeout=60000)
+    assert cal.result is not None, cal.banner.message
+    return cal
+
+
+def test_open_session_from_the_menu_shows_its_pairs_on_capture_and_calibrate(
+    window, qtbot, monkeypatch, sessions
+):
+    a, _ = sessions
+    _menu_open(window, monkeypatch, a)
+    assert window.rig.session.folder == a
+    cap = window.page("capture")
+    assert cap.folder.text() == str(a) and "8 pairs" in cap.session_label.text()
+    qtbot.waitUntil(lambda: cap.strip.indices() == list(range(1, 9)), timeout=10000)
+    cal = _calibrate(window, qtbot)
+    assert cal.result.calibration.pairs_used == tuple(range(1, 9))
+
+
+def test_exclusions_belong_to_their_session(window, qtbot, monkeypatch, sessions):
+    a, b = sessions
+    _menu_open(window, monkeypatch, a)
+    cal = _calibrate(window, qtbot)
+    cal.chart.toggle(8)
+    cal.exclude_selected()
+    qtbot.waitUntil(lambda: cal.worker is None and 8 not in cal.result.calibration.pairs_used, timeout=60000)
+    assert cal.restore_button.isEnabled()
+    _menu_open(window, monkeypatch, b)  # another session: none of a's exclusions
+    assert not cal.restore_button.isEnabled() and "previous session" in cal.status.text()
+    cal = _calibrate(window, qtbot)
+    assert len(cal.result.calibration.pairs_used) == 6
+    _menu_open(window, monkeypatch, a)  # back to a: its exclusion is still its own
+    assert cal.restore_button.isEnabled() and window.rig.excluded == {8}
+    cal = _calibrate(window, qtbot)
+    assert cal.result.calibration.pairs_used == tuple(range(1, 8))
+    cal.restore_excluded()
+    qtbot.waitUntil(lambda: cal.worker is None and len(cal.result.calibration.pairs_used) == 8, timeout=60000)
+    assert Session.open(a).excluded == set()
+
+
+def test_misalignment_edited_on_either_page_shows_on_the_other_and_is_saved(window, qtbot):
+    rig_page, align = window.page("rig"), window.page("align")
+    rig_page.misalignment.set_values({"roll_deg": 1.5})
+    assert align.misalignment.boxes["roll_deg"].value() == 1.5
+    qtbot.waitUntil(lambda: window.rig.source.config.roll_deg == 1.5, timeout=5000)
+    window.steps.setCurrentRow(1)
+    align.misalignment.set_values({"roll_deg": 0.0, "pitch_deg": 0.3})
+    assert rig_page.misalignment.boxes["roll_deg"].value() == 0.0
+    assert rig_page.misalignment.boxes["pitch_deg"].value() == 0.3
+    saved = window.collect_settings()["last_source"]["misalignment"]
+    assert saved["roll_deg"] == 0.0 and saved["pitch_deg"] == 0.3
+    rig_page.apply()  # Start on the Rig step: the new source keeps the one value, not an old 1.5
+    cfg = window.rig.source.config
+    assert (cfg.roll_deg, cfg.pitch_deg) == (0.0, 0.3)
+
+
+def test_choosing_or_typing_a_folder_switches_the_session_at_once(window, qtbot, sessions):
+    a, b = sessions
+    window.steps.setCurrentRow(2)
+    cap = window.page("capture")
+    assert cap.choose_folder(str(a))
+    assert window.rig.session.folder == a and "8 pairs" in cap.session_label.text()
+    qtbot.waitUntil(lambda: len(cap.strip.indices()) == 8, timeout=10000)
+    cap.folder.setText(str(b))
+    cap.folder.editingFinished.emit()  # Enter in the field
+    assert window.rig.session.folder == b and "6 pairs" in cap.session_label.text()
+    qtbot.waitUntil(lambda: cap.strip.indices() == list(range(1, 7)), timeout=10000)
+    new = b.parent / "new"
+    assert cap.choose_folder(str(new))
+    assert (
+        window.rig.session.pairs == [] and cap.strip.indices() == [] and "0 pairs" in cap.session_label.text()
+    )
+
+
+def test_a_second_run_replaces_its_rows_and_says_so(window, qtbot):
+    window.steps.setCurrentRow(5)
+    page = window.page("range")
+    rows = [RangeRow(1.0 + 0.2 * i, 1.0 + 0.2 * i + 0.001, 1.0, 0.001, 3) for i in range(16)]
+    page.add_rows(rows)  # what an Auto run hands over when it is done
+    page.add_rows(rows)
+    assert len(page.rows) == 16 and page.table.rowCount() == 16
+    assert "16 row(s)" in page.banner.message and "replaced" in page.banner.message
+    window.rig.clear_range_rows()  # from anywhere (a script, the command line): the table follows
+    assert page.table.rowCount() == 0

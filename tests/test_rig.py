@@ -1,0 +1,286 @@
+"""The rig model without Qt: the state the workflow shares, its signals, and the synchronous
+stepping mode in which frames are pulled on demand (no threads, no waiting)."""
+
+import threading
+
+import pytest
+
+from stereorig.core.acquire.factory import open_source, source_from_dict
+from stereorig.core.acquire.sources import FrameSource, StereoFrame
+from stereorig.core.acquire.synthetic import SyntheticRig
+from stereorig.core.calibrate.boards import parse_board_spec
+from stereorig.core.calibrate.session import Session
+from stereorig.core.depth.live import DepthJob
+from stereorig.core.depth.matching import preset
+from stereorig.core.depth.pipeline import PipelineOptions
+from stereorig.core.depth.rangecheck import RangeRecording, RangeRow
+from stereorig.core.depth.reconstruction import roi_to_rectified
+from stereorig.core.errors import SessionError, SourceError
+from stereorig.core.rig import Rig
+
+SPEC = "checkerboard:9x6:30"
+
+
+def _session_with_pairs(folder, frames, n):
+    s = Session.create(folder, parse_board_spec(SPEC))
+    for f in frames[:n]:
+        assert s.add_pair(f.left, f.right, check_quality=False).accepted
+    return s
+
+
+@pytest.fixture
+def two_sessions(tmp_path, board_rig_frames):
+    _, frames = board_rig_frames
+    return (
+        _session_with_pairs(tmp_path / "a", frames, 8).folder,
+        _session_with_pairs(tmp_path / "b", frames[10:], 6).folder,
+    )
+
+
+def _record(rig):
+    seen = []
+    for name in rig.events.signals:
+        getattr(rig.events, name).connect(lambda *a, name=name: seen.append((name, a)), check_nargs=False)
+    return seen
+
+
+def test_stepping_mode_runs_every_consumer_on_every_frame_in_the_callers_thread():
+    rig = Rig(sync=True)
+    seen = _record(rig)
+    threads_before = threading.active_count()
+    rig.open_source("synthetic:width=320,height=240")
+    assert threading.active_count() == threads_before  # no reader, no workers
+    where = []
+    rig.start_consumer("a", lambda f: (where.append(threading.get_ident()), f.index)[1])
+    rig.start_consumer("b", lambda f: -f.index)
+    assert rig.step(5) == 5
+    assert rig.consumer("a").outbox.peek()[1] == 4 and rig.consumer("b").outbox.peek()[1] == -4
+    assert set(where) == {threading.get_ident()} and len(where) == 5
+    assert [a for n, a in seen if n == "resultReady"] == [("a",), ("b",)] * 5
+    # the synthetic rig brings its true calibration when there is none
+    assert rig.calibration is not None and rig.geometry is not None
+    assert ("sourceChanged", (rig.source.name,)) in seen
+    rig.stop_consumer("b")
+    rig.step()
+    assert rig.consumer("b") is None and rig.consumer("a").outbox.peek()[1] == 5
+    rig.shutdown()
+
+
+class Failing(FrameSource):
+    kind = "fake"
+
+    def __init__(self, fail_after: int):
+        self.fail_after, self.n, self._open = fail_after, 0, False
+
+    def open(self):
+        self._open = True
+        return self
+
+    def read(self):
+        import numpy as np
+
+        self.n += 1
+        if self.n > self.fail_after:
+            raise SourceError("camera 1 was unplugged")
+        img = np.zeros((24, 32, 3), np.uint8)
+        return StereoFrame(img, img.copy(), 0.0, 0.0, self.n)
+
+    def close(self):
+        self._open = False
+
+    @property
+    def size(self):
+        return (32, 24)
+
+    @property
+    def is_open(self):
+        return self._open
+
+
+def test_a_source_that_fails_is_reported_once_and_reconnect_starts_it_again():
+    rig = Rig(sync=True)
+    seen = _record(rig)
+    src = Failing(fail_after=3)
+    rig.set_source(src, {})
+    assert rig.step(10) == 3 and "unplugged" in rig.error
+    rig.poll()
+    rig.poll()
+    assert [a for n, a in seen if n == "sourceFailed"] == [("camera 1 was unplugged",)]
+    src.fail_after = 100
+    rig.reconnect()
+    assert rig.step(2) == 2 and rig.error == ""
+
+
+def test_exclusions_belong_to_their_session_and_are_remembered(two_sessions):
+    a, b = two_sessions
+    rig = Rig(sync=True)
+    seen = _record(rig)
+    rig.open_session(a)
+    rig.exclude_pairs({3})
+    assert rig.excluded == {3}
+    rig.open_session(b)  # another session: nothing of the first one's exclusions
+    assert rig.excluded == frozenset()
+    assert [p.index not in rig.excluded for p in rig.session.observations().pairs].count(True) == 6
+    again = Rig().open_session(a)  # a new program: the manifest kept it
+    assert again.excluded == {3}
+    rig.open_session(a)
+    rig.bring_back_excluded()
+    assert rig.excluded == frozenset() and Session.open(a).excluded == set()
+    with pytest.raises(SessionError, match="no pair 99"):
+        rig.exclude_pairs({99})
+    assert [n for n, _ in seen].count("sessionChanged") == 3
+    assert [n for n, _ in seen].count("pairsChanged") == 2
+
+
+def test_deleting_an_excluded_pair_forgets_its_exclusion(two_sessions):
+    a, _ = two_sessions
+    rig = Rig(sync=True)
+    rig.open_session(a)
+    rig.exclude_pairs({2, 5})
+    rig.delete_pair(2)
+    assert Session.open(a).excluded == {5}
+
+
+def test_choosing_a_folder_switches_the_session_at_once(two_sessions, tmp_path):
+    a, _ = two_sessions
+    rig = Rig(sync=True)
+    board = parse_board_spec(SPEC)
+    s = rig.use_session_folder(a, board)
+    assert rig.session is s and len(s.pairs) == 8
+    new = rig.use_session_folder(tmp_path / "new", board)
+    assert rig.session is new and new.pairs == [] and not (tmp_path / "new").exists()  # nothing written yet
+    assert rig.use_session_folder(tmp_path / "new", board) is new  # the same folder: the same session
+    # a folder holding a session opens with its own board; that session's pairs keep their board
+    other = parse_board_spec("checkerboard:7x5:30")
+    assert rig.use_session_folder(a, other).board == board
+    with pytest.raises(SessionError, match="already holds a session"):
+        rig.use_session_folder(a, other)
+
+
+def test_a_kept_pair_reaches_the_session_on_disk_and_is_announced(tmp_path, board_rig_frames):
+    _, frames = board_rig_frames
+    rig = Rig(sync=True)
+    seen = _record(rig)
+    rig.use_session_folder(tmp_path / "s", parse_board_spec(SPEC))
+    res = rig.add_pair(frames[0].left, frames[0].right, check_quality=False)
+    assert res.accepted and len(Session.open(tmp_path / "s").pairs) == 1
+    assert [n for n, _ in seen].count("pairsChanged") == 1
+
+
+def test_the_misalignment_is_one_value_for_the_source_and_its_saved_spec():
+    rig = Rig(sync=True)
+    seen = _record(rig)
+    spec = {"kind": "synthetic", "width": 320, "height": 240, "fps": 30, "seed": 0, "baseline_mm": 80}
+    rig.set_source(source_from_dict(spec), dict(spec))
+    rig.set_misalignment(roll_deg=1.5)
+    rig.step()
+    assert rig.synthetic.config.roll_deg == 1.5 and rig.source_spec["misalignment"]["roll_deg"] == 1.5
+    rig.set_misalignment(roll_deg=0.0, pitch_deg=0.4)  # edited elsewhere: the old roll must not return
+    spec2 = dict(spec, misalignment=dict(rig.misalignment))
+    rig.set_source(source_from_dict(spec2), spec2)
+    rig.step()
+    assert (rig.synthetic.config.roll_deg, rig.synthetic.config.pitch_deg) == (0.0, 0.4)
+    assert [a[0]["roll_deg"] for n, a in seen if n == "syntheticChanged"] == [1.5, 0.0]
+    # a spec string's misalignment becomes the rig's
+    rig.set_source(open_source("synthetic:width=320,height=240,roll=0.7"))
+    assert rig.misalignment["roll_deg"] == 0.7 and rig.misalignment["pitch_deg"] == 0.0
+    with pytest.raises(ValueError):
+        rig.set_misalignment(yaw=1)
+
+
+def test_range_rows_at_the_same_distance_replace_each_other():
+    rig = Rig(sync=True)
+    rows = [RangeRow(1.0 + 0.2 * i, 1.0 + 0.2 * i, 1.0, 0.001, 3) for i in range(16)]
+    assert rig.add_range_rows(rows) == (16, 0)
+    assert rig.add_range_rows(rows) == (0, 16)  # a second Auto run: replaced, not 32 rows
+    assert len(rig.range_rows) == 16
+    assert rig.add_range_rows([RangeRow(5.0, 5.1, 1.0, 0.01, 3)]) == (1, 0)
+    rig.delete_range_rows({0, 16})
+    assert [r.real_m for r in rig.range_rows][:2] == pytest.approx([1.2, 1.4]) and len(rig.range_rows) == 15
+
+
+def test_the_matcher_is_one_value_announced_once_per_change():
+    rig = Rig(sync=True)
+    seen = _record(rig)
+    rig.set_matcher(preset("fast", num_disparities=32))
+    rig.set_matcher(preset("fast", num_disparities=32))
+    assert [n for n, _ in seen].count("matcherChanged") == 1 and rig.matcher.num_disparities == 32
+
+
+def test_live_depth_in_stepping_mode_measures_the_target_exactly():
+    """The Depth step's consumer on the rig, frame by frame: the box reads the target."""
+    rig = Rig(sync=True)
+    src = SyntheticRig(width=640, height=480, paced=False)
+    rig.set_source(src)
+    src.set_target(2000.0)
+    job = DepthJob(preset("balanced"), PipelineOptions(make_cloud=False))
+    job.set_calibration(rig.calibration)
+    job.set_roi(roi_to_rectified(rig.calibration, rig.geometry, src.target_roi()))
+    rig.start_consumer("depth", job)
+    rec = RangeRecording(2.0, 3, since=0.0, roi=job.roi)
+    for _ in range(3):
+        rig.step()
+        item = rig.consumer("depth").outbox.peek()[1]
+        assert rec.offer(item.box, item.t_capture, item.roi)
+    assert rec.done
+    row = rec.row()
+    assert row.frames == 3 and row.measured_m == pytest.approx(2.0, rel=0.005)
+    # moving the box restarts the count; a box without disparity fails with a sentence
+    rec2 = RangeRecording(2.0, 3, since=0.0, roi=(0, 100, 16, 16))
+    for _ in range(10):
+        rec2.offer(None, 1.0, (0, 100, 16, 16))
+    assert "nothing recorded" in rec2.failed
+    rig.set_calibration(None)
+    job.set_calibration(None)
+    rig.step()
+    assert "no calibration" in rig.consumer("depth").error
+    rig.shutdown()
+
+
+class Stalls(Failing):
+    """Delivers frames until told to hold them back (a camera that stops sending)."""
+
+    def __init__(self):
+        super().__init__(fail_after=10**9)
+        self.go = threading.Event()
+        self.go.set()
+
+    def read(self):
+        self.go.wait()
+        return super().read()
+
+    def close(self):
+        self.go.set()
+        super().close()
+
+    @property
+    def fps(self):
+        return 30.0
+
+
+def test_a_stalled_source_is_reported_after_the_limit_and_its_recovery_announced():
+    import time
+
+    rig = Rig()
+    seen = _record(rig)
+    src = Stalls()
+    rig.set_source(src, {})
+    deadline = time.monotonic() + 10
+    while src.n < 3 and time.monotonic() < deadline:
+        time.sleep(0.01)
+    src.go.clear()
+    time.sleep(0.1)  # the reader is now blocked in read()
+    rig.reader.state.last_frame_t = time.monotonic() - 0.5 * rig.STALL_S
+    rig.poll()
+    assert not [n for n, _ in seen if n == "sourceFailed"]
+    rig.reader.state.last_frame_t = time.monotonic() - rig.STALL_S - 0.05  # past the limit
+    rig.poll()
+    rig.poll()
+    failed = [a[0] for n, a in seen if n == "sourceFailed"]
+    assert len(failed) == 1 and failed[0].startswith("no frame from fake")
+    src.go.set()
+    while rig.reader.stalled_for() > 0.2 and time.monotonic() < deadline:
+        time.sleep(0.01)
+    rig.poll()
+    assert [n for n, _ in seen].count("sourceRecovered") == 1
+    assert rig.shutdown()
