@@ -81,12 +81,35 @@ def test_core_modules_import_each_other_without_a_circle():
     assert cycles == []
 
 
-def test_core_is_split_by_the_data_path():
+# Each layer imports only from layers below it (or within its own package); acquire and depth
+# sit side by side and do not know each other. Checked for every import, deferred ones too.
+LAYERS = {
+    "errors": 0, "model": 0, "atomic": 0, "jobs": 0, "colour": 0, "rectification": 0,
+    "resources": 0, "settings": 0,
+    "io": 1, "calibrate": 2, "acquire": 3, "depth": 3, "rig": 4, "describe": 5, "bench": 5, "soak": 5,
+}  # fmt: skip
+
+
+def test_core_is_split_by_the_data_path_in_layers():
     for pkg in ("acquire", "calibrate", "depth", "io"):
         assert (CORE / pkg / "__init__.py").exists(), pkg
     assert not (CORE / "formats.py").exists()
-    # the sources do not know the synthetic rig (the factory knows both)
-    assert "stereorig.core.acquire.synthetic" not in _module_imports(CORE / "acquire" / "sources.py")
+    found = {
+        p.relative_to(CORE).parts[0].removesuffix(".py") for p in CORE.iterdir() if p.name != "__init__.py"
+    }
+    assert found - {"__pycache__"} == set(LAYERS)
+    wrong = []
+    for path in CORE.rglob("*.py"):
+        here = path.relative_to(CORE).parts[0].removesuffix(".py")
+        if here == "__init__":
+            continue
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("stereorig.core."):
+                there = node.module.split(".")[2]
+                # the small base modules may use each other (the circle test covers them)
+                if there != here and LAYERS[there] >= max(1, LAYERS[here]):
+                    wrong.append(f"{path.relative_to(CORE)} imports {node.module}")
+    assert wrong == []
 
 
 def test_wheel_contains_resources_and_finds_them_when_installed(tmp_path):

@@ -4,7 +4,6 @@ import pytest
 import yaml
 from plyfile import PlyData
 
-from stereorig.core.depth.rectification import stereo_rectify
 from stereorig.core.errors import FormatError
 from stereorig.core.io import (
     load_calibration,
@@ -23,6 +22,7 @@ from stereorig.core.io import (
     write_pfm,
     write_ply,
 )
+from stereorig.core.rectification import stereo_rectify
 
 KEYS = "M1 D1 M2 D2 R T E F R1 R2 P1 P2 Q".split()
 

@@ -15,9 +15,9 @@ from stereorig.core.depth.matching import (
     presets,
     round_disparities,
 )
-from stereorig.core.depth.rectification import RectifyMaps
 from stereorig.core.errors import FormatError, MatcherError
 from stereorig.core.io import read_middlebury_calib, read_pfm
+from stereorig.core.rectification import RectifyMaps
 
 
 @pytest.mark.parametrize(

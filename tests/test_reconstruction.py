@@ -12,8 +12,8 @@ from stereorig.core.depth.reconstruction import (
     point_distance,
     roi_to_rectified,
 )
-from stereorig.core.depth.rectification import epipolar_errors, rectify_points
 from stereorig.core.jobs import run_job
+from stereorig.core.rectification import epipolar_errors, rectify_points
 
 
 def test_depth_uncertainty_formula():
@@ -77,7 +77,7 @@ def test_cloud_is_metric_and_cut(synthetic_calibration):
 def test_roi_maps_into_rectified_image():
     rig = SyntheticRig(width=320, height=240)
     calib = rig.true_calibration()
-    from stereorig.core.depth.rectification import stereo_rectify
+    from stereorig.core.rectification import stereo_rectify
 
     g = stereo_rectify(calib)
     x, y, w, h = roi_to_rectified(calib, g, (100, 80, 60, 40))
@@ -88,7 +88,7 @@ def test_epipolar_error_of_true_calibration_is_zero():
     rig = SyntheticRig(width=320, height=240)
     rig.set_misalignment(roll_deg=1.5, pitch_deg=0.5, toe_in_deg=1.0)
     calib = rig.true_calibration()
-    from stereorig.core.depth.rectification import stereo_rectify
+    from stereorig.core.rectification import stereo_rectify
 
     g = stereo_rectify(calib)
     pts = np.array([[0, 0, 1500], [300, -200, 2500], [-400, 300, 4000]], float)

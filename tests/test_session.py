@@ -16,6 +16,7 @@ from stereorig.core.calibrate.quality import QualityLimits, board_edge_sharpness
 from stereorig.core.calibrate.session import Session
 from stereorig.core.errors import SessionError
 from stereorig.core.jobs import run_job
+from stereorig.core.rig import Rig
 
 SPEC = "checkerboard:9x6:30"
 
@@ -39,12 +40,16 @@ def test_timed_capture_writes_pairs_and_manifest(tmp_path):
     # which poses the shots land on depends on the machine's load: a shot just after the board
     # jumped is (rightly) rejected as moving. Measured 7-18 shots for 6 kept with the CPU loaded,
     # and a CI run hit the default limit (24) with 5 kept, so the limit here is generous.
-    job = timed_capture(rig, s, count=6, interval_s=0.5, max_shots=200, clock=FakeClock())
+    live = Rig()
+    live.set_source(rig)
+    job = timed_capture(live, s, count=6, interval_s=0.5, max_shots=200, clock=FakeClock())
     try:
         while True:
             events.append(next(job))
     except StopIteration as stop:
         kept = stop.value
+    finally:
+        live.shutdown()
     assert kept == 6
     assert any(e.kind == "countdown" for e in events)
     files_l = sorted(p.name for p in (tmp_path / "sess" / "left").iterdir())
@@ -231,11 +236,14 @@ def test_capture_from_a_camera_that_stops_delivering_keeps_what_it_saved(tmp_pat
             return rig.size
 
     s = Session.create(tmp_path / "s", parse_board_spec(SPEC))
-    job = timed_capture(Hangs(), s, count=50, interval_s=0.05, read_timeout_s=0.5, check_quality=False)
+    live = Rig()
+    live.set_source(Hangs())
+    job = timed_capture(live, s, count=50, interval_s=0.05, read_timeout_s=0.5, check_quality=False)
     kept = 0
     with pytest.raises(SE, match="no frame from fake camera"):
         for ev in job:
             kept = ev.kept
+    live.shutdown()
     assert kept >= 1
     again = Session.open(tmp_path / "s")
     assert len(again.pairs) == kept  # everything reported as kept is on disk

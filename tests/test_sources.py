@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from stereorig.core.acquire.factory import open_source
+from stereorig.core.io.images import image_pairs
 from stereorig.core.acquire.sources import (
     CameraSettings,
     EndOfStream,
@@ -12,7 +13,6 @@ from stereorig.core.acquire.sources import (
     SideBySideSource,
     UsbStereoSource,
     VideoPairSource,
-    image_pairs,
     list_cameras,
 )
 from stereorig.core.acquire.synthetic import SyntheticRig

@@ -98,10 +98,10 @@ def _matcher_params(args, num_disparities=None):
 
 # -- commands ---------------------------------------------------------------------------------
 def cmd_calibrate(args):
-    from stereorig.core.acquire.sources import image_pairs
     from stereorig.core.calibrate.boards import parse_board_spec
     from stereorig.core.calibrate.calibration import CalibOptions, calibrate, detect_pairs
     from stereorig.core.io import save_calibration, save_ros
+    from stereorig.core.io.images import image_pairs
     from stereorig.core.jobs import run_job
 
     prog = _progress(args)
@@ -150,7 +150,7 @@ def cmd_calibrate(args):
 
 
 def _pairs_or_files(left: str, right: str):
-    from stereorig.core.acquire.sources import image_pairs
+    from stereorig.core.io.images import image_pairs
 
     lp, rp = Path(left), Path(right)
     if lp.is_file() and rp.is_file():
@@ -159,10 +159,10 @@ def _pairs_or_files(left: str, right: str):
 
 
 def cmd_rectify(args):
-    from stereorig.core.acquire.sources import read_image
     from stereorig.core.atomic import atomic_write_image
-    from stereorig.core.depth.rectification import RectifyMaps, draw_lines
     from stereorig.core.io import load_calibration
+    from stereorig.core.io.images import read_image
+    from stereorig.core.rectification import RectifyMaps, draw_lines
 
     calib, geom = load_calibration(args.calib)
     maps = RectifyMaps(calib, geom)
@@ -203,11 +203,9 @@ def _check_size(calib, img, path):
 
 
 def cmd_disparity(args):
-    from stereorig.core.acquire.sources import read_image
     from stereorig.core.colour import colourise
     from stereorig.core.depth.matching import Matcher, round_disparities
     from stereorig.core.depth.reconstruction import depth_from_disparity, make_cloud
-    from stereorig.core.depth.rectification import RectifyGeometry, RectifyMaps
     from stereorig.core.errors import FormatError
     from stereorig.core.io import (
         load_calibration,
@@ -217,6 +215,8 @@ def cmd_disparity(args):
         write_pfm,
         write_ply,
     )
+    from stereorig.core.io.images import read_image
+    from stereorig.core.rectification import RectifyGeometry, RectifyMaps
 
     li, ri = read_image(args.left), read_image(args.right)
     if li.shape[:2] != ri.shape[:2]:
@@ -279,12 +279,12 @@ def cmd_disparity(args):
 
 
 def cmd_measure(args):
-    from stereorig.core.acquire.sources import read_image
     from stereorig.core.depth.matching import Matcher
     from stereorig.core.depth.reconstruction import measure_region, roi_to_rectified
-    from stereorig.core.depth.rectification import RectifyMaps
     from stereorig.core.errors import StereorigError as _E
     from stereorig.core.io import load_calibration
+    from stereorig.core.io.images import read_image
+    from stereorig.core.rectification import RectifyMaps
 
     calib, geom = load_calibration(args.calib)
     li, ri = read_image(args.left), read_image(args.right)
@@ -434,7 +434,7 @@ def cmd_rangecheck(args):
 
 def cmd_info(args):
     """Read any file stereorig reads and say what it is (the same readers the GUI uses)."""
-    from stereorig.core.io import describe_file
+    from stereorig.core.describe import describe_file
 
     info = describe_file(args.path)
     _emit(args, info, "\n".join(f"{k}: {v}" for k, v in info.items()))

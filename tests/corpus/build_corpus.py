@@ -23,7 +23,7 @@ def main():
         (OUT / d).mkdir(parents=True)
     rig = SyntheticRig(width=320, height=240)
     calib = rig.true_calibration()
-    from stereorig.core.depth.rectification import stereo_rectify
+    from stereorig.core.rectification import stereo_rectify
 
     geom = stereo_rectify(calib)
     good = save_calibration(OUT / "calib" / "good.yaml", calib).read_text()
@@ -96,7 +96,7 @@ def main():
         save_ros(
             r / name,
             calib,
-            __import__("stereorig.core.depth.rectification", fromlist=["x"]).stereo_rectify(calib),
+            __import__("stereorig.core.rectification", fromlist=["x"]).stereo_rectify(calib),
         )
     t = (r / "missing-projection" / "right.yaml").read_text()
     (r / "missing-projection" / "right.yaml").write_text(t.split("projection_matrix")[0])

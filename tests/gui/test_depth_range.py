@@ -5,8 +5,8 @@ import pytest
 from plyfile import PlyData
 
 from stereorig.core.depth.reconstruction import roi_to_rectified
-from stereorig.core.depth.rectification import rectify_points
 from stereorig.core.io import read_pfm
+from stereorig.core.rectification import rectify_points
 
 
 def _depth(window, qtbot):

@@ -1,4 +1,4 @@
-"""Disparity colour maps and the image helpers the views use (no Qt)."""
+"""Disparity colour maps and the image helpers the views and the matcher use (no Qt)."""
 
 from __future__ import annotations
 
@@ -60,3 +60,18 @@ def colourise(
     cv2.patchNaNs(work, dmin - 1.0 / alpha)  # below the range: maps to entry 0 (black)
     u8 = cv2.convertScaleAbs(work, alpha=alpha, beta=1.0 - dmin * alpha)
     return cv2.applyColorMap(u8, colour_lut(cmap))
+
+
+def to_gray(image: np.ndarray) -> np.ndarray:
+    if image.ndim == 2:
+        return image if image.dtype == np.uint8 else _to_u8(image)
+    if image.shape[2] == 4:
+        image = cv2.cvtColor(image, cv2.COLOR_BGRA2BGR)
+    g = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY) if image.shape[2] == 3 else image[..., 0]
+    return g if g.dtype == np.uint8 else _to_u8(g)
+
+
+def _to_u8(img: np.ndarray) -> np.ndarray:
+    if img.dtype == np.uint16:
+        return (img >> 8).astype(np.uint8)
+    return np.clip(img, 0, 255).astype(np.uint8)

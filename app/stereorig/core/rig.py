@@ -240,7 +240,7 @@ class Rig:
     def set_calibration(self, calib, geometry=None, path: str | Path | None = None):
         """Make *calib* (or None) the current calibration; the rectification is computed from
         its alpha when not given."""
-        from stereorig.core.depth.rectification import stereo_rectify
+        from stereorig.core.rectification import stereo_rectify
 
         self.calibration = calib
         self.calibration_path = Path(path) if path else None

@@ -8,9 +8,6 @@ monotonic clock) or raises :class:`SourceError` with a sentence for the technici
 from __future__ import annotations
 
 import abc
-import glob
-import os
-import re
 import sys
 import time
 from dataclasses import dataclass, field
@@ -20,6 +17,7 @@ import cv2
 import numpy as np
 
 from stereorig.core.errors import SourceError
+from stereorig.core.io.images import image_pairs, read_image
 
 RESOLUTION_PRESETS: dict[str, tuple[int, int]] = {
     "640x360": (640, 360),
@@ -38,7 +36,6 @@ BACKENDS = {
     "ffmpeg": cv2.CAP_FFMPEG,
 }
 
-IMAGE_EXTS = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm", ".ppm")
 
 
 @dataclass
@@ -326,49 +323,6 @@ class SideBySideSource(FrameSource):
 
 
 # -- replay ------------------------------------------------------------------------------------
-def natural_key(path: str | Path):
-    s = Path(path).name
-    return [int(t) if t.isdigit() else t.lower() for t in re.split(r"(\d+)", s)]
-
-
-def list_images(spec: str | Path) -> list[Path]:
-    """Images in a folder, or matching a glob, in natural sorted order."""
-    spec = str(spec)
-    if os.path.isdir(spec):
-        files = [p for p in Path(spec).iterdir() if p.suffix.lower() in IMAGE_EXTS]
-    else:
-        files = [Path(p) for p in glob.glob(spec) if Path(p).suffix.lower() in IMAGE_EXTS]
-    return sorted(files, key=natural_key)
-
-
-def read_image(path: str | Path, flags=cv2.IMREAD_COLOR) -> np.ndarray:
-    """Read an image; SourceError with the file name if it is missing or not an image."""
-    path = Path(path)
-    try:
-        data = np.fromfile(str(path), np.uint8)
-    except OSError as e:
-        raise SourceError(f"cannot read {path}: {e.strerror or e}") from None
-    img = cv2.imdecode(data, flags) if data.size else None
-    if img is None:
-        raise SourceError(f"{path} is not a readable image (empty, damaged or not an image)")
-    return img
-
-
-def image_pairs(left: str | Path, right: str | Path) -> list[tuple[Path, Path]]:
-    """Pair the images of two folders (or globs) in sorted order; their counts must match."""
-    lf, rf = list_images(left), list_images(right)
-    if not lf:
-        raise SourceError(f"no images found in {left}")
-    if not rf:
-        raise SourceError(f"no images found in {right}")
-    if len(lf) != len(rf):
-        raise SourceError(
-            f"{len(lf)} left images but {len(rf)} right images: the folders must hold the same "
-            "number of images, paired in sorted order"
-        )
-    return list(zip(lf, rf))
-
-
 class ImageFolderSource(FrameSource):
     """Replay two folders (or globs) of images, paired in sorted order."""
 

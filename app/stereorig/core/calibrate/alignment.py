@@ -10,8 +10,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from stereorig.core.calibrate.boards import to_gray
 from stereorig.core.calibrate.quality import sharpness
+from stereorig.core.colour import to_gray
 
 
 @dataclass(frozen=True)
@@ -236,7 +236,7 @@ class AlignDisplay:
             self._calib, self._geometry, self._maps = calib, geometry, None
 
     def _rectify_maps(self, size):
-        from stereorig.core.depth.rectification import RectifyMaps
+        from stereorig.core.rectification import RectifyMaps
 
         with self._lock:
             calib, geom, maps = self._calib, self._geometry, self._maps
@@ -250,7 +250,7 @@ class AlignDisplay:
         return maps
 
     def __call__(self, frame) -> AlignFrame:
-        from stereorig.core.depth.rectification import draw_lines
+        from stereorig.core.rectification import draw_lines
 
         with self._lock:
             mode = self._mode

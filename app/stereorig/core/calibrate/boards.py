@@ -13,6 +13,7 @@ import cv2
 import numpy as np
 
 from stereorig.core.atomic import atomic_write_bytes, atomic_write_text
+from stereorig.core.colour import to_gray
 from stereorig.core.errors import BoardError
 
 ARUCO_DICTS = {
@@ -160,21 +161,6 @@ class Detection:
 
     def __len__(self) -> int:
         return 0 if self.corners is None else len(self.corners)
-
-
-def to_gray(image: np.ndarray) -> np.ndarray:
-    if image.ndim == 2:
-        return image if image.dtype == np.uint8 else _to_u8(image)
-    if image.shape[2] == 4:
-        image = cv2.cvtColor(image, cv2.COLOR_BGRA2BGR)
-    g = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY) if image.shape[2] == 3 else image[..., 0]
-    return g if g.dtype == np.uint8 else _to_u8(g)
-
-
-def _to_u8(img: np.ndarray) -> np.ndarray:
-    if img.dtype == np.uint16:
-        return (img >> 8).astype(np.uint8)
-    return np.clip(img, 0, 255).astype(np.uint8)
 
 
 def _touches_border(corners: np.ndarray, shape, cols: int) -> bool:

@@ -15,10 +15,10 @@ import cv2
 import numpy as np
 
 from stereorig.core.calibrate.boards import BoardSpec, Detection, detect, orient_pair
-from stereorig.core.depth.rectification import RectifyGeometry, epipolar_errors, stereo_rectify
 from stereorig.core.errors import CalibrationError, SourceError
 from stereorig.core.jobs import Progress
 from stereorig.core.model import CameraIntrinsics, StereoCalibration
+from stereorig.core.rectification import RectifyGeometry, epipolar_errors, stereo_rectify
 
 MIN_PAIRS = 3
 MIN_COMMON_CORNERS = 6
@@ -166,7 +166,7 @@ class CalibrationResult:
 def _load(item) -> np.ndarray:
     if isinstance(item, np.ndarray):
         return item
-    from stereorig.core.acquire.sources import read_image
+    from stereorig.core.io.images import read_image
 
     return read_image(item, cv2.IMREAD_GRAYSCALE)
 

@@ -7,11 +7,9 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
-from stereorig.core.acquire.sources import FrameSource
 from stereorig.core.calibrate.boards import detect
 from stereorig.core.calibrate.session import AddResult, Session
 from stereorig.core.errors import SourceError
-from stereorig.core.rig import Rig
 
 
 @dataclass(frozen=True)
@@ -79,7 +77,7 @@ class CaptureSchedule:
 
 
 def timed_capture(
-    source: FrameSource | Rig,
+    rig,
     session: Session,
     count: int = 50,
     interval_s: float = 2.0,
@@ -89,18 +87,14 @@ def timed_capture(
     read_timeout_s: float = 5.0,
 ):
     """Job: read frames continuously and take a shot every *interval_s* until *count* pairs are
-    kept (or *max_shots* shots were taken, default 4 x count). *source* is a Rig (its live loop
-    feeds the job) or a source (a Rig is made for it). Frames come from one reader thread, so a
-    driver that blocks cannot hang the job: after *read_timeout_s* without a frame it raises
+    kept (or *max_shots* shots were taken, default 4 x count). Frames come from the live loop of
+    *rig* (a stereorig.core.rig.Rig with a source started), whose reader thread means a driver
+    that blocks cannot hang the job: after *read_timeout_s* without a frame it raises
     SourceError. Yields CaptureEvents; returns the number of pairs kept."""
     plan = CaptureSchedule(count, interval_s, max_shots, clock)
     plan.start()
     last_tick = -1.0
     prev_corners = None
-    own = not isinstance(source, Rig)
-    rig = Rig() if own else source
-    if own:
-        rig.set_source(source)
     if rig.reader is None:
         raise SourceError("no source is streaming: start one first")
     reader = rig.reader
@@ -141,6 +135,4 @@ def timed_capture(
             )
     finally:
         reader.unsubscribe(inbox)
-        if own:
-            rig.shutdown()
     return plan.kept

@@ -263,7 +263,7 @@ class Session:
     def import_pairs(self, pairs):
         """Job: copy image pairs (paths) into the session, keeping those where the board is
         found in both views (no quality filtering: they are someone's chosen set)."""
-        from stereorig.core.acquire.sources import read_image
+        from stereorig.core.io.images import read_image
         from stereorig.core.jobs import Progress
 
         results = []

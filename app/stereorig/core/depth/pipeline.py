@@ -11,12 +11,11 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from stereorig.core.calibrate.boards import to_gray
-from stereorig.core.colour import colourise
+from stereorig.core.colour import colourise, to_gray
 from stereorig.core.depth.matching import Matcher, MatcherParams
 from stereorig.core.depth.reconstruction import PointCloud, depth_from_disparity, make_cloud
-from stereorig.core.depth.rectification import RectifyMaps
 from stereorig.core.model import StereoCalibration
+from stereorig.core.rectification import RectifyMaps
 
 STAGES = ("grab", "rectify", "match", "filter", "reconstruct", "colourise")
 

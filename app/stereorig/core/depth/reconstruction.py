@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from stereorig.core.depth.rectification import RectifyGeometry, rectify_points
+from stereorig.core.rectification import RectifyGeometry, rectify_points
 
 
 @dataclass(frozen=True)

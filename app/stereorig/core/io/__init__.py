@@ -1,5 +1,5 @@
 """File formats, each written atomically and read defensively: OpenCV YAML/XML calibrations,
-ROS camera_info, PFM and depth PNG, point clouds, Middlebury calib.txt, and describe."""
+ROS camera_info, PFM and depth PNG, point clouds, Middlebury calib.txt."""
 
 from stereorig.core.io.calibration_file import (
     FORMAT_VERSION,
@@ -7,7 +7,6 @@ from stereorig.core.io.calibration_file import (
     save_calibration,
 )
 from stereorig.core.io.clouds import read_pcd, read_ply, write_pcd, write_ply
-from stereorig.core.io.describe import describe_file
 from stereorig.core.io.export import export_calibration
 from stereorig.core.io.images import parse_pfm, read_depth_png, read_pfm, write_depth_png, write_pfm
 from stereorig.core.io.middlebury import read_middlebury_calib
@@ -15,7 +14,6 @@ from stereorig.core.io.ros import load_ros, read_ros_camera_info, ros_camera_inf
 
 __all__ = [
     "FORMAT_VERSION",
-    "describe_file",
     "export_calibration",
     "load_calibration",
     "load_ros",

@@ -11,9 +11,9 @@ import numpy as np
 import yaml
 
 from stereorig.core.atomic import atomic_write_text
-from stereorig.core.depth.rectification import RectifyGeometry, stereo_rectify
 from stereorig.core.errors import FormatError
 from stereorig.core.model import CameraIntrinsics, StereoCalibration
+from stereorig.core.rectification import RectifyGeometry, stereo_rectify
 
 FORMAT_VERSION = 1
 MAX_TEXT_BYTES = 4 * 1024 * 1024  # calibration and camera_info files are a few kB

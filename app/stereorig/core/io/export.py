@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from stereorig.core.depth.rectification import RectifyGeometry
 from stereorig.core.io.calibration_file import save_calibration
 from stereorig.core.io.ros import save_ros
 from stereorig.core.model import StereoCalibration
+from stereorig.core.rectification import RectifyGeometry
 
 
 def export_calibration(path: str | Path, calib: StereoCalibration, geom: RectifyGeometry) -> list[Path]:

@@ -1,8 +1,11 @@
-"""PFM (Middlebury: rows bottom-to-top, +inf = invalid) and 16-bit depth PNG (mm)."""
+"""Image files: reading images and pairing two folders of them, PFM (Middlebury: rows
+bottom-to-top, +inf = invalid) and 16-bit depth PNG (mm)."""
 
 from __future__ import annotations
 
+import glob
 import math
+import os
 import re
 from pathlib import Path
 
@@ -10,7 +13,52 @@ import cv2
 import numpy as np
 
 from stereorig.core.atomic import atomic_write_bytes, atomic_write_image
-from stereorig.core.errors import FormatError
+from stereorig.core.errors import FormatError, SourceError
+
+IMAGE_EXTS = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm", ".ppm")
+
+
+def natural_key(path: str | Path):
+    s = Path(path).name
+    return [int(t) if t.isdigit() else t.lower() for t in re.split(r"(\d+)", s)]
+
+
+def list_images(spec: str | Path) -> list[Path]:
+    """Images in a folder, or matching a glob, in natural sorted order."""
+    spec = str(spec)
+    if os.path.isdir(spec):
+        files = [p for p in Path(spec).iterdir() if p.suffix.lower() in IMAGE_EXTS]
+    else:
+        files = [Path(p) for p in glob.glob(spec) if Path(p).suffix.lower() in IMAGE_EXTS]
+    return sorted(files, key=natural_key)
+
+
+def read_image(path: str | Path, flags=cv2.IMREAD_COLOR) -> np.ndarray:
+    """Read an image; SourceError with the file name if it is missing or not an image."""
+    path = Path(path)
+    try:
+        data = np.fromfile(str(path), np.uint8)
+    except OSError as e:
+        raise SourceError(f"cannot read {path}: {e.strerror or e}") from None
+    img = cv2.imdecode(data, flags) if data.size else None
+    if img is None:
+        raise SourceError(f"{path} is not a readable image (empty, damaged or not an image)")
+    return img
+
+
+def image_pairs(left: str | Path, right: str | Path) -> list[tuple[Path, Path]]:
+    """Pair the images of two folders (or globs) in sorted order; their counts must match."""
+    lf, rf = list_images(left), list_images(right)
+    if not lf:
+        raise SourceError(f"no images found in {left}")
+    if not rf:
+        raise SourceError(f"no images found in {right}")
+    if len(lf) != len(rf):
+        raise SourceError(
+            f"{len(lf)} left images but {len(rf)} right images: the folders must hold the same "
+            "number of images, paired in sorted order"
+        )
+    return list(zip(lf, rf))
 
 
 # -- PFM -----------------------------------------------------------------------------------
@@ -75,8 +123,6 @@ def write_depth_png(path: str | Path, depth_mm: np.ndarray) -> Path:
 
 
 def read_depth_png(path: str | Path) -> np.ndarray:
-    from stereorig.core.acquire.sources import read_image
-
     img = read_image(path, cv2.IMREAD_UNCHANGED)
     if img.dtype != np.uint16 or img.ndim != 2:
         raise FormatError(f"{path} is not a 16-bit depth PNG")

@@ -8,7 +8,6 @@ import numpy as np
 import yaml
 
 from stereorig.core.atomic import atomic_write_text
-from stereorig.core.depth.rectification import RectifyGeometry
 from stereorig.core.errors import FormatError
 from stereorig.core.io.calibration_file import (
     _check_camera,
@@ -17,6 +16,7 @@ from stereorig.core.io.calibration_file import (
     _read_text,
 )
 from stereorig.core.model import CameraIntrinsics, StereoCalibration
+from stereorig.core.rectification import RectifyGeometry
 
 
 # -- ROS camera_info ----------------------------------------------------------------------------

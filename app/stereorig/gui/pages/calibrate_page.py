@@ -12,8 +12,8 @@ import numpy as np
 from PySide6 import QtCore, QtWidgets
 
 from stereorig.core.calibrate.calibration import CalibOptions, calibrate, verdict
-from stereorig.core.depth.rectification import RectifyMaps, draw_lines
 from stereorig.core.errors import StereorigError
+from stereorig.core.rectification import RectifyMaps, draw_lines
 from stereorig.gui.export import export_with_dialog
 from stereorig.gui.jobs import start_job
 from stereorig.gui.pages.page import Page
@@ -394,7 +394,7 @@ def _pair_view(session, res, index):
     read and computed off the GUI thread; images that cannot be read give None."""
     import cv2
 
-    from stereorig.core.acquire.sources import read_image
+    from stereorig.core.io.images import read_image
 
     if index is None:
         return None

@@ -265,7 +265,7 @@ class CapturePage(Page):
         self.strip.remove(index)
 
     def import_pairs(self, left_dir, right_dir, done=None):
-        from stereorig.core.acquire.sources import image_pairs
+        from stereorig.core.io.images import image_pairs
 
         try:
             pairs = image_pairs(left_dir, right_dir)
@@ -486,7 +486,7 @@ def _thumbnail(img: np.ndarray) -> np.ndarray:
 
 def _thumbnails(s: Session, pairs) -> list[tuple[int, np.ndarray]]:
     """Small copies of the pairs' left images (worker thread); unreadable images are skipped."""
-    from stereorig.core.acquire.sources import read_image
+    from stereorig.core.io.images import read_image
 
     out = []
     for p in pairs:

@@ -10,7 +10,7 @@ import numpy as np
 from stereorig.core.errors import FormatError
 from stereorig.core.io.calibration_file import _read_text, load_calibration
 from stereorig.core.io.clouds import read_pcd, read_ply
-from stereorig.core.io.images import read_pfm
+from stereorig.core.io.images import IMAGE_EXTS, read_image, read_pfm
 from stereorig.core.io.ros import read_ros_camera_info
 
 
@@ -18,7 +18,6 @@ from stereorig.core.io.ros import read_ros_camera_info
 def describe_file(path: str | Path) -> dict:
     """Read a file with the reader its type calls for and summarise it; FormatError (or
     SessionError / SourceError) with a clear sentence when it cannot be read."""
-    from stereorig.core.acquire.sources import IMAGE_EXTS, read_image
     from stereorig.core.calibrate.session import MANIFEST, Session
 
     path = Path(path)
