@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 
 from stereorig.core.acquire.factory import open_source
-from stereorig.core.io.images import image_pairs
 from stereorig.core.acquire.sources import (
     CameraSettings,
     EndOfStream,
@@ -17,6 +16,7 @@ from stereorig.core.acquire.sources import (
 )
 from stereorig.core.acquire.synthetic import SyntheticRig
 from stereorig.core.errors import SourceError
+from stereorig.core.io.images import image_pairs
 
 
 class FakeCapture:

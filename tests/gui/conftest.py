@@ -37,3 +37,26 @@ def window(qtbot):
     w.close()
     leftover = [t for t in threading.enumerate() if t.ident not in before and t.name.startswith("stereorig")]
     assert not [t for t in leftover if t.is_alive()], leftover
+
+
+@pytest.fixture
+def stepped_window(qtbot):
+    """The window on a rig in stepping mode: no capture or processing threads; ``pull(window)``
+    reads a frame, runs the current page's consumers on it and draws the result, exactly."""
+    from stereorig.core.rig import Rig
+    from stereorig.gui.app import make_app
+    from stereorig.gui.window import MainWindow
+
+    make_app()
+    w = MainWindow(settings={}, warnings=[], autostart=False, rig=Rig(sync=True))
+    qtbot.addWidget(w)
+    w.show()
+    w.page("rig").apply()  # the synthetic rig, as at start-up
+    yield w
+    w.close()
+
+
+def pull(window, n: int = 1):
+    """Step the rig *n* frames and draw what the current page has (GUI thread, no waiting)."""
+    assert window.rig.step(n) == n, window.rig.error
+    window.current_page().refresh_view()

@@ -30,6 +30,7 @@ on it in the caller's thread, so tests are exact and need no waiting.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 from psygnal import Signal, SignalGroup
@@ -120,6 +121,8 @@ class Rig:
             if self._store_misalignment(want):
                 self.events.syntheticChanged.emit(dict(self.misalignment))
             self.source_spec["misalignment"] = dict(self.misalignment)
+        if self.sync and isinstance(source, SyntheticRig) and source.config.paced:
+            source.config = replace(source.config, paced=False)  # frames are pulled, not paced
         self.reader = SourceReader(source)
         if not self.sync:
             self.reader.start()

@@ -37,7 +37,6 @@ BACKENDS = {
 }
 
 
-
 @dataclass
 class StereoFrame:
     """One synchronised pair. ``skew_s`` is how far apart the two grabs were."""

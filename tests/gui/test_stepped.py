@@ -1,0 +1,56 @@
+"""The window over the rig's stepping mode: frames are pulled on demand and every consumer runs
+on each one before the next, so these tests are exact and never wait on the clock."""
+
+import threading
+
+import pytest
+from tests.gui.conftest import pull
+
+from stereorig.core.depth.reconstruction import roi_to_rectified
+
+
+def test_no_live_threads_run_in_stepping_mode(stepped_window):
+    w = stepped_window
+    assert not [t for t in threading.enumerate() if t.name.startswith("stereorig") and t.is_alive()]
+    pull(w, 3)
+    assert w.rig.latest().index == 2
+    assert w.page("rig").left_view.image.image is not None
+
+
+@pytest.mark.parametrize("roll", [2.0, -1.0])
+def test_the_roll_gauge_reads_the_misalignment_set_on_the_rig_page(stepped_window, roll):
+    w = stepped_window
+    w.page("rig").misalignment.set_values({"roll_deg": roll})
+    w.steps.setCurrentRow(1)
+    page = w.page("align")
+    assert page.misalignment.boxes["roll_deg"].value() == roll
+    pull(w)  # the change is applied before this frame; the gauges and the views run on it
+    assert w.rig.source.config.roll_deg == roll
+    assert page.gauges.roll.value == pytest.approx(roll, abs=0.3)  # measured 1.99 and -1.00
+    assert page.gauges.roll.ok is False and "Roll the right camera" in page.gauges.advice.text()
+    assert page.left_view.image.image.shape[:2] == (480, 640)
+
+
+def test_each_align_mode_is_drawn_from_the_frame_it_was_made_for(stepped_window):
+    w = stepped_window
+    w.steps.setCurrentRow(1)
+    page = w.page("align")
+    for i in range(page.mode.count()):
+        page.mode.setCurrentIndex(i)
+        pull(w)
+        f = page._shown
+        assert f is not None and f.mode == page.mode.currentText() and f.index == w.rig.latest().index
+        assert (f.right is None) == (f.mode in ("Anaglyph (red-cyan)", "Blend"))
+
+
+def test_the_box_on_the_target_reads_its_distance_frame_by_frame(stepped_window):
+    w = stepped_window
+    src = w.rig.source
+    src.set_target(2000.0)
+    w.steps.setCurrentRow(4)
+    page = w.page("depth")
+    page.disparity.set_roi(roi_to_rectified(w.rig.calibration, w.rig.geometry, src.target_roi()))
+    pull(w)
+    assert page.last.result.index == w.rig.latest().index  # the frame just pulled, no other
+    assert page.last.box.distance_m == pytest.approx(2.0, rel=0.01)
+    assert "2.0" in page.readout.text()
