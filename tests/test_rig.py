@@ -284,3 +284,33 @@ def test_a_stalled_source_is_reported_after_the_limit_and_its_recovery_announced
     rig.poll()
     assert [n for n, _ in seen].count("sourceRecovered") == 1
     assert rig.shutdown()
+
+
+def test_a_pipeline_built_for_an_old_calibration_is_never_kept(monkeypatch, synthetic_calibration):
+    """The Range check once stored a pipeline from a worker while the GUI thread cleared it: a
+    pipeline finished after the calibration changed must not become the current one."""
+    import stereorig.core.depth.live as live
+
+    rig, _, res = synthetic_calibration
+    old, new = rig.true_calibration(), res.calibration
+    started, release = threading.Event(), threading.Event()
+    real = live.DepthPipeline
+
+    def slow(calib, *a, **k):
+        if calib is old:
+            started.set()
+            release.wait(10)
+        return real(calib, *a, **k)
+
+    monkeypatch.setattr(live, "DepthPipeline", slow)
+    job = DepthJob(preset("fast"), PipelineOptions(make_cloud=False))
+    job.set_calibration(old)
+    built = []
+    t = threading.Thread(target=lambda: built.append(job.pipeline()))
+    t.start()
+    assert started.wait(10)
+    job.set_calibration(new)  # the GUI thread: another calibration while the worker builds
+    release.set()
+    t.join(10)
+    assert built[0].calib is old  # that frame used the pipeline it asked for
+    assert job.pipeline().calib is new  # but it was not kept

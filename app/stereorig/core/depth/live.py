@@ -117,7 +117,7 @@ class DepthJob:
             calib, params, options = self._calib, self._params, self._options
         built = DepthPipeline(calib, params, options)
         with self._lock:
-            current = (self._calib, self._params, self._options) == (calib, params, options)
+            current = self._calib is calib and self._params is params and self._options is options
             if self._pipeline is None and current:
                 self._pipeline = built
         return built
