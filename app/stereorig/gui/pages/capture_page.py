@@ -274,8 +274,10 @@ class CapturePage(Page):
             self.banner.show_message(str(e), "error")
             return None
 
+        rig = self.rig
+
         def job():
-            return (yield from self.rig.import_pairs(pairs))
+            return (yield from rig.import_pairs(pairs))
 
         def finished(results):
             bad = [f"{Path(p).name}: {r.reason}" for p, r in results if not r.accepted]

@@ -392,6 +392,7 @@ class DepthPage(Page):
         item, geom = self.last, self.job.geometry
         drange = self._drange(item.result)
         cmap = self.colour_map.currentText()
+        max_depth = self.max_depth.value()  # widgets are read here, on the GUI thread
 
         def job():
             return save_scene(
@@ -401,7 +402,7 @@ class DepthPage(Page):
                 "pcd" if fmt == 2 else "ply",
                 ascii=fmt == 1,
                 disparity_range=drange,
-                max_depth_m=self.max_depth.value(),
+                max_depth_m=max_depth,
                 colour_map=cmap,
             )
 
