@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 
 
@@ -37,12 +38,42 @@ def make_app(argv=None):
     return app
 
 
+def quit_on_signals(window, signals=None) -> list:
+    """SIGTERM (logout, a service manager, ``kill``) and SIGINT (Ctrl+C in the terminal) take
+    File > Quit's path: the window closes (workers stopped, cameras released, recordings closed,
+    settings saved) and the event loop ends with exit code 0. Python runs signal handlers only
+    between its own bytecodes, so a short timer gives it the chance while Qt waits for events.
+    Returns the signals handled."""
+    import signal
+
+    from PySide6 import QtCore, QtWidgets
+
+    wanted = signals or [s for s in ("SIGTERM", "SIGINT", "SIGHUP") if hasattr(signal, s)]
+    handled = []
+
+    def handler(signum, _frame):
+        # queued: the handler may run inside any Python call made by the event loop
+        QtCore.QTimer.singleShot(0, lambda: (window.close(), QtWidgets.QApplication.quit()))
+
+    for name in wanted:
+        signal.signal(getattr(signal, name), handler)
+        handled.append(name)
+    tick = QtCore.QTimer(window, interval=100)
+    tick.timeout.connect(lambda: None)
+    tick.start()
+    window._signal_tick = tick
+    return handled
+
+
 def run(args=None) -> int:
     app = make_app()
     from stereorig.gui.window import MainWindow
 
     w = MainWindow()
     w.show()
+    quit_on_signals(w)
+    if os.environ.get("STEREORIG_ANNOUNCE"):  # for scripts and tests that wait for the window
+        print(f"stereorig: window open, pid {os.getpid()}", file=sys.stderr, flush=True)
     quit_after = getattr(args, "quit_after", None)
     if quit_after:
         from PySide6 import QtCore
