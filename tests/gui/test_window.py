@@ -310,6 +310,8 @@ def test_opening_and_closing_the_window_20_times_leaves_nothing_behind(qtbot):
     from stereorig.gui.window import MainWindow
 
     app = make_app()
+    app.sendPostedEvents(None, QtCore.QEvent.DeferredDelete)  # the earlier tests' windows first
+    gc.collect()
     before_threads = {t.ident for t in threading.enumerate()}
     before_windows = {id(x) for x in QtWidgets.QApplication.topLevelWidgets()}
     sources = []
