@@ -111,11 +111,15 @@ def cmd_calibrate(args):
         session = Session.open(args.session)
         obs = session.observations()  # the stored corners: no re-detection
         pairs = [(session.path(p.left), session.path(p.right)) for p in session.pairs]
+        if args.swap:
+            obs, pairs = obs.swapped(), [(rp, lp) for lp, rp in pairs]
     else:
         if not (args.left and args.right and args.board):
             raise StereorigError("give --left, --right and --board, or --session DIR")
         spec = parse_board_spec(args.board)
         pairs = image_pairs(args.left, args.right)
+        if args.swap:  # the cameras were plugged the other way round: exchange the sides
+            pairs = [(rp, lp) for lp, rp in pairs]
         items = [(i, f"pair {i} ({lp.name}, {rp.name})", lp, rp) for i, (lp, rp) in enumerate(pairs)]
         obs = run_job(detect_pairs(items, spec), prog)
     opts = CalibOptions(
@@ -287,6 +291,8 @@ def cmd_measure(args):
     from stereorig.core.rectification import RectifyMaps
 
     calib, geom = load_calibration(args.calib)
+    if calib.layout_problem():  # swapped cameras measure 2-8 m for a board at 0.5 m
+        raise _E(f"{args.calib}: {calib.layout_problem()}")
     li, ri = read_image(args.left), read_image(args.right)
     _check_size(calib, li, args.left)
     x, y, w, h = args.roi
@@ -537,6 +543,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--alpha", type=float, default=0.0, help="rectification: 0 valid pixels only .. 1 all pixels"
     )
     p.add_argument("--exclude", type=int, nargs="*", help="pair numbers (0-based, sorted order) to leave out")
+    p.add_argument(
+        "--swap", action="store_true", help="exchange left and right (cameras plugged the other way round)"
+    )
     p.add_argument("--ros-dir", help="also write ROS left.yaml/right.yaml here")
     p.add_argument("-o", "--output", required=True)
 

@@ -118,3 +118,24 @@ def test_a_second_run_replaces_its_rows_and_says_so(window, qtbot):
     assert "16 row(s)" in page.banner.message and "replaced" in page.banner.message
     window.rig.clear_range_rows()  # from anywhere (a script, the command line): the table follows
     assert page.table.rowCount() == 0
+
+
+def test_swapped_cameras_are_named_and_one_click_recalibrates_them(
+    window, qtbot, monkeypatch, tmp_path, board_rig_frames
+):
+    _, frames = board_rig_frames
+    s = Session.create(tmp_path / "swapped", parse_board_spec(SPEC))
+    for f in frames[:8]:
+        assert s.add_pair(f.right, f.left, check_quality=False).accepted  # plugged the other way
+    _menu_open(window, monkeypatch, s.folder)
+    window.steps.setCurrentRow(3)
+    cal = window.page("calibrate")
+    cal.start()
+    qtbot.waitUntil(lambda: cal.worker is None, timeout=60000)
+    assert cal.result is None and "swapped" in cal.banner.message
+    assert cal.banner.button.isVisible() and cal.banner.button.text() == cal.SWAP
+    cal.banner.button.click()
+    qtbot.waitUntil(lambda: cal.worker is None and cal.result is not None, timeout=60000)
+    c = cal.result.calibration
+    assert float(c.T.ravel()[0]) < 0 and c.baseline_mm == pytest.approx(80, rel=5e-3)
+    qtbot.waitUntil(lambda: "Exchange the cameras" in cal.banner.message, timeout=5000)

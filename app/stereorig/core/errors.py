@@ -17,6 +17,14 @@ class CalibrationError(StereorigError):
     """Calibration could not produce a trustworthy result."""
 
 
+class RigLayoutError(CalibrationError):
+    """The cameras are swapped, the same, or one above the other; ``swapped`` says which."""
+
+    def __init__(self, message: str, swapped: bool = False):
+        super().__init__(message)
+        self.swapped = swapped
+
+
 class FormatError(StereorigError):
     """A file could not be read or written in the expected format."""
 

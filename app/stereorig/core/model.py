@@ -7,6 +7,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+MIN_BASELINE_MM = 1.0  # a solve with a shorter baseline had the same images on both sides
+
 
 @dataclass(frozen=True)
 class CameraIntrinsics:
@@ -68,6 +70,30 @@ class StereoCalibration:
     @property
     def baseline_mm(self) -> float:
         return float(np.linalg.norm(self.T))
+
+    def layout_problem(self) -> str:
+        """Why this rig cannot be measured with, or "" if it can: a baseline under 1 mm (the
+        same images on both sides), the cameras swapped (the right one to the left of the left
+        one: T_x > 0), or a vertical rig (|T_y| > |T_x|)."""
+        t = np.asarray(self.T, float).reshape(3)
+        tx, ty = float(t[0]), float(t[1])
+        if self.baseline_mm < MIN_BASELINE_MM:
+            return (
+                f"the baseline came out {self.baseline_mm:.3f} mm: left and right are the same images — "
+                "choose the other camera's"
+            )
+        if abs(ty) > abs(tx):
+            return (
+                f"a vertical rig is not supported (the cameras are {abs(ty):.1f} mm apart vertically, "
+                f"{abs(tx):.1f} mm horizontally): mount them side by side"
+            )
+        if tx > 0:
+            return (
+                f"left and right are swapped: the right camera sits {tx:.1f} mm to the left of the left "
+                "one; exchange them (stereorig calibrate --swap; in the window, Swap left and right "
+                "and recalibrate)"
+            )
+        return ""
 
     def with_essential(self) -> StereoCalibration:
         """Fill E and F from R, T and the intrinsics if they are missing."""

@@ -21,11 +21,15 @@ def start_job(
     progress: Callable | None = None,
     cancelled: Callable[[], None] | None = None,
     finished: Callable[[], None] | None = None,
+    exception: Callable[[BaseException], None] | None = None,
 ):
     """Start *job* (a callable; a generator function reports progress and can be cancelled
     between yields with ``worker.quit()``). A StereorigError reaches *failed* as its sentence;
-    any other error as "unexpected error: ...". Returns the worker."""
-    worker = create_worker(job, _start_thread=False)
+    any other error as "unexpected error: ..."; *exception*, if given, gets the exception itself
+    after that. Returns the worker."""
+    # errors go to *failed*/*exception* when given (superqt would also re-raise them in the loop)
+    handled = failed is not None or exception is not None
+    worker = create_worker(job, _start_thread=False, _ignore_errors=handled)
     if done is not None:
         worker.returned.connect(done)
     if progress is not None and hasattr(worker, "yielded"):
@@ -36,6 +40,8 @@ def start_job(
     def on_error(exc):
         if failed is not None:
             failed(str(exc) if isinstance(exc, StereorigError) else f"unexpected error: {exc}")
+        if exception is not None:
+            exception(exc)
 
     worker.errored.connect(on_error)
     if finished is not None:

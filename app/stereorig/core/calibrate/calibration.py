@@ -15,7 +15,8 @@ import cv2
 import numpy as np
 
 from stereorig.core.calibrate.boards import BoardSpec, Detection, detect, orient_pair
-from stereorig.core.errors import CalibrationError, SourceError
+from stereorig.core.errors import CalibrationError, RigLayoutError, SourceError
+from stereorig.core.io.images import SAME_IMAGES
 from stereorig.core.jobs import Progress
 from stereorig.core.model import CameraIntrinsics, StereoCalibration
 from stereorig.core.rectification import RectifyGeometry, epipolar_errors, stereo_rectify
@@ -51,6 +52,10 @@ class Observations:
     image_size: tuple[int, int]
     pairs: tuple[PairObservation, ...]
     rejected: tuple[Rejected, ...] = ()
+
+    def swapped(self) -> Observations:
+        """The same pairs with left and right exchanged (for a rig whose cameras were swapped)."""
+        return replace(self, pairs=tuple(replace(p, left=p.right, right=p.left) for p in self.pairs))
 
     def without(self, indices: Iterable[int]) -> Observations:
         drop = set(indices)
@@ -249,6 +254,8 @@ def calibrate(obs: Observations, options: CalibOptions | None = None):
             f"too few pairs: {len(used)} usable pair(s), at least {MIN_PAIRS} needed"
             + (f" (rejected: {why})" if why else "")
         )
+    if all(p.left.shape == p.right.shape and np.allclose(p.left, p.right, atol=1e-3) for p in used):
+        raise RigLayoutError(f"{SAME_IMAGES}: the board is at the same pixels in both views of every pair")
     size = tuple(int(v) for v in obs.image_size)
     allobj = obs.board.object_points()
     objp = [allobj[p.ids].astype(np.float32).reshape(-1, 1, 3) for p in used]
@@ -308,6 +315,9 @@ def calibrate(obs: Observations, options: CalibOptions | None = None):
         std,
         _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
     )
+    problem = calib.layout_problem()
+    if problem:
+        raise RigLayoutError(problem, swapped="swapped" in problem)
     yield Progress("rectify", 0.9, "computing the rectification")
     geom = stereo_rectify(calib, options.alpha)
     errs = epipolar_errors(calib, geom, [(p.left, p.right) for p in used])

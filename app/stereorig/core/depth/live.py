@@ -125,6 +125,9 @@ class DepthJob:
     # -- work (worker threads) ---------------------------------------------------------------
     def __call__(self, frame) -> DepthFrame:
         pipe = self.pipeline()
+        problem = pipe.calib.layout_problem()
+        if problem:  # swapped cameras measure 2-8 m for a board at 0.5 m: say so instead
+            raise StereorigError(f"this calibration cannot measure: {problem}")
         if (frame.left.shape[1], frame.left.shape[0]) != tuple(pipe.geometry.size):
             raise StereorigError("the calibration is for another image size than the source delivers")
         r = pipe.process(frame.left, frame.right, frame.index)

@@ -46,6 +46,23 @@ def read_image(path: str | Path, flags=cv2.IMREAD_COLOR) -> np.ndarray:
     return img
 
 
+SAME_IMAGES = "left and right are the same images — choose the other camera's"
+
+
+def refuse_same_images(left_files, right_files):
+    """SourceError when the two sides name the same files (one folder, glob or file for both)."""
+
+    def real(p):
+        try:
+            return Path(p).resolve()
+        except OSError:
+            return Path(p).absolute()
+
+    same = {real(p) for p in left_files} & {real(p) for p in right_files}
+    if same:
+        raise SourceError(f"{SAME_IMAGES} ({len(same)} file(s) on both sides, e.g. {sorted(same)[0].name})")
+
+
 def image_pairs(left: str | Path, right: str | Path) -> list[tuple[Path, Path]]:
     """Pair the images of two folders (or globs) in sorted order; their counts must match."""
     lf, rf = list_images(left), list_images(right)
@@ -53,6 +70,7 @@ def image_pairs(left: str | Path, right: str | Path) -> list[tuple[Path, Path]]:
         raise SourceError(f"no images found in {left}")
     if not rf:
         raise SourceError(f"no images found in {right}")
+    refuse_same_images(lf, rf)
     if len(lf) != len(rf):
         raise SourceError(
             f"{len(lf)} left images but {len(rf)} right images: the folders must hold the same "

@@ -12,7 +12,7 @@ import numpy as np
 from PySide6 import QtCore, QtWidgets
 
 from stereorig.core.calibrate.calibration import CalibOptions, calibrate, verdict
-from stereorig.core.errors import StereorigError
+from stereorig.core.errors import RigLayoutError, StereorigError
 from stereorig.core.rectification import RectifyMaps, draw_lines
 from stereorig.gui.export import export_with_dialog
 from stereorig.gui.jobs import start_job
@@ -104,6 +104,7 @@ class CalibratePage(Page):
         main = QtWidgets.QVBoxLayout()
         outer.addLayout(main, 1)
         self.banner = Banner()
+        self.banner.actionClicked.connect(self._banner_action)
         main.addWidget(self.banner)
         self.tabs = QtWidgets.QTabWidget()
         main.addWidget(self.tabs, 1)
@@ -190,6 +191,7 @@ class CalibratePage(Page):
             job,
             done=self._done,
             failed=self._failed,
+            exception=self._offer_swap,
             progress=self._progress,
             cancelled=lambda: self.status.setText("Calibration cancelled."),
             finished=self._finished,
@@ -213,6 +215,32 @@ class CalibratePage(Page):
     def _failed(self, msg: str):
         self.banner.show_message(msg, "error")
         self.status.setText("Calibration failed.")
+
+    SWAP = "Swap left and right and recalibrate"
+
+    def _offer_swap(self, exc):
+        if isinstance(exc, RigLayoutError) and exc.swapped:
+            self.banner.show_message(str(exc), "error", self.SWAP)
+
+    def _banner_action(self):
+        if self.banner.button.text() == self.SWAP:
+            self.swap_and_recalibrate()
+
+    def swap_and_recalibrate(self):
+        """Calibrate again with every pair's left and right exchanged (cameras plugged the other
+        way round). Live depth needs the cameras exchanged too (Rig step: Swap left/right)."""
+        if getattr(self, "_obs", None) is None:
+            return None
+        w = self.start(self._obs.swapped())
+        if w is not None:
+            w.returned.connect(
+                lambda _: self.banner.show_message(
+                    "Calibrated with left and right exchanged. Exchange the cameras on the Rig step "
+                    "too (Swap left/right), so that live depth sees them the same way.",
+                    "warning",
+                )
+            )
+        return w
 
     def _done(self, out):
         """Show a result in small steps, each its own event, so the window never freezes."""
