@@ -18,6 +18,7 @@ from stereorig.gui.export import export_with_dialog
 from stereorig.gui.pages.page import Page
 from stereorig.gui.steps import STEPS
 from stereorig.gui.widgets.gl_view import dispose_gl_views
+from stereorig.gui.widgets.step_stack import StepStack
 
 log = logging.getLogger("stereorig.gui")
 
@@ -42,7 +43,7 @@ class MainWindow(QtWidgets.QMainWindow):
     ):
         super().__init__()
         self.setWindowTitle("stereorig")
-        self.resize(1400, 860)
+        self.resize(*self._fitting_size(1400, 860))
         if settings is None:
             settings, warnings = load_settings()
         self.settings_data = settings
@@ -52,7 +53,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.steps = QtWidgets.QListWidget()
         self.steps.setFixedWidth(150)
         self.steps.setStyleSheet("QListWidget{font-size:15px;} QListWidget::item{padding:10px 8px;}")
-        self.stack = QtWidgets.QStackedWidget()
+        self.stack = StepStack()
         for i, step in enumerate(STEPS):
             page = step.factory(rig=self.rig, bridge=self.bridge)
             self.pages[step.key] = page
@@ -128,6 +129,14 @@ class MainWindow(QtWidgets.QMainWindow):
             self.status_calib,
         ):
             sb.addPermanentWidget(w)
+
+    def _fitting_size(self, w: int, h: int) -> tuple[int, int]:
+        """(w, h) or less: the first window fits the screen's available area (a laptop's)."""
+        screen = self.screen() or QtGui.QGuiApplication.primaryScreen()
+        if screen is None:
+            return w, h
+        avail = screen.availableGeometry()
+        return min(w, avail.width()), min(h, avail.height())
 
     def page(self, key: str):
         return self.pages[key]
@@ -238,6 +247,9 @@ class MainWindow(QtWidgets.QMainWindow):
             geom = s.get("window", {}).get("geometry")
             if geom:
                 self.restoreGeometry(QtCore.QByteArray(base64.b64decode(geom)))
+                fw, fh = self._fitting_size(self.width(), self.height())  # saved on a larger screen
+                if (fw, fh) != (self.width(), self.height()):
+                    self.resize(fw, fh)
             row = s.get("window", {}).get("step", 0)
             if isinstance(row, int) and 0 <= row < len(STEPS):
                 self.steps.setCurrentRow(row)

@@ -24,6 +24,7 @@ from stereorig.gui.widgets.extrinsics_view import ExtrinsicsView
 from stereorig.gui.widgets.image_pane import ImagePane
 from stereorig.gui.widgets.parameter_table import ParameterTable, parameter_rows
 from stereorig.gui.widgets.residual_view import ResidualView
+from stereorig.gui.widgets.side_panel import SidePanel
 
 MODELS = [
     ("radial2", "2 radial coefficients"),
@@ -44,8 +45,9 @@ class CalibratePage(Page):
         self._images: dict = {}  # pair index -> (left, right) images of the result's session
         self._rect: dict = {}  # pair index -> rectified pair with lines (drawn once computed)
         outer = QtWidgets.QHBoxLayout(self)
-        side = QtWidgets.QVBoxLayout()
-        outer.addLayout(side, 0)
+        self.side = SidePanel()
+        side = self.side.column
+        outer.addWidget(self.side, 0)
         box = QtWidgets.QGroupBox("Options")
         form = QtWidgets.QFormLayout(box)
         self.model = QtWidgets.QComboBox()

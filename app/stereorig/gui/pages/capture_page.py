@@ -24,6 +24,7 @@ from stereorig.gui.widgets.board_editor import BoardEditor
 from stereorig.gui.widgets.coverage_bars import CoverageBars
 from stereorig.gui.widgets.heatmap_view import HeatmapView
 from stereorig.gui.widgets.image_pane import ImagePane
+from stereorig.gui.widgets.side_panel import SidePanel
 from stereorig.gui.widgets.thumbnail_strip import ThumbnailStrip
 
 
@@ -58,8 +59,9 @@ class CapturePage(Page):
     def __init__(self, *, rig, bridge, parent=None):
         super().__init__(rig=rig, bridge=bridge, parent=parent)
         outer = QtWidgets.QHBoxLayout(self)
-        side = QtWidgets.QVBoxLayout()
-        outer.addLayout(side, 0)
+        self.side = SidePanel()
+        side = self.side.column
+        outer.addWidget(self.side, 0)
         # session
         sbox = QtWidgets.QGroupBox("Session folder")
         sl = QtWidgets.QVBoxLayout(sbox)

@@ -73,13 +73,15 @@ class DepthPage(Page):
             self.save_button,
             self.cloud_format,
             self.record_button,
-            self.range_mode,
-            QtWidgets.QLabel("Colours"),
-            self.colour_map,
         ):
             bar.addWidget(w)
         bar.addStretch(1)
         main.addLayout(bar)
+        bar2 = QtWidgets.QHBoxLayout()  # a second row: the window fits a 1366 px laptop screen
+        for w in (QtWidgets.QLabel("Colours"), self.colour_map, self.range_mode):
+            bar2.addWidget(w)
+        bar2.addStretch(1)
+        main.addLayout(bar2)
         split = QtWidgets.QSplitter(QtCore.Qt.Vertical)
         top = QtWidgets.QSplitter(QtCore.Qt.Horizontal)
         self.left_view = ImagePane("rectified left")
@@ -105,9 +107,11 @@ class DepthPage(Page):
         main.addWidget(split, 1)
         self.readout = QtWidgets.QLabel("")
         self.readout.setStyleSheet("font-size:15px; font-weight:600;")
+        self.readout.setWordWrap(True)
         main.addWidget(self.readout)
         self.hud = QtWidgets.QLabel("")
         self.hud.setStyleSheet("font-family:monospace; color:#5f6368;")
+        self.hud.setWordWrap(True)  # a long read-out wraps on a narrow screen instead of widening it
         self.hud.setToolTip(
             "skipped: source frames of the last 2 s that were never shown (the matcher was busy; "
             "frames are dropped, never queued). latency: median time from the grab to the screen."

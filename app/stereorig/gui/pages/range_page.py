@@ -17,6 +17,7 @@ from stereorig.gui.pages.page import Page
 from stereorig.gui.widgets.banner import Banner
 from stereorig.gui.widgets.disparity_view import DisparityView
 from stereorig.gui.widgets.range_plot import RangePlot
+from stereorig.gui.widgets.side_panel import SidePanel
 
 COLUMNS = ["real m", "measured m", "abs error mm", "rel error %", "valid", "predicted σ mm", "frames"]
 
@@ -33,8 +34,9 @@ class RangePage(Page):
         self.recording: RangeRecording | None = None
         self.worker = None
         outer = QtWidgets.QHBoxLayout(self)
-        side = QtWidgets.QVBoxLayout()
-        outer.addLayout(side, 0)
+        self.side = SidePanel()
+        side = self.side.column
+        outer.addWidget(self.side, 0)
         box = QtWidgets.QGroupBox("Record a row")
         form = QtWidgets.QFormLayout(box)
         self.real = QtWidgets.QDoubleSpinBox(minimum=0.05, maximum=100, value=1.0, decimals=3, suffix=" m")

@@ -13,6 +13,7 @@ from stereorig.gui.widgets.banner import Banner
 from stereorig.gui.widgets.camera_list import CameraList
 from stereorig.gui.widgets.image_pane import ImagePane
 from stereorig.gui.widgets.misalignment_panel import MisalignmentPanel
+from stereorig.gui.widgets.side_panel import SidePanel
 
 KINDS = [
     ("synthetic", "Synthetic rig (no camera needed)"),
@@ -52,8 +53,9 @@ class RigPage(Page):
     def __init__(self, *, rig, bridge, parent=None):
         super().__init__(rig=rig, bridge=bridge, parent=parent)
         outer = QtWidgets.QHBoxLayout(self)
-        left = QtWidgets.QVBoxLayout()
-        outer.addLayout(left, 0)
+        self.side = SidePanel()
+        left = self.side.column
+        outer.addWidget(self.side, 0)
         self.banner = Banner()
         self.banner.actionClicked.connect(self.apply)
 

@@ -1,0 +1,45 @@
+"""Run by test_laptop_screen.py on its own Xvfb screen: opens the window with no saved settings,
+shows each step and prints, as JSON, the screen's available area, the window's frame and the
+minimum sizes of the window and of the page."""
+
+import json
+import sys
+import time
+
+from stereorig.gui.app import make_app
+from stereorig.gui.window import MainWindow
+
+
+def main() -> int:
+    app = make_app()
+    w = MainWindow(settings={}, warnings=[])
+    w.show()
+
+    def wait(ms):
+        end = time.monotonic() + ms / 1000
+        while time.monotonic() < end:
+            app.processEvents()
+            time.sleep(0.01)
+
+    wait(1000)
+    scr = w.screen().availableGeometry()
+    out = {"screen": [scr.width(), scr.height()], "steps": []}
+    for i in range(w.steps.count()):
+        w.steps.setCurrentRow(i)
+        wait(500)
+        fg, ms, pm = w.frameGeometry(), w.minimumSizeHint(), w.current_page().minimumSizeHint()
+        out["steps"].append(
+            {
+                "step": w.current_page().title,
+                "frame": [fg.x(), fg.y(), fg.width(), fg.height()],
+                "window_min": [ms.width(), ms.height()],
+                "page_min": [pm.width(), pm.height()],
+            }
+        )
+    w.close()
+    print(json.dumps(out))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
