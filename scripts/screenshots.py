@@ -17,7 +17,7 @@ from stereorig.gui.window import MainWindow  # noqa: E402
 def main(out: str) -> int:
     app = make_app()
     w = MainWindow(settings={}, warnings=[])
-    w.resize(1400, 860)
+    w.resize(1366, 768)  # a laptop screen: what most technicians have
     w.show()
 
     def wait(ms):

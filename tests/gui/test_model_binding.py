@@ -139,3 +139,13 @@ def test_swapped_cameras_are_named_and_one_click_recalibrates_them(
     c = cal.result.calibration
     assert float(c.T.ravel()[0]) < 0 and c.baseline_mm == pytest.approx(80, rel=5e-3)
     qtbot.waitUntil(lambda: "Exchange the cameras" in cal.banner.message, timeout=5000)
+
+
+def test_new_session_starts_an_empty_one_at_once(window, sessions):
+    a, _ = sessions
+    cap = window.page("capture")
+    cap.choose_folder(str(a))
+    assert cap.new_session()
+    s = window.rig.session
+    assert s.folder != a and s.pairs == [] and cap.folder.text() == str(s.folder)
+    assert not s.folder.exists()  # written when its first pair is kept

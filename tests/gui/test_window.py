@@ -385,3 +385,33 @@ def test_a_signal_to_quit_closes_the_window_as_quit_does(tmp_path, sig):
     assert rc == 0
     saved = json.loads((cfg / "settings.json").read_text())
     assert saved["last_source"]["kind"] == "synthetic" and "window" in saved
+
+
+def test_the_last_calibration_comes_back_at_start_and_labels_say_what_they_are(
+    qtbot, isolated_settings, tmp_path
+):
+    from stereorig.core.io import save_calibration
+    from stereorig.gui.app import make_app
+    from stereorig.gui.window import MainWindow
+
+    make_app()
+    w = MainWindow()
+    qtbot.addWidget(w)
+    w.show()
+    qtbot.waitUntil(lambda: w.rig.calibration is not None, timeout=10000)
+    assert "true calibration of the synthetic rig" in w.status_calib.text()
+    w._update_status()
+    assert w.status_process.text() == "processing —"  # the Rig step processes nothing
+    save_calibration(tmp_path / "mine.yaml", w.rig.calibration, w.rig.geometry)
+    assert w.load_calibration(str(tmp_path / "mine.yaml"))
+    w.close()
+    w2 = MainWindow()
+    qtbot.addWidget(w2)
+    assert w2.rig.calibration_path == tmp_path / "mine.yaml"
+    assert "calibration: mine.yaml" in w2.status_calib.text()
+    w2.close()
+    (tmp_path / "mine.yaml").unlink()  # gone by the next start: a warning, not a failure
+    w3 = MainWindow()
+    qtbot.addWidget(w3)
+    assert w3.rig.calibration is None and "last calibration was not loaded" in w3.statusBar().currentMessage()
+    w3.close()

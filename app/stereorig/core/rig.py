@@ -46,6 +46,7 @@ from stereorig.core.errors import SessionError
 
 MISALIGNMENT_KEYS = ("roll_deg", "pitch_deg", "toe_in_deg", "vertical_offset_mm")
 SAME_DISTANCE_M = 5e-4  # range rows closer than this are the same tape distance
+TRUE_CALIBRATION = "true calibration of the synthetic rig"
 
 
 class RigEvents(SignalGroup):
@@ -81,6 +82,7 @@ class Rig:
         self.calibration = None  # StereoCalibration
         self.geometry = None  # RectifyGeometry of the current calibration
         self.calibration_path: Path | None = None
+        self.calibration_origin = ""  # in words: a file name, "solved in this session", ...
         self.session: Session | None = None
         self.matcher: MatcherParams = preset("fast")
         self.misalignment: dict = dict.fromkeys(MISALIGNMENT_KEYS, 0.0)
@@ -131,7 +133,7 @@ class Rig:
             self._consumers[key] = self._new_consumer(key, proc.fn, proc.workers)
         self.events.sourceChanged.emit(source.name)
         if isinstance(source, SyntheticRig) and self.calibration is None:
-            self.set_calibration(source.true_calibration())
+            self.set_calibration(source.true_calibration(), origin=TRUE_CALIBRATION)
 
     def stop_source(self, timeout: float = 2.0) -> bool:
         """Stop reading (consumers stay registered and resume with the next source)."""
@@ -240,13 +242,17 @@ class Rig:
         return max(rates) if rates else 0.0
 
     # -- calibration -----------------------------------------------------------------------
-    def set_calibration(self, calib, geometry=None, path: str | Path | None = None):
+    def set_calibration(self, calib, geometry=None, path: str | Path | None = None, origin: str = ""):
         """Make *calib* (or None) the current calibration; the rectification is computed from
-        its alpha when not given."""
+        its alpha when not given. *origin* says where it came from in words (the file's name
+        when *path* is given)."""
         from stereorig.core.rectification import stereo_rectify
 
         self.calibration = calib
         self.calibration_path = Path(path) if path else None
+        self.calibration_origin = (
+            "" if calib is None else origin or (Path(path).name if path else "solved in this session")
+        )
         if calib is None:
             self.geometry = None
         else:

@@ -81,7 +81,8 @@ class MainWindow(QtWidgets.QMainWindow):
         self._status_timer.timeout.connect(self._update_status)
         self._status_timer.start()
         self._restore(settings)
-        for w in warnings or []:
+        warnings = list(warnings or []) + self._reload_calibration(settings.get("recent_calibration"))
+        for w in warnings:
             self.statusBar().showMessage(f"Warning: {w}", 10000)
         if self.steps.currentRow() < 0:
             self.steps.setCurrentRow(0)
@@ -165,21 +166,39 @@ class MainWindow(QtWidgets.QMainWindow):
         if f is not None:
             self.status_size.setText(f"{f.left.shape[1]}x{f.left.shape[0]}")
         self.status_capture.setText(f"capture {self.rig.capture_fps():.1f} fps")
-        self.status_process.setText(f"processing {self.rig.processing_fps():.1f} fps")
+        busy = bool(self.current_page().KEY) and self.rig.consumer(self.current_page().KEY) is not None
+        self.status_process.setText(
+            f"processing {self.rig.processing_fps():.1f} fps" if busy else "processing —"
+        )
 
     def _source_failed(self, msg: str):
         self.statusBar().showMessage(f"Source stopped: {msg}", 8000)
 
     def _calibration_changed(self, c):
+        if c is None:
+            self.status_calib.setText("no calibration")
+            return
         self.status_calib.setText(
-            f"calibration: baseline {c.baseline_mm:.1f} mm" if c is not None else "no calibration"
+            f"calibration: {self.rig.calibration_origin}, baseline {c.baseline_mm:.1f} mm"
         )
+        self.status_calib.setToolTip(str(self.rig.calibration_path or self.rig.calibration_origin))
 
     def _session_changed(self, s):
         if s is not None:
             self.statusBar().showMessage(
                 f"Session {s.folder}: {len(s.pairs)} pairs, board {s.board.to_spec()}", 8000
             )
+
+    def _reload_calibration(self, path) -> list[str]:
+        """The calibration used last time, loaded again at start (its file named in the status
+        bar); a file that has gone or is damaged is only a warning."""
+        if not isinstance(path, str) or not path:
+            return []
+        try:
+            self.rig.load_calibration(path)
+        except (StereorigError, OSError) as e:
+            return [f"the last calibration was not loaded: {e}"]
+        return []
 
     def open_session(self, folder: str | None = None) -> bool:
         """File > Open session: the session becomes the rig's, so Capture and Calibrate show it."""

@@ -73,6 +73,10 @@ class CapturePage(Page):
         choose.clicked.connect(self._choose_folder_dialog)
         imp = QtWidgets.QPushButton("Import pairs…")
         imp.clicked.connect(self._import_dialog)
+        new = QtWidgets.QPushButton("New session")
+        new.setToolTip("Start an empty session in a new dated folder")
+        new.clicked.connect(self.new_session)
+        row.addWidget(new)
         row.addWidget(choose)
         row.addWidget(imp)
         sl.addWidget(self.folder)
@@ -232,6 +236,10 @@ class CapturePage(Page):
         for index, img in thumbs:
             if index not in have and any(p.index == index for p in s.pairs):
                 self.strip.add(index, img)
+
+    def new_session(self) -> bool:
+        """An empty session in a new dated folder (written when its first pair is kept)."""
+        return self.choose_folder(str(default_session_folder()))
 
     def open_session(self, folder):
         self.rig.open_session(folder)

@@ -75,6 +75,7 @@ class RigPage(Page):
         left.addWidget(box)
 
         self.stack = QtWidgets.QStackedWidget()
+        self.stack.setSizePolicy(QtWidgets.QSizePolicy.Preferred, QtWidgets.QSizePolicy.Maximum)
         left.addWidget(self.stack)
         # synthetic
         syn = QtWidgets.QWidget()
