@@ -101,7 +101,7 @@ def cmd_calibrate(args):
     from stereorig.core.calibrate.boards import parse_board_spec
     from stereorig.core.calibrate.calibration import CalibOptions, calibrate, detect_pairs
     from stereorig.core.io import save_calibration, save_ros
-    from stereorig.core.io.images import image_pairs
+    from stereorig.core.io.images import image_pairs, pair_folder
     from stereorig.core.jobs import run_job
 
     prog = _progress(args)
@@ -114,10 +114,16 @@ def cmd_calibrate(args):
         if args.swap:
             obs, pairs = obs.swapped(), [(rp, lp) for lp, rp in pairs]
     else:
-        if not (args.left and args.right and args.board):
-            raise StereorigError("give --left, --right and --board, or --session DIR")
+        if not ((args.left and args.right) or args.pairs) or not args.board:
+            raise StereorigError("give --left and --right (or --pairs DIR) and --board, or --session DIR")
         spec = parse_board_spec(args.board)
-        pairs = image_pairs(args.left, args.right)
+        if args.pairs:  # one folder holding both cameras' images
+            found = pair_folder(args.pairs)
+            if not args.quiet:
+                print(f"stereorig: {args.pairs}: {found.describe()}", file=sys.stderr)
+            pairs = found.pairs
+        else:
+            pairs = image_pairs(args.left, args.right)
         if args.swap:  # the cameras were plugged the other way round: exchange the sides
             pairs = [(rp, lp) for lp, rp in pairs]
         items = [(i, f"pair {i} ({lp.name}, {rp.name})", lp, rp) for i, (lp, rp) in enumerate(pairs)]
@@ -137,6 +143,8 @@ def cmd_calibrate(args):
     s = res.summary()
     s["output"] = str(args.output)
     s["files"] = {str(i): (str(lp), str(rp)) for i, (lp, rp) in enumerate(pairs)}
+    if getattr(args, "pairs", None):
+        s["pairing"] = found.describe()
     c = res.calibration
     text = "\n".join(
         [
@@ -545,6 +553,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--exclude", type=int, nargs="*", help="pair numbers (0-based, sorted order) to leave out")
     p.add_argument(
         "--swap", action="store_true", help="exchange left and right (cameras plugged the other way round)"
+    )
+    p.add_argument(
+        "--pairs",
+        metavar="DIR",
+        help="one folder holding both cameras (left*/right*, *_L/*_R, im0/im1, left/+right/)",
     )
     p.add_argument("--ros-dir", help="also write ROS left.yaml/right.yaml here")
     p.add_argument("-o", "--output", required=True)

@@ -188,3 +188,16 @@ def test_board_editor_explains_bad_boards(window):
     assert "square checkerboard" in page.board.error.text()
     page.board.rows.setValue(5)
     assert page.board.error.text() == ""
+
+
+def test_import_one_folder_holding_both_cameras_says_how_it_paired(window, qtbot, tmp_path, shared):
+    window.steps.setCurrentRow(2)
+    page = window.page("capture")
+    page.folder.setText(str(tmp_path / "session"))
+    page.board.set_spec("checkerboard:9x6:25")
+    done = []
+    page.import_pairs(shared / "opencv-stereo-calib", done=done.append)  # one folder, no right one
+    qtbot.waitUntil(lambda: bool(done), timeout=30000)
+    assert len(window.rig.session.pairs) == 13
+    msg = page.banner.message
+    assert "imported 13 of 13 pairs" in msg and "left*/right*" in msg and "left01.jpg + right01.jpg" in msg

@@ -22,7 +22,8 @@ SOURCE_SPEC_HELP = (
     "synthetic[:key=value,...] (keys: width, height, fps, seed, board, baseline, roll, pitch, "
     "toe_in, voffset, noise, paced, period = frames a board pose is held); "
     "usb:LEFT,RIGHT[:WxH[@FPS]][:backend]; sbs:DEVICE[:WxH[@FPS]] "
-    "(WxH is the whole side-by-side frame); sbsvideo:FILE; folders:LEFT_DIR,RIGHT_DIR; "
+    "(WxH is the whole side-by-side frame); sbsvideo:FILE; folders:LEFT_DIR,RIGHT_DIR or "
+    "folders:DIR (one folder holding both: left*/right*, *_L/*_R, im0/im1, left/ + right/); "
     "videos:LEFT_FILE,RIGHT_FILE"
 )
 
@@ -89,6 +90,8 @@ def source_from_spec(spec: str) -> FrameSource:
             return SideBySideSource(rest)
         if kind in ("folders", "videos"):
             a, sep, b = rest.partition(",")
+            if kind == "folders" and not sep:
+                return ImageFolderSource(a, None)  # one folder holding both cameras' images
             if not sep:
                 raise SourceError(f"{kind}: give two paths separated by a comma")
             return ImageFolderSource(a, b) if kind == "folders" else VideoPairSource(a, b)
@@ -132,7 +135,7 @@ def source_from_dict(spec: dict) -> FrameSource:
         d = int(spec["sbs_device"])
         return SideBySideSource(d, CameraSettings(d, spec["backend"], size, float(spec["fps"])))
     if kind == "folders":
-        return ImageFolderSource(spec["left_folder"], spec["right_folder"], loop=True)
+        return ImageFolderSource(spec["left_folder"], spec.get("right_folder") or None, loop=True)
     if kind == "videos":
         return VideoPairSource(spec["left_video"], spec["right_video"])
     if kind == "sbsvideo":

@@ -17,7 +17,7 @@ import cv2
 import numpy as np
 
 from stereorig.core.errors import SourceError
-from stereorig.core.io.images import image_pairs, read_image
+from stereorig.core.io.images import read_image, resolve_pairs
 
 RESOLUTION_PRESETS: dict[str, tuple[int, int]] = {
     "640x360": (640, 360),
@@ -323,11 +323,12 @@ class SideBySideSource(FrameSource):
 
 # -- replay ------------------------------------------------------------------------------------
 class ImageFolderSource(FrameSource):
-    """Replay two folders (or globs) of images, paired in sorted order."""
+    """Replay two folders (or globs) of images, paired in sorted order, or one folder holding
+    both cameras' images (*right* None or empty; see io.images.pair_folder)."""
 
     kind = "folders"
 
-    def __init__(self, left: str | Path, right: str | Path, loop: bool = False, fps: float = 0.0):
+    def __init__(self, left: str | Path, right: str | Path | None, loop: bool = False, fps: float = 0.0):
         self.left, self.right = left, right
         self.loop = loop
         self._fps = fps
@@ -338,7 +339,7 @@ class ImageFolderSource(FrameSource):
         self._open = False
 
     def open(self):
-        self._pairs = image_pairs(self.left, self.right)
+        self._pairs = resolve_pairs(self.left, self.right)
         first = read_image(self._pairs[0][0])
         self._size = (first.shape[1], first.shape[0])
         self._pos = 0

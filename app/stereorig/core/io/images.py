@@ -7,6 +7,7 @@ import glob
 import math
 import os
 import re
+from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
@@ -150,3 +151,83 @@ def read_depth_png(path: str | Path) -> np.ndarray:
 
 
 _LUTS: dict[str, np.ndarray] = {}
+
+
+# -- one folder holding both cameras -----------------------------------------------------------
+# Name rules, tried in order: the first that pairs at least one image wins. Each maps a file's
+# stem to (side, key); files with the same key on the two sides are a pair.
+_SIDE_WORDS = {"left": 0, "l": 0, "right": 1, "r": 1, "0": 0, "1": 1}
+_RULES = (
+    ("left*/right* (OpenCV's samples)", re.compile(r"^(left|right)[_\-. ]?(?P<key>.*)$", re.I)),
+    ("*_left/*_right", re.compile(r"^(?P<key>.*?)[_\-. ]?(left|right)$", re.I)),
+    ("*_L/*_R", re.compile(r"^(?P<key>.*?)[_\-. ](l|r)$", re.I)),
+    ("L*/R*", re.compile(r"^(l|r)[_\-. ](?P<key>.*)$", re.I)),
+    ("im0/im1 (Middlebury)", re.compile(r"^(?P<key>.*?)im([01])$", re.I)),
+    ("cam0*/cam1*", re.compile(r"^cam([01])[_\-. ]?(?P<key>.*)$", re.I)),
+)
+_SUBFOLDERS = (("left", "right"), ("cam0", "cam1"), ("l", "r"), ("image_0", "image_1"), ("im0", "im1"))
+
+
+@dataclass(frozen=True)
+class FolderPairing:
+    """How the images of one folder were paired: the rule found, the pairs (left, right) in
+    natural order, and the image files that have no partner."""
+
+    rule: str
+    pairs: list
+    unpaired: list
+
+    def describe(self) -> str:
+        first = f"; first pair {self.pairs[0][0].name} + {self.pairs[0][1].name}" if self.pairs else ""
+        rest = f"; {len(self.unpaired)} file(s) left unpaired" if self.unpaired else ""
+        n = len(self.pairs)
+        return f"{n} pair{'s' if n != 1 else ''} by the rule {self.rule}{first}{rest}"
+
+
+def _side_of(match) -> int:
+    words = [g for g in match.groups() if g is not None and g != match.group("key")]
+    return _SIDE_WORDS[words[0].lower()]
+
+
+def pair_folder(folder: str | Path) -> FolderPairing:
+    """Pair the images of one folder holding both cameras' images (left01/right01, *_L/*_R,
+    im0/im1, ...) or two subfolders (left/ + right/, cam0/ + cam1/). SourceError when no rule
+    pairs anything, with what the folder holds."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise SourceError(f"{folder} is not a folder")
+    subs = {p.name.lower(): p for p in folder.iterdir() if p.is_dir()}
+    for a, b in _SUBFOLDERS:
+        if a in subs and b in subs:
+            lf, rf = list_images(subs[a]), list_images(subs[b])
+            n = min(len(lf), len(rf))
+            if n:
+                return FolderPairing(f"{subs[a].name}/ + {subs[b].name}/ in sorted order",
+                                     list(zip(lf[:n], rf[:n])), lf[n:] + rf[n:])  # fmt: skip
+    files = list_images(folder)
+    if not files:
+        raise SourceError(f"no images found in {folder}")
+    for rule, rx in _RULES:
+        sides: tuple[dict, dict] = ({}, {})
+        for f in files:
+            m = rx.match(f.stem)
+            if m:
+                sides[_side_of(m)].setdefault(m.group("key").lower(), f)
+        keys = sorted(set(sides[0]) & set(sides[1]), key=lambda k: natural_key(k))
+        if keys:
+            pairs = [(sides[0][k], sides[1][k]) for k in keys]
+            used = {p for pr in pairs for p in pr}
+            return FolderPairing(rule, pairs, [f for f in files if f not in used])
+    names = ", ".join(f.name for f in files[:4])
+    raise SourceError(
+        f"cannot tell the left and right images apart in {folder} ({len(files)} images: {names}…): "
+        "name them left*/right*, *_L/*_R or im0/im1, or put them in left/ and right/"
+    )
+
+
+def resolve_pairs(left: str | Path, right: str | Path | None = None) -> list[tuple[Path, Path]]:
+    """Pairs from two folders or globs, or from one folder holding both cameras (*right* None
+    or empty)."""
+    if right in (None, ""):
+        return pair_folder(left).pairs
+    return image_pairs(left, right)

@@ -274,11 +274,17 @@ class CapturePage(Page):
             return
         self.strip.remove(index)
 
-    def import_pairs(self, left_dir, right_dir, done=None):
-        from stereorig.core.io.images import image_pairs
+    def import_pairs(self, left_dir, right_dir=None, done=None):
+        """Import pairs from two folders (or globs), or from one folder holding both cameras'
+        images (*right_dir* None): the pairing rule found is shown."""
+        from stereorig.core.io.images import image_pairs, pair_folder
 
         try:
-            pairs = image_pairs(left_dir, right_dir)
+            if right_dir in (None, ""):
+                found = pair_folder(left_dir)
+                pairs, rule = found.pairs, found.describe()
+            else:
+                pairs, rule = image_pairs(left_dir, right_dir), ""
             self.ensure_session()
         except StereorigError as e:
             self.banner.show_message(str(e), "error")
@@ -292,7 +298,9 @@ class CapturePage(Page):
         def finished(results):
             bad = [f"{Path(p).name}: {r.reason}" for p, r in results if not r.accepted]
             self._show_session(self.session)
-            msg = f"imported {len(results) - len(bad)} of {len(results)} pairs"
+            msg = f"imported {len(results) - len(bad)} of {len(results)} pairs" + (
+                f" ({rule})" if rule else ""
+            )
             self.banner.show_message(msg + (f"; skipped {'; '.join(bad[:4])}" if bad else ""), "info")
             if done:
                 done(results)
@@ -300,10 +308,20 @@ class CapturePage(Page):
         return start_job(job, done=finished, failed=lambda m: self.banner.show_message(m, "error"))
 
     def _import_dialog(self):
-        a = QtWidgets.QFileDialog.getExistingDirectory(self, "Folder of LEFT images")
+        from stereorig.core.io.images import pair_folder
+
+        a = QtWidgets.QFileDialog.getExistingDirectory(
+            self, "Folder of the pairs (both cameras), or of the LEFT images"
+        )
         if not a:
             return
-        b = QtWidgets.QFileDialog.getExistingDirectory(self, "Folder of RIGHT images")
+        try:
+            pair_folder(a)  # one folder holding both: no second question
+            self.import_pairs(a)
+            return
+        except StereorigError:
+            pass
+        b = QtWidgets.QFileDialog.getExistingDirectory(self, "Folder of the RIGHT images")
         if b:
             self.import_pairs(a, b)
 

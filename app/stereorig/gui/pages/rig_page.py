@@ -132,7 +132,7 @@ class RigPage(Page):
         fw = QtWidgets.QWidget()
         fl = QtWidgets.QVBoxLayout(fw)
         r1, self.left_folder = _path_row(self, "Left image folder", True)
-        r2, self.right_folder = _path_row(self, "Right image folder", True)
+        r2, self.right_folder = _path_row(self, "Right image folder (empty: the left one holds both)", True)
         fl.addLayout(r1)
         fl.addLayout(r2)
         fl.addStretch(1)
