@@ -85,3 +85,44 @@ def test_calibrate_pairs_dir_matches_two_globs(capsys, shared, tmp_path):
     assert (
         a["rms"] == pytest.approx(b["rms"], abs=1e-12) and "13 pairs by the rule left*/right*" in a["pairing"]
     )
+
+
+def test_paced_replay_holds_each_still_and_can_pause_step_and_loop(shared):
+    src = ImageFolderSource(shared / "opencv-stereo-calib", None, loop=False, fps=1000.0)
+    src.open()
+    poses = [src.read().pose for _ in range(3)]
+    assert poses == sorted(poses) and poses[0] == 0
+    src.pause()
+    held = {src.read().pose for _ in range(5)}
+    assert len(held) == 1  # paused: the same still, delivered again
+    p = held.pop()
+    src.step(+1)
+    assert src.read().pose == p + 1 and src.read().pose == p + 1  # next, and still paused
+    src.step(-1)
+    assert src.read().pose == p
+    src.step(-(p + 1))  # before the first: wraps to the last
+    assert src.read().pose == len(src) - 1
+    src.resume()
+    with pytest.raises(Exception, match="end of the recorded pairs"):
+        for _ in range(100):
+            src.read()
+    src.close()
+
+
+def test_timed_capture_on_a_replay_of_stills_judges_no_motion_between_them(shared, tmp_path):
+    """Consecutive stills show different boards: that is not a board moving during a shot."""
+    from stereorig.core.calibrate.boards import parse_board_spec
+    from stereorig.core.calibrate.capture import timed_capture
+    from stereorig.core.calibrate.session import Session
+    from stereorig.core.rig import Rig
+
+    rig = Rig()
+    rig.set_source(ImageFolderSource(shared / "rig-752x480-11x8", None, loop=True, fps=4.0))
+    s = Session.create(tmp_path / "s", parse_board_spec("checkerboard:11x8:30"))
+    try:
+        events = list(timed_capture(rig, s, count=6, interval_s=0.3, max_shots=200))
+    finally:
+        rig.shutdown()
+    reasons = [e.result.reason for e in events if e.kind == "rejected"]
+    assert sum(e.kind == "kept" for e in events) == 6
+    assert not [r for r in reasons if "moved" in r], reasons

@@ -205,11 +205,15 @@ def test_the_3d_view_draws_the_cloud_in_its_own_gl_window(window, qtbot):
 
     page = _depth(window, qtbot)
     qtbot.waitUntil(lambda: page.cloud.view is not None and page.cloud.points > 1000, timeout=10000)
-    qtbot.wait(300)
-    rgb = _qimage_rgb(page.cloud.host.grab_image()).astype(int)
     background = np.array([0x11, 0x11, 0x11])
-    drawn = np.abs(rgb - background).sum(-1) > 30
-    assert drawn.mean() > 0.03  # points, grid and axes (measured ~12 % of the view)
+
+    def drawn_share():
+        rgb = _qimage_rgb(page.cloud.host.grab_image()).astype(int)
+        return rgb, np.abs(rgb - background).sum(-1) > 30
+
+    # points, grid and axes (measured ~12 % of the view); the first paint may come a moment later
+    qtbot.waitUntil(lambda: drawn_share()[1].mean() > 0.03, timeout=10000)
+    rgb, drawn = drawn_share()
     assert len(np.unique(rgb[drawn] // 32, axis=0)) > 10  # coloured from the left image
     assert window.findChildren(QtOpenGLWidgets.QOpenGLWidget) == []
     shot = _qimage_rgb(grab_with_gl(window).toImage()).astype(int)

@@ -415,3 +415,23 @@ def test_the_last_calibration_comes_back_at_start_and_labels_say_what_they_are(
     qtbot.addWidget(w3)
     assert w3.rig.calibration is None and "last calibration was not loaded" in w3.statusBar().currentMessage()
     w3.close()
+
+
+def test_replay_of_one_folder_of_stills_pauses_and_steps(window, qtbot, shared):
+    page = window.page("rig")
+    page.kind.setCurrentIndex([k for k, _ in KINDS].index("folders"))
+    page.left_folder.setText(str(shared / "opencv-stereo-calib"))
+    page.right_folder.setText("")  # the folder holds both cameras
+    page.fps.setValue(2)
+    page.apply()
+    qtbot.waitUntil(
+        lambda: window.rig.latest() is not None and window.rig.latest().pose is not None, timeout=5000
+    )
+    page.pause_button.click()
+    assert page.pause_button.text() == "Resume"
+    pose = window.rig.source.position
+    page.next_button.click()
+    qtbot.waitUntil(lambda: window.rig.latest().pose == pose + 1, timeout=3000)
+    qtbot.waitUntil(lambda: f"pair {pose + 2} of 13 (paused)" in page.stats.text(), timeout=3000)
+    qtbot.wait(700)  # paused: longer than a pair lasts at 2 pairs/s, the still stays
+    assert window.rig.latest().pose == pose + 1

@@ -135,7 +135,12 @@ def source_from_dict(spec: dict) -> FrameSource:
         d = int(spec["sbs_device"])
         return SideBySideSource(d, CameraSettings(d, spec["backend"], size, float(spec["fps"])))
     if kind == "folders":
-        return ImageFolderSource(spec["left_folder"], spec.get("right_folder") or None, loop=True)
+        return ImageFolderSource(
+            spec["left_folder"],
+            spec.get("right_folder") or None,
+            loop=bool(spec.get("loop", True)),
+            fps=float(spec["fps"]),
+        )
     if kind == "videos":
         return VideoPairSource(spec["left_video"], spec["right_video"])
     if kind == "sbsvideo":

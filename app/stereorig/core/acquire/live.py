@@ -201,8 +201,8 @@ class SourceReader:
                 self.source.open()
             while not self._stop.is_set():
                 self._deliver(self.source.read())
-                if not self.source.fps or getattr(self.source, "kind", "") in ("folders",):
-                    time.sleep(1.0 / 30)  # replay of still images: play at about 30 fps
+                if not self.source.fps:
+                    time.sleep(1.0 / 30)  # a source that sets no pace (a replay): about 30 fps
         except Exception as e:
             self._fail(e)
         finally:

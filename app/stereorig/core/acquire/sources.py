@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import abc
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -47,6 +48,7 @@ class StereoFrame:
     t_right: float
     index: int
     truth_depth: tuple | None = field(default=None, repr=False)  # synthetic rig only
+    pose: int | None = None  # a replay of stills: the pair shown (frames with one pose are one still)
 
     @property
     def skew_s(self) -> float:
@@ -324,19 +326,31 @@ class SideBySideSource(FrameSource):
 # -- replay ------------------------------------------------------------------------------------
 class ImageFolderSource(FrameSource):
     """Replay two folders (or globs) of images, paired in sorted order, or one folder holding
-    both cameras' images (*right* None or empty; see io.images.pair_folder)."""
+    both cameras' images (*right* None or empty; see io.images.pair_folder).
+
+    With *fps* 0 each read() returns the next pair (scripts, the command line). With *fps* > 0
+    the pairs advance at that rate and each is delivered again every 1/DISPLAY_HZ s while it is
+    shown, so the views stay live; ``pause()``, ``resume()``, ``step(+1 / -1)`` and ``loop``
+    control it from any thread. Frames carry ``pose`` = the pair's position."""
 
     kind = "folders"
+    DISPLAY_HZ = 10.0
 
     def __init__(self, left: str | Path, right: str | Path | None, loop: bool = False, fps: float = 0.0):
         self.left, self.right = left, right
         self.loop = loop
-        self._fps = fps
+        self._fps = float(fps)
         self._pairs: list = []
         self._pos = 0
         self._index = 0
         self._size = (0, 0)
         self._open = False
+        self._lock = threading.Lock()
+        self._paused = False
+        self._shown = -1  # position of the pair on screen (paced mode)
+        self._until = 0.0  # when it gives way to the next one
+        self._next_read = 0.0
+        self._cache: tuple | None = None  # (position, left, right) decoded
 
     def open(self):
         self._pairs = resolve_pairs(self.left, self.right)
@@ -344,27 +358,79 @@ class ImageFolderSource(FrameSource):
         self._size = (first.shape[1], first.shape[0])
         self._pos = 0
         self._index = 0
+        self._shown, self._until, self._next_read, self._cache = -1, 0.0, 0.0, None
         self._open = True
         return self
 
     def __len__(self):
         return len(self._pairs)
 
+    # -- replay controls (any thread) ------------------------------------------------------
+    @property
+    def paused(self) -> bool:
+        return self._paused
+
+    def pause(self):
+        self._paused = True
+
+    def resume(self):
+        with self._lock:
+            self._paused = False
+            self._until = time.monotonic() + self._period()
+
+    def step(self, delta: int = 1):
+        """Show the next (+1) or previous (-1) pair now (wrapping round)."""
+        with self._lock:
+            n = max(1, len(self._pairs))
+            self._shown = (max(self._shown, 0) + delta) % n
+            self._until = time.monotonic() + self._period()
+
+    @property
+    def position(self) -> int:
+        """The pair shown (paced mode) or read last."""
+        return self._shown if self._fps > 0 else self._pos - 1
+
+    def _period(self) -> float:
+        return 1.0 / self._fps if self._fps > 0 else 0.0
+
+    def _load(self, pos: int):
+        if self._cache is None or self._cache[0] != pos:
+            lp, rp = self._pairs[pos]
+            left, right = _as_bgr(read_image(lp)), _as_bgr(read_image(rp))
+            _check_pair(left, right, f"pair {lp.name} / {rp.name}")
+            self._cache = (pos, left, right)
+        return self._cache[1].copy(), self._cache[2].copy()
+
     def read(self):
         if not self._open:
             raise SourceError("the replay source is not open")
-        if self._pos >= len(self._pairs):
-            if not self.loop:
-                raise EndOfStream("end of the recorded pairs")
-            self._pos = 0
-        lp, rp = self._pairs[self._pos]
-        self._pos += 1
-        left, right = _as_bgr(read_image(lp)), _as_bgr(read_image(rp))
-        _check_pair(left, right, f"pair {lp.name} / {rp.name}")
+        if self._fps <= 0:
+            if self._pos >= len(self._pairs):
+                if not self.loop:
+                    raise EndOfStream("end of the recorded pairs")
+                self._pos = 0
+            pos = self._pos
+            self._pos += 1
+        else:
+            delay = self._next_read - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            now = time.monotonic()
+            self._next_read = now + min(self._period(), 1.0 / self.DISPLAY_HZ)
+            with self._lock:
+                if self._shown < 0 or (not self._paused and now >= self._until):
+                    nxt = self._shown + 1
+                    if nxt >= len(self._pairs):
+                        if not self.loop:
+                            raise EndOfStream("end of the recorded pairs")
+                        nxt = 0
+                    self._shown, self._until = nxt, now + self._period()
+                pos = self._shown
+        left, right = self._load(pos)
         t = time.monotonic()
         i = self._index
         self._index += 1
-        return StereoFrame(left, right, t, t, i)
+        return StereoFrame(left, right, t, t, i, pose=pos)
 
     def close(self):
         self._open = False
@@ -379,11 +445,12 @@ class ImageFolderSource(FrameSource):
 
     @property
     def fps(self):
-        return self._fps
+        """Frames delivered per second (0: as fast as they are read)."""
+        return max(self._fps, self.DISPLAY_HZ) if self._fps > 0 else 0.0
 
     @property
     def name(self):
-        return f"images {self.left} + {self.right}"
+        return f"images {self.left}" + (f" + {self.right}" if self.right else " (both cameras)")
 
 
 class VideoPairSource(FrameSource):

@@ -120,7 +120,7 @@ def timed_capture(
                 if now - last_tick >= 0.1:
                     last_tick = now
                     yield CaptureEvent("countdown", plan.kept, count, plan.seconds_to_shot(), shot=plan.shots)
-                if check_quality:
+                if check_quality and frame.pose is None:  # stills (a replay) do not move
                     # track the board between frames (fast mode) so that motion can be judged
                     d = detect(frame.left, session.board, fast=True)
                     prev_corners = d.corners if d.found else None

@@ -191,6 +191,7 @@ class CalibratePage(Page):
         self.progress.setValue(0)
         self.worker = start_job(
             job,
+            owner=self,
             done=self._done,
             failed=self._failed,
             exception=self._offer_swap,
@@ -334,7 +335,7 @@ class CalibratePage(Page):
                     self._store_view(view)
                     self._draw_pair(index)
 
-            start_job(lambda: _pair_view(session, res, index), done=loaded)
+            start_job(lambda: _pair_view(session, res, index), done=loaded, owner=self)
             return
         self._draw_pair(index)
 

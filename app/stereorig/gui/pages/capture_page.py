@@ -227,7 +227,7 @@ class CapturePage(Page):
         self._refresh_stats()
         pairs = list(s.pairs)
         if pairs:  # images are read in a worker; the strip fills when they are in
-            start_job(lambda: _thumbnails(s, pairs), done=lambda th: self._add_thumbnails(s, th))
+            start_job(lambda: _thumbnails(s, pairs), done=lambda th: self._add_thumbnails(s, th), owner=self)
 
     def _add_thumbnails(self, s, thumbs):
         if s is not self.session or self._thumbs_for is not s:
@@ -305,7 +305,9 @@ class CapturePage(Page):
             if done:
                 done(results)
 
-        return start_job(job, done=finished, failed=lambda m: self.banner.show_message(m, "error"))
+        return start_job(
+            job, done=finished, failed=lambda m: self.banner.show_message(m, "error"), owner=self
+        )
 
     def _import_dialog(self):
         from stereorig.core.io.images import pair_folder
@@ -432,11 +434,14 @@ class CapturePage(Page):
         self.ensure_session()
         prev = self._last_preview
         prev_corners = prev.left if prev is not None and prev.index < frame.index else None
+        if frame.pose is not None:  # a replay of stills: each pair is one held pose, no motion
+            prev_corners = None
         self.busy = True
         self.countdown.setText("shot!")
         rig = self.rig
         start_job(
-            lambda: (frame, rig.add_pair(frame.left, frame.right, prev_left_corners=prev_corners)),
+            owner=self,
+            job=lambda: (frame, rig.add_pair(frame.left, frame.right, prev_left_corners=prev_corners)),
             done=self._shot_done,
             failed=self._shot_failed,
         )

@@ -243,6 +243,7 @@ class DepthPage(Page):
         job = self.job
         start_job(
             lambda: job.measure(r, geom, t),
+            owner=self,
             done=done,
             failed=lambda msg: self.banner.show_message(msg, "warning"),
         )
@@ -412,6 +413,7 @@ class DepthPage(Page):
 
         return start_job(
             job,
+            owner=self,
             done=lambda files: self.banner.show_message(f"Saved {len(files)} files in {folder}", "info"),
             failed=lambda m: self.banner.show_message(f"Could not save the scene: {m}", "error"),
         )

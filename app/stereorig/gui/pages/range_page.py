@@ -230,6 +230,7 @@ class RangePage(Page):
         self.auto_button.setEnabled(False)
         self.worker = start_job(
             job,
+            owner=self,
             done=lambda rows: (self.add_rows(rows), self.progress.setValue(100)),
             failed=lambda m: self.banner.show_message(m, "error"),
             progress=lambda p: self.progress.setValue(int(100 * p.fraction)),

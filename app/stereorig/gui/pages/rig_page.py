@@ -6,7 +6,7 @@ from __future__ import annotations
 from PySide6 import QtWidgets
 
 from stereorig.core.acquire.factory import source_from_dict
-from stereorig.core.acquire.sources import RESOLUTION_PRESETS, default_backend
+from stereorig.core.acquire.sources import RESOLUTION_PRESETS, ImageFolderSource, default_backend
 from stereorig.core.errors import StereorigError
 from stereorig.gui.pages.page import Page
 from stereorig.gui.widgets.banner import Banner
@@ -135,6 +135,22 @@ class RigPage(Page):
         r2, self.right_folder = _path_row(self, "Right image folder (empty: the left one holds both)", True)
         fl.addLayout(r1)
         fl.addLayout(r2)
+        fl.addWidget(
+            QtWidgets.QLabel("The frame rate above is pairs per second (1 fps: a second per still).")
+        )
+        ctl = QtWidgets.QHBoxLayout()
+        self.prev_button = QtWidgets.QPushButton("◀ Previous")
+        self.pause_button = QtWidgets.QPushButton("Pause")
+        self.next_button = QtWidgets.QPushButton("Next ▶")
+        self.prev_button.clicked.connect(lambda: self._replay_step(-1))
+        self.next_button.clicked.connect(lambda: self._replay_step(+1))
+        self.pause_button.clicked.connect(self._replay_pause)
+        for b in (self.prev_button, self.pause_button, self.next_button):
+            ctl.addWidget(b)
+        fl.addLayout(ctl)
+        self.loop = QtWidgets.QCheckBox("Loop", checked=True)
+        self.loop.toggled.connect(self._replay_loop)
+        fl.addWidget(self.loop)
         fl.addStretch(1)
         self.stack.addWidget(fw)
         # videos
@@ -217,6 +233,7 @@ class RigPage(Page):
             "sbs_device": self.sbs_device.value(),
             "left_folder": self.left_folder.text(),
             "right_folder": self.right_folder.text(),
+            "loop": self.loop.isChecked(),
             "left_video": self.left_video.text(),
             "right_video": self.right_video.text(),
             "sbs_video": self.sbs_video.text(),
@@ -242,9 +259,35 @@ class RigPage(Page):
         self.left_view.set_image(f.left)
         self.right_view.set_image(f.right)
         w, h = f.left.shape[1], f.left.shape[0]
-        self.stats.setText(
+        text = (
             f"{w}x{h}, {self.rig.capture_fps():.1f} fps measured, left/right skew {self.rig.skew_ms():.1f} ms"
         )
+        replay = self._replay()
+        if replay is not None and f.pose is not None:
+            text += f"\npair {f.pose + 1} of {len(replay)}" + (" (paused)" if replay.paused else "")
+        self.stats.setText(text)
+
+    # -- replay of stills -------------------------------------------------------------------
+    def _replay(self) -> ImageFolderSource | None:
+        src = self.rig.source
+        return src if isinstance(src, ImageFolderSource) else None
+
+    def _replay_step(self, delta: int):
+        if (r := self._replay()) is not None:
+            r.step(delta)
+
+    def _replay_pause(self):
+        if (r := self._replay()) is None:
+            return
+        if r.paused:
+            r.resume()
+        else:
+            r.pause()
+        self.pause_button.setText("Resume" if r.paused else "Pause")
+
+    def _replay_loop(self, on: bool):
+        if (r := self._replay()) is not None:
+            r.loop = on
 
     # -- settings ---------------------------------------------------------------------------
     def settings(self) -> dict:

@@ -51,7 +51,7 @@ class CameraList(QtWidgets.QListWidget):
         self.backend = backend
         self.clear()
         self.addItem("looking for cameras…")
-        start_job(lambda: self._scan(backend, thumbnails), done=self._show, failed=self._failed)
+        start_job(lambda: self._scan(backend, thumbnails), done=self._show, failed=self._failed, owner=self)
 
     @staticmethod
     def _scan(backend, thumbnails):
