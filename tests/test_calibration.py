@@ -75,8 +75,10 @@ def test_board_never_found_is_reported_per_pair():
     spec = parse_board_spec("checkerboard:9x6:30")
     blank = np.full((240, 320), 120, np.uint8)
     obs = run_job(detect_pairs([(i, f"pair {i}", blank, blank) for i in range(4)], spec))
-    assert obs.pairs == () and {r.reason for r in obs.rejected} == {"board not found in either view"}
-    with pytest.raises(CalibrationError, match="too few pairs.*board not found in either view"):
+    assert obs.pairs == () and {r.reason for r in obs.rejected} == {
+        "board found in neither view (is it 9x6? a checkerboard's COLSxROWS counts inner corners)"
+    }
+    with pytest.raises(CalibrationError, match="too few pairs.*board found in neither view"):
         run_job(calibrate(obs))
 
 

@@ -78,7 +78,7 @@ def test_near_duplicates_and_blur_are_rejected(tmp_path):
     blurred = (cv2.GaussianBlur(f.left, (0, 0), 4), cv2.GaussianBlur(f.right, (0, 0), 4))
     s2 = Session.create(tmp_path / "s2", parse_board_spec(SPEC))
     r = s2.add_pair(*blurred)
-    assert not r.accepted and ("blurred" in r.reason or "not found" in r.reason)
+    assert not r.accepted and ("blurred" in r.reason or "not found" in r.reason or "neither view" in r.reason)
     moved = s2.add_pair(
         f.left, f.right, prev_left_corners=r.corners_left if r.corners_left is not None else None
     )

@@ -40,7 +40,12 @@ def test_timed_capture_writes_pairs_and_manifest(window, qtbot, tmp_path):
     assert page.heat_left.image.image is not None
     rejected = [r for ok, r in page.log if not ok]
     assert all(
-        ("too close" in r) or ("moved" in r) or ("not found" in r) or ("blurred" in r) for r in rejected
+        ("too close" in r)
+        or ("moved" in r)
+        or ("not found" in r)
+        or ("neither view" in r)
+        or ("blurred" in r)
+        for r in rejected
     )
     assert len(Session.open(tmp_path / "s").pairs) == 6
     page.delete_pair(3)

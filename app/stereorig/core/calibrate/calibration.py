@@ -181,7 +181,12 @@ def observe_pair(index: int, name: str, left_img, right_img, spec: BoardSpec, fa
     dl = detect(left_img, spec, fast)
     dr = detect(right_img, spec, fast)
     if not dl.found and not dr.found:
-        return Rejected(index, name, "board not found in either view")
+        hint = (
+            f" (is it {spec.cols}x{spec.rows}? a checkerboard's COLSxROWS counts inner corners)"
+            if spec.kind == "checkerboard"
+            else ""
+        )
+        return Rejected(index, name, "board found in neither view" + hint)
     if not dl.found:
         return Rejected(index, name, "board not found in the left view")
     if not dr.found:
