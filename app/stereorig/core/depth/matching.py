@@ -223,6 +223,7 @@ class Matcher:
         if p.gaussian_prefilter:
             gl = cv2.GaussianBlur(gl, (3, 3), 0)
             gr = cv2.GaussianBlur(gr, (3, 3), 0)
+        check_matcher_memory(gl.shape[1], gl.shape[0], w.num_disparities, p)
         raw = self._left.compute(gl, gr)
         rraw = self._right.compute(cv2.flip(gr, 1), cv2.flip(gl, 1)) if self._right is not None else None
         t1 = time.perf_counter()
@@ -293,3 +294,31 @@ def bad_pixel_rate(disp: np.ndarray, gt: np.ndarray, mask: np.ndarray, threshold
     m = mask & np.isfinite(gt)
     err = np.abs(np.where(np.isfinite(disp), disp, np.inf) - gt)
     return float(100.0 * np.count_nonzero(err[m] > threshold) / max(1, np.count_nonzero(m)))
+
+
+def matcher_bytes(width: int, height: int, num_disparities: int, params) -> int:
+    """About how much memory SGBM needs: its cost volume holds a 16-bit cost per pixel and
+    disparity (the full modes, sgbm and hh, a second one for the aggregation); block matching and
+    3way keep a few rows only."""
+    if params.algorithm != "sgbm" or params.mode in ("3way", "hh4"):
+        return 64 * width * num_disparities + 32 * width * height
+    return 2 * 2 * width * height * num_disparities
+
+
+def check_matcher_memory(width: int, height: int, num_disparities: int, params, available: int | None = None):
+    """MatcherError, before OpenCV tries, when the matcher would need more memory than there is
+    (a 30000x30000 image made SGBM ask for 18 EB and end in a traceback)."""
+    need = matcher_bytes(width, height, num_disparities, params)
+    if available is None:
+        try:
+            import psutil
+
+            available = int(psutil.virtual_memory().available)
+        except Exception:  # no way to tell: let OpenCV try
+            return
+    if need > 0.8 * available:
+        raise MatcherError(
+            f"matching {width}x{height} with {num_disparities} disparities ({params.mode}) would need "
+            f"{need / 2**30:.1f} GB of memory and {available / 2**30:.1f} GB are free: use the 3way mode, "
+            "scale 0.5 or fewer disparities"
+        )

@@ -34,9 +34,40 @@ def list_images(spec: str | Path) -> list[Path]:
     return sorted(files, key=natural_key)
 
 
+MAX_IMAGE_PIXELS = 64_000_000  # 8K side-by-side (15360x4320) fits; larger is no camera's image
+
+
+def image_size(path: str | Path) -> tuple[int, int] | None:
+    """(width, height) from the file's header, without decoding it (Pillow); None if Pillow
+    cannot tell (OpenCV may still read the file)."""
+    import warnings
+
+    from PIL import Image
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # Pillow's decompression-bomb warning: we judge below
+            with Image.open(path) as im:
+                return im.size
+    except Image.DecompressionBombError as e:  # past Pillow's own limit: certainly past ours
+        m = re.search(r"\((\d+) pixels\)", str(e))
+        n = int(m[1]) if m else 10**12
+        return (n, 1)  # the pixel count is what is judged
+    except Exception:
+        return None
+
+
 def read_image(path: str | Path, flags=cv2.IMREAD_COLOR) -> np.ndarray:
-    """Read an image; SourceError with the file name if it is missing or not an image."""
+    """Read an image; SourceError with the file name if it is missing, not an image, or larger
+    than MAX_IMAGE_PIXELS (checked from its header before anything is decoded)."""
     path = Path(path)
+    size = image_size(path) if path.is_file() else None
+    if size is not None and size[0] * size[1] > MAX_IMAGE_PIXELS:
+        dims = f"{size[0]}x{size[1]} pixels" if size[1] > 1 else f"{size[0] / 1e6:.0f} megapixels"
+        raise SourceError(
+            f"{path} is {dims}: larger than any camera's image (the limit is "
+            f"{MAX_IMAGE_PIXELS / 1e6:.0f} megapixels)"
+        )
     try:
         data = np.fromfile(str(path), np.uint8)
     except OSError as e:
