@@ -1,5 +1,6 @@
 """Capture and Calibrate steps on the synthetic rig and the OpenCV sample pairs."""
 
+import html
 import json
 import time
 
@@ -99,6 +100,10 @@ def test_calibrate_in_a_worker_while_the_window_ticks(window, qtbot, tmp_path, c
     assert cal.chart.indices == list(c.pairs_used)
     assert cal.params.value("baseline (mm)") == f"{c.baseline_mm:.3f}"
     assert "Verdict" in cal.verdict.text()
+    v = cal.current_verdict
+    assert (v.grade == "good") == (v.deciding == ())
+    assert all(f"<b>{html.escape(r)}</b>" in cal.verdict.text() for r in v.deciding)
+    assert cal.chart.getAxis("left").autoSIPrefix is False  # the axis reads px, not "(x0.001)"
     # the 3D extrinsics view draws the cameras, boards and the baseline label with real GL
     cal.tabs.setCurrentIndex(1)
     ext = cal.extrinsics

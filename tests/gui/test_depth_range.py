@@ -134,10 +134,17 @@ def test_the_3d_view_keeps_its_viewpoint(window, qtbot):
 def test_range_check_auto_mode(window, qtbot, tmp_path):
     window.steps.setCurrentRow(5)
     page = window.page("range")
+    page.frames.setValue(3)
+    live = window.rig.source
+    shown = []
+    real = live.set_target
+    live.set_target = lambda mm: (shown.append(mm), real(mm))  # the live view follows the run
     w = page.auto()
-    assert w is not None
+    assert w is not None and page.progress.value() == 0
     qtbot.waitUntil(lambda: page.worker is None, timeout=120000)
     assert len(page.rows) == 16 and page.table.rowCount() == 16
+    assert all(r.frames == 3 for r in page.rows)  # the frames the technician asked for
+    assert [round(v) for v in shown[:3]] == [1000, 1200, 1400] and shown[-1] is None
     rel = [abs(r.rel_error) for r in page.rows]
     assert max(rel) <= 0.005  # issue 5: within 0.5 % (measured 0.12 %)
     assert page.export_csv(str(tmp_path / "r.csv"))

@@ -18,6 +18,7 @@ class Progress:
     stage: str
     fraction: float  # 0..1 of the whole job
     message: str = ""
+    value: float | None = None  # what the step is about, in the job's own unit (a distance, m)
 
 
 Job = Generator[Progress, None, R]

@@ -351,6 +351,14 @@ def calibrate(obs: Observations, options: CalibOptions | None = None):
 class Verdict:
     grade: str  # "good" | "usable" | "redo"
     reasons: tuple[str, ...]
+    levels: tuple[int, ...] = ()  # per reason: 0 good, 1 usable, 2 redo
+
+    @property
+    def deciding(self) -> tuple[str, ...]:
+        """The reasons that decided the grade (the worst ones); none when it is good."""
+        if not self.levels or max(self.levels) == 0:
+            return ()
+        return tuple(r for r, lvl in zip(self.reasons, self.levels) if lvl == max(self.levels))
 
 
 def verdict(
@@ -394,7 +402,7 @@ def verdict(
             f"baseline {c.baseline_mm:.1f} mm vs {measured_baseline_mm:.1f} mm measured "
             f"({100 * d:.1f} % apart" + (")" if lvl == 0 else "; check the square size)")
         )
-    return Verdict(("good", "usable", "redo")[max(levels)], tuple(reasons))
+    return Verdict(("good", "usable", "redo")[max(levels)], tuple(reasons), tuple(levels))
 
 
 def _relative_pose_std(rv1, tv1, rv2, tv2) -> dict:

@@ -144,7 +144,7 @@ def synthetic_range_check(
     rows = []
     try:
         for k, z in enumerate(distances_m):
-            yield Progress("range", k / len(distances_m), f"target at {z:.2f} m")
+            yield Progress("range", k / len(distances_m), f"target at {z:.2f} m", value=float(z))
             rig.set_target(z * 1000.0)
             roi = rig.target_roi()
             row = measure_target(pipe, [rig.read() for _ in range(frames_per_step)], roi)

@@ -287,7 +287,11 @@ class CalibratePage(Page):
         session = self.rig.session
         cov = session.coverage() if session is not None and session.pairs else None
         v = verdict(self.result, cov, self.measured.value() or None)
-        items = "".join(f"<li>{html.escape(r)}</li>" for r in v.reasons)
+        # the reasons that decided the verdict in bold
+        items = "".join(
+            f"<li><b>{html.escape(r)}</b></li>" if r in v.deciding else f"<li>{html.escape(r)}</li>"
+            for r in v.reasons
+        )
         self.verdict.setText(
             f"<b style='color:{VERDICT_COLOUR[v.grade]}; font-size:16px'>Verdict: {v.grade}</b>"
             f"<ul style='margin-left:-20px'>{items}</ul>"

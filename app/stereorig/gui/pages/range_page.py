@@ -218,25 +218,34 @@ class RangePage(Page):
             )
             return None
         rig = type(src)(replace(src.config, board=None, paced=False))
-        calib, params = self.rig.calibration, self.rig.matcher
+        calib, params, frames = self.rig.calibration, self.rig.matcher, self.frames.value()
 
         def job():
-            return (yield from synthetic_range_check(rig, calib, params, frames_per_step=3))
+            return (yield from synthetic_range_check(rig, calib, params, frames_per_step=frames))
 
         def finished():
             self.worker = None
             self.auto_button.setEnabled(True)
+            if self.rig.synthetic is not None:
+                self.rig.synthetic.set_target(None)
 
         self.auto_button.setEnabled(False)
+        self.progress.setValue(0)
         self.worker = start_job(
             job,
             owner=self,
             done=lambda rows: (self.add_rows(rows), self.progress.setValue(100)),
             failed=lambda m: self.banner.show_message(m, "error"),
-            progress=lambda p: self.progress.setValue(int(100 * p.fraction)),
+            progress=self._auto_progress,
             finished=finished,
         )
         return self.worker
+
+    def _auto_progress(self, p):
+        """Per target: the bar, and the live view shows the target where the run has put it."""
+        self.progress.setValue(int(100 * p.fraction))
+        if p.value is not None and self.rig.synthetic is not None:
+            self.rig.synthetic.set_target(1000.0 * p.value)
 
     def settings(self) -> dict:
         return {"frames": self.frames.value()}

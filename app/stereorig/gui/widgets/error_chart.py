@@ -17,6 +17,7 @@ class ErrorChart(pg.PlotWidget):
     def __init__(self, parent=None):
         super().__init__(parent=parent, background="w")
         self.setLabel("left", "RMS reprojection error (px)")
+        self.getAxis("left").enableAutoSIPrefix(False)  # px, not "(x0.001)"
         self.setLabel("bottom", "pair")
         self.showGrid(y=True, alpha=0.3)
         self.setMouseEnabled(x=False, y=False)
