@@ -76,6 +76,7 @@ def test_exclusions_belong_to_their_session(window, qtbot, monkeypatch, sessions
 
 def test_misalignment_edited_on_either_page_shows_on_the_other_and_is_saved(window, qtbot):
     rig_page, align = window.page("rig"), window.page("align")
+    assert all(b.toolTip().startswith("+ ") for b in align.misalignment.boxes.values())  # which sign
     rig_page.misalignment.set_values({"roll_deg": 1.5})
     assert align.misalignment.boxes["roll_deg"].value() == 1.5
     qtbot.waitUntil(lambda: window.rig.source.config.roll_deg == 1.5, timeout=5000)

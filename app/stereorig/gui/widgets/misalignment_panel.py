@@ -6,11 +6,38 @@ from __future__ import annotations
 
 from PySide6 import QtCore, QtWidgets
 
+# which sign is which, measured on the synthetic rig (image rows grow downwards): pitch +1° moved
+# the right view's scene 11 px down, vertical offset +10 mm moved it 1.5 px up, toe-in +2° moved
+# it 23 px right, roll +1° read +1.0° on the roll gauge
 FIELDS = (
-    ("roll_deg", "Roll", "°", -5.0, 5.0, 0.1),
-    ("pitch_deg", "Pitch", "°", -3.0, 3.0, 0.1),
-    ("toe_in_deg", "Toe-in", "°", -5.0, 5.0, 0.1),
-    ("vertical_offset_mm", "Vertical offset", " mm", -20.0, 20.0, 0.5),
+    (
+        "roll_deg",
+        "Roll (+ clockwise)",
+        "°",
+        -5.0,
+        5.0,
+        0.1,
+        "+ turns the right camera clockwise, seen from behind the rig",
+    ),
+    ("pitch_deg", "Pitch (+ up)", "°", -3.0, 3.0, 0.1, "+ tilts the right camera up (its scene sits lower)"),
+    (
+        "toe_in_deg",
+        "Toe-in (+ inwards)",
+        "°",
+        -5.0,
+        5.0,
+        0.1,
+        "+ turns the right camera towards the left one",
+    ),
+    (
+        "vertical_offset_mm",
+        "Vertical offset (+ down)",
+        " mm",
+        -20.0,
+        20.0,
+        0.5,
+        "+ moves the right camera down",
+    ),
 )
 
 
@@ -23,8 +50,9 @@ class MisalignmentPanel(QtWidgets.QGroupBox):
         self.rig = rig
         form = QtWidgets.QFormLayout(self)
         self.boxes: dict[str, QtWidgets.QDoubleSpinBox] = {}
-        for key, label, unit, lo, hi, step in FIELDS:
+        for key, label, unit, lo, hi, step, sign in FIELDS:
             b = QtWidgets.QDoubleSpinBox()
+            b.setToolTip(sign)
             b.setRange(lo, hi)
             b.setSingleStep(step)
             b.setDecimals(2)
