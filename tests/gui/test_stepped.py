@@ -54,3 +54,19 @@ def test_the_box_on_the_target_reads_its_distance_frame_by_frame(stepped_window)
     assert page.last.result.index == w.rig.latest().index  # the frame just pulled, no other
     assert page.last.box.distance_m == pytest.approx(2.0, rel=0.01)
     assert "2.0" in page.readout.text()
+
+
+def test_an_ideal_mount_reads_green_once_the_lenses_offset_is_known(stepped_window):
+    """The synthetic rig's lenses put their principal points 4 px apart vertically: with its
+    calibration known the gauge leaves that out and an unmisaligned rig reads ~0 px, green."""
+    w = stepped_window
+    w.steps.setCurrentRow(1)
+    page = w.page("align")
+    pull(w)
+    rep = page._last_result.report
+    assert abs(rep.vertical_offset_px) < 0.5 and rep.ok_vertical  # measured -0.07 px (4.03 raw)
+    assert rep.lens_offset_px == pytest.approx(4.0, abs=0.5)
+    assert "the lenses make by themselves" in page.gauges.advice.text()
+    w.rig.set_calibration(None)  # without a calibration: the raw offset, and the page says why
+    pull(w)
+    assert page._last_result.report.vertical_offset_px > 3

@@ -40,6 +40,7 @@ class AlignmentReport:
     ok_focus: bool
     ok_brightness: bool
     advice: tuple[str, ...]
+    lens_offset_px: float = 0.0  # the part of the offset the lenses' principal points make
 
     @property
     def aligned(self) -> bool:
@@ -61,10 +62,16 @@ def _detector():
 
 
 def analyse(
-    left: np.ndarray, right: np.ndarray, tol: AlignTolerance | None = None, max_width: int = 640
+    left: np.ndarray,
+    right: np.ndarray,
+    tol: AlignTolerance | None = None,
+    max_width: int = 640,
+    lens_offset_px: float = 0.0,
 ) -> AlignmentReport:
     """Compare the two raw views. Feature matches (ORB, cross-checked) and a robust fit of their
-    vertical mismatch give roll, vertical scale and the vertical offset at the image centre."""
+    vertical mismatch give roll, vertical scale and the vertical offset at the image centre.
+    *lens_offset_px* is the offset the two lenses make by themselves (their principal points'
+    row difference, from a calibration): the reported offset is the rest, what the mount can fix."""
     tol = tol or AlignTolerance()
     gl, gr = to_gray(left), to_gray(right)
     s = min(1.0, max_width / gl.shape[1])
@@ -93,7 +100,7 @@ def analyse(
                     n, t, sin_t, c = fit
                     roll = -math.degrees(math.asin(float(np.clip(sin_t, -1, 1))))
                     scale = (1 + c) / math.cos(math.radians(roll))
-                    dy = t / s
+                    dy = t / s - lens_offset_px
     ok_v = bool(abs(dy) <= tol.vertical_px) if math.isfinite(dy) else False
     ok_r = bool(abs(roll) <= tol.roll_deg) if math.isfinite(roll) else False
     ok_s = bool(abs(scale - 1) <= tol.scale) if math.isfinite(scale) else False
@@ -101,7 +108,14 @@ def analyse(
     ok_f = soft >= tol.min_sharpness and soft >= tol.sharpness_ratio * sharp_
     ok_b = min(b_l, b_r) >= tol.brightness_ratio * max(b_l, b_r)
     advice = _advice(n, dy, roll, scale, ok_v, ok_r, ok_s, sh_l, sh_r, b_l, b_r, ok_f, ok_b, tol)
-    return AlignmentReport(n, dy, roll, scale, sh_l, sh_r, b_l, b_r, ok_v, ok_r, ok_s, ok_f, ok_b, advice)
+    if lens_offset_px and n >= 12:
+        advice += (
+            f"The vertical offset leaves out the {lens_offset_px:+.1f} px the lenses make by themselves "
+            "(their principal points, from the calibration): no mount can remove that part.",
+        )
+    return AlignmentReport(
+        n, dy, roll, scale, sh_l, sh_r, b_l, b_r, ok_v, ok_r, ok_s, ok_f, ok_b, advice, lens_offset_px
+    )
 
 
 def _fit_vertical(pl, pr, cx, cy, iters: int = 10):
@@ -283,7 +297,28 @@ class AlignResult:
     poor: tuple[float, float]
 
 
+class AlignAnalysis:
+    """Consumer for the live loop: the alignment gauges of a frame. With a calibration of the
+    same image size, the lenses' own vertical offset (cy right - cy left) is left out of the
+    gauge (an ideal mount then reads 0 px, not the +4 px of the synthetic rig's lenses)."""
+
+    def __init__(self):
+        self._lens_dy = 0.0
+        self._size = None
+
+    def set_calibration(self, calib):
+        if calib is None:
+            self._lens_dy, self._size = 0.0, None
+        else:
+            self._lens_dy, self._size = float(calib.right.cy - calib.left.cy), tuple(calib.image_size)
+
+    def __call__(self, frame) -> AlignResult:
+        size = (frame.left.shape[1], frame.left.shape[0])
+        lens = self._lens_dy if self._size == size else 0.0
+        r = analyse(frame.left, frame.right, lens_offset_px=lens)
+        return AlignResult(frame.index, r, (edge_view(frame.left)[2], edge_view(frame.right)[2]))
+
+
 def align_analysis(frame) -> AlignResult:
-    """Consumer for the live loop: the alignment gauges of a frame."""
-    r = analyse(frame.left, frame.right)
-    return AlignResult(frame.index, r, (edge_view(frame.left)[2], edge_view(frame.right)[2]))
+    """The gauges of a frame without a calibration (see AlignAnalysis)."""
+    return AlignAnalysis()(frame)

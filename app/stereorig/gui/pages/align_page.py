@@ -10,8 +10,8 @@ from PySide6 import QtWidgets
 from stereorig.core.calibrate.alignment import (
     ALIGN_MODES,
     SINGLE_VIEW_MODES,
+    AlignAnalysis,
     AlignDisplay,
-    align_analysis,
 )
 from stereorig.gui.pages.page import Page
 from stereorig.gui.widgets.gauge_panel import AlignmentGauges
@@ -29,6 +29,7 @@ class AlignPage(Page):
     def __init__(self, *, rig, bridge, parent=None):
         super().__init__(rig=rig, bridge=bridge, parent=parent)
         self.display = AlignDisplay()
+        self.analysis = AlignAnalysis()
         outer = QtWidgets.QHBoxLayout(self)
         main = QtWidgets.QVBoxLayout()
         outer.addLayout(main, 1)
@@ -66,7 +67,7 @@ class AlignPage(Page):
     def activate(self):
         """The page became visible: start the views and the gauges."""
         self.rig.start_consumer(self.KEY, self.display)
-        self.rig.start_consumer(self.GAUGES, align_analysis)
+        self.rig.start_consumer(self.GAUGES, self.analysis)
         self._source_changed()
 
     def deactivate(self):
@@ -78,6 +79,7 @@ class AlignPage(Page):
 
     def _calibration_changed(self, c):
         self.display.set_calibration(c, self.rig.geometry)
+        self.analysis.set_calibration(c)
         item = self.mode.model().item(MODES.index("Rectified"))
         item.setEnabled(c is not None)
         if c is None and self.mode.currentText() == "Rectified":
