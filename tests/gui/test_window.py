@@ -185,10 +185,14 @@ def test_camera_disappearing_shows_a_message_and_reconnects(window, qtbot):
     # shown at the next 100 ms poll (tests/test_rig.py checks the poll itself without timing)
     qtbot.waitUntil(lambda: page.banner.isVisible(), timeout=3000)
     assert "stopped delivering frames" in page.banner.message
+    assert not page.left_view.image.isVisible() and "not streaming" in page.stats.text()  # no stale frame
     fake.fail_after = None
     window.rig.reconnect()
     qtbot.waitUntil(lambda: not page.banner.isVisible() and window.rig.capture_fps() > 5, timeout=3000)
     assert fake.opens == 2
+    qtbot.waitUntil(
+        lambda: "fps measured" in page.stats.text() and page.left_view.image.isVisible(), timeout=3000
+    )
 
 
 def test_camera_failing_on_open_and_mismatched_sizes(window, qtbot):

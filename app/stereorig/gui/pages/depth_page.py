@@ -108,6 +108,10 @@ class DepthPage(Page):
         self.readout = QtWidgets.QLabel("")
         self.readout.setStyleSheet("font-size:15px; font-weight:600;")
         self.readout.setWordWrap(True)
+        self.readout.setToolTip(
+            "distance: straight from the left camera's centre to the box's 3D point; depth: the same "
+            "point along the left camera's optical axis (z, rectified frame); ±: one standard deviation"
+        )
         main.addWidget(self.readout)
         self.hud = QtWidgets.QLabel("")
         self.hud.setStyleSheet("font-family:monospace; color:#5f6368;")

@@ -250,9 +250,14 @@ class RigPage(Page):
 
     def _failed(self, msg: str):
         self.banner.show_message(f"{msg}", "error", "Reconnect")
+        self.left_view.clear_image()  # the old frame and its rate are not the scene any more
+        self.right_view.clear_image()
+        self.stats.setText("not streaming: the source stopped")
 
     # -- live -------------------------------------------------------------------------------
     def refresh_view(self):
+        if self.rig.error:  # a failed source: its last frames are not the scene any more
+            return
         self._shown_seq, f = self.rig.frame_since(self._shown_seq)
         if f is None:
             return

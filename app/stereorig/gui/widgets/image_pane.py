@@ -28,6 +28,11 @@ class ImagePane(pg.GraphicsLayoutWidget):
         self.markers.setZValue(15)
         self.view.addItem(self.markers)
 
+    def clear_image(self):
+        """Show no image (a source that failed: its last frame is not the scene any more); the
+        next set_image shows one again."""
+        self.image.setVisible(False)
+
     def set_image(self, bgr: np.ndarray | None):
         if bgr is None:
             return
@@ -35,6 +40,7 @@ class ImagePane(pg.GraphicsLayoutWidget):
         # is drawn as a QImage without rescaling or another copy
         rgb = cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB) if bgr.ndim == 3 else np.ascontiguousarray(bgr)
         self.image.setImage(rgb, autoLevels=False, levels=None)
+        self.image.setVisible(True)
         size = (bgr.shape[1], bgr.shape[0])
         if size != self._size:
             self._size = size
