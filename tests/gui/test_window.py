@@ -439,3 +439,16 @@ def test_replay_of_one_folder_of_stills_pauses_and_steps(window, qtbot, shared):
     qtbot.waitUntil(lambda: f"pair {pose + 2} of 13 (paused)" in page.stats.text(), timeout=3000)
     qtbot.wait(700)  # paused: longer than a pair lasts at 2 pairs/s, the still stays
     assert window.rig.latest().pose == pose + 1
+
+
+def test_the_user_guide_opens_at_the_step_shown(window, qtbot):
+    from stereorig.gui.steps import STEPS
+
+    window.steps.setCurrentRow(3)
+    g = window.show_guide()
+    text = g.browser.toPlainText()
+    for i, s in enumerate(STEPS):
+        assert f"{i + 1}. {s.title}" in text
+    assert text.count("What good looks like.") == 6 and "Stereo RMS under 0.5 px" in text
+    assert g.browser.verticalScrollBar().value() > 0  # scrolled to Calibrate, not at the top
+    g.close()

@@ -107,7 +107,8 @@ class MainWindow(QtWidgets.QMainWindow):
             "Full screen", lambda: self.showNormal() if self.isFullScreen() else self.showFullScreen(), "F11"
         )
         h = mb.addMenu("&Help")
-        h.addAction("Keyboard shortcuts", self.show_shortcuts, "F1")
+        h.addAction("User guide (this step)", lambda: self.show_guide(), "F1")
+        h.addAction("Keyboard shortcuts", self.show_shortcuts, "Ctrl+F1")
         h.addAction("About stereorig", self.show_about)
         # Application-wide: a native child window (the 3D views) with the keyboard focus is not
         # this window to Qt's shortcut map, and window shortcuts would stop working there.
@@ -245,8 +246,20 @@ class MainWindow(QtWidgets.QMainWindow):
             self.statusBar().showMessage(f"Written {path} and ROS left.yaml/right.yaml beside it", 8000)
         return bool(path)
 
+    def show_guide(self):
+        """Help > User guide, at the step shown now."""
+        from stereorig.gui.widgets.guide_dialog import GuideDialog
+
+        if getattr(self, "_guide", None) is None:
+            self._guide = GuideDialog(STEPS, self)
+        self._guide.show()
+        self._guide.raise_()
+        self._guide.show_step(STEPS[max(0, self.steps.currentRow())].key)
+        return self._guide
+
     def show_shortcuts(self):
         rows = "".join(f"<tr><td><b>{s.shortcut}</b></td><td>{s.title}</td></tr>" for s in STEPS)
+        rows += "<tr><td><b>F1</b></td><td>User guide, at this step</td></tr>"
         rows += "<tr><td><b>Ctrl+L</b></td><td>Load calibration</td></tr>"
         rows += "<tr><td><b>Ctrl+E</b></td><td>Export calibration</td></tr>"
         rows += "<tr><td><b>F11</b></td><td>Full screen</td></tr><tr><td><b>Ctrl+Q</b></td><td>Quit</td></tr>"
