@@ -326,3 +326,77 @@ def test_the_box_starts_in_the_middle_and_stays_where_it_was_put(window, qtbot):
     shown = page.last
     qtbot.waitUntil(lambda: page.last is not shown, timeout=5000)
     assert page.disparity.roi_rect() == (20, 30, 40, 50)
+
+
+class _Drag:
+    """A left-button drag across the view, as pyqtgraph delivers it to the view box."""
+
+    def __init__(self, view, a, b, finish, modifiers=None):
+        from PySide6 import QtCore
+
+        self._a, self._b = view.mapViewToScene(QtCore.QPointF(*a)), view.mapViewToScene(QtCore.QPointF(*b))
+        self._finish, self._mods = finish, modifiers or QtCore.Qt.NoModifier
+        self.accepted = False
+
+    def button(self):
+        from PySide6 import QtCore
+
+        return QtCore.Qt.LeftButton
+
+    def modifiers(self):
+        return self._mods
+
+    def buttonDownScenePos(self, *_):
+        return self._a
+
+    def scenePos(self):
+        return self._b
+
+    def lastScenePos(self):
+        return self._a
+
+    def buttonDownPos(self, *_):
+        import pyqtgraph as pg
+
+        return pg.Point(self._a)
+
+    def pos(self):
+        import pyqtgraph as pg
+
+        return pg.Point(self._b)
+
+    def lastPos(self):
+        import pyqtgraph as pg
+
+        return pg.Point(self._a)
+
+    def isStart(self):
+        return False
+
+    def isFinish(self):
+        return self._finish
+
+    def accept(self):
+        self.accepted = True
+
+    def ignore(self):
+        self.accepted = False
+
+
+def test_dragging_on_the_view_draws_the_box_and_shift_drag_pans(window, qtbot):
+    page = _depth(window, qtbot)
+    view = page.disparity.view
+    got = []
+    page.disparity.roiChanged.connect(got.append)
+    view.mouseDragEvent(_Drag(view, (300, 200), (360, 250), finish=False))
+    view.mouseDragEvent(_Drag(view, (300, 200), (380, 260), finish=True))
+    assert page.disparity.roi_rect() == (300, 200, 80, 60) and got[-1] == (300, 200, 80, 60)
+    assert page.job.roi == (300, 200, 80, 60)  # what the live loop measures
+    xs, ys = page.disparity.roi_shadow.getData()
+    assert (min(xs), max(xs), min(ys), max(ys)) == (300, 380, 200, 260)  # the dark outline follows
+    before = view.viewRange()
+    from PySide6 import QtCore
+
+    view.mouseDragEvent(_Drag(view, (300, 200), (340, 220), finish=True, modifiers=QtCore.Qt.ShiftModifier))
+    assert page.disparity.roi_rect() == (300, 200, 80, 60)  # Shift-drag pans, the box stays
+    assert view.viewRange() != before

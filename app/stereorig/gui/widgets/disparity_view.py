@@ -31,7 +31,8 @@ class DisparityView(pg.GraphicsLayoutWidget):
     def __init__(self, parent=None):
         super().__init__(parent=parent)
         self.setBackground("#202124")
-        self.view = self.addViewBox(lockAspect=True, invertY=True)
+        self.view = _BoxDrawingViewBox(self, lockAspect=True, invertY=True)
+        self.addItem(self.view)
         self.view.setMenuEnabled(False)
         self.image = pg.ImageItem(axisOrder="row-major")
         self.view.addItem(self.image)
@@ -50,6 +51,11 @@ class DisparityView(pg.GraphicsLayoutWidget):
         self.roi = pg.RectROI([100, 100], [80, 60], pen=pg.mkPen("#00e5ff", width=2))
         self.roi.setZValue(20)
         self.view.addItem(self.roi)
+        # a dark outline under the cyan one: the box stays visible on every colour map
+        self.roi_shadow = pg.PlotCurveItem(pen=pg.mkPen("#000000", width=5))
+        self.roi_shadow.setZValue(19)
+        self.view.addItem(self.roi_shadow)
+        self.roi.sigRegionChanged.connect(lambda *_: self._draw_shadow())
         self.roi.sigRegionChangeFinished.connect(self._roi_moved)
         # the value label follows the box at once (while dragging too); its value comes with the
         # next frame
@@ -77,9 +83,23 @@ class DisparityView(pg.GraphicsLayoutWidget):
         self.scene().sigMouseMoved.connect(self._hover)
         self.scene().sigMouseClicked.connect(self._click)
 
+    def _draw_shadow(self):
+        x, y, w, h = self.roi_rect()
+        self.roi_shadow.setData([x, x + w, x + w, x, x], [y, y, y + h, y + h, y])
+
+    def draw_box(self, p0, p1, finish: bool):
+        """A box from corner *p0* to *p1* (view coordinates), as a drag on the view draws it."""
+        x0, x1 = sorted((float(p0[0]), float(p1[0])))
+        y0, y1 = sorted((float(p0[1]), float(p1[1])))
+        self.roi.setPos([x0, y0], finish=False)
+        self.roi.setSize([max(2.0, x1 - x0), max(2.0, y1 - y0)], finish=False)
+        if finish:
+            self._roi_moved()
+
     def set_mode(self, mode: str):
         self.mode = mode
         self.roi.setVisible(mode == "box")
+        self.roi_shadow.setVisible(mode == "box")
         self.point_items.setVisible(mode == "points")
         self.line.setVisible(mode == "points")
         if mode == "box":
@@ -179,7 +199,7 @@ class DisparityView(pg.GraphicsLayoutWidget):
 
     def roi_rect(self) -> tuple[int, int, int, int]:
         pos, size = self.roi.pos(), self.roi.size()
-        return int(pos.x()), int(pos.y()), max(2, int(size.x())), max(2, int(size.y()))
+        return round(pos.x()), round(pos.y()), max(2, round(size.x())), max(2, round(size.y()))
 
     def _place_box_label(self):
         x, y, _, _ = self.roi_rect()
@@ -203,3 +223,21 @@ class DisparityView(pg.GraphicsLayoutWidget):
         self.roi.setPos([x, y], finish=False)
         self.roi.setSize([w, h], finish=False)
         self.roiChanged.emit(self.roi_rect())
+
+
+class _BoxDrawingViewBox(pg.ViewBox):
+    """In box mode a left-button drag on the image draws the box (dragging the box itself moves
+    it); Shift-drag or the middle button pans, the wheel zooms."""
+
+    def __init__(self, owner, **kw):
+        super().__init__(**kw)
+        self._owner = owner
+
+    def mouseDragEvent(self, ev, axis=None):
+        o = self._owner
+        plain = not (ev.modifiers() & (QtCore.Qt.ShiftModifier | QtCore.Qt.ControlModifier))
+        if o.mode != "box" or ev.button() != QtCore.Qt.LeftButton or not plain:
+            return super().mouseDragEvent(ev, axis)
+        ev.accept()
+        p0, p1 = self.mapSceneToView(ev.buttonDownScenePos()), self.mapSceneToView(ev.scenePos())
+        o.draw_box((p0.x(), p0.y()), (p1.x(), p1.y()), ev.isFinish())
