@@ -68,4 +68,4 @@ def test_bundle_is_lean(bundle):
     assert (root / "_internal" / "stereorig" / "resources" / "presets" / "matcher.json").exists()
     size_mb = sum(p.stat().st_size for p in root.rglob("*") if p.is_file() and not p.is_symlink()) / 2**20
     print(f"bundle size {size_mb:.0f} MB")
-    assert size_mb < 600  # measured 418 MB (Qt essentials, OpenCV headless, numpy)
+    assert size_mb < 600  # measured 505 MB (Qt essentials, OpenCV headless, numpy, scipy 87 MB)

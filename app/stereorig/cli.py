@@ -140,6 +140,10 @@ def cmd_calibrate(args):
     save_calibration(args.output, res.calibration, res.rectification)
     if args.ros_dir:
         save_ros(args.ros_dir, res.calibration, res.rectification)
+    if args.matlab:
+        from stereorig.core.io import save_matlab
+
+        save_matlab(args.matlab, res.calibration)
     s = res.summary()
     s["output"] = str(args.output)
     s["files"] = {str(i): (str(lp), str(rp)) for i, (lp, rp) in enumerate(pairs)}
@@ -468,6 +472,18 @@ def cmd_import_ros(args):
     )
 
 
+def cmd_import_matlab(args):
+    from stereorig.core.io import load_matlab, save_calibration
+
+    calib = load_matlab(args.mat)
+    save_calibration(args.output, calib)
+    _emit(
+        args,
+        {"output": str(args.output), "baseline_mm": calib.baseline_mm, "size": list(calib.image_size)},
+        f"written {args.output} (baseline {calib.baseline_mm:.2f} mm, %dx%d)" % calib.image_size,
+    )
+
+
 def cmd_soak(args):
     from stereorig.core.soak import run_soak
 
@@ -560,6 +576,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="one folder holding both cameras (left*/right*, *_L/*_R, im0/im1, left/+right/)",
     )
     p.add_argument("--ros-dir", help="also write ROS left.yaml/right.yaml here")
+    p.add_argument("--matlab", metavar="OUT.mat", help="also write MATLAB's stereoParameters struct")
     p.add_argument("-o", "--output", required=True)
 
     p = add("rectify", cmd_rectify, "rectify image pairs with a calibration")
@@ -643,6 +660,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("import-ros", cmd_import_ros, "convert ROS left.yaml/right.yaml into a stereorig calibration")
     p.add_argument("left")
     p.add_argument("right")
+    p.add_argument("-o", "--output", required=True)
+
+    p = add("import-matlab", cmd_import_matlab, "convert MATLAB's toStruct(stereoParameters) .mat")
+    p.add_argument("mat")
     p.add_argument("-o", "--output", required=True)
 
     p = add("soak", cmd_soak, "run the live pipeline for many frames, sampling memory and fps")

@@ -261,10 +261,14 @@ class Rig:
         self.events.calibrationChanged.emit(calib)
 
     def load_calibration(self, path: str | Path):
-        """Read a calibration file and make it current (FormatError with a sentence if not)."""
-        from stereorig.core.io import load_calibration
+        """Read a calibration file (OpenCV YAML/XML, or MATLAB .mat) and make it current
+        (FormatError with a sentence if not)."""
+        from stereorig.core.io import load_calibration, load_matlab
 
-        calib, geom = load_calibration(path)
+        if str(path).lower().endswith(".mat"):  # MATLAB's stereoParameters
+            calib, geom = load_matlab(path), None
+        else:
+            calib, geom = load_calibration(path)
         self.set_calibration(calib, geom, path)
         return calib
 

@@ -217,7 +217,7 @@ class MainWindow(QtWidgets.QMainWindow):
     def load_calibration(self, path: str | None = None):
         if not path:
             path, _ = QtWidgets.QFileDialog.getOpenFileName(
-                self, "Load calibration", "", "Calibration (*.yaml *.yml *.xml)"
+                self, "Load calibration", "", "Calibration (*.yaml *.yml *.xml *.mat)"
             )
         if not path:
             return False
