@@ -452,3 +452,14 @@ def test_the_user_guide_opens_at_the_step_shown(window, qtbot):
     assert text.count("What good looks like.") == 6 and "Stereo RMS under 0.5 px" in text
     assert g.browser.verticalScrollBar().value() > 0  # scrolled to Calibrate, not at the top
     g.close()
+
+
+def test_load_and_export_a_matlab_calibration(window, tmp_path):
+    pytest.importorskip("scipy")
+    c = window.rig.calibration
+    assert window.export_calibration(str(tmp_path / "stereo.mat"))
+    window.rig.set_calibration(None)
+    assert window.load_calibration(str(tmp_path / "stereo.mat"))
+    back = window.rig.calibration
+    assert np.allclose(back.left.K, c.left.K) and np.allclose(back.T, c.T)
+    assert "calibration: stereo.mat" in window.status_calib.text()

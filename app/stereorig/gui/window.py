@@ -243,7 +243,12 @@ class MainWindow(QtWidgets.QMainWindow):
             QtWidgets.QMessageBox.warning(self, "Cannot export the calibration", str(e))
             return False
         if path:
-            self.statusBar().showMessage(f"Written {path} and ROS left.yaml/right.yaml beside it", 8000)
+            what = (
+                "MATLAB stereoParameters"
+                if str(path).lower().endswith(".mat")
+                else "ROS left/right.yaml beside it"
+            )
+            self.statusBar().showMessage(f"Written {path} ({what})", 8000)
         return bool(path)
 
     def show_guide(self):

@@ -369,7 +369,12 @@ class CalibratePage(Page):
             self.banner.show_message(f"Cannot export: {e}", "error")
             return False
         if path:
-            self.banner.show_message(f"Written {path} and ROS left.yaml / right.yaml beside it.", "info")
+            what = (
+                "MATLAB stereoParameters"
+                if str(path).lower().endswith(".mat")
+                else "ROS left/right.yaml beside it"
+            )
+            self.banner.show_message(f"Written {path} ({what}).", "info")
         return bool(path)
 
     def save_report(self, path: str | None = None) -> bool:
