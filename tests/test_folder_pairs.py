@@ -126,3 +126,31 @@ def test_timed_capture_on_a_replay_of_stills_judges_no_motion_between_them(share
     reasons = [e.result.reason for e in events if e.kind == "rejected"]
     assert sum(e.kind == "kept" for e in events) == 6
     assert not [r for r in reasons if "moved" in r], reasons
+
+
+def test_rectify_and_disparity_take_one_folder(capsys, shared, tmp_path, synthetic_calibration):
+    from stereorig.core.io import save_calibration
+    from stereorig.core.rectification import stereo_rectify
+
+    rig, _, _ = synthetic_calibration
+    calib = rig.true_calibration()
+    save_calibration(tmp_path / "c.yaml", calib, stereo_rectify(calib))
+    d = tmp_path / "pairs"
+    d.mkdir()
+    for i in range(3):
+        f = rig.read()
+        cv2.imwrite(str(d / f"left{i}.png"), f.left)
+        cv2.imwrite(str(d / f"right{i}.png"), f.right)
+    assert main(["rectify", "--calib", str(tmp_path / "c.yaml"), str(d), "-o", str(tmp_path / "r")]) == 0
+    assert len(list((tmp_path / "r").glob("*.png"))) >= 6  # each pair's two rectified views
+    scene = shared / "middlebury2014-quarter" / "Piano"
+    out = tmp_path / "piano.pfm"
+    assert main(["disparity", "--rectified", str(scene), "-o", str(out), "-q"]) == 0 and out.exists()
+    capsys.readouterr()
+    assert (
+        main(["disparity", "--calib", str(tmp_path / "c.yaml"), str(d), "-o", str(tmp_path / "x.pfm")]) == 2
+    )
+    assert "holds 3 pairs" in capsys.readouterr().err
+    im = d / "left0.png"
+    assert main(["disparity", "--rectified", str(im), str(im), "-o", str(tmp_path / "y.pfm")]) == 2
+    assert "same images" in capsys.readouterr().err and not (tmp_path / "y.pfm").exists()

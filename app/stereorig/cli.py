@@ -165,11 +165,15 @@ def cmd_calibrate(args):
     _emit(args, s, text)
 
 
-def _pairs_or_files(left: str, right: str):
-    from stereorig.core.io.images import image_pairs
+def _pairs_or_files(left: str, right: str | None):
+    """Two files, two folders or globs, or (no *right*) one folder holding both cameras."""
+    from stereorig.core.io.images import image_pairs, pair_folder, refuse_same_images
 
+    if right is None:
+        return pair_folder(left).pairs
     lp, rp = Path(left), Path(right)
     if lp.is_file() and rp.is_file():
+        refuse_same_images([lp], [rp])
         return [(lp, rp)]
     return image_pairs(left, right)
 
@@ -234,6 +238,10 @@ def cmd_disparity(args):
     from stereorig.core.io.images import read_image
     from stereorig.core.rectification import RectifyGeometry, RectifyMaps
 
+    (lp, rp), *more = _pairs_or_files(args.left, args.right)
+    if more:
+        raise StereorigError(f"{args.left} holds {len(more) + 1} pairs: give one pair's two images")
+    args.left, args.right = str(lp), str(rp)
     li, ri = read_image(args.left), read_image(args.right)
     if li.shape[:2] != ri.shape[:2]:
         raise FormatError("the left and right images differ in size")
@@ -581,8 +589,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = add("rectify", cmd_rectify, "rectify image pairs with a calibration")
     p.add_argument("--calib", required=True)
-    p.add_argument("left")
-    p.add_argument("right")
+    p.add_argument("left", help="left image, folder or glob; alone: one folder holding both cameras")
+    p.add_argument("right", nargs="?")
     p.add_argument("-o", "--output", required=True, help="output folder")
     p.add_argument("--lines", action="store_true", help="draw horizontal guide lines")
     p.add_argument("--side-by-side", action="store_true", help="also write both views side by side")
@@ -592,8 +600,8 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--calib")
     g.add_argument("--rectified", action="store_true", help="the pair is already rectified")
     p.add_argument("--middlebury", help="with --rectified: a Middlebury calib.txt for depth and clouds")
-    p.add_argument("left")
-    p.add_argument("right")
+    p.add_argument("left", help="left image; alone: a folder holding one pair (im0/im1, left/right, ...)")
+    p.add_argument("right", nargs="?")
     p.add_argument("-o", "--output", required=True, help="disparity .pfm")
     _add_matcher_args(p)
     p.add_argument("--colour", help="colour disparity PNG")
