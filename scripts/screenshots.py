@@ -4,32 +4,25 @@ xvfb-run -a .venv/bin/python scripts/screenshots.py)."""
 import os
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 os.environ.setdefault("STEREORIG_CONFIG_DIR", tempfile.mkdtemp())
 
-from stereorig.gui.app import make_app  # noqa: E402
+from stereorig.gui.app import make_app, pump  # noqa: E402
 from stereorig.gui.screenshots import save_page_screenshots, save_workflow_screenshots  # noqa: E402
 from stereorig.gui.window import MainWindow  # noqa: E402
 
 
 def main(out: str) -> int:
-    app = make_app()
+    make_app()
     w = MainWindow(settings={}, warnings=[])
     w.resize(1366, 768)  # a laptop screen: what most technicians have
     w.show()
 
-    def wait(ms):
-        end = time.monotonic() + ms / 1000
-        while time.monotonic() < end:
-            app.processEvents()
-            time.sleep(0.01)
-
-    wait(2000)
-    for p in save_page_screenshots(w, out, wait):
+    pump(2000)
+    for p in save_page_screenshots(w, out, pump):
         print(p)
-    for p in save_workflow_screenshots(w, out, wait, tempfile.mkdtemp()):
+    for p in save_workflow_screenshots(w, out, pump, tempfile.mkdtemp()):
         print(p)
     w.close()
     return 0

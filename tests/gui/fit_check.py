@@ -4,29 +4,22 @@ minimum sizes of the window and of the page."""
 
 import json
 import sys
-import time
 
-from stereorig.gui.app import make_app
+from stereorig.gui.app import make_app, pump
 from stereorig.gui.window import MainWindow
 
 
 def main() -> int:
-    app = make_app()
+    make_app()
     w = MainWindow(settings={}, warnings=[])
     w.show()
 
-    def wait(ms):
-        end = time.monotonic() + ms / 1000
-        while time.monotonic() < end:
-            app.processEvents()
-            time.sleep(0.01)
-
-    wait(1000)
+    pump(1000)
     scr = w.screen().availableGeometry()
     out = {"screen": [scr.width(), scr.height()], "steps": []}
     for i in range(w.steps.count()):
         w.steps.setCurrentRow(i)
-        wait(500)
+        pump(500)
         fg, ms, pm = w.frameGeometry(), w.minimumSizeHint(), w.current_page().minimumSizeHint()
         out["steps"].append(
             {

@@ -38,6 +38,19 @@ def make_app(argv=None):
     return app
 
 
+def pump(ms: float):
+    """Let the event loop run for *ms* milliseconds (scripts and checks without pytest-qt)."""
+    import time
+
+    from PySide6 import QtWidgets
+
+    app = QtWidgets.QApplication.instance()
+    end = time.monotonic() + ms / 1000
+    while time.monotonic() < end:
+        app.processEvents()
+        time.sleep(0.01)
+
+
 def quit_on_signals(window, signals=None) -> list:
     """SIGTERM (logout, a service manager, ``kill``) and SIGINT (Ctrl+C in the terminal) take
     File > Quit's path: the window closes (workers stopped, cameras released, recordings closed,

@@ -105,8 +105,6 @@ def source_from_dict(spec: dict) -> FrameSource:
     kind = spec["kind"]
     size = (int(spec["width"]), int(spec["height"]))
     if kind == "synthetic":
-        from stereorig.core.acquire.synthetic import SyntheticRig
-
         return SyntheticRig(
             width=size[0],
             height=size[1],

@@ -5,6 +5,7 @@ energy, a brightness comparison, and an edge view that shows where texture is mi
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
 
 import cv2
@@ -12,6 +13,7 @@ import numpy as np
 
 from stereorig.core.calibrate.quality import sharpness
 from stereorig.core.colour import to_gray
+from stereorig.core.rectification import RectifyMaps, draw_lines
 
 
 @dataclass(frozen=True)
@@ -233,8 +235,6 @@ class AlignDisplay:
     and the calibration are set from any thread; the rectify maps are built here when needed."""
 
     def __init__(self, mode: str = ALIGN_MODES[0]):
-        import threading
-
         self._lock = threading.Lock()
         self._mode = mode
         self._calib = self._geometry = self._maps = None
@@ -250,8 +250,6 @@ class AlignDisplay:
             self._calib, self._geometry, self._maps = calib, geometry, None
 
     def _rectify_maps(self, size):
-        from stereorig.core.rectification import RectifyMaps
-
         with self._lock:
             calib, geom, maps = self._calib, self._geometry, self._maps
         if calib is None or tuple(geom.size) != tuple(size):
@@ -264,8 +262,6 @@ class AlignDisplay:
         return maps
 
     def __call__(self, frame) -> AlignFrame:
-        from stereorig.core.rectification import draw_lines
-
         with self._lock:
             mode = self._mode
         L, R = frame.left, frame.right
@@ -317,8 +313,3 @@ class AlignAnalysis:
         lens = self._lens_dy if self._size == size else 0.0
         r = analyse(frame.left, frame.right, lens_offset_px=lens)
         return AlignResult(frame.index, r, (edge_view(frame.left)[2], edge_view(frame.right)[2]))
-
-
-def align_analysis(frame) -> AlignResult:
-    """The gauges of a frame without a calibration (see AlignAnalysis)."""
-    return AlignAnalysis()(frame)

@@ -49,6 +49,7 @@ class DepthJob:
         self._params = params
         self._options = options or PipelineOptions()
         self._calib = None
+        self._refusal = ""
         self._pipeline: DepthPipeline | None = None
         self._roi = tuple(roi)
         self._points: tuple = ()
@@ -60,6 +61,10 @@ class DepthJob:
         with self._lock:
             if calib is not self._calib:
                 self._calib, self._pipeline = calib, None
+                # swapped cameras measure 2-8 m for a board at 0.5 m: refuse instead (once per
+                # calibration, not per frame)
+                problem = calib.layout_problem() if calib is not None else ""
+                self._refusal = f"this calibration cannot measure: {problem}" if problem else ""
 
     def set_params(self, params: MatcherParams):
         with self._lock:
@@ -124,10 +129,9 @@ class DepthJob:
 
     # -- work (worker threads) ---------------------------------------------------------------
     def __call__(self, frame) -> DepthFrame:
+        if self._refusal:
+            raise StereorigError(self._refusal)
         pipe = self.pipeline()
-        problem = pipe.calib.layout_problem()
-        if problem:  # swapped cameras measure 2-8 m for a board at 0.5 m: say so instead
-            raise StereorigError(f"this calibration cannot measure: {problem}")
         if (frame.left.shape[1], frame.left.shape[0]) != tuple(pipe.geometry.size):
             raise StereorigError("the calibration is for another image size than the source delivers")
         r = pipe.process(frame.left, frame.right, frame.index)
