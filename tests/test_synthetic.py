@@ -39,7 +39,9 @@ def test_misalignment_moves_the_true_calibration():
 
 
 def test_board_pose_held_for_period_then_changes():
-    rig = SyntheticRig(width=320, height=240, board="checkerboard:9x6:30", board_period=3, noise_sigma=0)
+    rig = SyntheticRig(
+        width=320, height=240, board="checkerboard:9x6:30", board_period=3, profile="ideal", noise_sigma=0
+    )
     frames = [rig.read() for _ in range(4)]
     assert np.array_equal(frames[0].left, frames[2].left)
     assert not np.array_equal(frames[2].left, frames[3].left)

@@ -304,7 +304,7 @@ def cmd_disparity(args):
 
 def cmd_measure(args):
     from stereorig.core.depth.matching import Matcher
-    from stereorig.core.depth.reconstruction import measure_region, roi_to_rectified
+    from stereorig.core.depth.reconstruction import RawViews, measure_region, roi_to_rectified
     from stereorig.core.errors import StereorigError as _E
     from stereorig.core.io import load_calibration
     from stereorig.core.io.images import read_image
@@ -319,10 +319,11 @@ def cmd_measure(args):
     W, H = calib.image_size
     if x < 0 or y < 0 or x + w > W or y + h > H:
         raise _E(f"the region {x},{y},{w},{h} is not inside the {W}x{H} image")
-    rl, rr = RectifyMaps(calib, geom).rectify(li, ri)
+    maps = RectifyMaps(calib, geom)
+    rl, rr = maps.rectify(li, ri)
     disp = Matcher(_matcher_params(args)).compute(rl, rr)
     roi_r = roi_to_rectified(calib, geom, args.roi)
-    m = measure_region(geom, disp, roi_r, rl, rr, refine=not args.no_refine)
+    m = measure_region(geom, disp, roi_r, rl, rr, refine=not args.no_refine, views=RawViews(maps, li, ri))
     if m is None:
         raise _E("no valid disparity in that region: too little texture, too close, or not in both views")
     d = m.as_dict()

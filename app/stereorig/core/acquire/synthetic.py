@@ -5,7 +5,11 @@ World frame = the left camera's frame (x right, y down, z forward), millimetres.
 pixel is supersampled (default 2x2); its rays come from inverting the exact OpenCV distortion,
 so the images carry the distortion the calibration must recover. The scene is a set of textured
 planes (walls, floor, cards at known distances) plus, on request, a checkerboard that jumps
-through varied poses, or a range-check target at a chosen distance. Deterministic given a seed.
+through varied poses (optionally moving into each, with motion blur and a left/right capture
+skew), or a range-check target at a chosen distance. Each camera's image then goes through its
+imaging chain (``imaging.py``): by default two cheap webcams (defocus, vignetting, gain, white
+balance and tone differences, signal-dependent noise, MJPEG); ``profile="ideal"`` gives the
+clean rig with constant noise. Deterministic given a seed.
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ from dataclasses import dataclass, field, replace
 import cv2
 import numpy as np
 
+from stereorig.core.acquire.imaging import PROFILES, WEBCAM_LOOKS, CameraLook, develop, expose, ideal_looks
 from stereorig.core.acquire.sources import FrameSource, StereoFrame
 from stereorig.core.calibrate.boards import BoardSpec, parse_board_spec
 from stereorig.core.model import CameraIntrinsics, StereoCalibration
@@ -60,13 +65,27 @@ class RigConfig:
     focal_scale: float = 0.97  # fx = focal_scale * width
     dist_left: tuple = (-0.11, 0.08, 0.0006, -0.0004, 0.0)
     dist_right: tuple = (-0.095, 0.06, -0.0003, 0.0005, 0.0)
-    noise_sigma: float = 1.0  # grey levels
-    exposure_ratio: float = 1.0  # right brightness / left brightness
+    profile: str = "webcam"  # the imaging chain: "webcam" (two cheap webcams) or "ideal"
+    noise_sigma: float = 1.0  # grey levels, the ideal profile's constant noise
+    exposure_ratio: float = 1.0  # right brightness / left brightness (ideal profile)
     supersample: int = 2
     seed: int = 0
     board: str | None = None  # board spec; when set, a board moves through varied poses
     board_period: int = 30  # frames a board pose is held
     paced: bool = False  # sleep so frames arrive at fps, like a camera
+    board_move_frames: int = 0  # frames at the start of each pose in which the board moves in
+    exposure_ms: float = 20.0  # exposure time: a moving board is blurred over it
+    capture_skew_ms: float = 0.0  # the right camera's frame is taken this much after the left
+
+    def __post_init__(self):
+        if self.profile not in PROFILES:
+            raise ValueError(f"unknown synthetic rig profile '{self.profile}' (use {', '.join(PROFILES)})")
+
+    def looks(self) -> tuple[CameraLook, CameraLook]:
+        """The two cameras' imaging chains."""
+        if self.profile == "ideal":
+            return ideal_looks(self.noise_sigma, self.exposure_ratio)
+        return WEBCAM_LOOKS
 
     def intrinsics(self) -> tuple[CameraIntrinsics, CameraIntrinsics]:
         w, h = self.width, self.height
@@ -198,7 +217,7 @@ class _Layer:
         out.depth = self.depth.copy()
         return out
 
-    def draw(self, cam: _Camera, plane: Plane, region=None, gain: float = 1.0):
+    def draw(self, cam: _Camera, plane: Plane, region=None):
         region = region or cam.window(plane)
         if region is None:
             return
@@ -211,8 +230,6 @@ class _Layer:
         mapx = (s / np.float32(plane.texel_mm) - 0.5).astype(np.float32)
         mapy = (q / np.float32(plane.texel_mm) - 0.5).astype(np.float32)
         col = cv2.remap(plane.texture, mapx, mapy, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-        if gain != 1.0:
-            col = cv2.convertScaleAbs(col, alpha=gain)
         self.colour[ys, xs][m] = col[m]
         zb[m] = t[m]
 
@@ -282,11 +299,10 @@ class SyntheticRig(FrameSource):
         if hasattr(self, "_noisy"):
             self._noisy.clear()
         self._static = []
-        for i, cam in enumerate(self._cams):
+        for cam in self._cams:
             layer = _Layer(cam.shape)
-            gain = self.config.exposure_ratio if i == 1 else 1.0
             for plane in self.static_planes:
-                layer.draw(cam, plane, gain=gain)
+                layer.draw(cam, plane)
             self._static.append(layer)
         self._static_small = [self._downsample(layer) for layer in self._static]
 
@@ -300,17 +316,13 @@ class SyntheticRig(FrameSource):
         return col, depth
 
     def _noise_bank(self, n: int = 4):
-        if self.config.noise_sigma <= 0:
+        """Standard-normal fields, two per slot; each look scales them by its own σ(signal)."""
+        looks = self.config.looks()
+        if all(lk.read_noise <= 0 and lk.shot_gain <= 0 for lk in looks):
             return None
         rng = np.random.default_rng([self.config.seed, 11])
         shape = (self.config.height, self.config.width, 3)
-        return [
-            [
-                np.round(rng.standard_normal(shape) * self.config.noise_sigma).astype(np.int16)
-                for _ in range(2)
-            ]
-            for _ in range(n)
-        ]
+        return [[rng.standard_normal(shape, dtype=np.float32) for _ in range(2)] for _ in range(n)]
 
     # -- misalignment and scene control -------------------------------------------------------
     def set_misalignment(self, roll_deg=None, pitch_deg=None, toe_in_deg=None, vertical_offset_mm=None):
@@ -371,11 +383,19 @@ class SyntheticRig(FrameSource):
         z = self._target_mm
         return Plane("target", (-300 + 20, -225, z), (1, 0, 0), (0, 1, 0), tex, 1.5)
 
-    def target_roi(self, shrink: float = 0.25) -> tuple[int, int, int, int]:
-        """The target's inner region (x, y, w, h) in raw left-image pixels."""
+    def target_roi(self, shrink: float = 0.25, box_px: int | None = None) -> tuple[int, int, int, int]:
+        """The target's inner region (x, y, w, h) in raw left-image pixels; with *box_px*, a
+        square of that side centred on the target instead."""
         plane = self._target_plane()
         if plane is None:
             raise ValueError("no target placed")
+        if box_px is not None:
+            pt, _ = cv2.projectPoints(
+                plane.corners().mean(axis=0), np.zeros(3), np.zeros(3), self.left_intr.K, self.left_intr.D
+            )
+            cx, cy = pt.reshape(2)
+            b = int(box_px)
+            return int(round(cx - b / 2)), int(round(cy - b / 2)), b, b
         c = plane.corners()
         centre = c.mean(axis=0)
         c = centre + (c - centre) * (1 - shrink)
@@ -405,9 +425,21 @@ class SyntheticRig(FrameSource):
         t = centre - r @ np.array([bw / 2, bh / 2, 0.0])
         return r, t
 
-    def _board_plane(self, k: int) -> Plane:
+    def board_pose_at(self, k: int, s: float) -> tuple[np.ndarray, np.ndarray]:
+        """The board moving from pose k-1 (s = 0) to pose k (s = 1), eased in and out."""
+        if s >= 1 or k <= 0:
+            return self.board_pose(k)
+        s = max(0.0, float(s))
+        s = s * s * (3 - 2 * s)
+        r0, t0 = self.board_pose(k - 1)
+        r1, t1 = self.board_pose(k)
+        rv, _ = cv2.Rodrigues(r1 @ r0.T)
+        r, _ = cv2.Rodrigues(rv * s)
+        return r @ r0, t0 + s * (t1 - t0)
+
+    def _board_plane(self, k: int, pose=None) -> Plane:
         spec = self._board_spec
-        r, t = self.board_pose(k)
+        r, t = pose if pose is not None else self.board_pose(k)
         px = 24
         margin = 0.5
         img = spec.image(px, margin)
@@ -466,14 +498,42 @@ class SyntheticRig(FrameSource):
             created="synthetic truth",
         ).with_essential()
 
+    def _moving(self, index: int) -> tuple[int, int] | None:
+        """(pose k, frame j within the move) while the board moves into pose k, else None."""
+        cfg = self.config
+        if self._board_spec is None or cfg.board_move_frames <= 0:
+            return None
+        period = max(1, cfg.board_period)
+        k, j = divmod(index, period)
+        if k == 0 or j >= min(cfg.board_move_frames, period - 1):
+            return None
+        return k, j
+
+    def _board_samples(self, k: int, j: int, camera: int) -> list:
+        """Board poses over one camera's exposure of frame j of the move into pose k."""
+        cfg = self.config
+        frame_ms = 1000.0 / cfg.fps
+        move_ms = cfg.board_move_frames * frame_ms
+        t0 = j * frame_ms + (cfg.capture_skew_ms if camera == 1 else 0.0)
+        n = 5
+        ts = t0 + cfg.exposure_ms * (np.arange(n) + 0.5) / n
+        return [self.board_pose_at(k, t / move_ms) for t in ts]
+
     def render(self, index: int):
-        """Colour images and camera-frame depth (mm) for frame *index*, without noise."""
+        """Colour images and camera-frame depth (mm) for frame *index*, before the cameras'
+        imaging chains. A board moving into its pose is the mean of its images over the
+        exposure (motion blur); its depth is the one at mid-exposure."""
         planes, key = [], None
+        moving = self._moving(index)
         if self._board_spec is not None:
             k = index // max(1, self.config.board_period)
-            key = ("board", k)
-            planes.append(self._board_plane(k))
-            self._board_pose = self.board_pose(k)
+            key = ("board", k) if moving is None else ("board", k, "move", moving[1])
+            if moving is None:
+                planes.append(self._board_plane(k))
+                self._board_pose = self.board_pose(k)
+            else:
+                samples = self._board_samples(*moving, camera=0)
+                self._board_pose = samples[len(samples) // 2]
         target = self._target_plane()
         if target is not None:
             key = (key, "target", self._target_mm)
@@ -486,11 +546,22 @@ class SyntheticRig(FrameSource):
             return self._dynamic
         out = []
         for i, cam in enumerate(self._cams):
-            layer = self._static[i].copy()
-            gain = self.config.exposure_ratio if i == 1 else 1.0
+            base = self._static[i].copy()
             for plane in planes:
-                layer.draw(cam, plane, gain=gain)
-            out.append(self._downsample(layer))
+                base.draw(cam, plane)
+            if moving is None:
+                out.append(self._downsample(base))
+                continue
+            cols, depth = [], None
+            samples = self._board_samples(*moving, camera=i)
+            for n, pose in enumerate(samples):
+                layer = base.copy()
+                layer.draw(cam, self._board_plane(moving[0], pose))
+                col, d = self._downsample(layer)
+                cols.append(col.astype(np.float32))
+                if n == len(samples) // 2:
+                    depth = d
+            out.append((np.clip(np.mean(cols, axis=0) + 0.5, 0, 255).astype(np.uint8), depth))
         self._dynamic_key, self._dynamic = key, out
         self._noisy.clear()  # noisy copies of the previous render are stale now
         return out
@@ -521,18 +592,31 @@ class SyntheticRig(FrameSource):
                 self._apply_pending()
             return self._frame(i, t_grab)
 
+    def clean_images(self, index: int) -> tuple[np.ndarray, np.ndarray]:
+        """Frame *index* as the cameras would deliver it without noise or compression (their
+        defocus, vignetting, gain and tone applied): the reference for noise-limited bounds."""
+        with self._lock:
+            (lc, _), (rc, _) = self.render(index)
+            looks = self.config.looks()
+            return develop(looks[0], expose(looks[0], lc), None), develop(
+                looks[1], expose(looks[1], rc), None
+            )
+
     def _frame(self, i: int, t_grab: float) -> StereoFrame:
         (lc, ld), (rc, rd) = self.render(i)
-        if self._noise is not None:
-            k = i % len(self._noise)
-            key = (self._render_key, k)
-            cached = self._noisy.get(key)
-            if cached is None:
-                nl, nr = self._noise[k]
-                cached = (cv2.add(lc, nl, dtype=cv2.CV_8U), cv2.add(rc, nr, dtype=cv2.CV_8U))
-                if len(self._noisy) >= 2 * len(self._noise):
-                    self._noisy.clear()
-                self._noisy[key] = cached
-            lc, rc = cached
+        k = i % len(self._noise) if self._noise is not None else 0
+        key = (self._render_key, k)
+        cached = self._noisy.get(key)
+        if cached is None:
+            looks = self.config.looks()
+            exposed = self._noisy.get(self._render_key)
+            if exposed is None:
+                exposed = self._noisy[self._render_key] = (expose(looks[0], lc), expose(looks[1], rc))
+            noise = self._noise[k] if self._noise is not None else (None, None)
+            cached = tuple(develop(looks[c], exposed[c], noise[c]) for c in range(2))
+            if len(self._noisy) >= 3 * (len(self._noise or ()) + 1):
+                self._noisy.clear()
+            self._noisy[key] = cached
+        lc, rc = cached
         lc, rc = lc.copy(), rc.copy()
         return StereoFrame(lc, rc, t_grab, t_grab, i, truth_depth=(ld, rd))

@@ -141,8 +141,17 @@ class DepthJob:
         """The box and the points on a result, as they are set now (a frozen scene too)."""
         with self._lock:
             roi, pts, box_mode, want_pts = self._roi, self._points, self._box, self._measure_points
-        box = measure_region(geometry, r.disparity, roi, r.rect_left, r.rect_right) if box_mode else None
-        p3 = [point_3d(geometry, r.disparity, p, r.rect_left, r.rect_right) for p in pts] if want_pts else []
+        v = r.views
+        box = (
+            measure_region(geometry, r.disparity, roi, r.rect_left, r.rect_right, views=v)
+            if box_mode
+            else None
+        )
+        p3 = (
+            [point_3d(geometry, r.disparity, p, r.rect_left, r.rect_right, views=v) for p in pts]
+            if want_pts
+            else []
+        )
         size = (
             float(np.linalg.norm(p3[0] - p3[1])) if len(p3) == 2 and all(p is not None for p in p3) else None
         )

@@ -13,7 +13,7 @@ import numpy as np
 
 from stereorig.core.colour import colourise, to_gray
 from stereorig.core.depth.matching import Matcher, MatcherParams
-from stereorig.core.depth.reconstruction import PointCloud, depth_from_disparity, make_cloud
+from stereorig.core.depth.reconstruction import PointCloud, RawViews, depth_from_disparity, make_cloud
 from stereorig.core.model import StereoCalibration
 from stereorig.core.rectification import RectifyMaps
 
@@ -31,6 +31,7 @@ class DepthResult:
     cloud: PointCloud | None
     stages_ms: dict = field(default_factory=dict)
     colour_map: str = "turbo"  # the map *colour* was made with
+    views: RawViews | None = None  # the raw pair, for precise measurement of a region
 
 
 @dataclass
@@ -116,4 +117,5 @@ class DepthPipeline:
         lo, hi = o.disparity_range or (self.params.min_disparity, self.params.max_disparity)
         colour = colourise(disp, lo, hi, o.colour_map)
         st["colourise"] = (time.perf_counter() - t3) * 1e3
-        return DepthResult(index, rl, rgr, disp, depth, colour, cloud, st, o.colour_map)
+        views = RawViews(self.maps, left, right)
+        return DepthResult(index, rl, rgr, disp, depth, colour, cloud, st, o.colour_map, views)

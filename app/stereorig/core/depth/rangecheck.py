@@ -78,7 +78,7 @@ class RangeRecording:
         return True
 
     def row(self) -> RangeRow:
-        """The averaged row: mean depth and valid share, σ of the mean (σ / √n)."""
+        """The averaged row: mean depth and valid share, and the σ of the mean."""
         ms, n = self.collected, len(self.collected)
         if not n:
             raise ValueError("no frames recorded")
@@ -86,9 +86,18 @@ class RangeRecording:
             self.real_m,
             float(np.mean([m.depth_m for m in ms])),
             float(np.mean([m.valid_fraction for m in ms])),
-            float(np.mean([m.uncertainty_m for m in ms]) / np.sqrt(n)),
+            mean_uncertainty(ms),
             n,
         )
+
+
+def mean_uncertainty(measurements) -> float:
+    """σ of the mean of several frames' measurements of one box: the noise part shrinks as
+    1/√n, the floor (resampling grid, calibration) is the same in every frame and does not."""
+    n = len(measurements)
+    floor = float(np.mean([m.uncertainty_floor_m for m in measurements]))
+    noise2 = np.mean([max(0.0, m.uncertainty_m**2 - m.uncertainty_floor_m**2) for m in measurements])
+    return float(np.sqrt(noise2 / n + floor**2))
 
 
 CSV_HEADER = "real_m,measured_m,abs_error_m,rel_error_pct,valid_fraction,uncertainty_m,frames\n"
@@ -111,20 +120,21 @@ def summarise(rows: list[RangeRow]) -> dict:
 
 def measure_target(pipe: DepthPipeline, frames, roi_raw) -> RangeRow | None:
     """Average the refined region depth over several frames (each a StereoFrame)."""
-    vals, fracs, unc = [], [], []
+    ms = []
     for f in frames:
         r = pipe.process(f.left, f.right)
         roi = roi_to_rectified(pipe.calib, pipe.geometry, roi_raw)
-        m = measure_region(pipe.geometry, r.disparity, roi, r.rect_left, r.rect_right)
+        m = measure_region(pipe.geometry, r.disparity, roi, r.rect_left, r.rect_right, views=r.views)
         if m is not None:
-            vals.append(m.depth_m)
-            fracs.append(m.valid_fraction)
-            unc.append(m.uncertainty_m)
-    if not vals:
+            ms.append(m)
+    if not ms:
         return None
-    n = len(vals)
     return RangeRow(
-        float("nan"), float(np.mean(vals)), float(np.mean(fracs)), float(np.mean(unc) / np.sqrt(n)), n
+        float("nan"),
+        float(np.mean([m.depth_m for m in ms])),
+        float(np.mean([m.valid_fraction for m in ms])),
+        mean_uncertainty(ms),
+        len(ms),
     )
 
 

@@ -91,6 +91,12 @@ def make_cloud(
     return PointCloud(xyz, rgb)
 
 
+# The smallest disparity σ a box is given: OpenCV's remap places samples on a 1/32-px grid in
+# each view, a uniform error of √2·(1/32)/√12 = 0.013 px between the two, rounded up. It is
+# the same in every frame of a still scene, so averaging frames does not shrink it.
+SIGMA_FLOOR_PX = 0.015
+
+
 def depth_uncertainty(z_m, focal_px: float, baseline_m: float, sigma_d_px: float = 0.25):
     """Expected depth error sigma_Z = Z^2 * sigma_d / (f * B) in metres."""
     z = np.asarray(z_m, float)
@@ -112,6 +118,7 @@ class RegionMeasurement:
     point_raw_m: np.ndarray
     refined: bool
     roi_rect: tuple[int, int, int, int]
+    uncertainty_floor_m: float = 0.0  # the part of uncertainty_m that averaging frames keeps
 
     def as_dict(self) -> dict:
         return {
@@ -155,6 +162,17 @@ def _point_from(geom: RectifyGeometry, x: float, y: float, d: float) -> np.ndarr
     return v[:3] / v[3] * 1e-3
 
 
+class RawViews:
+    """The raw pair behind a rectified result, resampled precisely on demand: refine_plane asks
+    for the window it needs (see RectifyMaps.resample_window)."""
+
+    def __init__(self, maps, left: np.ndarray, right: np.ndarray):
+        self.maps, self.left, self.right = maps, left, right
+
+    def window(self, x0: int, y0: int, x1: int, y1: int):
+        return self.maps.resample_window(self.left, self.right, x0, y0, x1, y1)
+
+
 def measure_region(
     geom: RectifyGeometry,
     disp: np.ndarray,
@@ -162,12 +180,15 @@ def measure_region(
     rect_left: np.ndarray | None = None,
     rect_right: np.ndarray | None = None,
     refine: bool = True,
-    sigma_floor_px: float = 0.02,
+    sigma_floor_px: float = SIGMA_FLOOR_PX,
+    views: RawViews | None = None,
+    calib_sigma_rel: float = 0.0,
 ) -> RegionMeasurement | None:
     """Distance to a region of the rectified left view: the median disparity of the region's
-    valid pixels, then (given the rectified images) a sub-pixel refinement that fits a plane
-    d = a + b*dx + c*dy with photometric gain and offset to the image intensities of the
-    inlier pixels. Returns None when the region has too few valid pixels."""
+    valid pixels, then (given the rectified images, or better *views* of the raw pair) a
+    sub-pixel refinement that fits a plane d = a + b*dx + c*dy with photometric gain and offset
+    to the image intensities of the inlier pixels. Returns None when the region has too few
+    valid pixels."""
     x, y, w, h = (int(v) for v in roi_rect)
     sub = disp[y : y + h, x : x + w]
     valid = np.isfinite(sub) & (sub > 0)
@@ -183,29 +204,33 @@ def measure_region(
     ys, xs = np.nonzero(inl)
     xc, yc = x + (w - 1) / 2.0, y + (h - 1) / 2.0
     d_centre, refined, sigma_fit = med, False, None
-    if refine and rect_left is not None and rect_right is not None and len(xs) >= 30:
-        out = refine_plane(rect_left, rect_right, xs + x, ys + y, med, (xc, yc))
+    have_images = views is not None or (rect_left is not None and rect_right is not None)
+    if refine and have_images and len(xs) >= 30:
+        crop = views.window if views is not None else None
+        out = refine_plane(rect_left, rect_right, xs + x, ys + y, med, (xc, yc), crop=crop, size=geom.size)
         if out is not None:
             d_centre, sigma_fit = out
             refined = True
     if sigma_fit is None:
         sigma_fit = mad / np.sqrt(max(1, len(xs)))
-    sigma_d = float(np.hypot(sigma_fit, sigma_floor_px))
     p_rect = _point_from(geom, xc, yc, d_centre)
     p_raw = geom.R1.T @ p_rect
     f, b = geom.focal_px, geom.baseline_mm * 1e-3
     z = float(p_raw[2])
+    noise_m = float(depth_uncertainty(p_rect[2], f, b, sigma_fit))
+    floor_m = float(np.hypot(depth_uncertainty(p_rect[2], f, b, sigma_floor_px), calib_sigma_rel * z))
     return RegionMeasurement(
         float(np.linalg.norm(p_raw)),
         z,
         float(d_centre),
         med,
         float(frac),
-        float(depth_uncertainty(p_rect[2], f, b, sigma_d)),
+        float(np.hypot(noise_m, floor_m)),
         p_rect,
         p_raw,
         refined,
         (x, y, w, h),
+        floor_m,
     )
 
 
@@ -214,18 +239,22 @@ def _grey_f(img: np.ndarray) -> np.ndarray:
     return cv2.GaussianBlur(g.astype(np.float32), (0, 0), 1.0)
 
 
-def refine_plane(left, right, xs, ys, d0: float, centre, iters: int = 15):
+def refine_plane(left, right, xs, ys, d0: float, centre, iters: int = 15, crop=None, size=None):
     """Gauss-Newton fit of d(x, y) = a + b (x - xc) + c (y - yc) and R' = g R + o minimising
-    sum (L(x, y) - g R(x - d, y) - o)^2 over the given pixels (Huber-weighted). Returns the
+    sum (L(x, y) - g R(x - d, y) - o)^2 over the given pixels (Huber-weighted). The images are
+    the rectified views, or *crop*(x0, y0, x1, y1) gives the window of both. Returns the
     disparity at the centre and its standard error, or None if the fit fails."""
     xs = np.asarray(xs, np.float32)
     ys = np.asarray(ys, np.float32)
+    W, H = size or (left.shape[1], left.shape[0])
     x0 = int(max(0, xs.min() - d0 - 40))
-    x1 = int(min(left.shape[1], xs.max() + 3))
+    x1 = int(min(W, xs.max() + 3))
     y0 = int(max(0, ys.min() - 3))
-    y1 = int(min(left.shape[0], ys.max() + 3))
-    L = _grey_f(left[y0:y1, x0:x1])
-    R = _grey_f(right[y0:y1, x0:x1])
+    y1 = int(min(H, ys.max() + 3))
+    if crop is not None:
+        L, R = (_grey_f(v) for v in crop(x0, y0, x1, y1))
+    else:
+        L, R = _grey_f(left[y0:y1, x0:x1]), _grey_f(right[y0:y1, x0:x1])
     Rx = cv2.Sobel(R, cv2.CV_32F, 1, 0, ksize=3, scale=1 / 8.0)
     lx, ly = xs - x0, ys - y0
     lv = L[ly.astype(int), lx.astype(int)]
@@ -258,13 +287,39 @@ def refine_plane(left, right, xs, ys, d0: float, centre, iters: int = 15):
             break
     if not np.isfinite(p).all() or abs(p[0] - d0) > max(2.0, 0.2 * d0):
         return None
-    dof = max(1, ok.sum() - 5)
-    sigma2 = float(np.sum(wts * r * r) / dof)
     try:
-        cov = np.linalg.inv(A) * sigma2
+        a_inv = np.linalg.inv(A)
     except np.linalg.LinAlgError:
         return None
+    n_ok = int(ok.sum())
+    scores = J * (wts * r)[:, None] * np.sqrt(n_ok / max(1, n_ok - 5))
+    cov = a_inv @ _correlated_scatter(scores, lx[ok], ly[ok]) @ a_inv
     return float(p[0]), float(np.sqrt(max(0.0, cov[0, 0])))
+
+
+def _correlated_scatter(scores: np.ndarray, xs, ys, lag: int = 4) -> np.ndarray:
+    """Σ_i Σ_j k(i - j) s_i s_jᵀ over pixel pairs up to *lag* apart (Bartlett weights): the
+    middle of a sandwich covariance A⁻¹ B A⁻¹ that counts residuals that are not independent
+    (the refinement's smoothing, the cameras' defocus and JPEG's 8x8 blocks correlate
+    neighbours; counting them as independent understated the fit's σ by about 1.8 x on the
+    webcam-grade synthetic rig)."""
+    xi = np.asarray(xs, np.int64)
+    yi = np.asarray(ys, np.int64)
+    xi, yi = xi - xi.min(), yi - yi.min()
+    grid = np.zeros((int(yi.max()) + 1, int(xi.max()) + 1, scores.shape[1]))
+    grid[yi, xi] = scores
+    h, w = grid.shape[:2]
+    out = np.einsum("ijk,ijl->kl", grid, grid)
+    for dy in range(0, lag + 1):
+        for dx in range(-lag, lag + 1):
+            if (dy == 0 and dx <= 0) or dy >= h or abs(dx) >= w:
+                continue
+            k = (1 - abs(dx) / (lag + 1)) * (1 - dy / (lag + 1))
+            a = grid[: h - dy, max(0, -dx) : w - max(0, dx)]
+            b = grid[dy:, max(0, dx) : w - max(0, -dx)]
+            c = np.einsum("ijk,ijl->kl", a, b)
+            out += k * (c + c.T)
+    return out
 
 
 def _sample(img: np.ndarray, mx: np.ndarray, my: np.ndarray) -> np.ndarray:
@@ -287,24 +342,26 @@ def _sample(img: np.ndarray, mx: np.ndarray, my: np.ndarray) -> np.ndarray:
     return out.ravel()[:n]
 
 
-def point_3d(geom: RectifyGeometry, disp: np.ndarray, xy, rect_left=None, rect_right=None, radius: int = 7):
+def point_3d(
+    geom: RectifyGeometry, disp: np.ndarray, xy, rect_left=None, rect_right=None, radius: int = 7, views=None
+):
     """3D point (metres, rectified left frame) at a pixel of the rectified left view, from a
     small refined region around it; None where there is no valid disparity."""
     x, y = float(xy[0]), float(xy[1])
     H, W = disp.shape
     x0, y0 = int(max(0, round(x) - radius)), int(max(0, round(y) - radius))
     x1, y1 = int(min(W, round(x) + radius + 1)), int(min(H, round(y) + radius + 1))
-    m = measure_region(geom, disp, (x0, y0, x1 - x0, y1 - y0), rect_left, rect_right)
+    m = measure_region(geom, disp, (x0, y0, x1 - x0, y1 - y0), rect_left, rect_right, views=views)
     if m is None:
         return None
     # evaluate at the exact pixel (the region's centre is within half a pixel of it)
     return _point_from(geom, x, y, m.disparity_px)
 
 
-def point_distance(geom, disp, p1, p2, rect_left=None, rect_right=None) -> float | None:
+def point_distance(geom, disp, p1, p2, rect_left=None, rect_right=None, views=None) -> float | None:
     """3D distance in metres between two pixels of the rectified left view (object size)."""
-    a = point_3d(geom, disp, p1, rect_left, rect_right)
-    b = point_3d(geom, disp, p2, rect_left, rect_right)
+    a = point_3d(geom, disp, p1, rect_left, rect_right, views=views)
+    b = point_3d(geom, disp, p2, rect_left, rect_right, views=views)
     if a is None or b is None:
         return None
     return float(np.linalg.norm(a - b))
