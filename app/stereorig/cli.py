@@ -304,7 +304,12 @@ def cmd_disparity(args):
 
 def cmd_measure(args):
     from stereorig.core.depth.matching import Matcher
-    from stereorig.core.depth.reconstruction import RawViews, measure_region, roi_to_rectified
+    from stereorig.core.depth.reconstruction import (
+        RawViews,
+        calibration_depth_sigma,
+        measure_region,
+        roi_to_rectified,
+    )
     from stereorig.core.errors import StereorigError as _E
     from stereorig.core.io import load_calibration
     from stereorig.core.io.images import read_image
@@ -323,7 +328,16 @@ def cmd_measure(args):
     rl, rr = maps.rectify(li, ri)
     disp = Matcher(_matcher_params(args)).compute(rl, rr)
     roi_r = roi_to_rectified(calib, geom, args.roi)
-    m = measure_region(geom, disp, roi_r, rl, rr, refine=not args.no_refine, views=RawViews(maps, li, ri))
+    m = measure_region(
+        geom,
+        disp,
+        roi_r,
+        rl,
+        rr,
+        refine=not args.no_refine,
+        views=RawViews(maps, li, ri),
+        calib_sigma=calibration_depth_sigma(calib),
+    )
     if m is None:
         raise _E("no valid disparity in that region: too little texture, too close, or not in both views")
     d = m.as_dict()
@@ -432,23 +446,44 @@ def cmd_bench(args):
 
 def cmd_rangecheck(args):
     from stereorig.core.acquire.factory import open_source
-    from stereorig.core.depth.rangecheck import summarise, synthetic_range_check
+    from stereorig.core.depth.rangecheck import small_box_px, summarise, synthetic_range_check
     from stereorig.core.io import load_calibration
     from stereorig.core.jobs import run_job
 
-    rig = open_source(f"synthetic:width={args.size[0]},height={args.size[1]},baseline={args.baseline}")
-    calib = load_calibration(args.calib)[0] if args.calib else None
-    rows = run_job(
-        synthetic_range_check(rig, calib, _matcher_params(args), frames_per_step=args.frames), _progress(args)
+    rig = open_source(
+        f"synthetic:width={args.size[0]},height={args.size[1]},baseline={args.baseline},"
+        f"profile={args.profile},seed={args.seed}"
     )
+    calib = load_calibration(args.calib)[0] if args.calib else None
+    job = synthetic_range_check(
+        rig,
+        calib,
+        _matcher_params(args),
+        frames_per_step=args.frames,
+        box_px=small_box_px if args.box == "small" else None,
+        with_bound=True,
+    )
+    rows = run_job(job, _progress(args))
     s = summarise(rows)
-    lines = [f"{'real m':>7} {'measured m':>10} {'error %':>8} {'valid':>6}"]
+    lines = [f"{'real m':>7} {'measured m':>10} {'error %':>8} {'± %':>7} {'bound %':>8} {'valid':>6}"]
     lines += [
-        f"{r.real_m:7.2f} {r.measured_m:10.4f} {100 * r.rel_error:8.3f} {r.valid_fraction:6.2f}" for r in rows
+        f"{r.real_m:7.2f} {r.measured_m:10.4f} {100 * r.rel_error:8.3f} "
+        f"{100 * r.uncertainty_m / r.real_m:7.3f} {100 * (r.bound_m or float('nan')) / r.real_m:8.3f} "
+        f"{r.valid_fraction:6.2f}"
+        for r in rows
     ]
+    nan = float("nan")
     lines.append(
-        f"max relative error {s.get('max_rel_error_pct', float('nan')):.3f} %, "
-        f"mean {s.get('mean_rel_error_pct', float('nan')):.3f} %"
+        f"max relative error {s.get('max_rel_error_pct', nan):.3f} %, "
+        f"median {s.get('median_rel_error_pct', nan):.3f} %, "
+        f"mean {s.get('mean_rel_error_pct', nan):.3f} %; "
+        f"{s.get('within_2_sigma_pct', nan):.0f} % within 2 σ, "
+        f"{s.get('within_3_sigma_pct', nan):.0f} % within 3 σ"
+        + (
+            f"; error / noise bound RMS {s['error_over_bound_rms']:.2f}"
+            if "error_over_bound_rms" in s
+            else ""
+        )
     )
     if args.csv:
         from stereorig.core.atomic import atomic_write_text
@@ -660,6 +695,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--size", type=_size, default=(640, 480))
     p.add_argument("--baseline", type=float, default=80.0, help="mm")
     p.add_argument("--frames", type=int, default=3, help="frames averaged per distance")
+    p.add_argument(
+        "--profile",
+        choices=("webcam", "ideal"),
+        default="webcam",
+        help="the synthetic cameras' look: two cheap webcams (default) or ideal cameras",
+    )
+    p.add_argument("--seed", type=int, default=0, help="scene and noise seed")
+    p.add_argument(
+        "--box",
+        choices=("small", "large"),
+        default="small",
+        help="small: 36 px at 1 m down to 12 px at 4 m (default); large: the target's inner half",
+    )
     p.add_argument("--csv")
     _add_matcher_args(p)
 

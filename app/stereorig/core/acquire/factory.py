@@ -20,7 +20,9 @@ from stereorig.core.errors import SourceError
 
 SOURCE_SPEC_HELP = (
     "synthetic[:key=value,...] (keys: width, height, fps, seed, board, baseline, roll, pitch, "
-    "toe_in, voffset, noise, paced, period = frames a board pose is held); "
+    "toe_in, voffset, profile = webcam or ideal, noise (ideal profile), paced, "
+    "period = frames a board pose is held, move = frames the board moves into each pose, "
+    "exposure = ms, skew = ms the right camera lags); "
     "usb:LEFT,RIGHT[:WxH[@FPS]][:backend]; sbs:DEVICE[:WxH[@FPS]] "
     "(WxH is the whole side-by-side frame); sbsvideo:FILE; folders:LEFT_DIR,RIGHT_DIR or "
     "folders:DIR (one folder holding both: left*/right*, *_L/*_R, im0/im1, left/ + right/); "
@@ -53,7 +55,11 @@ def source_from_spec(spec: str) -> FrameSource:
                 "toe_in": ("toe_in_deg", float),
                 "voffset": ("vertical_offset_mm", float),
                 "noise": ("noise_sigma", float),
+                "profile": ("profile", str),
                 "period": ("board_period", int),
+                "move": ("board_move_frames", int),
+                "exposure": ("exposure_ms", float),
+                "skew": ("capture_skew_ms", float),
                 "paced": ("paced", lambda v: v.lower() in ("1", "true", "yes")),
             }
             kw = {}
@@ -111,6 +117,7 @@ def source_from_dict(spec: dict) -> FrameSource:
             fps=float(spec["fps"]),
             seed=int(spec["seed"]),
             baseline_mm=float(spec["baseline_mm"]),
+            profile=str(spec.get("profile", "webcam")),
             paced=True,
             **{k: float(v) for k, v in spec.get("misalignment", {}).items()},
         )

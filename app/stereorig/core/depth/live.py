@@ -12,7 +12,7 @@ import numpy as np
 
 from stereorig.core.depth.matching import MatcherParams
 from stereorig.core.depth.pipeline import DepthPipeline, DepthResult, PipelineOptions
-from stereorig.core.depth.reconstruction import measure_region, point_3d
+from stereorig.core.depth.reconstruction import calibration_depth_sigma, measure_region, point_3d
 from stereorig.core.errors import StereorigError
 
 NO_CALIBRATION = "no calibration: calibrate on the Calibrate step or load one (File menu)"
@@ -50,6 +50,7 @@ class DepthJob:
         self._options = options or PipelineOptions()
         self._calib = None
         self._refusal = ""
+        self._calib_sigma = (0.0, 0.0)
         self._pipeline: DepthPipeline | None = None
         self._roi = tuple(roi)
         self._points: tuple = ()
@@ -65,6 +66,7 @@ class DepthJob:
                 # calibration, not per frame)
                 problem = calib.layout_problem() if calib is not None else ""
                 self._refusal = f"this calibration cannot measure: {problem}" if problem else ""
+                self._calib_sigma = calibration_depth_sigma(calib) if calib is not None else (0.0, 0.0)
 
     def set_params(self, params: MatcherParams):
         with self._lock:
@@ -141,12 +143,13 @@ class DepthJob:
         """The box and the points on a result, as they are set now (a frozen scene too)."""
         with self._lock:
             roi, pts, box_mode, want_pts = self._roi, self._points, self._box, self._measure_points
+            cal = self._calib_sigma
         v = r.views
-        box = (
-            measure_region(geometry, r.disparity, roi, r.rect_left, r.rect_right, views=v)
-            if box_mode
-            else None
-        )
+        box = None
+        if box_mode:
+            box = measure_region(
+                geometry, r.disparity, roi, r.rect_left, r.rect_right, views=v, calib_sigma=cal
+            )
         p3 = (
             [point_3d(geometry, r.disparity, p, r.rect_left, r.rect_right, views=v) for p in pts]
             if want_pts

@@ -20,6 +20,7 @@ class RangeRow:
     valid_fraction: float
     uncertainty_m: float
     frames: int
+    bound_m: float | None = None  # the noise-limited (Cramér–Rao) σ, where it is known
 
     @property
     def abs_error_m(self) -> float:
@@ -38,6 +39,7 @@ class RangeRow:
             "valid_fraction": self.valid_fraction,
             "uncertainty_m": self.uncertainty_m,
             "frames": self.frames,
+            **({} if self.bound_m is None else {"bound_m": self.bound_m}),
         }
 
 
@@ -112,19 +114,59 @@ def rows_to_csv(rows: list[RangeRow]) -> str:
 
 
 def summarise(rows: list[RangeRow]) -> dict:
+    """Max, mean and median relative error; how many errors lie within 2 and 3 of their σ; and,
+    where the rows carry the noise bound, the RMS over rows of error / bound."""
     if not rows:
         return {"rows": 0}
     rel = np.abs([r.rel_error for r in rows]) * 100
-    return {"rows": len(rows), "max_rel_error_pct": float(rel.max()), "mean_rel_error_pct": float(rel.mean())}
+    err = np.abs([r.abs_error_m for r in rows])
+    sig = np.array([r.uncertainty_m for r in rows])
+    out = {
+        "rows": len(rows),
+        "max_rel_error_pct": float(rel.max()),
+        "mean_rel_error_pct": float(rel.mean()),
+        "median_rel_error_pct": float(np.median(rel)),
+        "within_2_sigma_pct": float(100 * np.mean(err <= 2 * sig)),
+        "within_3_sigma_pct": float(100 * np.mean(err <= 3 * sig)),
+    }
+    bounds = [r.bound_m for r in rows]
+    if all(b is not None and b > 0 for b in bounds):
+        out["error_over_bound_rms"] = float(np.sqrt(np.mean((err / np.array(bounds)) ** 2)))
+    return out
 
 
-def measure_target(pipe: DepthPipeline, frames, roi_raw) -> RangeRow | None:
+def small_box_px(z_m: float) -> int:
+    """A box of 36 px at 1 m down to 12 px at 4 m: the boxes of the issue's range figures
+    (a hand-drawn box on a target well inside its edges)."""
+    return int(round(36 - 8 * (float(z_m) - 1.0)))
+
+
+def disparity_bound_px(clean_left_rect: np.ndarray, roi_rect, noise_sigma: float) -> float:
+    """The Cramér–Rao bound on a box's disparity: no estimator of the shift between two images
+    of one texture, each with white noise of *noise_sigma*, beats σ_d = σ·√2 / √(Σ g_x²),
+    g_x the horizontal gradient of the noise-free rectified left view over the box."""
+    x, y, w, h = (int(v) for v in roi_rect)
+    g = clean_left_rect.astype(np.float32)
+    gx = (g[y : y + h, x + 1 : x + w + 1] - g[y : y + h, x - 1 : x + w - 1]) * 0.5
+    s = float(np.sum(gx.astype(np.float64) ** 2))
+    return float(noise_sigma * np.sqrt(2.0) / np.sqrt(s)) if s > 0 else float("inf")
+
+
+def measure_target(pipe: DepthPipeline, frames, roi_raw, calib_sigma=(0.0, 0.0)) -> RangeRow | None:
     """Average the refined region depth over several frames (each a StereoFrame)."""
     ms = []
     for f in frames:
         r = pipe.process(f.left, f.right)
         roi = roi_to_rectified(pipe.calib, pipe.geometry, roi_raw)
-        m = measure_region(pipe.geometry, r.disparity, roi, r.rect_left, r.rect_right, views=r.views)
+        m = measure_region(
+            pipe.geometry,
+            r.disparity,
+            roi,
+            r.rect_left,
+            r.rect_right,
+            views=r.views,
+            calib_sigma=calib_sigma,
+        )
         if m is not None:
             ms.append(m)
     if not ms:
@@ -138,28 +180,64 @@ def measure_target(pipe: DepthPipeline, frames, roi_raw) -> RangeRow | None:
     )
 
 
+def _noise_bound_m(rig, pipe: DepthPipeline, frames, roi_raw, z_m: float) -> float | None:
+    """The bound for the mean of these frames, from the rig's noise-free images: the noise σ is
+    what the frames differ from them by over the box (sensor noise and compression)."""
+    import cv2
+
+    from stereorig.core.colour import to_gray
+    from stereorig.core.depth.reconstruction import roi_to_rectified
+
+    clean = getattr(rig, "clean_images", None)
+    if clean is None:
+        return None
+    x, y, w, h = roi_raw
+    cl = to_gray(clean(frames[0].index)[0])
+    diffs = [
+        to_gray(f.left).astype(np.float32)[y : y + h, x : x + w] - cl[y : y + h, x : x + w] for f in frames
+    ]
+    sigma = float(np.std(diffs))
+    rect = cv2.remap(cl, *pipe.maps.float_maps()[0], cv2.INTER_LANCZOS4)
+    bound_px = disparity_bound_px(rect, roi_to_rectified(pipe.calib, pipe.geometry, roi_raw), sigma)
+    g = pipe.geometry
+    return float(z_m * z_m * 1e3 * bound_px / (g.focal_px * g.baseline_mm) / np.sqrt(len(frames)))
+
+
 def synthetic_range_check(
-    rig, calib=None, params: MatcherParams | None = None, distances_m=None, frames_per_step: int = 3
+    rig,
+    calib=None,
+    params: MatcherParams | None = None,
+    distances_m=None,
+    frames_per_step: int = 3,
+    box_px=None,
+    with_bound: bool = False,
 ):
     """Job: move the rig's target through *distances_m* (default 1.0-4.0 m in 0.2 m steps, as
-    in the thesis), measure each with *calib* (default: the rig's true calibration). Returns a
-    list of RangeRow; 'real' is the target's true depth (z in the left camera frame)."""
+    in the thesis), measure each with *calib* (default: the rig's true calibration). The box is
+    the target's inner half, or a square of box_px(z) pixels (e.g. small_box_px). Returns a
+    list of RangeRow; 'real' is the target's true depth (z in the left camera frame); with
+    *with_bound*, each row carries the noise-limited σ (see disparity_bound_px)."""
     from dataclasses import replace
+
+    from stereorig.core.depth.reconstruction import calibration_depth_sigma
 
     if distances_m is None:
         distances_m = np.round(np.arange(1.0, 4.0001, 0.2), 3)
     calib = calib or rig.true_calibration()
     pipe = DepthPipeline(calib, params, PipelineOptions(make_cloud=False))
+    rel = calibration_depth_sigma(calib)
     rig.open()
     rows = []
     try:
         for k, z in enumerate(distances_m):
             yield Progress("range", k / len(distances_m), f"target at {z:.2f} m", value=float(z))
             rig.set_target(z * 1000.0)
-            roi = rig.target_roi()
-            row = measure_target(pipe, [rig.read() for _ in range(frames_per_step)], roi)
+            roi = rig.target_roi(box_px=box_px(z)) if box_px else rig.target_roi()
+            frames = [rig.read() for _ in range(frames_per_step)]
+            row = measure_target(pipe, frames, roi, rel)
             if row is not None:
-                rows.append(replace(row, real_m=float(z)))
+                bound = _noise_bound_m(rig, pipe, frames, roi, float(z)) if with_bound else None
+                rows.append(replace(row, real_m=float(z), bound_m=bound))
     finally:
         rig.set_target(None)
     yield Progress("range", 1.0, "done")

@@ -97,6 +97,19 @@ def make_cloud(
 SIGMA_FLOOR_PX = 0.015
 
 
+def calibration_depth_sigma(calib) -> tuple[float, float]:
+    """What the calibration's own uncertainty (its ``std``: focal lengths, baseline, the
+    relative rotation) adds to every depth: a relative σ from focal length and baseline, and a
+    disparity σ in px from the yaw (a yaw error δψ shifts every disparity by f·δψ, so its
+    share of the depth error grows with distance). (0, 0) for a calibration without std."""
+    std = getattr(calib, "std", None) or {}
+    f = float(calib.left.fx)
+    rel2 = (std.get("baseline_mm", 0.0) / max(1e-9, calib.baseline_mm)) ** 2
+    rel2 += (0.5 * np.hypot(std.get("left.fx", 0.0), std.get("right.fx", 0.0)) / f) ** 2
+    disp_px = f * np.radians(std.get("R.y_deg", 0.0))
+    return float(np.sqrt(rel2)), float(disp_px)
+
+
 def depth_uncertainty(z_m, focal_px: float, baseline_m: float, sigma_d_px: float = 0.25):
     """Expected depth error sigma_Z = Z^2 * sigma_d / (f * B) in metres."""
     z = np.asarray(z_m, float)
@@ -182,13 +195,14 @@ def measure_region(
     refine: bool = True,
     sigma_floor_px: float = SIGMA_FLOOR_PX,
     views: RawViews | None = None,
-    calib_sigma_rel: float = 0.0,
+    calib_sigma: tuple[float, float] = (0.0, 0.0),
 ) -> RegionMeasurement | None:
     """Distance to a region of the rectified left view: the median disparity of the region's
     valid pixels, then (given the rectified images, or better *views* of the raw pair) a
     sub-pixel refinement that fits a plane d = a + b*dx + c*dy with photometric gain and offset
-    to the image intensities of the inlier pixels. Returns None when the region has too few
-    valid pixels."""
+    to the image intensities of the inlier pixels. The σ combines the fit's (a sandwich
+    estimate), the resampling floor and *calib_sigma* (see calibration_depth_sigma). Returns
+    None when the region has too few valid pixels."""
     x, y, w, h = (int(v) for v in roi_rect)
     sub = disp[y : y + h, x : x + w]
     valid = np.isfinite(sub) & (sub > 0)
@@ -218,7 +232,8 @@ def measure_region(
     f, b = geom.focal_px, geom.baseline_mm * 1e-3
     z = float(p_raw[2])
     noise_m = float(depth_uncertainty(p_rect[2], f, b, sigma_fit))
-    floor_m = float(np.hypot(depth_uncertainty(p_rect[2], f, b, sigma_floor_px), calib_sigma_rel * z))
+    rel, cal_px = calib_sigma
+    floor_m = float(np.hypot(depth_uncertainty(p_rect[2], f, b, np.hypot(sigma_floor_px, cal_px)), rel * z))
     return RegionMeasurement(
         float(np.linalg.norm(p_raw)),
         z,

@@ -86,6 +86,15 @@ class RigPage(Page):
         sf.addRow("Scene seed", self.seed)
         self.baseline = QtWidgets.QDoubleSpinBox(minimum=20, maximum=500, value=80, suffix=" mm")
         sf.addRow("Baseline", self.baseline)
+        self.profile = QtWidgets.QComboBox()
+        self.profile.addItem("Two cheap webcams", "webcam")
+        self.profile.addItem("Ideal cameras", "ideal")
+        self.profile.setToolTip(
+            "Two cheap webcams: MJPEG, sensor noise, defocus, vignetting and gain, colour and tone "
+            "that differ between the cameras (the default, what a real rig gives).\n"
+            "Ideal cameras: clean images with a little noise, for comparison."
+        )
+        sf.addRow("Camera look", self.profile)
         sl.addLayout(sf)
         self.misalignment = MisalignmentPanel(rig=rig, bridge=bridge)
         sl.addWidget(self.misalignment)
@@ -222,6 +231,7 @@ class RigPage(Page):
             "fps": self.fps.value(),
             "seed": self.seed.value(),
             "baseline_mm": self.baseline.value(),
+            "profile": self.profile.currentData(),
             "misalignment": dict(self.rig.misalignment),  # the rig's one value
             "left": self.left_cam.value(),
             "right": self.right_cam.value(),
@@ -318,6 +328,9 @@ class RigPage(Page):
                 w.setValue(int(s[key]))
         if isinstance(s.get("baseline_mm"), (int, float)):
             self.baseline.setValue(float(s["baseline_mm"]))
+        i = self.profile.findData(s.get("profile"))
+        if i >= 0:
+            self.profile.setCurrentIndex(i)
         mis = s.get("misalignment")
         if isinstance(mis, dict) and all(isinstance(v, (int, float)) for v in mis.values()):
             self.rig.set_misalignment(**{k: v for k, v in mis.items() if k in self.misalignment.boxes})
