@@ -276,6 +276,30 @@ def test_measure_roi_in_raw_pixels(capsys, synthetic_pairs, calib_file):
     assert rc == 2 and "not inside" in err
 
 
+def test_quality_of_the_target_box(capsys, synthetic_pairs, calib_file):
+    d, scene = synthetic_pairs
+    x, y, w, h = scene.target_roi()
+    pair = (d / "sceneL.png", d / "sceneR.png")
+    j = run_json(
+        capsys, "quality", "--calib", calib_file, *pair, "--roi", f"{x},{y},{w},{h}", "--distance", "2.4"
+    )
+    assert set(j) >= {
+        "fill_rate_pct",
+        "z_accuracy_pct",
+        "plane_fit_rms_mm",
+        "plane_fit_rms_pct",
+        "subpixel_rms_px",
+    }
+    assert j["fill_rate_pct"] > 90 and abs(j["z_accuracy_pct"]) < 2 and 0 < j["subpixel_rms_px"] < 0.5
+    j = run_json(capsys, "quality", "--calib", calib_file, *pair, "--roi", f"{x},{y},{w},{h}")
+    assert "z_accuracy_pct" not in j
+    # a box on the black border of the rectified view has no disparity: one line, exit 2, no NaN
+    rc, out, err = run(capsys, "quality", "--calib", calib_file, *pair, "--roi", "0,0,6,6")
+    assert rc == 2 and "pixels in the box have a disparity" in err and not out
+    rc, _, err = run(capsys, "quality", "--calib", calib_file, *pair, "--roi", "1,1,5,5", "--distance", "-1")
+    assert rc == 2 and "--distance" in err
+
+
 def test_measure_refuses_wrong_image_size(capsys, calib_file, tmp_path):
     cv2.imwrite(str(tmp_path / "a.png"), np.zeros((100, 100, 3), np.uint8))
     rc, _, err = run(

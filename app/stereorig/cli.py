@@ -302,32 +302,35 @@ def cmd_disparity(args):
     _emit(args, out, "\n".join(f"{k}: {v}" for k, v in out.items() if k != "matcher"))
 
 
-def cmd_measure(args):
+def _match_box(args):
+    """Load the calibration and the pair, check the box, rectify and match: what measure and
+    quality share. Returns (calib, geom, maps, raw images, rectified images, disparity, box in
+    the rectified view)."""
     from stereorig.core.depth.matching import Matcher
-    from stereorig.core.depth.reconstruction import (
-        RawViews,
-        calibration_depth_sigma,
-        measure_region,
-        roi_to_rectified,
-    )
-    from stereorig.core.errors import StereorigError as _E
+    from stereorig.core.depth.reconstruction import roi_to_rectified
     from stereorig.core.io import load_calibration
     from stereorig.core.io.images import read_image
     from stereorig.core.rectification import RectifyMaps
 
     calib, geom = load_calibration(args.calib)
     if calib.layout_problem():  # swapped cameras measure 2-8 m for a board at 0.5 m
-        raise _E(f"{args.calib}: {calib.layout_problem()}")
+        raise StereorigError(f"{args.calib}: {calib.layout_problem()}")
     li, ri = read_image(args.left), read_image(args.right)
     _check_size(calib, li, args.left)
     x, y, w, h = args.roi
     W, H = calib.image_size
     if x < 0 or y < 0 or x + w > W or y + h > H:
-        raise _E(f"the region {x},{y},{w},{h} is not inside the {W}x{H} image")
+        raise StereorigError(f"the region {x},{y},{w},{h} is not inside the {W}x{H} image")
     maps = RectifyMaps(calib, geom)
     rl, rr = maps.rectify(li, ri)
     disp = Matcher(_matcher_params(args)).compute(rl, rr)
-    roi_r = roi_to_rectified(calib, geom, args.roi)
+    return calib, geom, maps, (li, ri), (rl, rr), disp, roi_to_rectified(calib, geom, args.roi)
+
+
+def cmd_measure(args):
+    from stereorig.core.depth.reconstruction import RawViews, calibration_depth_sigma, measure_region
+
+    calib, geom, maps, (li, ri), (rl, rr), disp, roi_r = _match_box(args)
     m = measure_region(
         geom,
         disp,
@@ -339,7 +342,9 @@ def cmd_measure(args):
         calib_sigma=calibration_depth_sigma(calib),
     )
     if m is None:
-        raise _E("no valid disparity in that region: too little texture, too close, or not in both views")
+        raise StereorigError(
+            "no valid disparity in that region: too little texture, too close, or not in both views"
+        )
     d = m.as_dict()
     _emit(
         args,
@@ -347,6 +352,25 @@ def cmd_measure(args):
         f"distance {m.distance_m:.4f} m (depth {m.depth_m:.4f} m, +/- {m.uncertainty_m:.4f} m), "
         f"{100 * m.valid_fraction:.0f}% valid pixels",
     )
+
+
+def cmd_quality(args):
+    from stereorig.core.depth.quality import flat_wall_metrics
+
+    if args.distance is not None and not args.distance > 0:
+        raise StereorigError(
+            "--distance is the true distance to the target in metres: give a positive number"
+        )
+    calib, geom, maps, raw, rect, disp, roi_r = _match_box(args)
+    m = flat_wall_metrics(geom, disp, roi_r, args.distance)
+    lines = [
+        f"fill rate {m.fill_rate_pct:.1f} %",
+        f"plane-fit RMS {m.plane_fit_rms_mm:.2f} mm ({m.plane_fit_rms_pct:.3f} % of {m.distance_m:.3f} m)",
+        f"subpixel RMS {m.subpixel_rms_px:.3f} px",
+    ]
+    if m.z_accuracy_pct is not None:
+        lines.append(f"Z accuracy {m.z_accuracy_pct:+.3f} % (median depth error against {args.distance} m)")
+    _emit(args, m.as_dict(), "\n".join(lines))
 
 
 def cmd_board(args):
@@ -657,6 +681,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("right")
     p.add_argument("--roi", required=True, type=_roi, help="X,Y,W,H in raw left-image pixels")
     p.add_argument("--no-refine", action="store_true", help="median disparity only")
+    _add_matcher_args(p)
+
+    p = add(
+        "quality",
+        cmd_quality,
+        "depth quality over a box on a flat target, as RealSense's Depth Quality Tool measures it",
+    )
+    p.add_argument("--calib", required=True)
+    p.add_argument("left")
+    p.add_argument("right")
+    p.add_argument("--roi", required=True, type=_roi, help="X,Y,W,H in raw left-image pixels")
+    p.add_argument("--distance", type=float, help="the true distance in metres (for Z accuracy)")
     _add_matcher_args(p)
 
     p = add("board", cmd_board, "write a printable calibration board at exact scale")

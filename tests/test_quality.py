@@ -1,0 +1,88 @@
+"""The Depth Quality Tool's metrics: exact on a made-up disparity, sensible on the rig."""
+
+import numpy as np
+import pytest
+
+from stereorig.core.acquire.synthetic import SyntheticRig
+from stereorig.core.depth.matching import preset
+from stereorig.core.depth.pipeline import DepthPipeline, PipelineOptions
+from stereorig.core.depth.quality import QualityError, flat_wall_metrics
+from stereorig.core.depth.reconstruction import roi_to_rectified
+from stereorig.core.rectification import stereo_rectify
+
+
+@pytest.fixture(scope="module")
+def geom():
+    return stereo_rectify(SyntheticRig(width=640, height=480).true_calibration())
+
+
+def test_metrics_of_a_known_noisy_plane(geom):
+    """A fronto-parallel wall at 2 m with disparity noise σ 0.1 px: subpixel RMS ≈ 0.1 px,
+    plane-fit RMS ≈ Z²/(f·B)·0.1, fill rate from the holes put in, Z accuracy from the offset."""
+    f, b = geom.focal_px, geom.baseline_mm
+    z = 2000.0
+    d_true = f * b / z
+    rng = np.random.default_rng(1)
+    disp = np.full((480, 640), np.nan, np.float32)
+    box = (250, 180, 120, 100)
+    x, y, w, h = box
+    disp[y : y + h, x : x + w] = d_true + rng.normal(0, 0.1, (h, w))
+    holes = rng.random((h, w)) < 0.2
+    disp[y : y + h, x : x + w][holes] = np.nan
+    m = flat_wall_metrics(geom, disp, box, true_distance_m=2.0)
+    assert m.fill_rate_pct == pytest.approx(100 * (1 - holes.mean()), abs=1e-6)
+    # the trimmed 1 % of the tails takes a little off the RMS of a normal sample
+    assert m.subpixel_rms_px == pytest.approx(0.1, rel=0.06)
+    assert m.plane_fit_rms_mm == pytest.approx(z * z / (f * b) * 0.1, rel=0.08)
+    assert m.plane_fit_rms_pct == pytest.approx(100 * m.plane_fit_rms_mm / z, rel=0.01)
+    off = np.hypot(x + (w - 1) / 2 + geom.Q[0, 3], y + (h - 1) / 2 + geom.Q[1, 3])  # from the centre
+    assert m.distance_m == pytest.approx(2.0 * np.hypot(1, off / f), rel=1e-3)
+    assert abs(m.z_accuracy_pct) < 0.1
+    # a wall measured 1 % too far (disparity 1 % small) reads +1 %
+    disp2 = disp.copy()
+    disp2[y : y + h, x : x + w] = d_true / 1.01 + rng.normal(0, 0.1, (h, w))
+    assert flat_wall_metrics(geom, disp2, box, true_distance_m=2.0).z_accuracy_pct == pytest.approx(
+        1.0, abs=0.1
+    )
+
+
+def test_a_slanted_plane_is_fitted_not_counted_as_noise(geom):
+    f, b = geom.focal_px, geom.baseline_mm
+    ys, xs = np.mgrid[0:480, 0:640].astype(np.float64)
+    # a plane tilted 40° about the vertical axis: 1/Z is linear in the image coordinates
+    z0, slope = 2500.0, np.tan(np.radians(40))
+    cx = -geom.Q[0, 3]
+    inv_z = (1.0 - slope * (xs - cx) / f) / z0
+    disp = (f * b * inv_z).astype(np.float32)
+    m = flat_wall_metrics(geom, disp, (200, 150, 200, 150))
+    assert m.subpixel_rms_px < 1e-3 and m.plane_fit_rms_mm < 0.05
+    assert m.fill_rate_pct == 100
+
+
+def test_a_box_without_enough_valid_pixels_is_refused(geom):
+    disp = np.full((480, 640), np.nan, np.float32)
+    disp[100:103, 100:105] = 30
+    with pytest.raises(QualityError, match="only 15 of 1600 pixels"):
+        flat_wall_metrics(geom, disp, (100, 100, 40, 40))
+
+
+def test_metrics_on_the_webcam_rig_target():
+    rig = SyntheticRig(seed=0)
+    calib = rig.true_calibration()
+    pipe = DepthPipeline(calib, preset("fast"), PipelineOptions(make_cloud=False))
+    out = {}
+    for z in (1.0, 2.0, 3.5):
+        rig.set_target(z * 1000)
+        f = rig.read()
+        r = pipe.process(f.left, f.right)
+        roi = roi_to_rectified(calib, pipe.geometry, rig.target_roi())
+        out[z] = flat_wall_metrics(pipe.geometry, r.disparity, roi, true_distance_m=z)
+    f, b = pipe.geometry.focal_px, pipe.geometry.baseline_mm
+    for z, m in out.items():
+        assert m.fill_rate_pct > 95
+        # SGBM's per-pixel disparity is in 1/16 px steps: its median is off by up to ~1/16 px
+        # (measured -0.8 % to +0.8 % at 1-3.5 m), the refined box distance is not (test_accuracy)
+        assert abs(m.z_accuracy_pct) < 2.0
+        assert 0.02 < m.subpixel_rms_px < 0.5  # SGBM's sub-pixel noise (measured 0.04-0.18)
+        # the two RMS agree through dZ = Z² / (f·B) · dd on a fronto-parallel wall
+        assert m.plane_fit_rms_mm == pytest.approx(z * z * 1e6 / (f * b) * m.subpixel_rms_px, rel=0.25)
