@@ -197,3 +197,59 @@ def test_a_moving_board_is_blurred_skewed_and_refused_by_capture(tmp_path):
     assert not res.accepted and ("moved" in res.reason or "blurred" in res.reason)
     res = session.add_pair(held.left, held.right, prev_left_corners=d_held.corners)
     assert res.accepted, res.reason
+
+
+def test_a_box_that_cannot_be_measured_gets_a_reason_not_a_number():
+    from stereorig.core.depth.reconstruction import measure_box
+
+    rig = SyntheticRig(seed=0)
+    calib = rig.true_calibration()
+    params = preset("fast")
+    search = (params.min_disparity, params.max_disparity)
+    pipe = DepthPipeline(calib, params, PipelineOptions(make_cloud=False))
+    g = pipe.geometry
+
+    def box_at(z, px=40):
+        rig.set_target(z * 1000)
+        f = rig.read()
+        r = pipe.process(f.left, f.right)
+        roi = roi_to_rectified(calib, g, rig.target_roi(box_px=px))
+        return (
+            r,
+            roi,
+            measure_box(g, r.disparity, roi, r.rect_left, r.rect_right, views=r.views, search_range=search),
+        )
+
+    # nearer than 64 disparities reach (0.78 m): SGBM's disparities there are wrong (it gave
+    # 1.06 m at 0.5 m); the box says so instead of measuring
+    for z in (0.5, 0.6, 0.7):
+        _, _, (m, why) = box_at(z)
+        assert m is None and ("search range" in why) and "num_disparities" in why, (z, why)
+    r, roi, (m, why) = box_at(1.0)
+    assert m is not None and why == "" and m.depth_m == pytest.approx(1.0, rel=0.003)
+    # off the part both cameras see; on its left edge, which only the left camera sees
+    m, why = measure_box(g, r.disparity, (632, 100, 20, 20), r.rect_left, r.rect_right, search_range=search)
+    assert m is None and "off the part of the image" in why
+    m, why = measure_box(g, r.disparity, (0, 100, 20, 20), r.rect_left, r.rect_right, search_range=search)
+    assert m is None and "% of the box has a disparity" in why
+    # too small a valid share
+    holes = r.disparity.copy()
+    x, y, w, h = roi
+    holes[y : y + h, x : x + w][:, : int(w * 0.8)] = np.nan
+    m, why = measure_box(g, holes, roi, r.rect_left, r.rect_right, search_range=search)
+    assert m is None and "% of the box has a disparity" in why
+
+
+def test_range_rows_carry_the_depth_quality_metrics():
+    from stereorig.core.depth.rangecheck import rows_to_csv
+
+    rig = SyntheticRig(seed=1)
+    rows = run_job(synthetic_range_check(rig, None, preset("fast"), [1.0, 3.0], 2, box_px=small_box_px))
+    for r in rows:
+        assert r.fill_rate_pct > 90 and 0 < r.subpixel_rms_px < 0.5 and r.plane_fit_rms_mm > 0
+        assert abs(r.z_accuracy_pct) < 2.0
+        d = r.as_dict()
+        assert d["z_accuracy_pct"] == pytest.approx(r.z_accuracy_pct)
+    lines = rows_to_csv(rows).splitlines()
+    assert lines[0].endswith("fill_rate_pct,z_accuracy_pct,plane_fit_rms_mm,subpixel_rms_px")
+    assert all(len(line.split(",")) == 11 and line.split(",")[-1] for line in lines[1:])

@@ -328,10 +328,16 @@ def _match_box(args):
 
 
 def cmd_measure(args):
-    from stereorig.core.depth.reconstruction import RawViews, calibration_depth_sigma, measure_region
+    from stereorig.core.depth.reconstruction import (
+        RawViews,
+        calibration_depth_sigma,
+        measure_box,
+    )
 
     calib, geom, maps, (li, ri), (rl, rr), disp, roi_r = _match_box(args)
-    m = measure_region(
+    params = _matcher_params(args)
+    search = (params.min_disparity, params.max_disparity)
+    m, why = measure_box(
         geom,
         disp,
         roi_r,
@@ -340,11 +346,10 @@ def cmd_measure(args):
         refine=not args.no_refine,
         views=RawViews(maps, li, ri),
         calib_sigma=calibration_depth_sigma(calib),
+        search_range=search,
     )
     if m is None:
-        raise StereorigError(
-            "no valid disparity in that region: too little texture, too close, or not in both views"
-        )
+        raise StereorigError(f"no distance for that box: {why}")
     d = m.as_dict()
     _emit(
         args,

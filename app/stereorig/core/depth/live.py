@@ -12,7 +12,12 @@ import numpy as np
 
 from stereorig.core.depth.matching import MatcherParams
 from stereorig.core.depth.pipeline import DepthPipeline, DepthResult, PipelineOptions
-from stereorig.core.depth.reconstruction import calibration_depth_sigma, measure_region, point_3d
+from stereorig.core.depth.quality import QualityError, flat_wall_metrics
+from stereorig.core.depth.reconstruction import (
+    calibration_depth_sigma,
+    measure_box,
+    point_3d,
+)
 from stereorig.core.errors import StereorigError
 
 NO_CALIBRATION = "no calibration: calibrate on the Calibrate step or load one (File menu)"
@@ -30,6 +35,8 @@ class DepthFrame:
     size_m: float | None
     t_capture: float = 0.0
     roi: tuple[int, int, int, int] | None = None  # the box the measurement was made on
+    box_problem: str = ""  # why the box has no distance (region_problem), when it has none
+    wall: object = None  # FlatWallMetrics of the box (the Depth Quality Tool's), or None
 
 
 class DepthJob:
@@ -143,13 +150,25 @@ class DepthJob:
         """The box and the points on a result, as they are set now (a frozen scene too)."""
         with self._lock:
             roi, pts, box_mode, want_pts = self._roi, self._points, self._box, self._measure_points
-            cal = self._calib_sigma
+            cal, params = self._calib_sigma, self._params
         v = r.views
-        box = None
+        box, problem, wall = None, "", None
         if box_mode:
-            box = measure_region(
-                geometry, r.disparity, roi, r.rect_left, r.rect_right, views=v, calib_sigma=cal
+            box, problem = measure_box(
+                geometry,
+                r.disparity,
+                roi,
+                r.rect_left,
+                r.rect_right,
+                views=v,
+                calib_sigma=cal,
+                search_range=(params.min_disparity, params.max_disparity),
             )
+            if box is not None:
+                try:
+                    wall = flat_wall_metrics(geometry, r.disparity, roi)
+                except QualityError:
+                    wall = None
         p3 = (
             [point_3d(geometry, r.disparity, p, r.rect_left, r.rect_right, views=v) for p in pts]
             if want_pts
@@ -158,7 +177,7 @@ class DepthJob:
         size = (
             float(np.linalg.norm(p3[0] - p3[1])) if len(p3) == 2 and all(p is not None for p in p3) else None
         )
-        return DepthFrame(r, box, p3, size, t_capture, roi if box_mode else None)
+        return DepthFrame(r, box, p3, size, t_capture, roi if box_mode else None, problem, wall)
 
 
 def speed_advice(params: MatcherParams) -> list[str]:

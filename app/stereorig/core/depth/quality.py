@@ -39,6 +39,7 @@ class FlatWallMetrics:
     subpixel_rms_px: float
     distance_m: float  # from the camera to the fitted plane along the box's centre ray
     points: int  # valid pixels used
+    median_depth_m: float  # median Z of the box's valid pixels, raw left camera frame
     z_accuracy_pct: float | None = None  # only with the true distance
 
     def as_dict(self) -> dict:
@@ -46,6 +47,12 @@ class FlatWallMetrics:
         if d["z_accuracy_pct"] is None:
             del d["z_accuracy_pct"]
         return d
+
+
+def z_accuracy_pct(median_depth_m: float, true_distance_m: float) -> float:
+    """The median signed depth error, % of the true distance (the median of Z - Z_true is the
+    median of Z minus Z_true)."""
+    return float(100.0 * (median_depth_m - true_distance_m) / true_distance_m)
 
 
 def _plane(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -104,10 +111,10 @@ def flat_wall_metrics(
     t = (c @ nrm) / (centre_ray @ nrm)
     dist_mm = float(np.linalg.norm(centre_ray * t))
     rms_mm = float(np.sqrt(np.mean(res**2)))
+    z_med = float(np.median((pts @ geom.R1)[:, 2])) * 1e-3  # X_raw = R1ᵀ X_rect, row by row
     z_acc = None
     if true_distance_m is not None:
-        z_raw = (pts @ geom.R1)[:, 2]  # X_raw = R1ᵀ X_rect, row by row
-        z_acc = float(100.0 * np.median(z_raw * 1e-3 - true_distance_m) / true_distance_m)
+        z_acc = z_accuracy_pct(z_med, true_distance_m)
     return FlatWallMetrics(
         fill_rate_pct=float(fill),
         plane_fit_rms_mm=rms_mm,
@@ -115,5 +122,6 @@ def flat_wall_metrics(
         subpixel_rms_px=sub_rms,
         distance_m=dist_mm * 1e-3,
         points=int(keep.sum()),
+        median_depth_m=z_med,
         z_accuracy_pct=z_acc,
     )

@@ -9,6 +9,7 @@ import numpy as np
 
 from stereorig.core.depth.matching import MatcherParams
 from stereorig.core.depth.pipeline import DepthPipeline, PipelineOptions
+from stereorig.core.depth.quality import QualityError, flat_wall_metrics, z_accuracy_pct
 from stereorig.core.depth.reconstruction import measure_region, roi_to_rectified
 from stereorig.core.jobs import Progress
 
@@ -21,6 +22,18 @@ class RangeRow:
     uncertainty_m: float
     frames: int
     bound_m: float | None = None  # the noise-limited (Cramér–Rao) σ, where it is known
+    # the Depth Quality Tool's metrics of the box, averaged over the frames (None: not measured)
+    fill_rate_pct: float | None = None
+    plane_fit_rms_mm: float | None = None
+    subpixel_rms_px: float | None = None
+    wall_median_depth_m: float | None = None
+
+    @property
+    def z_accuracy_pct(self) -> float | None:
+        """Median signed depth error of the box's pixels, % of the real distance."""
+        if self.wall_median_depth_m is None:
+            return None
+        return z_accuracy_pct(self.wall_median_depth_m, self.real_m)
 
     @property
     def abs_error_m(self) -> float:
@@ -40,6 +53,16 @@ class RangeRow:
             "uncertainty_m": self.uncertainty_m,
             "frames": self.frames,
             **({} if self.bound_m is None else {"bound_m": self.bound_m}),
+            **(
+                {}
+                if self.fill_rate_pct is None
+                else {
+                    "fill_rate_pct": self.fill_rate_pct,
+                    "z_accuracy_pct": self.z_accuracy_pct,
+                    "plane_fit_rms_mm": self.plane_fit_rms_mm,
+                    "subpixel_rms_px": self.subpixel_rms_px,
+                }
+            ),
         }
 
 
@@ -52,31 +75,33 @@ class RangeRecording:
         self.real_m, self.want, self.since = float(real_m), max(1, int(frames)), float(since)
         self.roi = tuple(roi)
         self.collected: list = []
+        self.walls: list = []
         self.misses = 0
         self.failed = ""
 
     def box_moved(self, roi):
         """The row is for where the box is now: start counting again."""
         self.roi = tuple(roi)
-        self.collected, self.misses = [], 0
+        self.collected, self.walls, self.misses = [], [], 0
 
     @property
     def done(self) -> bool:
         return len(self.collected) >= self.want
 
-    def offer(self, measurement, t_grab: float, roi) -> bool:
-        """A frame's measurement of the box *roi*; True if it was counted."""
+    def offer(self, measurement, t_grab: float, roi, problem: str = "", wall=None) -> bool:
+        """A frame's measurement of the box *roi* (None, with the *problem* that stopped it)
+        and its flat-wall metrics; True if it was counted."""
         if self.done or self.failed or t_grab < self.since or tuple(roi or ()) != self.roi:
             return False
         if measurement is None:
             self.misses += 1
             if self.misses >= max(10, 2 * self.want):
-                self.failed = (
-                    f"nothing recorded: no valid disparity in the box in {self.misses} frames; "
-                    "put the box on the target (textured, within the matcher's range)"
-                )
+                why = problem or "no valid disparity in the box; put the box on the target"
+                self.failed = f"nothing recorded in {self.misses} frames: {why}"
             return False
         self.collected.append(measurement)
+        if wall is not None:
+            self.walls.append(wall)
         return True
 
     def row(self) -> RangeRow:
@@ -90,7 +115,20 @@ class RangeRecording:
             float(np.mean([m.valid_fraction for m in ms])),
             mean_uncertainty(ms),
             n,
+            **wall_fields(self.walls),
         )
+
+
+def wall_fields(walls) -> dict:
+    """RangeRow's flat-wall fields: the mean of several frames' FlatWallMetrics."""
+    if not walls:
+        return {}
+    return {
+        "fill_rate_pct": float(np.mean([w.fill_rate_pct for w in walls])),
+        "plane_fit_rms_mm": float(np.mean([w.plane_fit_rms_mm for w in walls])),
+        "subpixel_rms_px": float(np.mean([w.subpixel_rms_px for w in walls])),
+        "wall_median_depth_m": float(np.mean([w.median_depth_m for w in walls])),
+    }
 
 
 def mean_uncertainty(measurements) -> float:
@@ -102,13 +140,23 @@ def mean_uncertainty(measurements) -> float:
     return float(np.sqrt(noise2 / n + floor**2))
 
 
-CSV_HEADER = "real_m,measured_m,abs_error_m,rel_error_pct,valid_fraction,uncertainty_m,frames\n"
+CSV_HEADER = (
+    "real_m,measured_m,abs_error_m,rel_error_pct,valid_fraction,uncertainty_m,frames,"
+    "fill_rate_pct,z_accuracy_pct,plane_fit_rms_mm,subpixel_rms_px\n"
+)
+
+
+def _opt(v, fmt: str) -> str:
+    return "" if v is None else format(v, fmt)
 
 
 def rows_to_csv(rows: list[RangeRow]) -> str:
+    """The table as CSV; the flat-wall columns are empty where a row has none."""
     return CSV_HEADER + "".join(
         f"{r.real_m},{r.measured_m:.6f},{r.abs_error_m:.6f},{100 * r.rel_error:.4f},"
-        f"{r.valid_fraction:.4f},{r.uncertainty_m:.6f},{r.frames}\n"
+        f"{r.valid_fraction:.4f},{r.uncertainty_m:.6f},{r.frames},"
+        f"{_opt(r.fill_rate_pct, '.2f')},{_opt(r.z_accuracy_pct, '.4f')},"
+        f"{_opt(r.plane_fit_rms_mm, '.3f')},{_opt(r.subpixel_rms_px, '.4f')}\n"
         for r in rows
     )
 
@@ -154,7 +202,7 @@ def disparity_bound_px(clean_left_rect: np.ndarray, roi_rect, noise_sigma: float
 
 def measure_target(pipe: DepthPipeline, frames, roi_raw, calib_sigma=(0.0, 0.0)) -> RangeRow | None:
     """Average the refined region depth over several frames (each a StereoFrame)."""
-    ms = []
+    ms, walls = [], []
     for f in frames:
         r = pipe.process(f.left, f.right)
         roi = roi_to_rectified(pipe.calib, pipe.geometry, roi_raw)
@@ -166,9 +214,14 @@ def measure_target(pipe: DepthPipeline, frames, roi_raw, calib_sigma=(0.0, 0.0))
             r.rect_right,
             views=r.views,
             calib_sigma=calib_sigma,
+            search_range=(pipe.params.min_disparity, pipe.params.max_disparity),
         )
         if m is not None:
             ms.append(m)
+            try:
+                walls.append(flat_wall_metrics(pipe.geometry, r.disparity, roi))
+            except QualityError:
+                pass
     if not ms:
         return None
     return RangeRow(
@@ -177,6 +230,7 @@ def measure_target(pipe: DepthPipeline, frames, roi_raw, calib_sigma=(0.0, 0.0))
         float(np.mean([m.valid_fraction for m in ms])),
         mean_uncertainty(ms),
         len(ms),
+        **wall_fields(walls),
     )
 
 

@@ -186,7 +186,49 @@ class RawViews:
         return self.maps.resample_window(self.left, self.right, x0, y0, x1, y1)
 
 
-def measure_region(
+MIN_VALID_SHARE = 0.25  # of the box's pixels with a disparity, to give the box a distance
+
+
+def region_problem(
+    geom: RectifyGeometry,
+    disp: np.ndarray,
+    roi_rect: tuple[int, int, int, int],
+    search_range: tuple[float, float] | None = None,
+) -> str:
+    """Why a box of the rectified left view gets no distance, in one sentence ("" if it can
+    be measured): off the part both cameras see, too small a valid share, or a disparity at
+    the edge of the matcher's search range (min, max px)."""
+    x, y, w, h = (int(v) for v in roi_rect)
+    vx, vy, vw, vh = geom.valid_roi
+    inside = max(0, min(x + w, vx + vw) - max(x, vx)) * max(0, min(y + h, vy + vh) - max(y, vy))
+    if vw > 0 and vh > 0 and inside < 0.5 * max(1, w * h):
+        return "the box is off the part of the image both cameras see: move it onto the target"
+    sub = disp[y : y + h, x : x + w]
+    valid = np.isfinite(sub) & (sub > 0)
+    frac = float(valid.sum()) / max(1, sub.size)
+    if valid.sum() < 8 or frac < MIN_VALID_SHARE:
+        return (
+            f"only {100 * frac:.0f} % of the box has a disparity (at least {100 * MIN_VALID_SHARE:.0f} % "
+            "needed): too little texture there, or the box is off the target"
+        )
+    if search_range is not None:
+        lo, hi = (float(v) for v in search_range)
+        med = float(np.median(sub[valid]))
+        if med >= hi - 1.5:
+            return (
+                f"the box's disparity ({med:.1f} px) is at the top of the search range "
+                f"({lo:.0f}-{hi:.0f} px): the target is nearer than the matcher can see; "
+                "raise num_disparities"
+            )
+        if lo > 0 and med <= lo + 0.5:
+            return (
+                f"the box's disparity ({med:.1f} px) is at the bottom of the search range ({lo:.0f}-{hi:.0f} "
+                "px): the target is farther than the matcher can see; lower min_disparity"
+            )
+    return ""
+
+
+def measure_box(
     geom: RectifyGeometry,
     disp: np.ndarray,
     roi_rect: tuple[int, int, int, int],
@@ -196,20 +238,22 @@ def measure_region(
     sigma_floor_px: float = SIGMA_FLOOR_PX,
     views: RawViews | None = None,
     calib_sigma: tuple[float, float] = (0.0, 0.0),
-) -> RegionMeasurement | None:
+    search_range: tuple[float, float] | None = None,
+) -> tuple[RegionMeasurement | None, str]:
     """Distance to a region of the rectified left view: the median disparity of the region's
     valid pixels, then (given the rectified images, or better *views* of the raw pair) a
     sub-pixel refinement that fits a plane d = a + b*dx + c*dy with photometric gain and offset
     to the image intensities of the inlier pixels. The σ combines the fit's (a sandwich
     estimate), the resampling floor and *calib_sigma* (see calibration_depth_sigma). Returns
-    None when the region has too few valid pixels."""
+    (measurement, "") or (None, why the box cannot be measured, in one sentence)."""
+    problem = region_problem(geom, disp, roi_rect, search_range)
+    if problem:
+        return None, problem
     x, y, w, h = (int(v) for v in roi_rect)
     sub = disp[y : y + h, x : x + w]
     valid = np.isfinite(sub) & (sub > 0)
     n = int(valid.sum())
     frac = n / max(1, sub.size)
-    if n < 8:
-        return None
     vals = sub[valid]
     med = float(np.median(vals))
     mad = float(np.median(np.abs(vals - med))) * 1.4826
@@ -227,6 +271,10 @@ def measure_region(
             refined = True
     if sigma_fit is None:
         sigma_fit = mad / np.sqrt(max(1, len(xs)))
+    if search_range is not None and rect_left is not None and rect_right is not None:
+        problem = box_match_problem(rect_left, rect_right, (x, y, w, h), med, search_range)
+        if problem:
+            return None, problem
     p_rect = _point_from(geom, xc, yc, d_centre)
     p_raw = geom.R1.T @ p_rect
     f, b = geom.focal_px, geom.baseline_mm * 1e-3
@@ -234,7 +282,7 @@ def measure_region(
     noise_m = float(depth_uncertainty(p_rect[2], f, b, sigma_fit))
     rel, cal_px = calib_sigma
     floor_m = float(np.hypot(depth_uncertainty(p_rect[2], f, b, np.hypot(sigma_floor_px, cal_px)), rel * z))
-    return RegionMeasurement(
+    m = RegionMeasurement(
         float(np.linalg.norm(p_raw)),
         z,
         float(d_centre),
@@ -247,6 +295,51 @@ def measure_region(
         (x, y, w, h),
         floor_m,
     )
+    return m, ""
+
+
+def measure_region(*args, **kwargs) -> RegionMeasurement | None:
+    """measure_box without the reason: the measurement, or None."""
+    return measure_box(*args, **kwargs)[0]
+
+
+def box_match_problem(rect_left, rect_right, roi_rect, d: float, search_range) -> str:
+    """Check a box's disparity *d* against a direct match of the box along its row (ZNCC over
+    twice the search range): "" when the views agree there, else why not — the best match lies
+    beyond the matcher's search range (the target is too near: SGBM then returns plausible but
+    wrong disparities, 1.06 m for a target at 0.5 m measured here), or elsewhere (a repeated
+    pattern, an occlusion), or nowhere (the views do not show the same surface)."""
+    x, y, w, h = (int(v) for v in roi_rect)
+    lo, hi = (float(v) for v in search_range)
+    gl = cv2.cvtColor(rect_left, cv2.COLOR_BGR2GRAY) if rect_left.ndim == 3 else rect_left
+    gr = cv2.cvtColor(rect_right, cv2.COLOR_BGR2GRAY) if rect_right.ndim == 3 else rect_right
+    tmpl = gl[y : y + h, x : x + w].astype(np.float32)
+    if tmpl.size < 16 or float(tmpl.std()) < 2.0:
+        return ""  # no texture to judge by: the valid share decides
+    x0 = max(0, x - int(2 * hi + 8))
+    strip = gr[y : y + h, x0 : x + w].astype(np.float32)
+    if strip.shape[1] < w + 2:
+        return ""
+    res = cv2.matchTemplate(strip, tmpl, cv2.TM_CCOEFF_NORMED).ravel()
+    shifts = x - (x0 + np.arange(len(res)))
+    near = np.abs(shifts - d) <= 1.0
+    c_d = float(res[near].max()) if near.any() else -1.0
+    k = int(np.argmax(res))
+    s_best, c_best = int(shifts[k]), float(res[k])
+    if c_best - c_d > 0.15 and c_d < 0.75:
+        if s_best >= hi:
+            return (
+                f"the box's best match is at {s_best} px, beyond the matcher's search range "
+                f"({lo:.0f}-{hi:.0f} px): the target is nearer than the matcher can see; "
+                "raise num_disparities"
+            )
+        return (
+            f"the matcher's disparity in the box ({d:.1f} px) is not where the two views match best "
+            f"({s_best} px): a repeated pattern or an occlusion; move the box"
+        )
+    if c_best < 0.3:
+        return "the two views do not show the same surface in the box (an occlusion or a reflection)"
+    return ""
 
 
 def _grey_f(img: np.ndarray) -> np.ndarray:

@@ -322,8 +322,15 @@ class DepthPage(Page):
                 f"box: distance {b.distance_m:.3f} m, depth {b.depth_m:.3f} ± {b.uncertainty_m:.3f} m, "
                 f"{100 * b.valid_fraction:.0f} % valid"
             )
+            wall = item.wall
+            if wall is not None:
+                text.append(
+                    f"flat wall: fill {wall.fill_rate_pct:.0f} %, "
+                    f"plane-fit RMS {wall.plane_fit_rms_mm:.1f} mm ({wall.plane_fit_rms_pct:.2f} %), "
+                    f"subpixel RMS {wall.subpixel_rms_px:.3f} px"
+                )
         elif self.mode.currentIndex() == 0:
-            text.append("box: no valid disparity in the box")
+            text.append(f"box: no distance — {item.box_problem or 'no valid disparity in the box'}")
         if item.size_m is not None:
             text.append(f"two points: {item.size_m * 1000:.1f} mm apart")
         self.readout.setText("   |   ".join(text))

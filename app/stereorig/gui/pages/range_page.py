@@ -19,7 +19,29 @@ from stereorig.gui.widgets.disparity_view import DisparityView
 from stereorig.gui.widgets.range_plot import RangePlot
 from stereorig.gui.widgets.side_panel import SidePanel
 
-COLUMNS = ["real m", "measured m", "abs error mm", "rel error %", "valid", "predicted σ mm", "frames"]
+COLUMNS = [
+    "real m",
+    "measured m",
+    "abs error mm",
+    "rel error %",
+    "valid",
+    "predicted σ mm",
+    "frames",
+    "fill %",
+    "Z accuracy %",
+    "plane-fit RMS mm",
+    "subpixel RMS px",
+]
+COLUMN_TIPS = {
+    "predicted σ mm": "the ± of the measured distance, from the fit's residuals, the resampling floor "
+    "and the calibration's uncertainty",
+    "fill %": "Depth Quality Tool: share of the box's pixels with a disparity",
+    "Z accuracy %": "Depth Quality Tool: median signed depth error of the box's pixels, "
+    "% of the real distance",
+    "plane-fit RMS mm": "Depth Quality Tool: RMS distance of the box's points to their best plane "
+    "(0.5 % dropped at each end)",
+    "subpixel RMS px": "Depth Quality Tool: the same residuals in disparity, f·B/Z − f·B/Z_plane",
+}
 
 
 class RangePage(Page):
@@ -77,6 +99,9 @@ class RangePage(Page):
         main.addLayout(top, 3)
         self.table = QtWidgets.QTableWidget(0, len(COLUMNS))
         self.table.setHorizontalHeaderLabels(COLUMNS)
+        for j, name in enumerate(COLUMNS):
+            if name in COLUMN_TIPS:
+                self.table.horizontalHeaderItem(j).setToolTip(COLUMN_TIPS[name])
         self.table.setSelectionBehavior(QtWidgets.QAbstractItemView.SelectRows)
         self.table.setEditTriggers(QtWidgets.QAbstractItemView.NoEditTriggers)
         main.addWidget(self.table, 2)
@@ -119,17 +144,19 @@ class RangePage(Page):
         r, m = item.result, item.box
         lo, hi = float(self.job.params.min_disparity), float(self.job.params.max_disparity)
         self.view.set_disparity(r.disparity, r.colour, self.job.geometry, (lo, hi))
+        why = item.box_problem or "no valid disparity in the box"
         self.live.setText(
-            f"live: depth {m.depth_m:.4f} m, {100 * m.valid_fraction:.0f} % valid"
+            f"live: depth {m.depth_m:.4f} ± {m.uncertainty_m:.4f} m, {100 * m.valid_fraction:.0f} % valid"
             if m
-            else "live: no valid disparity in the box"
+            else f"live: no distance — {why}"
         )
-        self.view.show_measurements(f"{m.depth_m:.3f} m" if m else "no valid disparity", None)
+        self.live.setToolTip("" if m else why)
+        self.view.show_measurements(f"{m.depth_m:.3f} m" if m else "no distance", None)
         rec = self.recording
         if rec is None:
             return
         # only frames grabbed after Record was pressed, measured on the box as it is now
-        if rec.offer(m, item.t_capture, item.roi):
+        if rec.offer(m, item.t_capture, item.roi, item.box_problem, item.wall):
             self.record_button.setText(f"Recording… {len(rec.collected)}/{rec.want}")
         if rec.done:
             self._stop_record()
@@ -172,14 +199,19 @@ class RangePage(Page):
                 f"{r.valid_fraction:.2f}",
                 f"{1000 * r.uncertainty_m:.2f}",
                 str(r.frames),
+                "" if r.fill_rate_pct is None else f"{r.fill_rate_pct:.0f}",
+                "" if r.z_accuracy_pct is None else f"{r.z_accuracy_pct:+.2f}",
+                "" if r.plane_fit_rms_mm is None else f"{r.plane_fit_rms_mm:.1f}",
+                "" if r.subpixel_rms_px is None else f"{r.subpixel_rms_px:.3f}",
             ]
             for j, v in enumerate(vals):
                 self.table.setItem(i, j, QtWidgets.QTableWidgetItem(v))
         self.plot.set_rows(self.rows)
         s = summarise(self.rows)
         self.summary.setText(
-            f"{s['rows']} rows; max relative error {s['max_rel_error_pct']:.3f} %, mean "
-            f"{s['mean_rel_error_pct']:.3f} %"
+            f"{s['rows']} rows; max relative error {s['max_rel_error_pct']:.3f} %, median "
+            f"{s['median_rel_error_pct']:.3f} %; {s['within_2_sigma_pct']:.0f} % of the errors within 2 σ, "
+            f"{s['within_3_sigma_pct']:.0f} % within 3 σ"
             if self.rows
             else ""
         )
