@@ -326,7 +326,10 @@ def box_match_problem(rect_left, rect_right, roi_rect, d: float, search_range) -
     c_d = float(res[near].max()) if near.any() else -1.0
     k = int(np.argmax(res))
     s_best, c_best = int(shifts[k]), float(res[k])
-    if c_best - c_d > 0.15 and c_d < 0.75:
+    # a repeated pattern (a checkerboard) matches almost as well at every period: there the
+    # best match beyond the search range, even slightly better, means the box's is an alias
+    beyond = s_best >= hi and c_best > c_d + 0.02
+    if beyond or (c_best - c_d > 0.15 and c_d < 0.75):
         if s_best >= hi:
             return (
                 f"the box's best match is at {s_best} px, beyond the matcher's search range "

@@ -1,0 +1,87 @@
+"""The two real calibration sets in ../shared/data: the app's calibration against plain OpenCV
+with its own corner detection, and the stereo distance to the board's middle against the
+board's own pose (solvePnP) with the app's ±."""
+
+import glob
+
+import cv2
+import numpy as np
+import pytest
+
+from stereorig.core.calibrate.boards import parse_board_spec
+from stereorig.core.calibrate.calibration import calibrate_images
+from stereorig.core.depth.boardcheck import board_distance_check, summarise_checks
+from stereorig.core.io.images import read_image
+from stereorig.core.jobs import run_job
+
+SETS = {
+    # name: (folder, board spec, pairs)
+    "opencv": ("opencv-stereo-calib", "checkerboard:9x6:1", 13),
+    "rig752": ("rig-752x480-11x8", "checkerboard:11x8:3", 20),
+}
+
+
+def _pairs(shared, folder):
+    d = shared / folder
+    return list(zip(sorted(glob.glob(str(d / "left*.jpg"))), sorted(glob.glob(str(d / "right*.jpg")))))
+
+
+def plain_opencv(pairs, pattern, square):
+    """The hand-written OpenCV script: findChessboardCorners, cornerSubPix 11x11, calibrateCamera
+    per camera, stereoCalibrate with the intrinsics fixed."""
+    cols, rows = pattern
+    objp = np.zeros((cols * rows, 3), np.float32)
+    objp[:, :2] = np.mgrid[0:cols, 0:rows].T.reshape(-1, 2) * square
+    crit = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 30, 0.001)
+    obj, ipl, ipr, size = [], [], [], None
+    for lp, rp in pairs:
+        gl = cv2.imread(lp, cv2.IMREAD_GRAYSCALE)
+        gr = cv2.imread(rp, cv2.IMREAD_GRAYSCALE)
+        size = gl.shape[::-1]
+        okl, cl = cv2.findChessboardCorners(gl, pattern)
+        okr, cr = cv2.findChessboardCorners(gr, pattern)
+        if not (okl and okr):
+            continue
+        obj.append(objp)
+        ipl.append(cv2.cornerSubPix(gl, cl, (11, 11), (-1, -1), crit))
+        ipr.append(cv2.cornerSubPix(gr, cr, (11, 11), (-1, -1), crit))
+    _, K1, D1, _, _ = cv2.calibrateCamera(obj, ipl, size, None, None)
+    _, K2, D2, _, _ = cv2.calibrateCamera(obj, ipr, size, None, None)
+    rms, *_ = cv2.stereoCalibrate(obj, ipl, ipr, K1, D1, K2, D2, size, flags=cv2.CALIB_FIX_INTRINSIC)
+    return rms, len(obj)
+
+
+@pytest.fixture(scope="module", params=sorted(SETS))
+def real_set(request, shared):
+    folder, board, n = SETS[request.param]
+    pairs = _pairs(shared, folder)
+    assert len(pairs) == n
+    spec = parse_board_spec(board)
+    return request.param, pairs, spec, run_job(calibrate_images(pairs, spec))
+
+
+def test_calibration_is_at_least_as_good_as_plain_opencv(real_set):
+    name, pairs, spec, res = real_set
+    rms, used = plain_opencv(pairs, (spec.cols, spec.rows), spec.square_mm)
+    c = res.calibration
+    # every pair plain OpenCV uses is used, or left out with its reason shown
+    assert len(c.pairs_used) + len(res.observations.rejected) >= used
+    assert all(r.reason for r in res.observations.rejected)
+    assert len(c.pairs_used) == used  # measured: 13 of 13 and 20 of 20
+    # measured: opencv 0.215 px against plain 0.448 px; rig752 0.082 px against 0.248 px
+    assert c.rms <= rms + 1e-6, (name, c.rms, rms)
+
+
+def test_stereo_distance_agrees_with_the_boards_pose(real_set):
+    name, pairs, spec, res = real_set
+    images = [(lp.rsplit("/", 1)[-1], read_image(lp), read_image(rp)) for lp, rp in pairs]
+    checks = run_job(board_distance_check(res.calibration, images, spec))
+    s = summarise_checks(checks)
+    # measured: opencv 13 of 13 compared, median 0.073 %, max 0.31 %, 100 % within 2 σ;
+    # rig752 18 of 20 (two refused with the reason), median 0.039 %, max 0.53 %, 94 % within 2 σ
+    assert s["compared"] >= len(pairs) - 2
+    assert all(c.problem for c in checks if not np.isfinite(c.stereo_mm))
+    assert s["median_difference_pct"] <= 0.15
+    assert s["max_difference_pct"] <= 0.8
+    assert s["within_3_sigma_pct"] >= 90
+    assert s["within_2_sigma_pct"] >= 80
