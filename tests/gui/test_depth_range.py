@@ -187,10 +187,12 @@ def test_range_check_record_without_valid_disparity_says_so(window, qtbot):
     page = window.page("range")
     page.view.set_roi((0, 100, 16, 16))  # left edge: no disparity can be matched there
     page.frames.setValue(3)
-    qtbot.waitUntil(lambda: "no valid" in page.live.text(), timeout=20000)
+    qtbot.waitUntil(lambda: "no distance" in page.live.text(), timeout=20000)
+    assert "% of the box has a disparity" in page.live.text()  # the reason, not a number
     page.record()
     qtbot.waitUntil(lambda: page.record_button.isEnabled(), timeout=20000)
     assert page.rows == () and "nothing recorded" in page.banner.message
+    assert "% of the box has a disparity" in page.banner.message
 
 
 def _qimage_rgb(img) -> np.ndarray:

@@ -311,13 +311,16 @@ def box_match_problem(rect_left, rect_right, roi_rect, d: float, search_range) -
     pattern, an occlusion), or nowhere (the views do not show the same surface)."""
     x, y, w, h = (int(v) for v in roi_rect)
     lo, hi = (float(v) for v in search_range)
-    gl = cv2.cvtColor(rect_left, cv2.COLOR_BGR2GRAY) if rect_left.ndim == 3 else rect_left
-    gr = cv2.cvtColor(rect_right, cv2.COLOR_BGR2GRAY) if rect_right.ndim == 3 else rect_right
-    tmpl = gl[y : y + h, x : x + w].astype(np.float32)
+
+    def grey(img, x_from, x_to):
+        part = img[y : y + h, x_from:x_to]
+        return (cv2.cvtColor(part, cv2.COLOR_BGR2GRAY) if part.ndim == 3 else part).astype(np.float32)
+
+    tmpl = grey(rect_left, x, x + w)
     if tmpl.size < 16 or float(tmpl.std()) < 2.0:
         return ""  # no texture to judge by: the valid share decides
     x0 = max(0, x - int(2 * hi + 8))
-    strip = gr[y : y + h, x0 : x + w].astype(np.float32)
+    strip = grey(rect_right, x0, x + w)
     if strip.shape[1] < w + 2:
         return ""
     res = cv2.matchTemplate(strip, tmpl, cv2.TM_CCOEFF_NORMED).ravel()
@@ -403,24 +406,25 @@ def refine_plane(left, right, xs, ys, d0: float, centre, iters: int = 15, crop=N
     except np.linalg.LinAlgError:
         return None
     n_ok = int(ok.sum())
-    scores = J * (wts * r)[:, None] * np.sqrt(n_ok / max(1, n_ok - 5))
-    cov = a_inv @ _correlated_scatter(scores, lx[ok], ly[ok]) @ a_inv
-    return float(p[0]), float(np.sqrt(max(0.0, cov[0, 0])))
+    # var(a) = a0ᵀ B a0 with a0 the first row of A⁻¹: only the scores projected on it matter
+    u = (J @ a_inv[0]) * (wts * r) * np.sqrt(n_ok / max(1, n_ok - 5))
+    var = _correlated_scatter(u, lx[ok], ly[ok])
+    return float(p[0]), float(np.sqrt(max(0.0, var)))
 
 
-def _correlated_scatter(scores: np.ndarray, xs, ys, lag: int = 4) -> np.ndarray:
-    """Σ_i Σ_j k(i - j) s_i s_jᵀ over pixel pairs up to *lag* apart (Bartlett weights): the
-    middle of a sandwich covariance A⁻¹ B A⁻¹ that counts residuals that are not independent
-    (the refinement's smoothing, the cameras' defocus and JPEG's 8x8 blocks correlate
-    neighbours; counting them as independent understated the fit's σ by about 1.8 x on the
-    webcam-grade synthetic rig)."""
+def _correlated_scatter(scores: np.ndarray, xs, ys, lag: int = 4) -> float:
+    """Σ_i Σ_j k(i - j) u_i u_j over pixel pairs up to *lag* apart (Bartlett weights), for the
+    scalar scores u_i of one parameter: the middle of a sandwich variance that counts
+    residuals that are not independent (the refinement's smoothing, the cameras' defocus and
+    JPEG's 8x8 blocks correlate neighbours; counting them as independent understated the
+    fit's σ by about 1.8 x on the webcam-grade synthetic rig)."""
     xi = np.asarray(xs, np.int64)
     yi = np.asarray(ys, np.int64)
     xi, yi = xi - xi.min(), yi - yi.min()
-    grid = np.zeros((int(yi.max()) + 1, int(xi.max()) + 1, scores.shape[1]))
+    grid = np.zeros((int(yi.max()) + 1, int(xi.max()) + 1))
     grid[yi, xi] = scores
-    h, w = grid.shape[:2]
-    out = np.einsum("ijk,ijl->kl", grid, grid)
+    h, w = grid.shape
+    out = float(np.sum(grid * grid))
     for dy in range(0, lag + 1):
         for dx in range(-lag, lag + 1):
             if (dy == 0 and dx <= 0) or dy >= h or abs(dx) >= w:
@@ -428,8 +432,7 @@ def _correlated_scatter(scores: np.ndarray, xs, ys, lag: int = 4) -> np.ndarray:
             k = (1 - abs(dx) / (lag + 1)) * (1 - dy / (lag + 1))
             a = grid[: h - dy, max(0, -dx) : w - max(0, dx)]
             b = grid[dy:, max(0, dx) : w - max(0, -dx)]
-            c = np.einsum("ijk,ijl->kl", a, b)
-            out += k * (c + c.T)
+            out += 2.0 * k * float(np.sum(a * b))
     return out
 
 
