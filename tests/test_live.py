@@ -143,3 +143,33 @@ def test_shown_stats_count_skipped_source_frames_and_latency():
     st.shown(201, t_capture=10.1, now=10.2)
     s = st.summary()
     assert s["skipped_pct"] == 0.0 and s["frames"] == 2 and abs(s["latency_ms_median"] - 200.0) < 1e-6
+
+
+def test_align_gauges_over_stills_are_the_median_of_the_pairs(shared):
+    """A replay of the real 752x480 set: each still pair is analysed once and the gauges show
+    the median over the pairs seen, not a value that jumps from pair to pair."""
+    import numpy as np
+
+    from stereorig.core.acquire.sources import ImageFolderSource
+    from stereorig.core.calibrate.alignment import AlignAnalysis, analyse
+
+    src = ImageFolderSource(str(shared / "rig-752x480-11x8"), None)
+    src.open()
+    job = AlignAnalysis()
+    per_pair, shown = [], []
+    for _ in range(12):
+        f = src.read()
+        res = job(f)
+        per_pair.append(analyse(f.left, f.right).vertical_offset_px)
+        shown.append(res.report.vertical_offset_px)
+        assert res.stills >= 1
+    valid = [v for v in per_pair if np.isfinite(v)]
+    assert res.stills == len(valid)  # 12 different pairs, each once (the valid ones counted)
+    assert shown[-1] == pytest.approx(float(np.median(valid)), abs=1e-9)
+    # the shown value moves far less from frame to frame than the single pairs do
+    assert np.ptp(shown[4:]) < 0.5 * np.ptp(valid)
+    # a frame of a live camera (no pose) is analysed by itself
+    from dataclasses import replace
+
+    live = replace(f, pose=None)
+    assert job(live).stills == 0

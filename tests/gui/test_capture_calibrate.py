@@ -68,6 +68,47 @@ def test_capture_now_and_live_corners(window, qtbot, tmp_path):
     qtbot.waitUntil(lambda: len(page.log) == 1, timeout=5000)
 
 
+def test_live_corners_are_drawn_where_the_board_is_in_the_frame_shown(window, qtbot):
+    """A board jumping to a new pose every 4 frames: the corners drawn are those of the image
+    shown (they trailed beside a moving board when drawn over a newer frame)."""
+    from stereorig.core.calibrate.boards import detect, parse_board_spec
+
+    window.steps.setCurrentRow(2)
+    page = window.page("capture")
+    page.board.set_spec("checkerboard:9x6:30")
+    qtbot.waitUntil(lambda: window.rig.source.config.board == "checkerboard:9x6:30", timeout=5000)
+    window.rig.show_synthetic_board("checkerboard:9x6:30", hold_s=4 / 30)
+    spec = parse_board_spec("checkerboard:9x6:30")
+    checked = 0
+    for _ in range(60):
+        qtbot.wait(60)
+        xs, ys = page.left_view.markers.getData()
+        if page.markers_index is None or xs is None or len(xs) != 54:
+            continue
+        shown = page.left_view.image.image  # the RGB image on screen
+        det = detect(shown[..., ::-1].copy(), spec)
+        if det.found:
+            d = np.linalg.norm(det.corners - np.stack([xs, ys], 1), axis=1)
+            assert (
+                min(d.mean(), np.linalg.norm(det.corners[::-1] - np.stack([xs, ys], 1), axis=1).mean()) < 2.0
+            )
+            checked += 1
+    assert checked >= 3
+
+
+def test_the_capture_panel_keeps_its_width(window, qtbot, tmp_path):
+    window.steps.setCurrentRow(2)
+    page = window.page("capture")
+    qtbot.wait(100)
+    w0, views0 = page.side.width(), page.left_view.width()
+    deep = tmp_path / ("a-long-folder-name-" * 4) / "session-with-a-long-name"
+    page.choose_folder(str(deep))
+    page.last.setText("rejected: board moved during the shot (237.4 px) — hold the board still " * 2)
+    qtbot.wait(200)
+    assert page.side.width() == w0 and page.left_view.width() == views0
+    assert page.session_label.toolTip() == str(deep)
+
+
 def test_calibrate_in_a_worker_while_the_window_ticks(window, qtbot, tmp_path, capsys):
     _capture(window, qtbot, tmp_path / "s", count=8, interval=0.3)
     window.steps.setCurrentRow(3)
@@ -104,6 +145,10 @@ def test_calibrate_in_a_worker_while_the_window_ticks(window, qtbot, tmp_path, c
     assert (v.grade == "good") == (v.deciding == ())
     assert all(f"<b>{html.escape(r)}</b>" in cal.verdict.text() for r in v.deciding)
     assert cal.chart.getAxis("left").autoSIPrefix is False  # the axis reads px, not "(x0.001)"
+    # the overall value is in the legend, which sits above every bar
+    names = [label.text for _, label in cal.chart.plotItem.legend.items]
+    assert any(n.startswith("overall ") and n.endswith(" px") for n in names)
+    qtbot.waitUntil(cal.chart.legend_clear_of_bars, timeout=3000)
     # the 3D extrinsics view draws the cameras, boards and the baseline label with real GL
     cal.tabs.setCurrentIndex(1)
     ext = cal.extrinsics
@@ -134,9 +179,19 @@ def test_calibrate_in_a_worker_while_the_window_ticks(window, qtbot, tmp_path, c
     back, _ = load_calibration(tmp_path / "calib.yaml")
     assert back.rms == pytest.approx(cal.result.calibration.rms)
     assert window.load_calibration(str(tmp_path / "calib.yaml"))
-    assert cal.save_report(str(tmp_path / "report.png"))
-    assert cv2.imread(str(tmp_path / "report.png")) is not None
-    assert "verdict" in (tmp_path / "report.txt").read_text()
+    assert cal.save_report(str(tmp_path / "report.pdf"))
+    pdf = (tmp_path / "report.pdf").read_bytes()
+    assert pdf.startswith(b"%PDF") and b"stereorig calibration report" in pdf
+    assert (tmp_path / "report.pdf").stat().st_mode & 0o777 == 0o666 & ~_umask()  # honours the umask
+    assert not (tmp_path / "report.png").exists() and not (tmp_path / "report.txt").exists()
+
+
+def _umask() -> int:
+    import os
+
+    m = os.umask(0)
+    os.umask(m)
+    return m
 
 
 def test_cancel_calibration(window, qtbot, tmp_path):

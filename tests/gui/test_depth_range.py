@@ -3,7 +3,9 @@
 import numpy as np
 import pytest
 from plyfile import PlyData
+from PySide6 import QtCore, QtWidgets
 
+from stereorig.core.depth.rangecheck import RangeRow
 from stereorig.core.depth.reconstruction import roi_to_rectified
 from stereorig.core.io import read_pfm
 from stereorig.core.rectification import rectify_points
@@ -153,6 +155,26 @@ def test_range_check_auto_mode(window, qtbot, tmp_path):
     page.table.selectRow(0)
     page.delete_selected()
     assert len(page.rows) == 15
+    # a second run asks: Cancel leaves the table, Replace empties it first
+    window.rig.add_range_rows([RangeRow(9.0, 9.01, 1.0, 0.01, 3)])
+
+    def answer(label):
+        def click():
+            box = QtWidgets.QApplication.activeModalWidget()
+            assert isinstance(box, QtWidgets.QMessageBox) and "holds 16 row(s)" in box.text()
+            if label == "Cancel":
+                box.button(QtWidgets.QMessageBox.Cancel).click()
+            else:
+                next(b for b in box.buttons() if b.text() == label).click()
+
+        QtCore.QTimer.singleShot(200, click)
+
+    answer("Cancel")
+    assert page.auto() is None and len(page.rows) == 16 and page.worker is None
+    answer("Replace the table")
+    assert page.auto() is not None and page.rows == ()  # emptied before the run
+    qtbot.waitUntil(lambda: page.worker is None, timeout=120000)
+    assert len(page.rows) == 16 and all(r.real_m <= 4.0 for r in page.rows)
 
 
 def test_range_check_auto_says_what_it_needs(window, qtbot):

@@ -452,6 +452,14 @@ def test_the_user_guide_opens_at_the_step_shown(window, qtbot):
     assert text.count("What good looks like.") == 6 and "Stereo RMS under 0.5 px" in text
     assert g.browser.verticalScrollBar().value() > 0  # scrolled to Calibrate, not at the top
     g.close()
+    # the button under the steps opens it on every step, at that step
+    window.steps.setCurrentRow(0)
+    window.guide_button.click()
+    assert g.isVisible() and g.browser.verticalScrollBar().value() == 0
+    window.steps.setCurrentRow(5)
+    window.guide_button.click()
+    assert g.browser.verticalScrollBar().value() > 0
+    g.close()
 
 
 def test_load_and_export_a_matlab_calibration(window, tmp_path):

@@ -62,7 +62,17 @@ class MainWindow(QtWidgets.QMainWindow):
         central = QtWidgets.QWidget()
         lay = QtWidgets.QHBoxLayout(central)
         lay.setContentsMargins(4, 4, 4, 4)
-        lay.addWidget(self.steps)
+        column = QtWidgets.QVBoxLayout()
+        column.setContentsMargins(0, 0, 0, 0)
+        column.addWidget(self.steps, 1)
+        self.guide_button = QtWidgets.QPushButton("Guide to this step")
+        self.guide_button.setFixedWidth(150)
+        self.guide_button.setToolTip(
+            "What to do on this step, what good looks like, and what to do when it is not (F1)"
+        )
+        self.guide_button.clicked.connect(lambda: self.show_guide())
+        column.addWidget(self.guide_button)
+        lay.addLayout(column)
         lay.addWidget(self.stack, 1)
         self.setCentralWidget(central)
         self._current = None

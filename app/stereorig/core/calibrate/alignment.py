@@ -103,6 +103,12 @@ def analyse(
                     roll = -math.degrees(math.asin(float(np.clip(sin_t, -1, 1))))
                     scale = (1 + c) / math.cos(math.radians(roll))
                     dy = t / s - lens_offset_px
+    return judge(n, dy, roll, scale, sh_l, sh_r, b_l, b_r, tol, lens_offset_px)
+
+
+def judge(n, dy, roll, scale, sh_l, sh_r, b_l, b_r, tol=None, lens_offset_px: float = 0.0) -> AlignmentReport:
+    """The report for measured values: which gauges are within tolerance and the advice."""
+    tol = tol or AlignTolerance()
     ok_v = bool(abs(dy) <= tol.vertical_px) if math.isfinite(dy) else False
     ok_r = bool(abs(roll) <= tol.roll_deg) if math.isfinite(roll) else False
     ok_s = bool(abs(scale - 1) <= tol.scale) if math.isfinite(scale) else False
@@ -286,11 +292,14 @@ class AlignDisplay:
 
 @dataclass(frozen=True)
 class AlignResult:
-    """The gauges' reading of one frame: the report and the share of low-texture area."""
+    """The gauges' reading of one frame: the report and the share of low-texture area. For a
+    replay of stills, the report's offset, roll and scale are the median over the ``stills``
+    pairs seen so far (each pair counted once), not the one pair's."""
 
     index: int
     report: AlignmentReport
     poor: tuple[float, float]
+    stills: int = 0
 
 
 class AlignAnalysis:
@@ -301,15 +310,55 @@ class AlignAnalysis:
     def __init__(self):
         self._lens_dy = 0.0
         self._size = None
+        self._lock = threading.Lock()
+        self._stills: dict = {}  # pose -> (report, poor) of a replay of stills
 
     def set_calibration(self, calib):
-        if calib is None:
-            self._lens_dy, self._size = 0.0, None
-        else:
-            self._lens_dy, self._size = float(calib.right.cy - calib.left.cy), tuple(calib.image_size)
+        with self._lock:
+            if calib is None:
+                self._lens_dy, self._size = 0.0, None
+            else:
+                self._lens_dy, self._size = float(calib.right.cy - calib.left.cy), tuple(calib.image_size)
+            self._stills.clear()
+
+    def reset(self):
+        """Forget the stills seen (another source)."""
+        with self._lock:
+            self._stills.clear()
 
     def __call__(self, frame) -> AlignResult:
         size = (frame.left.shape[1], frame.left.shape[0])
-        lens = self._lens_dy if self._size == size else 0.0
-        r = analyse(frame.left, frame.right, lens_offset_px=lens)
-        return AlignResult(frame.index, r, (edge_view(frame.left)[2], edge_view(frame.right)[2]))
+        pose = getattr(frame, "pose", None)
+        with self._lock:
+            lens = self._lens_dy if self._size == size else 0.0
+            seen = self._stills.get(pose) if pose is not None else None
+        if seen is None:
+            seen = (
+                analyse(frame.left, frame.right, lens_offset_px=lens),
+                (edge_view(frame.left)[2], edge_view(frame.right)[2]),
+            )
+        r, poor = seen
+        if pose is None:
+            return AlignResult(frame.index, r, poor)
+        with self._lock:
+            self._stills[pose] = seen
+            valid = [rep for rep, _ in self._stills.values() if rep.valid]
+        if not valid:
+            return AlignResult(frame.index, r, poor, 0)
+        med = {
+            k: float(np.median([getattr(v, k) for v in valid]))
+            for k in ("vertical_offset_px", "roll_deg", "scale")
+        }
+        n = int(np.median([v.matches for v in valid]))
+        combined = judge(
+            n,
+            med["vertical_offset_px"],
+            med["roll_deg"],
+            med["scale"],
+            r.sharpness_left,
+            r.sharpness_right,
+            r.brightness_left,
+            r.brightness_right,
+            lens_offset_px=lens,
+        )
+        return AlignResult(frame.index, combined, poor, len(valid))

@@ -76,6 +76,7 @@ class AlignPage(Page):
 
     def _source_changed(self, *_):
         self.misalignment.setVisible(self.rig.synthetic is not None)
+        self.analysis.reset()  # the stills seen were another source's
 
     def _calibration_changed(self, c):
         self.display.set_calibration(c, self.rig.geometry)
@@ -97,7 +98,7 @@ class AlignPage(Page):
             _, res = gauges.outbox.peek()
             if res is not None and res is not self._last_result:
                 self._last_result = res
-                self.gauges.show_report(res.report, res.poor)
+                self.gauges.show_report(res.report, res.poor, res.stills)
         view = self.rig.consumer(self.KEY)
         if view is None:
             return

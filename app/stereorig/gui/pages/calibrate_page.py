@@ -22,7 +22,7 @@ from stereorig.gui.widgets.depth_resolution_plot import DepthResolutionPlot
 from stereorig.gui.widgets.error_chart import ErrorChart
 from stereorig.gui.widgets.extrinsics_view import ExtrinsicsView
 from stereorig.gui.widgets.image_pane import ImagePane
-from stereorig.gui.widgets.parameter_table import ParameterTable, parameter_rows
+from stereorig.gui.widgets.parameter_table import ParameterTable
 from stereorig.gui.widgets.residual_view import ResidualView
 from stereorig.gui.widgets.side_panel import SidePanel
 
@@ -378,26 +378,39 @@ class CalibratePage(Page):
         return bool(path)
 
     def save_report(self, path: str | None = None) -> bool:
-        """A PNG of the error chart, parameters and verdict, with the numbers as text beside it."""
+        """One PDF a technician can file or send: the rig, the board, pairs used and left out,
+        the verdict, the error chart, the residuals, the parameters with their standard
+        deviations, the rectification check, the σZ curve and the range-check table."""
         if self.result is None:
             return False
         if not path:
             path, _ = QtWidgets.QFileDialog.getSaveFileName(
-                self, "Save report", "calibration-report.png", "PNG (*.png)"
+                self, "Save report", "calibration-report.pdf", "PDF (*.pdf)"
             )
         if not path:
             return False
-        from stereorig.core.atomic import atomic_write_text
+        from stereorig.core.calibrate.report import write_report_pdf
 
-        self.tabs.setCurrentIndex(0)
-        pix = self.grab()
-        ok = pix.save(path)
-        text = [self.status.text(), ""] + [
-            f"{a}	{b}	{c}" for a, b, c in parameter_rows(self.result.calibration)
-        ]
-        text += ["", f"verdict: {self.current_verdict.grade}"] + list(self.current_verdict.reasons)
-        atomic_write_text(Path(path).with_suffix(".txt"), "\n".join(text) + "\n")
-        return bool(ok)
+        if Path(path).suffix.lower() != ".pdf":
+            path = str(Path(path).with_suffix(".pdf"))
+        session = self.rig.session
+        cov = session.coverage() if session is not None and session.pairs else None
+        src = self.rig.source
+        try:
+            write_report_pdf(
+                path,
+                self.result,
+                self.current_verdict,
+                source=src.name if src is not None else "",
+                excluded=tuple(self.excluded),
+                range_rows=self.rig.range_rows,
+                coverage=cov,
+            )
+        except OSError as e:
+            self.banner.show_message(f"Could not write {path}: {e.strerror or e}", "error")
+            return False
+        self.banner.show_message(f"Written {path} (the calibration report, 2 pages).", "info")
+        return True
 
     # -- settings ---------------------------------------------------------------------------
     def settings(self) -> dict:

@@ -33,6 +33,7 @@ class Preview:
     index: int
     left: np.ndarray | None
     right: np.ndarray | None
+    frame: object = None  # the StereoFrame the corners were found in (drawn together)
 
 
 def preview_job(spec: BoardSpec):
@@ -43,7 +44,7 @@ def preview_job(spec: BoardSpec):
         dr = detect(frame.right, spec, fast=True)
         if dl.found and dr.found:
             dr = orient_pair(spec, dl, dr)
-        return Preview(frame.index, dl.corners if dl.found else None, dr.corners if dr.found else None)
+        return Preview(frame.index, dl.corners if dl.found else None, dr.corners if dr.found else None, frame)
 
     return run
 
@@ -82,6 +83,7 @@ class CapturePage(Page):
         sl.addWidget(self.folder)
         sl.addLayout(row)
         self.session_label = QtWidgets.QLabel("no pairs yet")
+        self.session_label.setWordWrap(True)
         sl.addWidget(self.session_label)
         side.addWidget(sbox)
         self.board = BoardEditor()
@@ -133,6 +135,7 @@ class CapturePage(Page):
         main.addWidget(self.banner)
         self.last = QtWidgets.QLabel("")
         self.last.setStyleSheet("font-size:14px;")
+        self.last.setWordWrap(True)
         main.addWidget(self.last)
         views = QtWidgets.QHBoxLayout()
         self.left_view, self.right_view = ImagePane("left"), ImagePane("right")
@@ -162,6 +165,8 @@ class CapturePage(Page):
         self.busy = False
         self._shown_seq = -1
         self._last_preview = None
+        self.shown_index = None  # the frame shown now, and the frame its corners come from
+        self.markers_index = None
         self._thumbs_for = None  # the session whose thumbnails are being loaded
         self.log: list[tuple[bool, str]] = []
         bridge.connect("sourceChanged", lambda _: self._sync_synthetic_board(), owner=self)
@@ -253,7 +258,10 @@ class CapturePage(Page):
         s = self.session
         if s is None:
             return
-        self.session_label.setText(f"{len(s.pairs)} pairs in {s.folder}")
+        # the folder's name (its full path in the tooltip and the field above): a long path
+        # has no space to wrap at and would widen the panel
+        self.session_label.setText(f"{len(s.pairs)} pairs in {s.folder.name}")
+        self.session_label.setToolTip(str(s.folder))
         self.coverage.set_coverage(s.coverage())
         if s.image_size:
             self.heat_left.set_counts(
@@ -470,19 +478,36 @@ class CapturePage(Page):
                 self.last.setText(self.last.text() + f" — done: {self.plan.kept} pairs kept")
 
     # -- live -------------------------------------------------------------------------------
+    # corners are drawn only on the frame they were found in: drawn over a newer frame they
+    # trailed beside a moving board. A preview this many frames behind the newest is too old to
+    # show; the newest frame is shown without corners instead.
+    PREVIEW_LAG_FRAMES = 4
+
     def refresh_view(self):
         proc = self.rig.consumer(self.KEY)
-        if proc is not None:
-            _, pv = proc.outbox.peek()
-            if pv is not None and pv is not self._last_preview:
-                self._last_preview = pv
-                self.left_view.set_markers(pv.left)
-                self.right_view.set_markers(pv.right)
+        pv = proc.outbox.peek()[1] if proc is not None else None
+        if pv is not None and pv is not self._last_preview:
+            self._last_preview = pv
         self._shown_seq, f = self.rig.frame_since(self._shown_seq)
-        if f is None:
-            return
-        self.left_view.set_image(f.left)
-        self.right_view.set_image(f.right)
+        pv = self._last_preview
+        newest = f.index if f is not None else None
+        if (
+            pv is not None
+            and pv.frame is not None
+            and (newest is None or newest - pv.index <= self.PREVIEW_LAG_FRAMES)
+        ):
+            if self.shown_index != pv.index:
+                self._show(pv.frame, pv.left, pv.right)
+        elif f is not None:
+            self._show(f, None, None)
+
+    def _show(self, frame, left_corners, right_corners):
+        self.left_view.set_image(frame.left)
+        self.right_view.set_image(frame.right)
+        self.left_view.set_markers(left_corners)
+        self.right_view.set_markers(right_corners)
+        self.shown_index = frame.index
+        self.markers_index = frame.index if left_corners is not None or right_corners is not None else None
 
     # -- settings ---------------------------------------------------------------------------
     def settings(self) -> dict:

@@ -249,6 +249,12 @@ class RangePage(Page):
                 "warning",
             )
             return None
+        if self.rows:
+            answer = self._ask_replace_or_add()
+            if answer is None:
+                return None
+            if answer == "replace":
+                self.rig.clear_range_rows()
         rig = type(src)(replace(src.config, board=None, paced=False))
         calib, params, frames = self.rig.calibration, self.rig.matcher, self.frames.value()
 
@@ -272,6 +278,24 @@ class RangePage(Page):
             finished=finished,
         )
         return self.worker
+
+    def _ask_replace_or_add(self) -> str | None:
+        """A second run: "replace" the table, "add" to it (rows at distances measured again are
+        replaced, the others kept), or None (cancelled)."""
+        box = QtWidgets.QMessageBox(self)
+        box.setWindowTitle("Range check")
+        box.setIcon(QtWidgets.QMessageBox.Question)
+        box.setText(f"The table holds {len(self.rows)} row(s). What should the new run do with them?")
+        box.setInformativeText(
+            "Add: rows at distances measured again are replaced by the new ones, the others are kept."
+        )
+        replace_btn = box.addButton("Replace the table", QtWidgets.QMessageBox.DestructiveRole)
+        add_btn = box.addButton("Add to the table", QtWidgets.QMessageBox.AcceptRole)
+        box.addButton(QtWidgets.QMessageBox.Cancel)
+        box.setDefaultButton(add_btn)
+        box.exec()
+        clicked = box.clickedButton()
+        return "replace" if clicked is replace_btn else "add" if clicked is add_btn else None
 
     def _auto_progress(self, p):
         """Per target: the bar, and the live view shows the target where the run has put it."""

@@ -8,6 +8,7 @@ import pyqtgraph as pg
 from PySide6 import QtCore
 
 LEFT, RIGHT, SEL = "#4285f4", "#fb8c00", "#d93025"
+HEADROOM = 1.6  # the y range's top, as a multiple of the tallest bar
 
 
 class ErrorChart(pg.PlotWidget):
@@ -62,12 +63,12 @@ class ErrorChart(pg.PlotWidget):
         )
         self._items += [bl, br]
         mean = self._mean if self._mean is not None else float(np.sqrt(np.mean(self.errors**2)))
-        line = pg.InfiniteLine(
-            pos=mean,
-            angle=0,
+        # the overall value is named in the legend, not on the line, where it covered a bar
+        line = pg.PlotDataItem(
+            [-0.8, n - 0.2],
+            [mean, mean],
             pen=pg.mkPen("#202124", width=1.5, style=QtCore.Qt.DashLine),
-            label=f"overall {mean:.3f} px",
-            labelOpts={"position": 0.85, "color": "#202124", "fill": (255, 255, 255, 200)},
+            name=f"overall {mean:.3f} px",
         )
         self._items.append(line)
         for it in self._items:
@@ -76,7 +77,19 @@ class ErrorChart(pg.PlotWidget):
         step = max(1, n // 25)
         ax.setTicks([[(k, str(self.indices[k])) for k in range(0, n, step)]])
         self.setXRange(-0.8, n - 0.2, padding=0)
-        self.setYRange(0, max(1e-3, float(self.errors.max()) * 1.15), padding=0)
+        # headroom above the tallest bar for the legend (three rows in the top right corner)
+        top = max(float(self.errors.max()), mean)
+        self.setYRange(0, max(1e-3, top * HEADROOM), padding=0)
+
+    def legend_clear_of_bars(self) -> bool:
+        """The legend's box lies above every bar (in the scene's pixels)."""
+        legend = self.plotItem.legend
+        if legend is None or not len(self.indices):
+            return True
+        vb = self.plotItem.vb
+        bottom_of_legend = legend.mapRectToScene(legend.boundingRect()).bottom()
+        top_of_bars = vb.mapViewToScene(QtCore.QPointF(0, float(self.errors.max()))).y()
+        return bottom_of_legend <= top_of_bars
 
     def _clicked(self, ev):
         pos = self.plotItem.vb.mapSceneToView(ev.scenePos())

@@ -14,6 +14,10 @@ class AlignmentGauges(QtWidgets.QGroupBox):
     def __init__(self, parent=None):
         super().__init__("Alignment", parent)
         lay = QtWidgets.QVBoxLayout(self)
+        self.basis = QtWidgets.QLabel("")
+        self.basis.setWordWrap(True)
+        self.basis.setStyleSheet("color:#5f6368;")
+        lay.addWidget(self.basis)
         grid = QtWidgets.QGridLayout()
         self.vertical = Gauge("Vertical offset", "px")
         self.roll = Gauge("Roll", "°")
@@ -50,7 +54,14 @@ class AlignmentGauges(QtWidgets.QGroupBox):
         # log scale: 100 (blank) -> 0, 30000 (very sharp) -> 100
         return int(max(0, min(100, 100 * math.log10(max(energy, 1) / 100) / math.log10(300))))
 
-    def show_report(self, r, poor_texture: tuple[float, float] | None = None):
+    def show_report(self, r, poor_texture: tuple[float, float] | None = None, stills: int = 0):
+        """*stills* > 0: offset, roll and scale are the median over that many replayed pairs."""
+        self.basis.setText(
+            f"Offset, roll and scale: median over {stills} still pair(s) of the replay, each counted once"
+            if stills
+            else ""
+        )
+        self.basis.setVisible(bool(stills))
         ok = r.valid
         self.vertical.set_value(r.vertical_offset_px, r.ok_vertical if ok else None)
         self.roll.set_value(r.roll_deg, r.ok_roll if ok else None)

@@ -3,39 +3,11 @@ view of each camera."""
 
 from __future__ import annotations
 
-import numpy as np
 from PySide6 import QtWidgets
 
+from stereorig.core.calibrate.report import parameter_rows
 
-def parameter_rows(calib) -> list[tuple[str, str, str]]:
-    std = calib.std or {}
-
-    def s(key, fmt="{:.3f}"):
-        return fmt.format(std[key]) if key in std else ""
-
-    rows = []
-    for side, cam in (("left", calib.left), ("right", calib.right)):
-        fovh, fovv = cam.fov_deg()
-        rows += [
-            (f"{side} fx (px)", f"{cam.fx:.3f}", s(f"{side}.fx")),
-            (f"{side} fy (px)", f"{cam.fy:.3f}", s(f"{side}.fy")),
-            (f"{side} cx (px)", f"{cam.cx:.3f}", s(f"{side}.cx")),
-            (f"{side} cy (px)", f"{cam.cy:.3f}", s(f"{side}.cy")),
-        ]
-        names = ["k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6"]
-        for n, v in zip(names, np.asarray(cam.D).ravel()):
-            rows.append((f"{side} {n}", f"{v:.6f}", s(f"{side}.{n}", "{:.6f}")))
-        rows.append((f"{side} field of view (°)", f"{fovh:.2f} x {fovv:.2f}", ""))
-    rx, ry, rz = calib.rotation_angles_deg()
-    rows += [
-        ("R about x (°)", f"{rx:.4f}", s("R.x_deg", "{:.4f}")),
-        ("R about y (°)", f"{ry:.4f}", s("R.y_deg", "{:.4f}")),
-        ("R about z (°)", f"{rz:.4f}", s("R.z_deg", "{:.4f}")),
-    ]
-    for a, v in zip("xyz", np.asarray(calib.T).ravel()):
-        rows.append((f"T{a} (mm)", f"{v:.3f}", s(f"T.{a}_mm")))
-    rows.append(("baseline (mm)", f"{calib.baseline_mm:.3f}", s("baseline_mm")))
-    return rows
+__all__ = ["ParameterTable", "parameter_rows"]
 
 
 class ParameterTable(QtWidgets.QTableWidget):

@@ -20,11 +20,24 @@ class SidePanel(QtWidgets.QScrollArea):
         self.setWidget(inner)
         self.setSizePolicy(QtWidgets.QSizePolicy.Preferred, QtWidgets.QSizePolicy.Expanding)
 
+    def _width(self) -> int:
+        """The panel's width, fixed the first time it is laid out: a longer text later (a
+        session path, a rejection reason) wraps instead of widening the panel and squeezing
+        the views beside it."""
+        w = getattr(self, "_fixed_width", None)
+        if w is None:
+            w = self.widget().sizeHint().width() + self.verticalScrollBar().sizeHint().width()
+            if self.isVisible():
+                self._fixed_width = w
+        return w
+
+    def showEvent(self, event):
+        super().showEvent(event)
+        self._width()
+
     def sizeHint(self) -> QtCore.QSize:
-        inner = self.widget().sizeHint()
-        return QtCore.QSize(inner.width() + self.verticalScrollBar().sizeHint().width(), inner.height())
+        return QtCore.QSize(self._width(), self.widget().sizeHint().height())
 
     def minimumSizeHint(self) -> QtCore.QSize:
         # as wide as the controls (plus a scroll bar), as short as a few rows
-        inner = self.widget().minimumSizeHint()
-        return QtCore.QSize(inner.width() + self.verticalScrollBar().sizeHint().width(), 120)
+        return QtCore.QSize(self._width(), 120)
