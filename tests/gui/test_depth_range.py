@@ -333,9 +333,21 @@ def test_a_matcher_that_cannot_keep_up_is_named_with_what_to_change(window, qtbo
     qtbot.waitUntil(lambda: page.keep_up_hint.isVisible(), timeout=15000)
     text = page.keep_up_hint.text()
     assert "cannot keep up" in text and "scale to 0.5" in text and "fewer disparities" in text
-    # block matching at half resolution: a few ms per frame, the hint goes away
+    # block matching at half resolution on a 6 fps source: it keeps up even with a core busy
+    # elsewhere (at 30 fps with a busy core it skipped 5-30 % of the frames, before and after
+    # the box refinement changed: a benchmark figure, not a test), and the hint goes away
+    from stereorig.core.acquire.synthetic import SyntheticRig
+
+    window.rig.set_source(SyntheticRig(fps=6.0, paced=True), {})
     page.matcher.set_params(preset("fast", algorithm="bm", block_size=15, scale=0.5), emit=True)
-    qtbot.waitUntil(lambda: not page.keep_up_hint.isVisible(), timeout=15000)
+    qtbot.waitUntil(lambda: not page.keep_up_hint.isVisible(), timeout=20000)
+    # hysteresis: shown above 10 % skipped, hidden again only below 3 %
+    page._update_keep_up_hint({"skipped_pct": 12.0})
+    assert page.keep_up_hint.isVisible()
+    page._update_keep_up_hint({"skipped_pct": 5.0})
+    assert page.keep_up_hint.isVisible()
+    page._update_keep_up_hint({"skipped_pct": 2.0})
+    assert not page.keep_up_hint.isVisible()
 
 
 def test_the_box_starts_in_the_middle_and_stays_where_it_was_put(window, qtbot):

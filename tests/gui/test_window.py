@@ -455,10 +455,11 @@ def test_the_user_guide_opens_at_the_step_shown(window, qtbot):
     # the button under the steps opens it on every step, at that step
     window.steps.setCurrentRow(0)
     window.guide_button.click()
-    assert g.isVisible() and g.browser.verticalScrollBar().value() == 0
+    top = g.browser.verticalScrollBar().value()
+    assert g.isVisible() and top < 20  # at Rig, the first step
     window.steps.setCurrentRow(5)
     window.guide_button.click()
-    assert g.browser.verticalScrollBar().value() > 0
+    assert g.browser.verticalScrollBar().value() > top + 50  # at Range check
     g.close()
 
 

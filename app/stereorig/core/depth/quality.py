@@ -56,9 +56,13 @@ def z_accuracy_pct(median_depth_m: float, true_distance_m: float) -> float:
 
 
 def _plane(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Least-squares plane: the centroid and the eigenvector of the smallest eigenvalue of the
+    3x3 scatter matrix (the same plane as the SVD of the centred points, at a fraction of the
+    cost for thousands of points)."""
     c = points.mean(axis=0)
-    _, _, vt = np.linalg.svd(points - c, full_matrices=False)
-    n = vt[2]
+    d = points - c
+    _, vecs = np.linalg.eigh(d.T @ d)
+    n = vecs[:, 0]
     return c, n if n[2] < 0 else -n  # normal towards the camera
 
 

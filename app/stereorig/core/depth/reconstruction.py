@@ -187,6 +187,7 @@ class RawViews:
 
 
 MIN_VALID_SHARE = 0.25  # of the box's pixels with a disparity, to give the box a distance
+MAX_REFINE_PIXELS = 1600  # a bigger box is refined on a regular subgrid of about this many
 
 
 def region_problem(
@@ -263,6 +264,12 @@ def measure_box(
     xc, yc = x + (w - 1) / 2.0, y + (h - 1) / 2.0
     d_centre, refined, sigma_fit = med, False, None
     have_images = views is not None or (rect_left is not None and rect_right is not None)
+    if len(xs) > MAX_REFINE_PIXELS:
+        # a big box: refine on a regular subgrid (its σ stays far below the floor; the live
+        # Depth step measured 11 ms a frame for an 80 x 60 box without this, 2x its matching)
+        k = int(np.ceil(np.sqrt(len(xs) / MAX_REFINE_PIXELS)))
+        on_grid = (xs % k == 0) & (ys % k == 0)
+        xs, ys = xs[on_grid], ys[on_grid]
     if refine and have_images and len(xs) >= 30:
         crop = views.window if views is not None else None
         out = refine_plane(rect_left, rect_right, xs + x, ys + y, med, (xc, yc), crop=crop, size=geom.size)
@@ -397,7 +404,7 @@ def refine_plane(left, right, xs, ys, d0: float, centre, iters: int = 15, crop=N
         except np.linalg.LinAlgError:
             return None
         p = p + step
-        if abs(step[0]) < 1e-5:
+        if abs(step[0]) < 1e-4:  # px: a twentieth of the smallest σ a box is given
             break
     if not np.isfinite(p).all() or abs(p[0] - d0) > max(2.0, 0.2 * d0):
         return None
@@ -421,6 +428,8 @@ def _correlated_scatter(scores: np.ndarray, xs, ys, lag: int = 4) -> float:
     xi = np.asarray(xs, np.int64)
     yi = np.asarray(ys, np.int64)
     xi, yi = xi - xi.min(), yi - yi.min()
+    step = int(np.gcd.reduce(np.concatenate([xi, yi]))) or 1  # a subgrid: lags in its steps
+    xi, yi = xi // step, yi // step
     grid = np.zeros((int(yi.max()) + 1, int(xi.max()) + 1))
     grid[yi, xi] = scores
     h, w = grid.shape
