@@ -22,25 +22,29 @@ from stereorig.gui.widgets.side_panel import SidePanel
 COLUMNS = [
     "real m",
     "measured m",
-    "abs error mm",
-    "rel error %",
+    "error mm",
+    "error %",
     "valid",
-    "predicted σ mm",
+    "σ mm",
     "frames",
     "fill %",
-    "Z accuracy %",
-    "plane-fit RMS mm",
-    "subpixel RMS px",
+    "Z acc. %",
+    "plane RMS mm",
+    "subpx RMS px",
 ]
 COLUMN_TIPS = {
-    "predicted σ mm": "the ± of the measured distance, from the fit's residuals, the resampling floor "
-    "and the calibration's uncertainty",
+    "error mm": "measured minus real",
+    "error %": "measured minus real, % of the real distance",
+    "valid": "share of the box's pixels with a disparity",
+    "σ mm": "the ± of the measured distance (one σ): from the fit's residuals, the resampling floor "
+    "and the calibration's own uncertainty",
+    "frames": "frames averaged into the row",
     "fill %": "Depth Quality Tool: share of the box's pixels with a disparity",
-    "Z accuracy %": "Depth Quality Tool: median signed depth error of the box's pixels, "
-    "% of the real distance",
-    "plane-fit RMS mm": "Depth Quality Tool: RMS distance of the box's points to their best plane "
+    "Z acc. %": "Depth Quality Tool: median signed depth error of the box's pixels (SGBM's, not "
+    "refined), % of the real distance",
+    "plane RMS mm": "Depth Quality Tool: RMS distance of the box's points to their best plane "
     "(0.5 % dropped at each end)",
-    "subpixel RMS px": "Depth Quality Tool: the same residuals in disparity, f·B/Z − f·B/Z_plane",
+    "subpx RMS px": "Depth Quality Tool: the same residuals in disparity, f·B/Z − f·B/Z_plane",
 }
 
 
@@ -102,6 +106,7 @@ class RangePage(Page):
         for j, name in enumerate(COLUMNS):
             if name in COLUMN_TIPS:
                 self.table.horizontalHeaderItem(j).setToolTip(COLUMN_TIPS[name])
+        self.table.horizontalHeader().setSectionResizeMode(QtWidgets.QHeaderView.ResizeToContents)
         self.table.setSelectionBehavior(QtWidgets.QAbstractItemView.SelectRows)
         self.table.setEditTriggers(QtWidgets.QAbstractItemView.NoEditTriggers)
         main.addWidget(self.table, 2)
