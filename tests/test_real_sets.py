@@ -85,3 +85,18 @@ def test_stereo_distance_agrees_with_the_boards_pose(real_set):
     assert s["max_difference_pct"] <= 0.8
     assert s["within_3_sigma_pct"] >= 90
     assert s["within_2_sigma_pct"] >= 80
+
+
+def test_the_health_check_finds_the_calibration_fits_its_own_rig(real_set):
+    from stereorig.core.calibrate.health import HealthError, check_health
+
+    name, pairs, spec, res = real_set
+    values = []
+    for lp, rp in pairs[:8]:
+        try:
+            values.append(check_health(res.calibration, read_image(lp), read_image(rp)).vertical_error_px)
+        except HealthError as e:
+            assert "feature matches" in str(e)  # a sentence, never a number that looks valid
+    # measured: opencv -0.18 to +0.02 px (7 of 8 pairs), rig752 -0.01 to +0.06 px (8 of 8)
+    assert len(values) >= 6
+    assert max(abs(v) for v in values) < 0.3

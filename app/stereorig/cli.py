@@ -378,6 +378,26 @@ def cmd_quality(args):
     _emit(args, m.as_dict(), "\n".join(lines))
 
 
+def cmd_health(args):
+    from stereorig.core.calibrate.health import append_history, check_health
+    from stereorig.core.io import load_calibration
+    from stereorig.core.io.images import read_image, refuse_same_images
+
+    calib, _ = load_calibration(args.calib)
+    refuse_same_images([args.left], [args.right])
+    li, ri = read_image(args.left), read_image(args.right)
+    r = check_health(calib, li, ri)
+    out = r.as_dict()
+    if not args.no_history:
+        out["history"] = len(append_history(args.calib, r))
+    _emit(
+        args,
+        out,
+        f"{r.verdict}\nvertical error {r.vertical_error_px:+.3f} px over {r.matches} feature matches; "
+        f"implied change: roll {r.roll_deg:+.3f}°, pitch {r.pitch_deg:+.3f}° (yaw needs a known distance)",
+    )
+
+
 def cmd_board(args):
     from stereorig.core.calibrate.boards import parse_board_spec, render_board
 
@@ -699,6 +719,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--roi", required=True, type=_roi, help="X,Y,W,H in raw left-image pixels")
     p.add_argument("--distance", type=float, help="the true distance in metres (for Z accuracy)")
     _add_matcher_args(p)
+
+    p = add("health", cmd_health, "does the calibration still fit the rig? (vertical mismatch of features)")
+    p.add_argument("--calib", required=True)
+    p.add_argument("left")
+    p.add_argument("right")
+    p.add_argument(
+        "--no-history", action="store_true", help="do not add the check to CALIB.health.json beside it"
+    )
 
     p = add("board", cmd_board, "write a printable calibration board at exact scale")
     p.add_argument("spec")
