@@ -126,19 +126,16 @@ def judge(n, dy, roll, scale, sh_l, sh_r, b_l, b_r, tol=None, lens_offset_px: fl
     )
 
 
-def _fit_vertical(pl, pr, cx, cy, iters: int = 10):
-    """Robust fit of the vertical mismatch dy = y_r - y_l = t + sin(a) (x - cx) + c (y - cy).
-    Only the vertical component is used: the horizontal one carries the disparity, which
-    depends on depth. Returns (inliers, t, sin a, c) or None."""
-    x = pl[:, 0].astype(np.float64) - cx
-    y = pl[:, 1].astype(np.float64) - cy
-    dy = (pr[:, 1] - pl[:, 1]).astype(np.float64)
+def tukey_plane_fit(x, y, dy, k0: float = 3.0, k_min: float = 1.0, iters: int = 10):
+    """Tukey-biweight fit of dy = t + a x + b y, the cut-off k re-estimated from the residuals
+    (3 MADs, at least *k_min*). Returns ((t, a, b), inlier mask, final k) or None."""
     A = np.stack([np.ones_like(x), x, y], 1)
     p = np.array([np.median(dy), 0.0, 0.0])
-    k = 3.0
+    k = k0
+    inl = np.ones(len(dy), bool)
     for _ in range(iters):
         r = dy - A @ p
-        wts = np.where(np.abs(r) < k, (1 - (r / k) ** 2) ** 2, 0.0)  # Tukey biweight
+        wts = np.where(np.abs(r) < k, (1 - (r / k) ** 2) ** 2, 0.0)
         if wts.sum() < 8:
             return None
         Aw = A * wts[:, None]
@@ -146,9 +143,24 @@ def _fit_vertical(pl, pr, cx, cy, iters: int = 10):
             p = np.linalg.solve(Aw.T @ A, Aw.T @ dy)
         except np.linalg.LinAlgError:
             return None
-        k = max(1.0, 3.0 * 1.4826 * float(np.median(np.abs(r[wts > 0]))))
-    inl = int(np.sum(np.abs(dy - A @ p) < k))
-    return inl, float(p[0]), float(p[1]), float(p[2])
+        inl = wts > 0
+        k = max(k_min, 3.0 * 1.4826 * float(np.median(np.abs(r[inl]))))
+    return (float(p[0]), float(p[1]), float(p[2])), inl, k
+
+
+def _fit_vertical(pl, pr, cx, cy, iters: int = 10):
+    """Robust fit of the vertical mismatch dy = y_r - y_l = t + sin(a) (x - cx) + c (y - cy).
+    Only the vertical component is used: the horizontal one carries the disparity, which
+    depends on depth. Returns (inliers, t, sin a, c) or None."""
+    x = pl[:, 0].astype(np.float64) - cx
+    y = pl[:, 1].astype(np.float64) - cy
+    dy = (pr[:, 1] - pl[:, 1]).astype(np.float64)
+    fit = tukey_plane_fit(x, y, dy, 3.0, 1.0, iters)
+    if fit is None:
+        return None
+    (t, a, c), _, k = fit
+    inl = int(np.sum(np.abs(dy - (t + a * x + c * y)) < k))
+    return inl, t, a, c
 
 
 def _advice(n, dy, roll, scale, ok_v, ok_r, ok_s, sh_l, sh_r, b_l, b_r, ok_f, ok_b, tol) -> tuple[str, ...]:

@@ -16,6 +16,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from stereorig.core.calibrate.alignment import tukey_plane_fit
 from stereorig.core.colour import to_gray
 from stereorig.core.errors import StereorigError
 from stereorig.core.rectification import RectifyMaps
@@ -76,27 +77,6 @@ def _refine(gl, gr, pl, pr, half: int = 5, search: int = 2):
     return np.asarray(out, float).reshape(-1, 2), np.asarray(keep, int)
 
 
-def _fit(x, y, dy, iters: int = 10):
-    """Tukey-weighted fit of dy = t + a x + b y; (t, a, b, inlier mask) or None."""
-    A = np.stack([np.ones_like(x), x, y], 1)
-    p = np.array([np.median(dy), 0.0, 0.0])
-    k = 2.0
-    inl = np.ones(len(dy), bool)
-    for _ in range(iters):
-        r = dy - A @ p
-        wts = np.where(np.abs(r) < k, (1 - (r / k) ** 2) ** 2, 0.0)
-        if wts.sum() < 8:
-            return None
-        Aw = A * wts[:, None]
-        try:
-            p = np.linalg.solve(Aw.T @ A, Aw.T @ dy)
-        except np.linalg.LinAlgError:
-            return None
-        inl = wts > 0
-        k = max(0.3, 3.0 * 1.4826 * float(np.median(np.abs(r[inl]))))
-    return float(p[0]), float(p[1]), float(p[2]), inl
-
-
 def check_health(calib, left: np.ndarray, right: np.ndarray, maps: RectifyMaps | None = None) -> HealthReport:
     """Check that *calib* still fits the rig that took the raw pair (left, right). Raises
     HealthError when the scene has too few feature matches to judge."""
@@ -131,12 +111,12 @@ def check_health(calib, left: np.ndarray, right: np.ndarray, maps: RectifyMaps |
     f = g.focal_px
     cx, cy = -g.Q[0, 3], -g.Q[1, 3]
     dy = pr_ref[:, 1] - pl[:, 1]
-    fit = _fit(pl[:, 0] - cx, pl[:, 1] - cy, dy)
+    fit = tukey_plane_fit(pl[:, 0] - cx, pl[:, 1] - cy, dy, k0=2.0, k_min=0.3)
     if fit is None:
         raise HealthError(
             "the feature matches do not agree on a vertical mismatch: check again on a still scene"
         )
-    t, a, _, inl = fit
+    (t, a, _), inl, _ = fit
     v = float(np.median(dy[inl]))
     pitch = math.degrees(math.atan2(t, f))
     roll = -math.degrees(math.atan(a))  # + = the right camera turned clockwise (as the Align gauge)
