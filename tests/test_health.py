@@ -89,3 +89,22 @@ def test_health_command(capsys, tmp_path):
     assert rc == 2 and "feature matches" in err and len(err.strip().splitlines()) == 1
     rc = main(["health", "--calib", str(cal), str(tmp_path / "l.png"), str(tmp_path / "l.png")])
     assert rc == 2 and "same images" in capsys.readouterr().err
+
+
+def test_the_align_gauges_carry_the_health_check_once_a_period():
+    from stereorig.core.calibrate.alignment import AlignAnalysis
+
+    now = [0.0]
+    rig = SyntheticRig(seed=0)
+    job = AlignAnalysis(clock=lambda: now[0])
+    assert job(rig.read()).health is None  # no calibration: no check
+    job.set_calibration(rig.true_calibration())
+    first = job(rig.read()).health
+    assert abs(first.vertical_error_px) < 0.3
+    rig.set_misalignment(pitch_deg=0.25)
+    assert job(rig.read()).health is first  # within the period: the same reading
+    now[0] = 1.5
+    moved = job(rig.read()).health
+    assert moved is not first and moved.vertical_error_px > 1.9
+    job.set_calibration(rig.true_calibration())  # recalibrated: checked again at once
+    assert abs(job(rig.read()).health.vertical_error_px) < 0.3

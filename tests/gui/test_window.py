@@ -108,6 +108,20 @@ def test_roll_gauge_follows_the_misalignment(window, qtbot, roll):
     assert "Roll the right camera" in page.gauges.advice.text()
 
 
+def test_the_align_step_says_when_the_rig_has_moved_since_its_calibration(window, qtbot):
+    """The synthetic rig's true calibration fits until the right camera is pitched; then the
+    health line turns red with the pitch it implies (checked every second)."""
+    window.steps.setCurrentRow(1)
+    page = window.page("align")
+    assert window.rig.calibration is not None
+    qtbot.waitUntil(lambda: "still fits" in page.gauges.health.text(), timeout=10000)
+    window.rig.set_misalignment(pitch_deg=0.25)
+    qtbot.waitUntil(lambda: "has moved" in page.gauges.health.text(), timeout=15000)
+    assert "pitch +0.2" in page.gauges.health.text()  # measured +0.26° implied
+    window.rig.set_misalignment(pitch_deg=0.0)
+    qtbot.waitUntil(lambda: "still fits" in page.gauges.health.text(), timeout=15000)
+
+
 def test_align_modes_render(window, qtbot):
     window.steps.setCurrentRow(1)
     page = window.page("align")

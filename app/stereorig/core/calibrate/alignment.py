@@ -6,11 +6,13 @@ from __future__ import annotations
 
 import math
 import threading
+import time
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
+from stereorig.core.calibrate.health import HealthError, check_health, tukey_plane_fit
 from stereorig.core.calibrate.quality import sharpness
 from stereorig.core.colour import to_gray
 from stereorig.core.rectification import RectifyMaps, draw_lines
@@ -124,28 +126,6 @@ def judge(n, dy, roll, scale, sh_l, sh_r, b_l, b_r, tol=None, lens_offset_px: fl
     return AlignmentReport(
         n, dy, roll, scale, sh_l, sh_r, b_l, b_r, ok_v, ok_r, ok_s, ok_f, ok_b, advice, lens_offset_px
     )
-
-
-def tukey_plane_fit(x, y, dy, k0: float = 3.0, k_min: float = 1.0, iters: int = 10):
-    """Tukey-biweight fit of dy = t + a x + b y, the cut-off k re-estimated from the residuals
-    (3 MADs, at least *k_min*). Returns ((t, a, b), inlier mask, final k) or None."""
-    A = np.stack([np.ones_like(x), x, y], 1)
-    p = np.array([np.median(dy), 0.0, 0.0])
-    k = k0
-    inl = np.ones(len(dy), bool)
-    for _ in range(iters):
-        r = dy - A @ p
-        wts = np.where(np.abs(r) < k, (1 - (r / k) ** 2) ** 2, 0.0)
-        if wts.sum() < 8:
-            return None
-        Aw = A * wts[:, None]
-        try:
-            p = np.linalg.solve(Aw.T @ A, Aw.T @ dy)
-        except np.linalg.LinAlgError:
-            return None
-        inl = wts > 0
-        k = max(k_min, 3.0 * 1.4826 * float(np.median(np.abs(r[inl]))))
-    return (float(p[0]), float(p[1]), float(p[2])), inl, k
 
 
 def _fit_vertical(pl, pr, cx, cy, iters: int = 10):
@@ -312,6 +292,7 @@ class AlignResult:
     report: AlignmentReport
     poor: tuple[float, float]
     stills: int = 0
+    health: object = None  # the latest HealthReport, or the sentence why there is none
 
 
 class AlignAnalysis:
@@ -319,11 +300,17 @@ class AlignAnalysis:
     same image size, the lenses' own vertical offset (cy right - cy left) is left out of the
     gauge (an ideal mount then reads 0 px, not the +4 px of the synthetic rig's lenses)."""
 
-    def __init__(self):
+    HEALTH_PERIOD_S = 1.0  # the health check (~80 ms at 640x480) runs at most this often
+
+    def __init__(self, clock=time.monotonic):
         self._lens_dy = 0.0
         self._size = None
         self._lock = threading.Lock()
         self._stills: dict = {}  # pose -> (report, poor) of a replay of stills
+        self._calib = self._maps = None
+        self._health = None
+        self._health_t = -1e9
+        self._clock = clock
 
     def set_calibration(self, calib):
         with self._lock:
@@ -332,6 +319,28 @@ class AlignAnalysis:
             else:
                 self._lens_dy, self._size = float(calib.right.cy - calib.left.cy), tuple(calib.image_size)
             self._stills.clear()
+            self._calib, self._maps, self._health, self._health_t = calib, None, None, -1e9
+
+    def _check_health(self, frame):
+        """The rig health check on this frame, at most every HEALTH_PERIOD_S (a live camera;
+        None without a calibration for this image size)."""
+        with self._lock:
+            calib, maps = self._calib, self._maps
+            due = self._clock() - self._health_t >= self.HEALTH_PERIOD_S
+            if calib is None or tuple(calib.image_size) != (frame.left.shape[1], frame.left.shape[0]):
+                return None
+            if not due:
+                return self._health
+        if maps is None:
+            maps = RectifyMaps.from_calibration(calib)
+        try:
+            reading = check_health(calib, frame.left, frame.right, maps)
+        except HealthError as e:
+            reading = str(e)
+        with self._lock:
+            if self._calib is calib:
+                self._maps, self._health, self._health_t = maps, reading, self._clock()
+        return reading
 
     def reset(self):
         """Forget the stills seen (another source)."""
@@ -351,7 +360,7 @@ class AlignAnalysis:
             )
         r, poor = seen
         if pose is None:
-            return AlignResult(frame.index, r, poor)
+            return AlignResult(frame.index, r, poor, 0, self._check_health(frame))
         with self._lock:
             self._stills[pose] = seen
             valid = [rep for rep, _ in self._stills.values() if rep.valid]
@@ -373,4 +382,4 @@ class AlignAnalysis:
             r.brightness_right,
             lens_offset_px=lens,
         )
-        return AlignResult(frame.index, combined, poor, len(valid))
+        return AlignResult(frame.index, combined, poor, len(valid), self._check_health(frame))

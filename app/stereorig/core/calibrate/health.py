@@ -16,7 +16,6 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from stereorig.core.calibrate.alignment import tukey_plane_fit
 from stereorig.core.colour import to_gray
 from stereorig.core.errors import StereorigError
 from stereorig.core.rectification import RectifyMaps
@@ -75,6 +74,28 @@ def _refine(gl, gr, pl, pr, half: int = 5, search: int = 2):
         out.append((xr - search + px + sx, yr - search + py + sy))
         keep.append(i)
     return np.asarray(out, float).reshape(-1, 2), np.asarray(keep, int)
+
+
+def tukey_plane_fit(x, y, dy, k0: float = 3.0, k_min: float = 1.0, iters: int = 10):
+    """Tukey-biweight fit of dy = t + a x + b y, the cut-off k re-estimated from the residuals
+    (3 MADs, at least *k_min*). Returns ((t, a, b), inlier mask, final k) or None."""
+    A = np.stack([np.ones_like(x), x, y], 1)
+    p = np.array([np.median(dy), 0.0, 0.0])
+    k = k0
+    inl = np.ones(len(dy), bool)
+    for _ in range(iters):
+        r = dy - A @ p
+        wts = np.where(np.abs(r) < k, (1 - (r / k) ** 2) ** 2, 0.0)
+        if wts.sum() < 8:
+            return None
+        Aw = A * wts[:, None]
+        try:
+            p = np.linalg.solve(Aw.T @ A, Aw.T @ dy)
+        except np.linalg.LinAlgError:
+            return None
+        inl = wts > 0
+        k = max(k_min, 3.0 * 1.4826 * float(np.median(np.abs(r[inl]))))
+    return (float(p[0]), float(p[1]), float(p[2])), inl, k
 
 
 def check_health(calib, left: np.ndarray, right: np.ndarray, maps: RectifyMaps | None = None) -> HealthReport:

@@ -99,6 +99,7 @@ class AlignPage(Page):
             if res is not None and res is not self._last_result:
                 self._last_result = res
                 self.gauges.show_report(res.report, res.poor, res.stills)
+                self.gauges.show_health(res.health)
         view = self.rig.consumer(self.KEY)
         if view is None:
             return

@@ -47,6 +47,14 @@ class AlignmentGauges(QtWidgets.QGroupBox):
         self.texture = QtWidgets.QLabel("")
         self.texture.setWordWrap(True)
         lay.addWidget(self.texture)
+        self.health = QtWidgets.QLabel("")
+        self.health.setWordWrap(True)
+        self.health.setToolTip(
+            "Rig health: the vertical mismatch of natural features between the views rectified with "
+            "the current calibration (checked every second). A rig that was knocked or a camera that "
+            "sagged shows here before it shows in the depth."
+        )
+        lay.addWidget(self.health)
         lay.addStretch(1)
 
     @staticmethod
@@ -85,3 +93,22 @@ class AlignmentGauges(QtWidgets.QGroupBox):
                 f"Low-texture area: {100 * a:.0f} % of the left view, {100 * b:.0f} % of the right "
                 "(stereo matching needs texture; see the edge view)."
             )
+
+    def show_health(self, reading):
+        """The rig health check: a HealthReport, the sentence why there is none, or None (no
+        calibration for this source)."""
+        if reading is None:
+            self.health.setText("Rig health: needs a calibration of this image size.")
+            self.health.setStyleSheet("color:#5f6368;")
+            return
+        if isinstance(reading, str):
+            self.health.setText(f"Rig health: {reading}")
+            self.health.setStyleSheet("color:#5f6368;")
+            return
+        v = abs(reading.vertical_error_px)
+        colour = "#188038" if v <= 0.5 else "#b06000" if v <= 1.0 else "#c5221f"
+        self.health.setText(
+            f"Rig health: {reading.verdict} (roll {reading.roll_deg:+.2f}°, pitch "
+            f"{reading.pitch_deg:+.2f}° implied, {reading.matches} matches)"
+        )
+        self.health.setStyleSheet(f"font-size:14px; font-weight:600; color:{colour};")
