@@ -103,8 +103,18 @@ class RectifyMaps:
         win = (slice(y0, y1), slice(x0, x1))
         out = []
         for img, mx, my in ((left, lx, ly), (right, rx, ry)):
-            g = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY) if img.ndim == 3 else img
-            out.append(cv2.remap(g, mx[win], my[win], cv2.INTER_LANCZOS4).astype(np.float32))
+            mx, my = mx[win], my[win]
+            # only the raw pixels the window reads (plus the kernel's reach) are made grey
+            h, w = img.shape[:2]
+            ax = int(max(0, np.floor(mx.min()) - 4))
+            ay = int(max(0, np.floor(my.min()) - 4))
+            bx = int(min(w, np.ceil(mx.max()) + 5))
+            by = int(min(h, np.ceil(my.max()) + 5))
+            part = img[ay:by, ax:bx] if bx > ax and by > ay else img
+            if part is img:
+                ax = ay = 0
+            g = cv2.cvtColor(part, cv2.COLOR_BGR2GRAY) if part.ndim == 3 else part
+            out.append(cv2.remap(g, mx - ax, my - ay, cv2.INTER_LANCZOS4).astype(np.float32))
         return out[0], out[1]
 
     def rectify(self, left: np.ndarray, right: np.ndarray, out=None):

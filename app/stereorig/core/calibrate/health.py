@@ -9,13 +9,16 @@ range-check row) to be seen."""
 
 from __future__ import annotations
 
+import json
 import math
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
 import numpy as np
 
+from stereorig.core.atomic import atomic_write_text
 from stereorig.core.colour import to_gray
 from stereorig.core.errors import StereorigError
 from stereorig.core.rectification import RectifyMaps
@@ -161,10 +164,6 @@ def history_path(calib_path) -> Path:
 def append_history(calib_path, report: HealthReport, when: float | None = None) -> list[dict]:
     """Store a check beside the calibration (CALIB.health.json: a list of time and values,
     written atomically); returns the whole history. A damaged history is started again."""
-    import json
-    import time
-
-    from stereorig.core.atomic import atomic_write_text
 
     path = history_path(calib_path)
     try:

@@ -7,13 +7,13 @@ lie within the combined σ (the box's ± and the pose's own σ from its residual
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import cv2
 import numpy as np
 
 from stereorig.core.calibrate.boards import BoardSpec, detect
-from stereorig.core.depth.matching import MatcherParams
+from stereorig.core.depth.matching import MatcherParams, preset
 from stereorig.core.depth.pipeline import DepthPipeline, PipelineOptions
 from stereorig.core.depth.reconstruction import calibration_depth_sigma, measure_box, roi_to_rectified
 from stereorig.core.jobs import Progress
@@ -77,10 +77,6 @@ def search_around(d: float, base: MatcherParams | None = None) -> MatcherParams:
     checkerboard repeats every two squares, which for a rig whose baseline is a few squares is
     0.5-0.6 x the disparity, so a wider search finds the pattern's aliases (SGBM returned 37 px
     for a board at 110 px on the real 752x480 rig)."""
-    from dataclasses import replace
-
-    from stereorig.core.depth.matching import preset
-
     lo = int(max(0.0, 0.7 * d) // 16 * 16)
     num = max(16, int(-(-(1.3 * d - lo) // 16) * 16))
     return replace(base or preset("fast"), min_disparity=lo, num_disparities=num)

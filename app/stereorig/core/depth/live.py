@@ -12,7 +12,7 @@ import numpy as np
 
 from stereorig.core.depth.matching import MatcherParams
 from stereorig.core.depth.pipeline import DepthPipeline, DepthResult, PipelineOptions
-from stereorig.core.depth.quality import QualityError, flat_wall_metrics
+from stereorig.core.depth.quality import wall_metrics_or_none
 from stereorig.core.depth.reconstruction import (
     calibration_depth_sigma,
     measure_box,
@@ -35,7 +35,7 @@ class DepthFrame:
     size_m: float | None
     t_capture: float = 0.0
     roi: tuple[int, int, int, int] | None = None  # the box the measurement was made on
-    box_problem: str = ""  # why the box has no distance (region_problem), when it has none
+    box_problem: str = ""  # why the box has no distance (measure_box's reason), when it has none
     wall: object = None  # FlatWallMetrics of the box (the Depth Quality Tool's), or None
 
 
@@ -165,10 +165,7 @@ class DepthJob:
                 search_range=(params.min_disparity, params.max_disparity),
             )
             if box is not None:
-                try:
-                    wall = flat_wall_metrics(geometry, r.disparity, roi)
-                except QualityError:
-                    wall = None
+                wall = wall_metrics_or_none(geometry, r.disparity, roi)
         p3 = (
             [point_3d(geometry, r.disparity, p, r.rect_left, r.rect_right, views=v) for p in pts]
             if want_pts

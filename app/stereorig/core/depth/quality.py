@@ -129,3 +129,12 @@ def flat_wall_metrics(
         median_depth_m=z_med,
         z_accuracy_pct=z_acc,
     )
+
+
+def wall_metrics_or_none(geom, disp, roi_rect, true_distance_m=None) -> FlatWallMetrics | None:
+    """flat_wall_metrics, or None where the box has too few valid pixels for a plane (for the
+    live read-out and the range rows, which show the metrics only when there are some)."""
+    try:
+        return flat_wall_metrics(geom, disp, roi_rect, true_distance_m)
+    except QualityError:
+        return None

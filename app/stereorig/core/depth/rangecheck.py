@@ -3,14 +3,16 @@ distances. ``synthetic_range_check`` runs the experiment on the synthetic rig by
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
+import cv2
 import numpy as np
 
+from stereorig.core.colour import to_gray
 from stereorig.core.depth.matching import MatcherParams
 from stereorig.core.depth.pipeline import DepthPipeline, PipelineOptions
-from stereorig.core.depth.quality import QualityError, flat_wall_metrics, z_accuracy_pct
-from stereorig.core.depth.reconstruction import measure_region, roi_to_rectified
+from stereorig.core.depth.quality import wall_metrics_or_none, z_accuracy_pct
+from stereorig.core.depth.reconstruction import calibration_depth_sigma, measure_region, roi_to_rectified
 from stereorig.core.jobs import Progress
 
 
@@ -109,14 +111,21 @@ class RangeRecording:
         ms, n = self.collected, len(self.collected)
         if not n:
             raise ValueError("no frames recorded")
-        return RangeRow(
-            self.real_m,
-            float(np.mean([m.depth_m for m in ms])),
-            float(np.mean([m.valid_fraction for m in ms])),
-            mean_uncertainty(ms),
-            n,
-            **wall_fields(self.walls),
-        )
+        return averaged_row(self.real_m, ms, self.walls)
+
+
+def averaged_row(real_m: float, measurements, walls=()) -> RangeRow:
+    """One row from several frames' box measurements (and their flat-wall metrics): the mean
+    depth and valid share, and the σ of the mean."""
+    ms = list(measurements)
+    return RangeRow(
+        float(real_m),
+        float(np.mean([m.depth_m for m in ms])),
+        float(np.mean([m.valid_fraction for m in ms])),
+        mean_uncertainty(ms),
+        len(ms),
+        **wall_fields(walls),
+    )
 
 
 def wall_fields(walls) -> dict:
@@ -202,10 +211,11 @@ def disparity_bound_px(clean_left_rect: np.ndarray, roi_rect, noise_sigma: float
 
 def measure_target(pipe: DepthPipeline, frames, roi_raw, calib_sigma=(0.0, 0.0)) -> RangeRow | None:
     """Average the refined region depth over several frames (each a StereoFrame)."""
+    roi = roi_to_rectified(pipe.calib, pipe.geometry, roi_raw)
+    search = (pipe.params.min_disparity, pipe.params.max_disparity)
     ms, walls = [], []
     for f in frames:
         r = pipe.process(f.left, f.right)
-        roi = roi_to_rectified(pipe.calib, pipe.geometry, roi_raw)
         m = measure_region(
             pipe.geometry,
             r.disparity,
@@ -214,34 +224,19 @@ def measure_target(pipe: DepthPipeline, frames, roi_raw, calib_sigma=(0.0, 0.0))
             r.rect_right,
             views=r.views,
             calib_sigma=calib_sigma,
-            search_range=(pipe.params.min_disparity, pipe.params.max_disparity),
+            search_range=search,
         )
         if m is not None:
             ms.append(m)
-            try:
-                walls.append(flat_wall_metrics(pipe.geometry, r.disparity, roi))
-            except QualityError:
-                pass
-    if not ms:
-        return None
-    return RangeRow(
-        float("nan"),
-        float(np.mean([m.depth_m for m in ms])),
-        float(np.mean([m.valid_fraction for m in ms])),
-        mean_uncertainty(ms),
-        len(ms),
-        **wall_fields(walls),
-    )
+            wall = wall_metrics_or_none(pipe.geometry, r.disparity, roi)
+            if wall is not None:
+                walls.append(wall)
+    return averaged_row(float("nan"), ms, walls) if ms else None
 
 
 def _noise_bound_m(rig, pipe: DepthPipeline, frames, roi_raw, z_m: float) -> float | None:
     """The bound for the mean of these frames, from the rig's noise-free images: the noise σ is
     what the frames differ from them by over the box (sensor noise and compression)."""
-    import cv2
-
-    from stereorig.core.colour import to_gray
-    from stereorig.core.depth.reconstruction import roi_to_rectified
-
     clean = getattr(rig, "clean_images", None)
     if clean is None:
         return None
@@ -271,10 +266,6 @@ def synthetic_range_check(
     the target's inner half, or a square of box_px(z) pixels (e.g. small_box_px). Returns a
     list of RangeRow; 'real' is the target's true depth (z in the left camera frame); with
     *with_bound*, each row carries the noise-limited σ (see disparity_bound_px)."""
-    from dataclasses import replace
-
-    from stereorig.core.depth.reconstruction import calibration_depth_sigma
-
     if distances_m is None:
         distances_m = np.round(np.arange(1.0, 4.0001, 0.2), 3)
     calib = calib or rig.true_calibration()
