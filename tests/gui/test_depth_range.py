@@ -288,6 +288,8 @@ def test_3d_views_are_safe_after_the_window_closed(window, qtbot):
 def test_the_hud_reports_skipped_frames_and_latency(window, qtbot):
     page = _depth(window, qtbot)
     qtbot.waitUntil(lambda: "skipped" in page.hud.text(), timeout=5000)
+    # with a core busy elsewhere the first HUD tick came after only 2 frames were shown
+    qtbot.waitUntil(lambda: page.shown_stats.summary()["frames"] >= 3, timeout=10000)
     s = page.shown_stats.summary()
     # the window's default synthetic rig is paced at its own rate: frames are shown, with a
     # grab-to-screen latency of at least one matcher call and far below a second
