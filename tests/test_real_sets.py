@@ -100,3 +100,19 @@ def test_the_health_check_finds_the_calibration_fits_its_own_rig(real_set):
     # measured: opencv -0.18 to +0.02 px (7 of 8 pairs), rig752 -0.01 to +0.06 px (8 of 8)
     assert len(values) >= 6
     assert max(abs(v) for v in values) < 0.3
+
+
+def test_two_halves_of_a_real_capture_agree_within_their_predicted_sigma(real_set):
+    from stereorig.core.calibrate.crossval import board_distance_m, cross_validate
+
+    name, pairs, spec, res = real_set
+    zb = board_distance_m(res)
+    cv = run_job(cross_validate(res, working_distance_m=zb))
+    i = cv.distances_m.index(zb)
+    # measured at the boards' distance: opencv halves 0.19 % apart (first/second 0.29 %) against a
+    # predicted 0.15 %; rig752 0.34 % (0.47 %) against 0.46 %. Distances far beyond a rig this
+    # small (the sets' square sizes are in units, not mm) get no figure.
+    assert cv.consistent, (name, cv.verdict)
+    assert 0.02 < cv.predicted_sigma_pct[i] < 1.0
+    assert cv.depth_difference_pct[i] < 3 * cv.predicted_sigma_pct[i]
+    assert not np.isfinite(cv.depth_difference_pct[-1])  # 4 m: beyond the range of these rigs

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from stereorig import __version__
-from stereorig.core.errors import Cancelled, StereorigError
+from stereorig.core.errors import CalibrationError, Cancelled, StereorigError
 
 EXIT_USER = 2
 
@@ -150,6 +150,28 @@ def cmd_calibrate(args):
     if getattr(args, "pairs", None):
         s["pairing"] = found.describe()
     c = res.calibration
+    cv_lines = []
+    if not args.no_cross_validation:
+        from stereorig.core.calibrate.crossval import board_distance_m, cross_validate
+
+        zw = args.working_distance or board_distance_m(res)
+        try:
+            cv = run_job(cross_validate(res, opts, zw), prog)
+        except CalibrationError as e:  # too few pairs, a half that fails: say so, keep the calibration
+            s["cross_validation"] = {"problem": str(e)}
+            cv_lines = [str(e)]
+        else:
+            s["cross_validation"] = cv.as_dict()
+            s["cross_validation"]["working_distance_source"] = (
+                "--working-distance" if args.working_distance else "median board distance of the pairs"
+            )
+            cv_lines = [f"cross-validation ({cv.halves[0]} + {cv.halves[1]} pairs): {cv.verdict}"] + [
+                f"  at {z:.3g} m: halves {d:.3f} % apart (first/second half {h:.3f} %), predicted σ {p:.3f} %"
+                for z, d, h, p in zip(
+                    cv.distances_m, cv.depth_difference_pct, cv.chronological_pct, cv.predicted_sigma_pct
+                )
+                if np.isfinite(p)
+            ]
     text = "\n".join(
         [
             f"calibrated from {len(c.pairs_used)} of {len(pairs)} pairs; stereo RMS {c.rms:.4f} px",
@@ -159,6 +181,7 @@ def cmd_calibrate(args):
             f"right fx {c.right.fx:.2f} fy {c.right.fy:.2f} cx {c.right.cx:.2f} cy {c.right.cy:.2f}",
             *[f"rejected {r.name}: {r.reason}" for r in obs.rejected],
             *res.notes,
+            *cv_lines,
             f"written {args.output}",
         ]
     )
@@ -670,6 +693,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--ros-dir", help="also write ROS left.yaml/right.yaml here")
     p.add_argument("--matlab", metavar="OUT.mat", help="also write MATLAB's stereoParameters struct")
+    p.add_argument(
+        "--working-distance",
+        type=float,
+        metavar="M",
+        help="distance (m) you will measure at, for the cross-validation (default: the boards' median)",
+    )
+    p.add_argument(
+        "--no-cross-validation", action="store_true", help="skip calibrating two halves to cross-check"
+    )
     p.add_argument("-o", "--output", required=True)
 
     p = add("rectify", cmd_rectify, "rectify image pairs with a calibration")

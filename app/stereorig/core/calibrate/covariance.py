@@ -1,0 +1,203 @@
+"""The stereo calibration's covariance, and the depth uncertainty it predicts.
+
+OpenCV's stereoCalibrate returns no covariance. This module rebuilds the Jacobian of the same
+least-squares problem at the solution — every corner in both views as a function of the two
+cameras' intrinsics and distortion, the relative pose (R, T) and the board's pose per pair —
+from cv2.projectPoints' and cv2.composeRT's analytic derivatives, and takes
+Cov = σ² (JᵀJ)⁻¹ with σ² the residual variance (Gauss–Markov; as mrcal does). The parameters
+the options fixed are left out.
+
+:func:`depth_sigma_pct` propagates that covariance to depth: fixed raw pixel pairs, seen at a
+distance through the calibration, triangulated through a calibration whose parameters move;
+the linearised σ of the relative depth error, RMS over a grid across the view. It only knows
+the noise the residuals show: a lens the model fits badly or a board that is not flat make it
+optimistic, which is what cross-validation is for."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import cv2
+import numpy as np
+
+from stereorig.core.model import CameraIntrinsics
+
+N_INTR = 4  # fx, fy, cx, cy
+GRID = 7  # points across the view per distance
+
+
+@dataclass(frozen=True)
+class CalibrationCovariance:
+    """Covariance of the rig parameters θ = [left: fx fy cx cy dist…, right: …, rvec(3), T(3)]
+    (board poses marginalised out); ``free`` marks the entries the calibration estimated."""
+
+    theta: np.ndarray
+    cov: np.ndarray  # (P, P) over all of theta; rows/cols of fixed entries are zero
+    n_dist: int
+    sigma_px: float  # residual σ the covariance is scaled by
+    dof: int
+
+    def std(self) -> np.ndarray:
+        return np.sqrt(np.clip(np.diag(self.cov), 0, None))
+
+
+def _free_mask(n_dist: int, options: dict) -> np.ndarray:
+    cam = np.ones(N_INTR + n_dist, bool)
+    if options.get("fix_principal_point"):
+        cam[2:4] = False
+    if not options.get("tangential", True):
+        cam[N_INTR + 2 : N_INTR + 4] = False
+    if options.get("model") == "radial2" and n_dist >= 5:
+        cam[N_INTR + 4] = False
+    return np.concatenate([cam, cam, np.ones(6, bool)])
+
+
+def rig_theta(calib) -> np.ndarray:
+    out = []
+    for cam in (calib.left, calib.right):
+        out += [cam.fx, cam.fy, cam.cx, cam.cy, *np.asarray(cam.D, float).ravel()]
+    rv, _ = cv2.Rodrigues(np.asarray(calib.R, float))
+    out += [*rv.ravel(), *np.asarray(calib.T, float).ravel()]
+    return np.asarray(out, float)
+
+
+def with_theta(calib, theta: np.ndarray):
+    """*calib* with its rig parameters replaced by *theta* (see CalibrationCovariance)."""
+    n = (len(theta) - 6) // 2
+    nd = n - N_INTR
+
+    def cam(t, old):
+        K = np.array([[t[0], 0, t[2]], [0, t[1], t[3]], [0, 0, 1]], float)
+        return CameraIntrinsics(K, np.asarray(t[N_INTR:], float).reshape(1, nd), old.size)
+
+    R, _ = cv2.Rodrigues(np.asarray(theta[2 * n : 2 * n + 3], float))
+    return replace(
+        calib,
+        left=cam(theta[:n], calib.left),
+        right=cam(theta[n : 2 * n], calib.right),
+        R=R,
+        T=np.asarray(theta[2 * n + 3 :], float).reshape(3, 1),
+        E=None,
+        F=None,
+    )
+
+
+def view_rays(calib, n: int = GRID, margin: float = 0.15) -> np.ndarray:
+    """Unit-depth rays (N, 3) of a grid over the left camera's image (central part)."""
+    w, h = calib.image_size
+    us = np.linspace(margin * w, (1 - margin) * w, n)
+    vs = np.linspace(margin * h, (1 - margin) * h, n)
+    px = np.array([(u, v) for v in vs for u in us], np.float64).reshape(-1, 1, 2)
+    xy = cv2.undistortPoints(px, calib.left.K, calib.left.D).reshape(-1, 2)
+    return np.column_stack([xy, np.ones(len(xy))])
+
+
+def project_both(calib, pts_mm: np.ndarray):
+    """Raw pixels of left-camera points in both views, and which land inside both images."""
+    w, h = calib.image_size
+    zero = np.zeros(3)
+    pl, _ = cv2.projectPoints(pts_mm, zero, zero, calib.left.K, calib.left.D)
+    rv, _ = cv2.Rodrigues(np.asarray(calib.R, float))
+    pr, _ = cv2.projectPoints(pts_mm, rv, np.asarray(calib.T, float).reshape(3), calib.right.K, calib.right.D)
+    pl, pr = pl.reshape(-1, 2), pr.reshape(-1, 2)
+    inside = np.all((pl >= 0) & (pl < (w, h)) & (pr >= 0) & (pr < (w, h)), axis=1)
+    return pl, pr, inside
+
+
+def triangulate_depth(calib, pl: np.ndarray, pr: np.ndarray) -> np.ndarray:
+    """Depth (mm, left camera frame) of raw pixel pairs through *calib*."""
+    nl = cv2.undistortPoints(pl.reshape(-1, 1, 2), calib.left.K, calib.left.D).reshape(-1, 2)
+    nr = cv2.undistortPoints(pr.reshape(-1, 1, 2), calib.right.K, calib.right.D).reshape(-1, 2)
+    P1 = np.hstack([np.eye(3), np.zeros((3, 1))])
+    P2 = np.hstack([np.asarray(calib.R, float), np.asarray(calib.T, float).reshape(3, 1)])
+    X = cv2.triangulatePoints(P1, P2, nl.T.astype(np.float64), nr.T.astype(np.float64))
+    return X[2] / X[3]
+
+
+def calibration_covariance(result) -> CalibrationCovariance:
+    """The covariance of a CalibrationResult's rig parameters at its solution."""
+    c = result.calibration
+    obj = result.observations.board.object_points().astype(np.float64)
+    n_dist = np.asarray(c.left.D).size
+    ni = N_INTR + n_dist
+    n_rig = 2 * ni + 6
+    pairs = result.used_pairs()
+    n_pose = len(pairs)
+    rvR, _ = cv2.Rodrigues(np.asarray(c.R, float))
+    T = np.asarray(c.T, float).reshape(3)
+    blocks, res = [], []
+    for k, (p, rv, tv) in enumerate(zip(pairs, result.rvecs, result.tvecs)):
+        pts = obj[p.ids]
+        m = len(pts)
+        rows = np.zeros((4 * m, n_rig + 6 * n_pose))
+        pl, jl = cv2.projectPoints(pts, rv, tv, c.left.K, c.left.D)
+        jl = jl.reshape(2 * m, -1)
+        rows[: 2 * m, n_rig + 6 * k : n_rig + 6 * k + 6] = jl[:, :6]
+        rows[: 2 * m, :ni] = jl[:, 6 : 6 + ni]
+        r3, t3, dr3dr1, dr3dt1, dr3dr2, dr3dt2, dt3dr1, dt3dt1, dt3dr2, dt3dt2 = cv2.composeRT(
+            np.asarray(rv, float).reshape(3, 1), np.asarray(tv, float).reshape(3, 1), rvR, T.reshape(3, 1)
+        )
+        pr, jr = cv2.projectPoints(pts, r3, t3, c.right.K, c.right.D)
+        jr = jr.reshape(2 * m, -1)
+        jr_r, jr_t = jr[:, :3], jr[:, 3:6]
+        rows[2 * m :, n_rig + 6 * k : n_rig + 6 * k + 3] = jr_r @ dr3dr1 + jr_t @ dt3dr1
+        rows[2 * m :, n_rig + 6 * k + 3 : n_rig + 6 * k + 6] = jr_r @ dr3dt1 + jr_t @ dt3dt1
+        rows[2 * m :, ni : 2 * ni] = jr[:, 6 : 6 + ni]
+        rows[2 * m :, 2 * ni : 2 * ni + 3] = jr_r @ dr3dr2 + jr_t @ dt3dr2
+        rows[2 * m :, 2 * ni + 3 : 2 * ni + 6] = jr_t @ dt3dt2
+        blocks.append(rows)
+        res += [(p.left - pl.reshape(-1, 2)).ravel(), (p.right - pr.reshape(-1, 2)).ravel()]
+    J = np.vstack(blocks)
+    r = np.concatenate(res)
+    opts = c.options or {}
+    free = np.concatenate([_free_mask(n_dist, opts), np.ones(6 * n_pose, bool)])
+    if opts.get("fix_aspect_ratio"):  # fy = a·fx: one parameter per camera
+        for base in (0, ni):
+            a = c.right.fy / c.right.fx if base else c.left.fy / c.left.fx
+            J[:, base] += a * J[:, base + 1]
+            free[base + 1] = False
+    Jf = J[:, free]
+    dof = max(1, len(r) - Jf.shape[1])
+    sigma2 = float(r @ r) / dof
+    # normalise the columns: focal lengths in px and rotations in rad differ by 10⁶
+    scale = np.linalg.norm(Jf, axis=0)
+    scale[scale == 0] = 1.0
+    cov_f = np.linalg.pinv((Jf / scale).T @ (Jf / scale)) / np.outer(scale, scale) * sigma2
+    cov = np.zeros((len(free), len(free)))
+    cov[np.ix_(free, free)] = cov_f
+    cov = cov[:n_rig, :n_rig]
+    if opts.get("fix_aspect_ratio"):
+        for base in (0, ni):
+            a = c.right.fy / c.right.fx if base else c.left.fy / c.left.fx
+            cov[base + 1, :] = a * cov[base, :]
+            cov[:, base + 1] = a * cov[:, base]
+    return CalibrationCovariance(rig_theta(c), cov, n_dist, float(np.sqrt(sigma2)), dof)
+
+
+def depth_sensitivity(calib, z_m: float, rays: np.ndarray, step: np.ndarray):
+    """d(relative depth error)/dθ (N points, P params) at distance *z_m*, by central differences."""
+    theta = rig_theta(calib)
+    pts = rays * (1000.0 * z_m)
+    pl, pr, inside = project_both(calib, pts)
+    pl, pr = pl[inside], pr[inside]
+    G = np.zeros((len(pl), len(theta)))
+    for j, h in enumerate(step):
+        if h == 0:
+            continue
+        t1, t2 = theta.copy(), theta.copy()
+        t1[j] += h
+        t2[j] -= h
+        z1 = triangulate_depth(with_theta(calib, t1), pl, pr)
+        z2 = triangulate_depth(with_theta(calib, t2), pl, pr)
+        G[:, j] = (z1 - z2) / (2 * h * 1000.0 * z_m)
+    return G
+
+
+def depth_sigma_pct(cov: CalibrationCovariance, calib, z_m: float) -> float:
+    """The relative depth σ (%) the covariance predicts at *z_m*: RMS over a grid across the view."""
+    step = np.where(np.diag(cov.cov) > 0, np.maximum(1e-6, 0.5 * cov.std()), 0.0)
+    G = depth_sensitivity(calib, z_m, view_rays(calib), step)
+    if not len(G):
+        return float("nan")
+    var = np.einsum("ij,jk,ik->i", G, cov.cov, G)
+    return float(100.0 * np.sqrt(np.mean(np.clip(var, 0, None))))

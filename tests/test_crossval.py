@@ -1,0 +1,112 @@
+"""Cross-validation in depth terms (issue 14.1) and the calibration covariance it rests on."""
+
+import numpy as np
+import pytest
+
+from stereorig.core.acquire.synthetic import SyntheticRig
+from stereorig.core.calibrate.boards import parse_board_spec
+from stereorig.core.calibrate.calibration import calibrate, detect_pairs
+from stereorig.core.calibrate.covariance import calibration_covariance, depth_sigma_pct
+from stereorig.core.calibrate.crossval import MIN_PAIRS, cross_validate, depth_difference_pct
+from stereorig.core.errors import CalibrationError
+from stereorig.core.jobs import run_job
+
+SPEC = "checkerboard:9x6:30"
+
+
+def _calibrate(frames):
+    spec = parse_board_spec(SPEC)
+    obs = run_job(detect_pairs([(i, f"pair {i}", f.left, f.right) for i, f in enumerate(frames)], spec))
+    return run_job(calibrate(obs))
+
+
+def test_the_covariance_predicts_the_true_depth_error(synthetic_calibration):
+    """On the webcam-profile rig the covariance's depth σ is about the calibration's real depth
+    error against the true rig (measured over seeds 0-5: true/σ 0.65-1.43 at 1-4 m)."""
+    rig, _, res = synthetic_calibration
+    cov = calibration_covariance(res)
+    true = rig.true_calibration()
+    for z in (1.0, 2.0, 3.0, 4.0):
+        sigma = depth_sigma_pct(cov, res.calibration, z)
+        err = depth_difference_pct(true, res.calibration, z)
+        assert 0.01 < sigma < 1.0, (z, sigma)
+        assert err < 3 * sigma, (z, err, sigma)
+    # the focal length's σ is of the order of its real error, not 10x it
+    assert cov.std()[0] < 0.5
+    assert abs(res.calibration.left.fx - true.left.fx) < 4 * cov.std()[0]
+
+
+def test_two_halves_of_a_good_capture_agree(synthetic_calibration):
+    _, _, res = synthetic_calibration
+    cv = run_job(cross_validate(res))
+    n = len(res.calibration.pairs_used)
+    assert sum(cv.halves) == n and abs(cv.halves[0] - cv.halves[1]) <= 1
+    assert cv.consistent, cv.verdict
+    assert "agree" in cv.verdict
+    # measured over seeds 0-5: the largest difference/predicted ratio 0.70-1.65
+    assert cv.ratio() < 3.0
+    d = cv.as_dict()
+    assert set(d["depth_difference_pct"]) >= {"1.0", "2.0", "3.0", "4.0"}
+    assert all(v is not None and v > 0 for v in d["predicted_sigma_pct"].values())
+
+
+def test_a_camera_moved_during_capture_makes_the_halves_disagree():
+    """The right camera turned by 0.05° half-way through: the RMS stays 'good' (0.12 px) but
+    the halves' depths disagree by 4-17 × their predicted σ (seeds 0-5)."""
+    rig = SyntheticRig(board=SPEC, board_period=1, seed=1)
+    frames = [rig.read() for _ in range(12)]
+    rig.set_misalignment(toe_in_deg=0.05)
+    frames += [rig.read() for _ in range(12)]
+    res = _calibrate(frames)
+    assert res.calibration.rms < 0.5  # what the RMS alone would call good
+    cv = run_job(cross_validate(res))
+    assert not cv.consistent
+    assert "disagree" in cv.verdict and "capture again" in cv.verdict
+    assert cv.ratio() > 3.0
+
+
+def test_too_few_pairs_for_two_halves_get_a_sentence(board_rig_frames):
+    _, frames = board_rig_frames
+    res = _calibrate(frames[: MIN_PAIRS - 2])
+    with pytest.raises(CalibrationError, match=f"at least {MIN_PAIRS} pairs"):
+        run_job(cross_validate(res))
+
+
+def test_cancelling_stops_between_the_halves(synthetic_calibration):
+    _, _, res = synthetic_calibration
+    job = cross_validate(res)
+    seen = [next(job) for _ in range(3)]
+    job.close()  # what run_job's cancel and the GUI's quit() do
+    assert all(0 <= p.fraction <= 1 for p in seen)
+    with pytest.raises(StopIteration):
+        next(job)
+
+
+def test_calibrate_json_carries_the_cross_validation(tmp_path, capsys, board_rig_frames):
+    import cv2
+
+    from stereorig.cli import main
+
+    _, frames = board_rig_frames
+    for i, f in enumerate(frames[:20]):
+        cv2.imwrite(str(tmp_path / f"left{i:02d}.png"), f.left)
+        cv2.imwrite(str(tmp_path / f"right{i:02d}.png"), f.right)
+    argv = ["calibrate", "--pairs", str(tmp_path), "--board", SPEC, "-o", str(tmp_path / "c.yaml"), "-q"]
+    assert main(argv + ["--json", "--working-distance", "1.5"]) == 0
+    import json
+
+    j = json.loads(capsys.readouterr().out)
+    cvd = j["cross_validation"]
+    assert cvd["halves"] == [10, 10]
+    assert set(cvd["depth_difference_pct"]) == {"1.0", "1.5", "2.0", "3.0", "4.0"}
+    assert cvd["working_distance_m"] == 1.5
+    assert all(np.isfinite(v) for v in cvd["depth_difference_pct"].values())
+    # too few pairs: the calibration is written, the cross-validation says what is missing
+    for i in range(8, 20):
+        (tmp_path / f"left{i:02d}.png").unlink()
+        (tmp_path / f"right{i:02d}.png").unlink()
+    assert main(argv + ["--json"]) == 0
+    j = json.loads(capsys.readouterr().out)
+    assert "at least 10 pairs" in j["cross_validation"]["problem"]
+    assert main(argv) == 0
+    assert "cross-validation needs at least 10 pairs" in capsys.readouterr().out
