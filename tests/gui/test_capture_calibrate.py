@@ -145,6 +145,8 @@ def test_calibrate_in_a_worker_while_the_window_ticks(window, qtbot, tmp_path, c
     assert (v.grade == "good") == (v.deciding == ())
     assert all(f"<b>{html.escape(r)}</b>" in cal.verdict.text() for r in v.deciding)
     assert cal.chart.getAxis("left").autoSIPrefix is False  # the axis reads px, not "(x0.001)"
+    # 8 pairs are too few to cross-validate: the verdict says what is missing
+    qtbot.waitUntil(lambda: "cross-validation needs at least 10 pairs" in cal.verdict.text(), timeout=30000)
     # the overall value is in the legend, which sits above every bar
     names = [label.text for _, label in cal.chart.plotItem.legend.items]
     assert any(n.startswith("overall ") and n.endswith(" px") for n in names)
@@ -266,3 +268,40 @@ def test_import_one_folder_holding_both_cameras_says_how_it_paired(window, qtbot
     assert len(window.rig.session.pairs) == 13
     msg = page.banner.message
     assert "imported 13 of 13 pairs" in msg and "left*/right*" in msg and "left01.jpg + right01.jpg" in msg
+
+
+def test_cross_validation_tab_and_verdict_line(window, qtbot, board_rig_frames):
+    from stereorig.core.calibrate.boards import parse_board_spec
+    from stereorig.core.calibrate.calibration import detect_pairs
+    from stereorig.core.jobs import run_job
+
+    _, frames = board_rig_frames
+    items = [(i, f"pair {i}", f.left, f.right) for i, f in enumerate(frames[:20])]
+    obs = run_job(detect_pairs(items, parse_board_spec("checkerboard:9x6:30")))
+    window.steps.setCurrentRow(3)
+    cal = window.page("calibrate")
+    assert cal.start(obs) is not None
+    qtbot.waitUntil(lambda: cal.crossval.cross_validation is not None, timeout=60000)
+    cv = cal.crossval.cross_validation
+    assert cv.consistent and sum(cv.halves) == len(cal.result.calibration.pairs_used)
+    assert "cross-validation: the halves agree" in cal.verdict.text()
+    curves = [c for c in cal.crossval.plotItem.listDataItems() if c.name()]
+    assert len(curves) == 4 and all(np.isfinite(c.yData).all() for c in curves)
+    # the working distance lives in the rig model: changing it re-runs the cross-validation there
+    cal.working.setValue(1.5)
+    assert window.rig.working_distance_m == 1.5
+    qtbot.waitUntil(
+        lambda: (
+            cal.crossval.cross_validation is not None and 1.5 in cal.crossval.cross_validation.distances_m
+        ),
+        timeout=60000,
+    )
+    window.rig.set_working_distance(2.5)  # a change made elsewhere shows here
+    assert cal.working.value() == 2.5
+    cal.tabs.setCurrentWidget(cal.crossval)
+    qtbot.waitUntil(
+        lambda: (
+            cal.crossval.cross_validation is not None and 2.5 in cal.crossval.cross_validation.distances_m
+        ),
+        timeout=60000,
+    )

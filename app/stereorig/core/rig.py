@@ -18,6 +18,7 @@ signal                 argument                    emitted when
 ``matcherChanged``     MatcherParams               the matcher parameters changed
 ``syntheticChanged``   misalignment (dict)         the synthetic rig's misalignment changed
 ``rangeRowsChanged``   rows (tuple of RangeRow)    range-check rows were added, replaced, deleted
+``workingDistanceChanged`` metres (float)          the distance the rig will measure at changed
 ``resultReady``        consumer key (str)          a consumer published a result (worker thread)
 =====================  ==========================  =============================================
 
@@ -47,6 +48,7 @@ from stereorig.core.errors import SessionError
 MISALIGNMENT_KEYS = ("roll_deg", "pitch_deg", "toe_in_deg", "vertical_offset_mm")
 SAME_DISTANCE_M = 5e-4  # range rows closer than this are the same tape distance
 TRUE_CALIBRATION = "true calibration of the synthetic rig"
+DEFAULT_WORKING_DISTANCE_M = 2.0
 
 
 class RigEvents(SignalGroup):
@@ -61,6 +63,7 @@ class RigEvents(SignalGroup):
     matcherChanged = Signal(object)
     syntheticChanged = Signal(dict)
     rangeRowsChanged = Signal(tuple)
+    workingDistanceChanged = Signal(float)
     resultReady = Signal(str)
 
 
@@ -87,6 +90,7 @@ class Rig:
         self.matcher: MatcherParams = preset("fast")
         self.misalignment: dict = dict.fromkeys(MISALIGNMENT_KEYS, 0.0)
         self.range_rows: tuple[RangeRow, ...] = ()
+        self.working_distance_m = DEFAULT_WORKING_DISTANCE_M  # where the technician will measure
 
     # -- source ----------------------------------------------------------------------------
     @property
@@ -380,6 +384,16 @@ class Rig:
         if spec is None and not rig.config.board:
             return
         rig.request(board=spec, board_period=max(1, int(round(rig.fps * hold_s))))
+
+    def set_working_distance(self, metres: float):
+        """The distance the rig will measure at (m): what cross-validation and the capture's
+        "enough samples" judge the calibration at."""
+        metres = float(metres)
+        if not 0.05 <= metres <= 100:
+            raise ValueError(f"a working distance of {metres} m is outside 0.05-100 m")
+        if metres != self.working_distance_m:
+            self.working_distance_m = metres
+            self.events.workingDistanceChanged.emit(metres)
 
     # -- range check -----------------------------------------------------------------------
     def add_range_rows(self, rows) -> tuple[int, int]:

@@ -56,7 +56,7 @@ def save_workflow_screenshots(window, folder, wait, session_folder) -> list[Path
     cal.measured.setValue(80.0)
     cal.start()
     for _ in range(600):
-        if cal.worker is None and cal.result is not None:
+        if cal.worker is None and cal.result is not None and cal.cv_worker is None:
             break
         wait(100)
     wait(1000)
@@ -68,6 +68,7 @@ def save_workflow_screenshots(window, folder, wait, session_folder) -> list[Path
         (2, "4-calibrate-parameters.png"),
         (3, "4-calibrate-rectification.png"),
         (4, "4-calibrate-depth-resolution.png"),
+        (5, "4-calibrate-cross-validation.png"),
     ):
         cal.tabs.setCurrentIndex(k)
         wait(800)

@@ -18,6 +18,7 @@ from stereorig.gui.export import export_with_dialog
 from stereorig.gui.jobs import start_job
 from stereorig.gui.pages.page import Page
 from stereorig.gui.widgets.banner import Banner
+from stereorig.gui.widgets.crossval_plot import CrossValidationPlot
 from stereorig.gui.widgets.depth_resolution_plot import DepthResolutionPlot
 from stereorig.gui.widgets.error_chart import ErrorChart
 from stereorig.gui.widgets.extrinsics_view import ExtrinsicsView
@@ -68,6 +69,15 @@ class CalibratePage(Page):
         form.addRow(self.fix_aspect)
         form.addRow("Rectification alpha", self.alpha)
         form.addRow("Ruler baseline", self.measured)
+        self.working = QtWidgets.QDoubleSpinBox(
+            minimum=0.1, maximum=50, value=rig.working_distance_m, decimals=2, singleStep=0.1, suffix=" m"
+        )
+        self.working.setToolTip(
+            "The distance you will measure at: the cross-validation reports how well the "
+            "calibration holds there"
+        )
+        self.working.valueChanged.connect(self._working_changed)
+        form.addRow("Working distance", self.working)
         side.addWidget(box)
         row = QtWidgets.QHBoxLayout()
         self.calibrate_button = QtWidgets.QPushButton("Calibrate")
@@ -132,6 +142,11 @@ class CalibratePage(Page):
         self.tabs.addTab(rect_tab, "Rectification")
         self.depth_plot = DepthResolutionPlot()
         self.tabs.addTab(self.depth_plot, "Depth resolution")
+        self.crossval = CrossValidationPlot()
+        self.tabs.addTab(self.crossval, "Cross-validation")
+        self.cv_worker = None
+        self.cv_line = ""  # the cross-validation's verdict line (in the verdict list once known)
+        bridge.connect("workingDistanceChanged", self._working_distance_changed, owner=self)
         bridge.connect("sessionChanged", self._session_changed, owner=self)
         bridge.connect("pairsChanged", lambda s: self._update_exclusion_buttons(), owner=self)
 
@@ -152,6 +167,18 @@ class CalibratePage(Page):
     def _update_exclusion_buttons(self):
         self.restore_button.setEnabled(bool(self.excluded) and self.worker is None)
 
+    def _working_changed(self, value: float):
+        try:
+            self.rig.set_working_distance(value)
+        except ValueError as e:
+            self.banner.show_message(str(e), "error")
+
+    def _working_distance_changed(self, metres: float):
+        if abs(self.working.value() - metres) > 1e-9:
+            self.working.setValue(metres)
+        if self.result is not None and self.worker is None:
+            self.start_cross_validation()
+
     # -- calibration ------------------------------------------------------------------------
     def options(self) -> CalibOptions:
         return CalibOptions(
@@ -167,6 +194,7 @@ class CalibratePage(Page):
         """Calibrate in a worker thread; the window stays responsive. Returns the worker."""
         if self.worker is not None:
             return None
+        self._stop_cross_validation()
         session = self.rig.session
         try:
             obs = observations or (session.observations() if session is not None else None)
@@ -270,6 +298,7 @@ class CalibratePage(Page):
             self._show_verdict,
             lambda: self.rig.set_calibration(c, res.rectification),
             lambda: self.calibrated.emit(res),
+            self.start_cross_validation,
         ]
         self._update_exclusion_buttons()
         for b in (self.export_button, self.report_button):
@@ -292,11 +321,63 @@ class CalibratePage(Page):
             f"<li><b>{html.escape(r)}</b></li>" if r in v.deciding else f"<li>{html.escape(r)}</li>"
             for r in v.reasons
         )
+        if self.cv_line:
+            cv = self.crossval.cross_validation
+            bad = cv is not None and not cv.consistent
+            line = html.escape(self.cv_line)
+            items += f"<li><b style='color:#c5221f'>{line}</b></li>" if bad else f"<li>{line}</li>"
         self.verdict.setText(
             f"<b style='color:{VERDICT_COLOUR[v.grade]}; font-size:16px'>Verdict: {v.grade}</b>"
             f"<ul style='margin-left:-20px'>{items}</ul>"
         )
         self.current_verdict = v
+
+    # -- cross-validation -------------------------------------------------------------------
+    def _stop_cross_validation(self):
+        if self.cv_worker is not None:
+            self.cv_worker.quit()
+            self.cv_worker = None
+
+    def start_cross_validation(self):
+        """Calibrate two halves of the result's pairs in a worker and show how far apart their
+        depths are (the Cross-validation tab and a verdict line). Returns the worker."""
+        from stereorig.core.calibrate.crossval import cross_validate
+
+        self._stop_cross_validation()
+        res, opts, zw = self.result, self.options(), self.rig.working_distance_m
+        if res is None:
+            return None
+        self.cv_line = ""
+        self.crossval.show_message("Cross-validation: calibrating two halves of the pairs…")
+
+        def done(cv):
+            if self.result is res:
+                self.crossval.set_cross_validation(cv)
+                self.cv_line = f"cross-validation: {cv.verdict}"
+                self._show_verdict()
+
+        def failed(msg):
+            if self.result is res:
+                self.crossval.show_message(msg)
+                self.cv_line = msg
+                self._show_verdict()
+
+        def finished():
+            if self.cv_worker is worker:
+                self.cv_worker = None
+
+        def job():
+            return (yield from cross_validate(res, opts, zw))
+
+        worker = start_job(
+            job,
+            owner=self,
+            done=done,
+            failed=failed,
+            finished=finished,
+        )
+        self.cv_worker = worker
+        return worker
 
     def exclude_selected(self):
         """Leave the selected pairs out (the session remembers it) and calibrate again."""
@@ -421,6 +502,7 @@ class CalibratePage(Page):
             "fix_aspect_ratio": self.fix_aspect.isChecked(),
             "alpha": self.alpha.value(),
             "measured_baseline_mm": self.measured.value(),
+            "working_distance_m": self.working.value(),
         }
 
     def restore(self, s: dict):
@@ -440,6 +522,8 @@ class CalibratePage(Page):
             self.alpha.setValue(float(s["alpha"]))
         if isinstance(s.get("measured_baseline_mm"), (int, float)):
             self.measured.setValue(float(s["measured_baseline_mm"]))
+        if isinstance(s.get("working_distance_m"), (int, float)):
+            self.working.setValue(float(s["working_distance_m"]))
 
 
 def _pair_view(session, res, index):
