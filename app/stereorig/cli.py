@@ -401,6 +401,34 @@ def cmd_quality(args):
     _emit(args, m.as_dict(), "\n".join(lines))
 
 
+def cmd_reestimate(args):
+    from dataclasses import replace
+
+    from stereorig.core.calibrate.reestimate import next_version_path, reestimate_rotation
+    from stereorig.core.io import load_calibration, save_calibration
+    from stereorig.core.io.images import read_image
+    from stereorig.core.jobs import run_job
+
+    calib, _ = load_calibration(args.calib)
+    pairs = [(read_image(lp), read_image(rp)) for lp, rp in _pairs_or_files(args.left, args.right)]
+    est = run_job(reestimate_rotation(calib, pairs), _progress(args))
+    out = Path(args.output) if args.output else next_version_path(args.calib)
+    if out.resolve() == Path(args.calib).resolve():
+        raise StereorigError(f"{out} is the calibration read: give another --output (the old one is kept)")
+    new = replace(est.calibration, options={**est.calibration.options, "derived_from": Path(args.calib).name})
+    save_calibration(out, new)
+    d = est.as_dict()
+    d["output"] = str(out)
+    _emit(
+        args,
+        d,
+        f"rotation change found: pitch {est.pitch_deg:+.3f}°, roll {est.roll_deg:+.3f}° "
+        f"(yaw is not seen by matches: correct it with range-check rows)\n"
+        f"vertical mismatch over {est.matches} matches: {est.before_px:.3f} px before, "
+        f"{est.after_px:.3f} px after (median |dy|)\nwritten {out} ({args.calib} is kept)",
+    )
+
+
 def cmd_health(args):
     from stereorig.core.calibrate.health import append_history, check_health
     from stereorig.core.io import load_calibration
@@ -758,6 +786,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("right")
     p.add_argument(
         "--no-history", action="store_true", help="do not add the check to CALIB.health.json beside it"
+    )
+
+    p = add(
+        "reestimate",
+        cmd_reestimate,
+        "re-estimate the cameras' relative rotation (pitch, roll) from a textured scene, no board",
+    )
+    p.add_argument("--calib", required=True)
+    p.add_argument("left", help="left image, folder or glob; alone: one folder holding both cameras")
+    p.add_argument("right", nargs="?")
+    p.add_argument(
+        "-o", "--output", help="the new calibration (default: CALIB.v2.yaml beside it; the old one is kept)"
     )
 
     p = add("board", cmd_board, "write a printable calibration board at exact scale")

@@ -19,6 +19,7 @@ signal                 argument                    emitted when
 ``syntheticChanged``   misalignment (dict)         the synthetic rig's misalignment changed
 ``rangeRowsChanged``   rows (tuple of RangeRow)    range-check rows were added, replaced, deleted
 ``workingDistanceChanged`` metres (float)          the distance the rig will measure at changed
+``healthRecorded``     history (list of dict)      a health check was stored beside the calibration
 ``resultReady``        consumer key (str)          a consumer published a result (worker thread)
 =====================  ==========================  =============================================
 
@@ -64,6 +65,7 @@ class RigEvents(SignalGroup):
     syntheticChanged = Signal(dict)
     rangeRowsChanged = Signal(tuple)
     workingDistanceChanged = Signal(float)
+    healthRecorded = Signal(list)
     resultReady = Signal(str)
 
 
@@ -275,6 +277,48 @@ class Rig:
             calib, geom = load_calibration(path)
         self.set_calibration(calib, geom, path)
         return calib
+
+    def note_calibration_saved(self, path: str | Path):
+        """The current calibration was written to *path* (an export): it is now its file, and
+        health checks are stored beside it."""
+        if self.calibration is None or Path(path).suffix.lower() not in (".yaml", ".yml", ".xml"):
+            return
+        self.calibration_path = Path(path)
+        self.calibration_origin = Path(path).name
+        self.events.calibrationChanged.emit(self.calibration)
+
+    def record_health(self, report) -> list[dict] | None:
+        """Store a health check (a HealthReport) beside the calibration's file and return the
+        whole history; None when the calibration has no file yet (export it first)."""
+        from stereorig.core.calibrate.health import HealthReport, append_history
+
+        if self.calibration_path is None or not isinstance(report, HealthReport):
+            return None
+        history = append_history(self.calibration_path, report)
+        self.events.healthRecorded.emit(history)
+        return history
+
+    def health_history(self) -> list[dict]:
+        from stereorig.core.calibrate.health import read_history
+
+        return read_history(self.calibration_path) if self.calibration_path is not None else []
+
+    def adopt_reestimated(self, estimate) -> Path | None:
+        """Make a re-estimated calibration (RotationEstimate) current. With a calibration file,
+        the new one is saved as its next version beside it (calib.v2.yaml, ...; the old file is
+        kept) and that path is returned; otherwise it is only in memory (None: export it)."""
+        from stereorig.core.calibrate.reestimate import next_version_path
+        from stereorig.core.io import save_calibration
+
+        new, old = estimate.calibration, self.calibration_path
+        if old is not None and old.suffix.lower() in (".yaml", ".yml", ".xml"):
+            out = next_version_path(old)
+            new = replace(new, options={**new.options, "derived_from": old.name})
+            save_calibration(out, new)
+            self.set_calibration(new, path=out, origin=f"{out.name} (rotation re-estimated from {old.name})")
+            return out
+        self.set_calibration(new, origin="rotation re-estimated, not saved yet: export it")
+        return None
 
     # -- session ---------------------------------------------------------------------------
     def set_session(self, session: Session | None):

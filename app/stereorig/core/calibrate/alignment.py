@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from stereorig.core.calibrate.health import HealthError, check_health, tukey_plane_fit
+from stereorig.core.calibrate.health import HealthMonitor, tukey_plane_fit
 from stereorig.core.calibrate.quality import sharpness
 from stereorig.core.colour import to_gray
 from stereorig.core.rectification import RectifyMaps, draw_lines
@@ -307,10 +307,7 @@ class AlignAnalysis:
         self._size = None
         self._lock = threading.Lock()
         self._stills: dict = {}  # pose -> (report, poor) of a replay of stills
-        self._calib = self._maps = None
-        self._health = None
-        self._health_t = -1e9
-        self._clock = clock
+        self._health = HealthMonitor(self.HEALTH_PERIOD_S, clock)
 
     def set_calibration(self, calib):
         with self._lock:
@@ -319,28 +316,12 @@ class AlignAnalysis:
             else:
                 self._lens_dy, self._size = float(calib.right.cy - calib.left.cy), tuple(calib.image_size)
             self._stills.clear()
-            self._calib, self._maps, self._health, self._health_t = calib, None, None, -1e9
+        self._health.set_calibration(calib)
 
     def _check_health(self, frame):
-        """The rig health check on this frame, at most every HEALTH_PERIOD_S (a live camera;
-        None without a calibration for this image size)."""
-        with self._lock:
-            calib, maps = self._calib, self._maps
-            due = self._clock() - self._health_t >= self.HEALTH_PERIOD_S
-            if calib is None or tuple(calib.image_size) != (frame.left.shape[1], frame.left.shape[0]):
-                return None
-            if not due:
-                return self._health
-        if maps is None:
-            maps = RectifyMaps.from_calibration(calib)
-        try:
-            reading = check_health(calib, frame.left, frame.right, maps)
-        except HealthError as e:
-            reading = str(e)
-        with self._lock:
-            if self._calib is calib:
-                self._maps, self._health, self._health_t = maps, reading, self._clock()
-        return reading
+        """The rig health check on this frame, at most every HEALTH_PERIOD_S."""
+        self._health.period_s = self.HEALTH_PERIOD_S
+        return self._health(frame)
 
     def reset(self):
         """Forget the stills seen (another source)."""

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -101,9 +102,10 @@ def tukey_plane_fit(x, y, dy, k0: float = 3.0, k_min: float = 1.0, iters: int = 
     return (float(p[0]), float(p[1]), float(p[2])), inl, k
 
 
-def check_health(calib, left: np.ndarray, right: np.ndarray, maps: RectifyMaps | None = None) -> HealthReport:
-    """Check that *calib* still fits the rig that took the raw pair (left, right). Raises
-    HealthError when the scene has too few feature matches to judge."""
+def rectified_matches(calib, left: np.ndarray, right: np.ndarray, maps: RectifyMaps | None = None):
+    """Natural feature matches between the rectified views of a raw pair: (left, right) points
+    (N, 2) in rectified pixels, the right ones refined to sub-pixel. Raises HealthError when
+    the scene has too few."""
     size = (left.shape[1], left.shape[0])
     if tuple(calib.image_size) != size:
         raise HealthError(
@@ -131,6 +133,14 @@ def check_health(calib, left: np.ndarray, right: np.ndarray, maps: RectifyMaps |
             f"only {n} feature matches between the rectified views (at least {MIN_MATCHES} needed): "
             "point the rig at a scene with texture (not a blank wall) and check again"
         )
+    return pl, pr_ref
+
+
+def check_health(calib, left: np.ndarray, right: np.ndarray, maps: RectifyMaps | None = None) -> HealthReport:
+    """Check that *calib* still fits the rig that took the raw pair (left, right). Raises
+    HealthError when the scene has too few feature matches to judge."""
+    maps = maps or RectifyMaps.from_calibration(calib)
+    pl, pr_ref = rectified_matches(calib, left, right, maps)
     g = maps.geometry
     f = g.focal_px
     cx, cy = -g.Q[0, 3], -g.Q[1, 3]
@@ -153,6 +163,45 @@ def check_health(calib, left: np.ndarray, right: np.ndarray, maps: RectifyMaps |
     return HealthReport(v, int(inl.sum()), roll, pitch, verdict)
 
 
+class HealthMonitor:
+    """Consumer for the live loop: the health check of a frame at most every *period_s*
+    (between checks it returns the last reading). A reading is a HealthReport or the sentence
+    why there is none; None without a calibration for the frame's image size. Thread-safe."""
+
+    def __init__(self, period_s: float = 1.0, clock=time.monotonic):
+        self.period_s = period_s
+        self._clock = clock
+        self._lock = threading.Lock()
+        self._calib = self._maps = self._reading = None
+        self._t = -1e9
+
+    def set_calibration(self, calib):
+        with self._lock:
+            self._calib, self._maps, self._reading, self._t = calib, None, None, -1e9
+
+    @property
+    def reading(self):
+        return self._reading
+
+    def __call__(self, frame):
+        with self._lock:
+            calib, maps = self._calib, self._maps
+            if calib is None or tuple(calib.image_size) != (frame.left.shape[1], frame.left.shape[0]):
+                return None
+            if self._clock() - self._t < self.period_s:
+                return self._reading
+        if maps is None:
+            maps = RectifyMaps.from_calibration(calib)
+        try:
+            reading = check_health(calib, frame.left, frame.right, maps)
+        except HealthError as e:
+            reading = str(e)
+        with self._lock:
+            if self._calib is calib:
+                self._maps, self._reading, self._t = maps, reading, self._clock()
+        return reading
+
+
 HISTORY_SUFFIX = ".health.json"
 
 
@@ -161,17 +210,26 @@ def history_path(calib_path) -> Path:
     return p.with_name(p.stem + HISTORY_SUFFIX)
 
 
+def read_history(calib_path) -> list[dict]:
+    """The stored checks of the calibration at *calib_path* (oldest first); [] when there are
+    none or the history is damaged."""
+    path = history_path(calib_path)
+    try:
+        history = json.loads(path.read_text(encoding="utf-8")) if path.exists() else []
+    except (OSError, ValueError):
+        return []
+    if not isinstance(history, list):
+        return []
+    ok = [h for h in history if isinstance(h, dict)]
+    return [h for h in ok if isinstance(h.get("vertical_error_px"), (int, float))]
+
+
 def append_history(calib_path, report: HealthReport, when: float | None = None) -> list[dict]:
     """Store a check beside the calibration (CALIB.health.json: a list of time and values,
     written atomically); returns the whole history. A damaged history is started again."""
 
     path = history_path(calib_path)
-    try:
-        history = json.loads(path.read_text(encoding="utf-8")) if path.exists() else []
-        if not isinstance(history, list):
-            history = []
-    except (OSError, ValueError):
-        history = []
+    history = read_history(calib_path)
     entry = {"time": float(time.time() if when is None else when), **report.as_dict()}
     entry.pop("yaw_note", None)
     history.append(entry)
