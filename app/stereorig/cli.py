@@ -429,6 +429,42 @@ def cmd_reestimate(args):
     )
 
 
+def cmd_correct(args):
+    from stereorig.core.depth.correction import corrected_calibration, fit_correction
+    from stereorig.core.depth.rangecheck import rows_from_csv
+    from stereorig.core.io import load_calibration, save_calibration
+    from stereorig.core.io.calibration_file import read_text
+
+    calib, geom = load_calibration(args.calib)
+    rows = rows_from_csv(read_text(args.rows, "range-check CSV"))
+    corr = fit_correction(rows, geom.focal_px, geom.baseline_mm)
+    d = corr.as_dict()
+    lines = [
+        f"baseline x{corr.baseline_scale:.5f}, yaw {corr.yaw_deg:+.4f}° "
+        f"(disparity offset {corr.disparity_offset_px:+.3f} px)",
+        *(
+            f"  {z:.2f} m: {b:+.3f} % before, {a:+.3f} % after, {h:+.3f} % held back"
+            for z, b, a, h in zip(corr.real_m, corr.before_pct, corr.after_pct, corr.held_out_pct)
+        ),
+        corr.verdict,
+    ]
+    if args.output:
+        from dataclasses import replace
+
+        out = Path(args.output)
+        if out.resolve() == Path(args.calib).resolve():
+            raise StereorigError(
+                f"{out} is the calibration read: give another --output (the old one is kept)"
+            )
+        new = corrected_calibration(calib, corr)
+        save_calibration(out, replace(new, options={**new.options, "derived_from": Path(args.calib).name}))
+        d["output"] = str(out)
+        lines.append(f"written {out} ({args.calib} is kept)")
+    else:
+        lines.append("(give -o OUT.yaml to write the corrected calibration)")
+    _emit(args, d, "\n".join(lines))
+
+
 def cmd_health(args):
     from stereorig.core.calibrate.health import append_history, check_health
     from stereorig.core.io import load_calibration
@@ -799,6 +835,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "-o", "--output", help="the new calibration (default: CALIB.v2.yaml beside it; the old one is kept)"
     )
+
+    p = add(
+        "correct",
+        cmd_correct,
+        "fit a baseline scale and a yaw to tape-measured range-check rows, checked on rows held back",
+    )
+    p.add_argument("--calib", required=True)
+    p.add_argument("--rows", required=True, help="range-check CSV (real_m, measured_m, uncertainty_m)")
+    p.add_argument("-o", "--output", help="write the corrected calibration here (the old one is kept)")
 
     p = add("board", cmd_board, "write a printable calibration board at exact scale")
     p.add_argument("spec")

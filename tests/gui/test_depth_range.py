@@ -1,5 +1,7 @@
 """Depth and Range check steps on the synthetic rig."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from plyfile import PlyData
@@ -438,3 +440,42 @@ def test_dragging_on_the_view_draws_the_box_and_shift_drag_pans(window, qtbot):
     view.mouseDragEvent(_Drag(view, (300, 200), (340, 220), finish=True, modifiers=QtCore.Qt.ShiftModifier))
     assert page.disparity.roi_rect() == (300, 200, 80, 60)  # Shift-drag pans, the box stays
     assert view.viewRange() != before
+
+
+def test_range_check_rows_correct_a_wrong_baseline_and_yaw(window, qtbot, tmp_path):
+    """Rows measured with a calibration whose baseline is 1 % long and yaw 0.05° off: the
+    correction holds on rows held back and is saved as calib.v2.yaml beside the old file."""
+    import cv2
+
+    from stereorig.core.calibrate.covariance import project_both, triangulate_depth
+    from stereorig.core.calibrate.crossval import depth_difference_pct
+    from stereorig.core.depth.rangecheck import RangeRow
+    from stereorig.core.io import save_calibration
+
+    rig = window.rig
+    true = rig.source.true_calibration()
+    C, _ = cv2.Rodrigues(np.array([[0.0], [np.radians(0.05)], [0.0]]))
+    wrong = replace(true, R=C @ true.R, T=C @ (1.01 * true.T), E=None, F=None).with_essential()
+    rig.load_calibration(save_calibration(tmp_path / "calib.yaml", wrong))
+    rows = []
+    for z in (1.0, 1.5, 2.0, 2.5, 3.0, 3.5):
+        pl, pr, _ = project_both(true, np.array([[0.0, 0.0, 1000.0 * z]]))
+        rows.append(RangeRow(z, float(triangulate_depth(wrong, pl, pr)[0]) / 1000, 1.0, 0.001 * z * z, 3))
+    rig.add_range_rows(rows)
+    window.steps.setCurrentRow(5)
+    page = window.page("range")
+    seen = []
+
+    def answer():
+        box = QtWidgets.QApplication.activeModalWidget()
+        seen.append(box.text())
+        next(b for b in box.buttons() if b.text() == "Save the corrected calibration").click()
+
+    QtCore.QTimer.singleShot(300, answer)
+    corr = page.correct()
+    assert corr is not None and corr.worth_saving and "holds on rows held back" in seen[0]
+    qtbot.waitUntil(lambda: rig.calibration_path == tmp_path / "calib.v2.yaml", timeout=10000)
+    assert "saved as calib.v2.yaml" in page.banner.message and (tmp_path / "calib.yaml").exists()
+    assert depth_difference_pct(true, rig.calibration, 3.0) < 0.05
+    rig.clear_range_rows()
+    assert page.correct() is None and "at least 3" in page.banner.message

@@ -122,6 +122,37 @@ def test_the_align_step_says_when_the_rig_has_moved_since_its_calibration(window
     qtbot.waitUntil(lambda: "still fits" in page.gauges.health.text(), timeout=15000)
 
 
+def test_re_estimate_the_rotation_from_the_align_step_and_keep_a_history(window, qtbot, tmp_path):
+    """A knocked rig: the health line turns red; Re-estimate rotation finds the pitch from the
+    scene, saves calib.v2.yaml beside the old file and the line turns green again. Each visit
+    stores its first check beside the calibration, drawn as a history; Depth shows the line too."""
+    from stereorig.core.io import save_calibration
+
+    rig = window.rig
+    path = save_calibration(tmp_path / "calib.yaml", rig.calibration)
+    rig.load_calibration(path)
+    window.steps.setCurrentRow(1)
+    page = window.page("align")
+    qtbot.waitUntil(lambda: "still fits" in page.gauges.health.text(), timeout=10000)
+    qtbot.waitUntil(lambda: len(rig.health_history()) == 1, timeout=5000)  # the visit's first check
+    rig.set_misalignment(pitch_deg=0.3)
+    qtbot.waitUntil(lambda: "has moved" in page.gauges.health.text(), timeout=15000)
+    qtbot.wait(300)  # a frame of the knocked rig is the newest
+    assert page.health.reestimate() is not None
+    qtbot.waitUntil(lambda: page.health.worker is None, timeout=30000)
+    assert "saved as calib.v2.yaml" in page.health.status.text(), page.health.status.text()
+    assert rig.calibration_path == tmp_path / "calib.v2.yaml" and path.exists()
+    qtbot.waitUntil(lambda: "still fits" in page.gauges.health.text(), timeout=15000)
+    # the new version's first check is stored beside it and drawn
+    qtbot.waitUntil(lambda: len(rig.health_history()) == 1, timeout=5000)
+    qtbot.waitUntil(lambda: "1 checks" in page.health.plot.plotItem.titleLabel.text, timeout=5000)
+    window.steps.setCurrentRow(4)
+    depth = window.page("depth")
+    qtbot.waitUntil(lambda: "Rig health: calibration still fits" in depth.health.line.text(), timeout=15000)
+    rig.set_misalignment(pitch_deg=0.0)  # knocked back: the Depth step says so within a check or two
+    qtbot.waitUntil(lambda: "has moved" in depth.health.line.text(), timeout=15000)
+
+
 def test_align_modes_render(window, qtbot):
     window.steps.setCurrentRow(1)
     page = window.page("align")

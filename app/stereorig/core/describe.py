@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 
 from stereorig.core.errors import FormatError
-from stereorig.core.io.calibration_file import _read_text, load_calibration
+from stereorig.core.io.calibration_file import load_calibration, read_text
 from stereorig.core.io.clouds import read_pcd, read_ply
 from stereorig.core.io.images import IMAGE_EXTS, read_image, read_pfm
 from stereorig.core.io.ros import read_ros_camera_info
@@ -33,7 +33,7 @@ def describe_file(path: str | Path) -> dict:
         raise FormatError(f"no file at {path}")
     ext = path.suffix.lower()
     if ext in (".yaml", ".yml", ".xml"):
-        text = _read_text(path, "calibration or camera_info file")
+        text = read_text(path, "calibration or camera_info file")
         if "camera_matrix" in text and "M1" not in text:
             d = read_ros_camera_info(path)
             return {

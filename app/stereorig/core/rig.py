@@ -303,22 +303,27 @@ class Rig:
 
         return read_history(self.calibration_path) if self.calibration_path is not None else []
 
-    def adopt_reestimated(self, estimate) -> Path | None:
-        """Make a re-estimated calibration (RotationEstimate) current. With a calibration file,
-        the new one is saved as its next version beside it (calib.v2.yaml, ...; the old file is
-        kept) and that path is returned; otherwise it is only in memory (None: export it)."""
+    def adopt_version(self, calib, what: str) -> Path | None:
+        """Make *calib* — a new version of the current calibration (*what* made it, in words:
+        "rotation re-estimated", "range-check correction") — current. With a calibration file,
+        it is saved as that file's next version beside it (calib.v2.yaml, ...; the old file is
+        kept) and the path returned; otherwise it is only in memory (None: export it)."""
         from stereorig.core.calibrate.reestimate import next_version_path
         from stereorig.core.io import save_calibration
 
-        new, old = estimate.calibration, self.calibration_path
+        old = self.calibration_path
         if old is not None and old.suffix.lower() in (".yaml", ".yml", ".xml"):
             out = next_version_path(old)
-            new = replace(new, options={**new.options, "derived_from": old.name})
-            save_calibration(out, new)
-            self.set_calibration(new, path=out, origin=f"{out.name} (rotation re-estimated from {old.name})")
+            calib = replace(calib, options={**calib.options, "derived_from": old.name})
+            save_calibration(out, calib)
+            self.set_calibration(calib, path=out, origin=f"{out.name} ({what} from {old.name})")
             return out
-        self.set_calibration(new, origin="rotation re-estimated, not saved yet: export it")
+        self.set_calibration(calib, origin=f"{what}, not saved yet: export it")
         return None
+
+    def adopt_reestimated(self, estimate) -> Path | None:
+        """adopt_version for a RotationEstimate."""
+        return self.adopt_version(estimate.calibration, "rotation re-estimated")
 
     # -- session ---------------------------------------------------------------------------
     def set_session(self, session: Session | None):

@@ -170,6 +170,35 @@ def rows_to_csv(rows: list[RangeRow]) -> str:
     )
 
 
+def rows_from_csv(text: str) -> list[RangeRow]:
+    """Rows from a range-check CSV (rows_to_csv's columns; only real_m, measured_m and
+    uncertainty_m are needed). FormatError with the line when a row cannot be read."""
+    import csv
+    import io
+
+    from stereorig.core.errors import FormatError
+
+    reader = csv.DictReader(io.StringIO(text))
+    need = {"real_m", "measured_m"}
+    if not reader.fieldnames or not need <= set(reader.fieldnames):
+        raise FormatError(
+            "the range-check CSV needs the columns real_m and measured_m (as Range check writes)"
+        )
+    rows = []
+    for n, rec in enumerate(reader, start=2):
+        try:
+            real, meas = float(rec["real_m"]), float(rec["measured_m"])
+            sig = float(rec.get("uncertainty_m") or 0.0)
+            valid = float(rec.get("valid_fraction") or 1.0)
+            frames = int(float(rec.get("frames") or 1))
+        except (TypeError, ValueError):
+            raise FormatError(f"line {n} of the range-check CSV is not a row of numbers") from None
+        if not (np.isfinite(real) and np.isfinite(meas) and real > 0 and meas > 0):
+            raise FormatError(f"line {n} of the range-check CSV has a distance that is not positive")
+        rows.append(RangeRow(real, meas, valid, sig, frames))
+    return rows
+
+
 def summarise(rows: list[RangeRow]) -> dict:
     """Max, mean and median relative error; how many errors lie within 2 and 3 of their σ; and,
     where the rows carry the noise bound, the RMS over rows of error / bound."""

@@ -19,7 +19,8 @@ FORMAT_VERSION = 1
 MAX_TEXT_BYTES = 4 * 1024 * 1024  # calibration and camera_info files are a few kB
 
 
-def _read_text(path: str | Path, what: str) -> str:
+def read_text(path: str | Path, what: str) -> str:
+    """A small text file (a calibration, a camera_info, a CSV), or FormatError with a sentence."""
     path = Path(path)
     try:
         size = path.stat().st_size
@@ -272,7 +273,7 @@ def _scalar(s: str):
 def load_calibration(path: str | Path) -> tuple[StereoCalibration, RectifyGeometry]:
     """Read a stereorig calibration (OpenCV YAML or XML). The rectification is recomputed from
     the calibration so that the two always agree."""
-    text = _read_text(path, "calibration file")
+    text = read_text(path, "calibration file")
     fs = _parse_opencv_text(text, path)
     try:
         M1, M2 = _mat(fs, "M1", (3, 3), path), _mat(fs, "M2", (3, 3), path)

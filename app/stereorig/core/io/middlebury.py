@@ -7,14 +7,14 @@ from pathlib import Path
 import numpy as np
 
 from stereorig.core.errors import FormatError
-from stereorig.core.io.calibration_file import _read_text
+from stereorig.core.io.calibration_file import read_text
 
 
 # -- Middlebury calib.txt ---------------------------------------------------------------------
 def read_middlebury_calib(path: str | Path) -> dict:
     """Parse Middlebury 2014 calib.txt (accepts 'key=value' and 'key = value'). Returns cam0 and
     cam1 (3x3), doffs, baseline (mm), width, height, ndisp, vmin, vmax where present."""
-    text = _read_text(path, "Middlebury calib.txt")
+    text = read_text(path, "Middlebury calib.txt")
     out: dict = {}
     for line in text.splitlines():
         if "=" not in line:

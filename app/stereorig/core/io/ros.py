@@ -13,7 +13,7 @@ from stereorig.core.io.calibration_file import (
     _check_camera,
     _check_rotation,
     _NoAliasLoader,
-    _read_text,
+    read_text,
 )
 from stereorig.core.model import CameraIntrinsics, StereoCalibration
 from stereorig.core.rectification import RectifyGeometry
@@ -76,7 +76,7 @@ def _ros_matrix(d: dict, key: str, shape, path) -> np.ndarray:
 
 
 def read_ros_camera_info(path: str | Path) -> dict:
-    text = _read_text(path, "ROS camera_info file")
+    text = read_text(path, "ROS camera_info file")
     try:
         data = yaml.load(text, Loader=_NoAliasLoader)  # noqa: S506 - a SafeLoader subclass
     except FormatError as e:

@@ -15,6 +15,7 @@ from stereorig.core.calibrate.alignment import (
 )
 from stereorig.gui.pages.page import Page
 from stereorig.gui.widgets.gauge_panel import AlignmentGauges
+from stereorig.gui.widgets.health_panel import HealthPanel
 from stereorig.gui.widgets.image_pane import ImagePane
 from stereorig.gui.widgets.misalignment_panel import MisalignmentPanel
 
@@ -53,6 +54,8 @@ class AlignPage(Page):
         self.gauges = AlignmentGauges()
         self.gauges.setMinimumWidth(330)
         side.addWidget(self.gauges, 1)
+        self.health = HealthPanel(rig=rig, bridge=bridge, show_reading=False, history=True)
+        side.addWidget(self.health)
         self.misalignment = MisalignmentPanel(rig=rig, bridge=bridge)
         side.addWidget(self.misalignment)
         self.mode.currentIndexChanged.connect(self._mode_changed)
@@ -68,6 +71,7 @@ class AlignPage(Page):
         """The page became visible: start the views and the gauges."""
         self.rig.start_consumer(self.KEY, self.display)
         self.rig.start_consumer(self.GAUGES, self.analysis)
+        self.health.visit()
         self._source_changed()
 
     def deactivate(self):
@@ -100,6 +104,8 @@ class AlignPage(Page):
                 self._last_result = res
                 self.gauges.show_report(res.report, res.poor, res.stills)
                 self.gauges.show_health(res.health)
+                if res.health is not self.health.reading:
+                    self.health.show_reading(res.health)
         view = self.rig.consumer(self.KEY)
         if view is None:
             return

@@ -10,6 +10,7 @@ import time
 from PySide6 import QtCore, QtGui, QtWidgets
 
 from stereorig.core.acquire.live import ShownStats, default_workers
+from stereorig.core.calibrate.health import HealthMonitor
 from stereorig.core.colour import COLOUR_MAPS, auto_range, colourise
 from stereorig.core.depth.live import DepthFrame, DepthJob, keep_up_message
 from stereorig.core.depth.pipeline import PipelineOptions
@@ -20,6 +21,7 @@ from stereorig.gui.pages.page import Page
 from stereorig.gui.widgets.banner import Banner
 from stereorig.gui.widgets.cloud_view import CloudView
 from stereorig.gui.widgets.disparity_view import DisparityView
+from stereorig.gui.widgets.health_panel import HealthPanel
 from stereorig.gui.widgets.image_pane import ImagePane
 from stereorig.gui.widgets.matcher_panel import MatcherPanel
 
@@ -126,6 +128,10 @@ class DepthPage(Page):
         self.keep_up_hint.setStyleSheet("color:#b06000;")
         self.keep_up_hint.hide()
         main.addWidget(self.keep_up_hint)
+        # the rig health check, every 2 s in its own consumer (~80 ms a check at 640x480)
+        self.health_monitor = HealthMonitor(period_s=self.HEALTH_PERIOD_S)
+        self.health = HealthPanel(rig=rig, bridge=bridge, show_reading=True, history=False)
+        main.addWidget(self.health)
         side = QtWidgets.QVBoxLayout()
         outer.addLayout(side, 0)
         scroll = QtWidgets.QScrollArea()
@@ -174,6 +180,7 @@ class DepthPage(Page):
             context=QtCore.Qt.ApplicationShortcut,  # also with the focus in the 3D view (native window)
         )
         bridge.connect("calibrationChanged", self.job.set_calibration, owner=self)
+        bridge.connect("calibrationChanged", self.health_monitor.set_calibration, owner=self)
         bridge.connect("matcherChanged", self._matcher_changed, owner=self)
         bridge.connect("sourceChanged", self._source_changed, owner=self)
         self.job.set_calibration(rig.calibration)
@@ -258,14 +265,21 @@ class DepthPage(Page):
     # 1-15 % (scripts/gui_bench.py, README).
     WORKERS = default_workers()
 
+    HEALTH = "depth-health"
+    HEALTH_PERIOD_S = 2.0
+
     def activate(self):
         self.job.set_calibration(self.rig.calibration)
         self.rig.start_consumer(self.KEY, self.job, workers=self.WORKERS)
+        self.health_monitor.set_calibration(self.rig.calibration)
+        self.health.visit()
+        self.rig.start_consumer(self.HEALTH, self.health_monitor)
         self.shown_stats.reset()
         self._hud_timer.start()
 
     def deactivate(self):
         self.rig.stop_consumer(self.KEY)
+        self.rig.stop_consumer(self.HEALTH)
         self._hud_timer.stop()
 
     def shutdown(self):
@@ -275,6 +289,11 @@ class DepthPage(Page):
 
     # -- live -------------------------------------------------------------------------------
     def refresh_view(self):
+        health = self.rig.consumer(self.HEALTH)
+        if health is not None:
+            _, reading = health.outbox.peek()
+            if reading is not self.health.reading:
+                self.health.show_reading(reading)
         proc = self.rig.consumer(self.KEY)
         if proc is None:
             return

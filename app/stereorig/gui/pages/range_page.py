@@ -85,6 +85,13 @@ class RangePage(Page):
         row.addWidget(delete)
         row.addWidget(export)
         side.addLayout(row)
+        self.correct_button = QtWidgets.QPushButton("Correct the calibration from the rows…")
+        self.correct_button.setToolTip(
+            "Fit what a tape can constrain — a baseline scale and a yaw — to three or more rows, "
+            "check it on rows held back, and save the corrected calibration as a new version"
+        )
+        self.correct_button.clicked.connect(lambda: self.correct())
+        side.addWidget(self.correct_button)
         self.summary = QtWidgets.QLabel("")
         self.summary.setWordWrap(True)
         self.summary.setStyleSheet("font-size:14px;")
@@ -283,6 +290,60 @@ class RangePage(Page):
             finished=finished,
         )
         return self.worker
+
+    def correct(self):
+        """Fit a baseline scale and a yaw to the table's rows; show the errors before, after and
+        on rows held back; offer to save the corrected calibration as the next version.
+        Returns the RangeCorrection (or None when there is none to offer)."""
+        from stereorig.core.depth.correction import CorrectionError, corrected_calibration, fit_correction
+
+        calib, geom = self.rig.calibration, self.rig.geometry
+        if calib is None or geom is None:
+            self.banner.show_message(
+                "A correction needs a calibration: calibrate or load one first.", "error"
+            )
+            return None
+        try:
+            corr = fit_correction(self.rows, geom.focal_px, geom.baseline_mm)
+        except CorrectionError as e:
+            self.banner.show_message(str(e), "error")
+            return None
+        box = QtWidgets.QMessageBox(self)
+        box.setWindowTitle("Correction from the range check")
+        box.setIcon(QtWidgets.QMessageBox.Question if corr.worth_saving else QtWidgets.QMessageBox.Warning)
+        box.setText(corr.verdict[0].upper() + corr.verdict[1:] + ".")
+        lines = [
+            f"Baseline ×{corr.baseline_scale:.5f}, yaw {corr.yaw_deg:+.4f}° "
+            f"(every disparity {corr.disparity_offset_px:+.3f} px)."
+        ] + [
+            f"{z:.2f} m: {b:+.3f} % before, {a:+.3f} % after, {h:+.3f} % held back"
+            for z, b, a, h in zip(corr.real_m, corr.before_pct, corr.after_pct, corr.held_out_pct)
+        ]
+        box.setInformativeText("\n".join(lines))
+        save = box.addButton("Save the corrected calibration", QtWidgets.QMessageBox.AcceptRole)
+        save.setEnabled(corr.worth_saving)
+        box.addButton(QtWidgets.QMessageBox.Cancel)
+        box.setDefaultButton(save if corr.worth_saving else box.button(QtWidgets.QMessageBox.Cancel))
+        box.exec()
+        if box.clickedButton() is not save:
+            return corr
+        rig, new = self.rig, corrected_calibration(calib, corr)
+
+        def saved(path):
+            where = f"saved as {path.name} (the old file is kept)" if path else "not saved yet: export it"
+            self.banner.show_message(
+                f"Corrected calibration {where}. The table's rows were measured with the old one: "
+                "measure again to confirm.",
+                "info",
+            )
+
+        start_job(
+            lambda: rig.adopt_version(new, "range-check correction"),
+            owner=self,
+            done=saved,
+            failed=lambda m: self.banner.show_message(m, "error"),
+        )
+        return corr
 
     def _ask_replace_or_add(self) -> str | None:
         """A second run: "replace" the table, "add" to it (rows at distances measured again are

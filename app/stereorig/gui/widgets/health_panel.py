@@ -1,0 +1,154 @@
+"""HealthPanel: the rig health check's reading, its history beside the calibration file, and
+"Re-estimate rotation" (pitch and roll from natural features, saved as the calibration's next
+version). Bound to the rig model: the page feeds it readings from its live consumer; the
+history and the calibration are the rig's."""
+
+from __future__ import annotations
+
+import datetime as _dt
+
+import pyqtgraph as pg
+from PySide6 import QtCore, QtWidgets
+
+from stereorig.core.calibrate.health import FITS_PX, MOVED_PX, HealthReport
+from stereorig.core.calibrate.reestimate import reestimate_rotation
+from stereorig.gui.jobs import start_job
+
+COLOURS = {"ok": "#188038", "loose": "#b06000", "moved": "#c5221f", "none": "#5f6368"}
+
+
+class HealthPanel(QtWidgets.QGroupBox):
+    """*show_reading*: also show the reading as a line (the Depth step; on the Align step the
+    gauges show it). *history*: draw the stored checks as a plot."""
+
+    def __init__(self, *, rig, bridge, show_reading: bool = True, history: bool = True, parent=None):
+        super().__init__("Rig health", parent)
+        self.rig = rig
+        self.reading = None
+        self.worker = None
+        self._recorded_for = None  # the calibration the first reading of this visit was stored for
+        lay = QtWidgets.QVBoxLayout(self)
+        lay.setContentsMargins(6, 6, 6, 6)
+        self.line = QtWidgets.QLabel("")
+        self.line.setWordWrap(True)
+        self.line.setVisible(show_reading)
+        lay.addWidget(self.line)
+        row = QtWidgets.QHBoxLayout()
+        self.reestimate_button = QtWidgets.QPushButton("Re-estimate rotation")
+        self.reestimate_button.setToolTip(
+            "Keep the lenses and the baseline; find the right camera's pitch and roll again from "
+            "the scene's features (no board), and save it as the calibration's next version "
+            "(the old file is kept). Point the rig at a textured scene first."
+        )
+        self.reestimate_button.clicked.connect(lambda: self.reestimate())
+        row.addWidget(self.reestimate_button)
+        row.addStretch(1)
+        lay.addLayout(row)
+        self.status = QtWidgets.QLabel("")
+        self.status.setWordWrap(True)
+        self.status.setStyleSheet("color:#5f6368;")
+        lay.addWidget(self.status)
+        self.plot = None
+        if history:
+            self.plot = pg.PlotWidget(background="w")
+            self.plot.setMinimumHeight(110)
+            self.plot.setMaximumHeight(150)
+            self.plot.setLabel("left", "dy", units="px")
+            self.plot.getAxis("left").enableAutoSIPrefix(False)
+            self.plot.setLabel("bottom", "check (stored beside the calibration)")
+            self.plot.showGrid(x=False, y=True, alpha=0.3)
+            self.plot.setMouseEnabled(False, False)
+            lay.addWidget(self.plot)
+        bridge.connect("calibrationChanged", lambda *_: self._calibration_changed(), owner=self)
+        bridge.connect("healthRecorded", self.show_history, owner=self)
+        self._calibration_changed()
+
+    # -- readings ---------------------------------------------------------------------------
+    def visit(self):
+        """The page became visible: its first reading is stored in the history."""
+        self._recorded_for = None
+
+    def _calibration_changed(self):
+        self.reading = None
+        self._recorded_for = None
+        self.reestimate_button.setEnabled(self.rig.calibration is not None and self.worker is None)
+        self.show_history(self.rig.health_history())
+        self.show_reading(None)
+
+    def show_reading(self, reading):
+        """A HealthReport, the sentence why there is none, or None (no calibration of this size)."""
+        self.reading = reading
+        if reading is None:
+            text, key = "needs a calibration of this image size", "none"
+        elif isinstance(reading, str):
+            text, key = reading, "none"
+        else:
+            v = abs(reading.vertical_error_px)
+            key = "ok" if v <= FITS_PX else "loose" if v <= MOVED_PX else "moved"
+            text = f"{reading.verdict} (roll {reading.roll_deg:+.2f}°, pitch {reading.pitch_deg:+.2f}°)"
+        self.line.setText(f"Rig health: {text}")
+        self.line.setStyleSheet(f"color:{COLOURS[key]};" + ("font-weight:600;" if key != "none" else ""))
+        calib = self.rig.calibration
+        if isinstance(reading, HealthReport) and calib is not None and self._recorded_for is not calib:
+            self._recorded_for = calib
+            if self.rig.calibration_path is None:
+                self.status.setText("Export the calibration to keep a history of its checks beside it.")
+            else:
+                rig = self.rig
+                start_job(lambda: rig.record_health(reading), owner=self)
+
+    def show_history(self, history):
+        if self.plot is None:
+            return
+        self.plot.clear()
+        ys = [h["vertical_error_px"] for h in history]
+        if not ys:
+            self.plot.setTitle("no stored checks yet", color="#5f6368", size="9pt")
+            return
+        for y in (-FITS_PX, FITS_PX):
+            self.plot.addItem(pg.InfiniteLine(y, angle=0, pen=pg.mkPen("#34a853", style=QtCore.Qt.DashLine)))
+        brushes = [
+            COLOURS["ok" if abs(y) <= FITS_PX else "loose" if abs(y) <= MOVED_PX else "moved"] for y in ys
+        ]
+        self.plot.plot(list(range(1, len(ys) + 1)), ys, pen=pg.mkPen("#888"), symbol="o", symbolBrush=brushes)
+        last = history[-1]
+        when = _dt.datetime.fromtimestamp(float(last.get("time", 0))).strftime("%Y-%m-%d %H:%M")
+        self.plot.setTitle(f"{len(ys)} checks; last {when}: {ys[-1]:+.2f} px", color="#3c4043", size="9pt")
+        top = max(1.0, 1.2 * max(abs(y) for y in ys))
+        self.plot.setYRange(-top, top)
+
+    # -- re-estimate ------------------------------------------------------------------------
+    def reestimate(self):
+        """Re-estimate the rotation on the newest frame, in a worker; the new calibration is
+        saved as the next version and made current. Returns the worker."""
+        calib, frame = self.rig.calibration, self.rig.latest()
+        if self.worker is not None or calib is None:
+            return None
+        if frame is None:
+            self.status.setText("No frame yet: start a source on the Rig step.")
+            return None
+        rig, pair = self.rig, (frame.left, frame.right)
+        self.reestimate_button.setEnabled(False)
+        self.status.setText("Re-estimating the rotation from the scene's features…")
+
+        def job():
+            est = yield from reestimate_rotation(calib, [pair])
+            return est, rig.adopt_reestimated(est)  # writes the new version beside the old file
+
+        def done(out):
+            est, path = out
+            where = f"saved as {path.name} (the old file is kept)" if path else "not saved yet: export it"
+            self.status.setText(
+                f"Rotation re-estimated: pitch {est.pitch_deg:+.3f}°, roll {est.roll_deg:+.3f}°; vertical "
+                f"mismatch {est.before_px:.2f} → {est.after_px:.2f} px over {est.matches} matches; {where}. "
+                "Yaw is not seen by features: check the distance on the Range check step."
+            )
+
+        def finished():
+            self.worker = None
+            self.reestimate_button.setEnabled(self.rig.calibration is not None)
+
+        self.worker = start_job(
+            job, owner=self, done=done, failed=lambda m: self.status.setText(m), finished=finished
+        )
+        return self.worker
