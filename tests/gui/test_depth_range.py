@@ -479,3 +479,18 @@ def test_range_check_rows_correct_a_wrong_baseline_and_yaw(window, qtbot, tmp_pa
     assert depth_difference_pct(true, rig.calibration, 3.0) < 0.05
     rig.clear_range_rows()
     assert page.correct() is None and "at least 3" in page.banner.message
+
+
+def test_depth_says_when_the_cameras_differ_from_the_calibrations(window, qtbot):
+    """Calibrated with the webcam look, run with the ideal one: other cameras; the line names them."""
+    rig = window.rig
+    webcam = rig.synthetic
+    rig.set_calibration(replace(webcam.true_calibration(), camera_settings=webcam.camera_settings()))
+    window.steps.setCurrentRow(4)
+    page = window.page("depth")
+    assert not page.settings_warning.isVisible()
+    rig.open_source("synthetic:profile=ideal")
+    qtbot.waitUntil(lambda: page.settings_warning.isVisible(), timeout=5000)
+    assert "synthetic ideal camera (left)" in page.settings_warning.text()
+    rig.set_calibration(replace(rig.calibration, camera_settings=rig.source.camera_settings()))
+    qtbot.waitUntil(lambda: not page.settings_warning.isVisible(), timeout=5000)

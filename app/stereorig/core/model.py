@@ -62,6 +62,7 @@ class StereoCalibration:
     options: dict = field(default_factory=dict)
     std: dict = field(default_factory=dict)  # parameter standard deviations by name
     created: str = ""
+    camera_settings: dict | None = None  # {"left": {...}, "right": {...}} at capture (camera_settings.py)
 
     @property
     def image_size(self) -> tuple[int, int]:

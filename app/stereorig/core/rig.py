@@ -287,6 +287,19 @@ class Rig:
         self.calibration_origin = Path(path).name
         self.events.calibrationChanged.emit(self.calibration)
 
+    def settings_mismatch(self) -> list[str]:
+        """How the current cameras differ from those the calibration was made with (sentences;
+        [] when nothing known differs or either side is unknown)."""
+        from stereorig.core.acquire.camera_settings import compare_settings
+
+        if self.calibration is None or self.source is None:
+            return []
+        try:
+            now = self.source.camera_settings()
+        except Exception:  # a driver that fails to report: nothing to compare, not a crash
+            return []
+        return compare_settings(self.calibration.camera_settings, now)
+
     def record_health(self, report) -> list[dict] | None:
         """Store a health check (a HealthReport) beside the calibration's file and return the
         whole history; None when the calibration has no file yet (export it first)."""
@@ -366,6 +379,8 @@ class Rig:
         """Judge a shot for the current session and keep it if good (see Session.add_pair).
         Safe in a worker thread; pairsChanged follows a kept pair."""
         s = self._require_session()
+        if s.camera_settings is None and self.source is not None:
+            s.camera_settings = self.source.camera_settings()  # they travel to the calibration
         res = s.add_pair(left, right, **kw)
         if res.accepted:
             self.events.pairsChanged.emit(s)

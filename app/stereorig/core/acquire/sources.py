@@ -92,6 +92,13 @@ class FrameSource(abc.ABC):
     def properties(self) -> dict:
         return {"kind": self.kind, "name": self.name, "size": list(self.size), "fps": self.fps}
 
+    def camera_settings(self) -> dict:
+        """What the cameras report of their settings ({"left": {...}, "right": {...}}, see
+        camera_settings.py): a replay knows only its resolution."""
+        from stereorig.core.acquire.camera_settings import empty
+
+        return {"left": empty(self.size), "right": empty(self.size)}
+
     def __enter__(self):
         self.open()
         return self
@@ -256,6 +263,16 @@ class UsbStereoSource(FrameSource):
     def name(self):
         return f"USB cameras {self.settings[0].index} (left) and {self.settings[1].index} (right)"
 
+    def camera_settings(self) -> dict:
+        from stereorig.core.acquire.camera_settings import empty, from_capture
+
+        names = {c.index: c.name for c in list_cameras(self.settings[0].backend)}
+        out = {}
+        for side, s, cap in zip(("left", "right"), self.settings, self._caps or (None, None)):
+            name = names.get(s.index)
+            out[side] = from_capture(cap, name) if cap is not None else empty(s.size, name)
+        return out
+
 
 class SideBySideSource(FrameSource):
     """One device or video whose frames hold the left view in the left half and the right view
@@ -321,6 +338,17 @@ class SideBySideSource(FrameSource):
     @property
     def name(self):
         return f"side-by-side {self.device}"
+
+    def camera_settings(self) -> dict:
+        """One device for both views: its settings for each, at half its width."""
+        from stereorig.core.acquire.camera_settings import empty, from_capture
+
+        name = self.name
+        if isinstance(self.device, int):
+            name = next((c.name for c in list_cameras() if c.index == self.device), name)
+        s = from_capture(self._cap, name) if self._cap is not None else empty(self.size, name)
+        s["resolution"] = list(self.size)
+        return {"left": dict(s), "right": dict(s)}
 
 
 # -- replay ------------------------------------------------------------------------------------

@@ -464,6 +464,25 @@ class SyntheticRig(FrameSource):
         b = f", board {self._board_spec.to_spec()}" if self._board_spec else ""
         return f"synthetic rig {self.config.width}x{self.config.height}{b} (seed {self.config.seed})"
 
+    def camera_settings(self) -> dict:
+        """The synthetic cameras' settings: fixed focus, the profile's gain and white balance."""
+        from stereorig.core.acquire.camera_settings import empty
+
+        cfg = self.config
+        out = {}
+        for side, look in zip(("left", "right"), cfg.looks()):
+            s = empty(self.size, f"synthetic {cfg.profile} camera ({side})")
+            s.update(
+                fps=float(cfg.fps),
+                exposure=float(cfg.exposure_ms),
+                gain=float(look.gain),
+                focus=0.0,  # fixed focus
+                autofocus=False,
+                auto_white_balance=False,
+            )
+            out[side] = s
+        return out
+
     def open(self):
         self._opened = True
         self._index = 0

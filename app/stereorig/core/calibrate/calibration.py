@@ -52,6 +52,7 @@ class Observations:
     image_size: tuple[int, int]
     pairs: tuple[PairObservation, ...]
     rejected: tuple[Rejected, ...] = ()
+    camera_settings: dict | None = None  # what the cameras reported at capture, if known
 
     def swapped(self) -> Observations:
         """The same pairs with left and right exchanged (for a rig whose cameras were swapped)."""
@@ -319,6 +320,7 @@ def calibrate(obs: Observations, options: CalibOptions | None = None):
         options.as_dict(),
         std,
         _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        obs.camera_settings,
     )
     problem = calib.layout_problem()
     if problem:

@@ -47,6 +47,18 @@ def parameter_rows(calib) -> list[tuple[str, str, str]]:
     for a, v in zip("xyz", np.asarray(calib.T).ravel()):
         rows.append((f"T{a} (mm)", f"{v:.3f}", s(f"T.{a}_mm")))
     rows.append(("baseline (mm)", f"{calib.baseline_mm:.3f}", s("baseline_mm")))
+    from stereorig.core.acquire.camera_settings import KEYS, WORDS, fmt
+
+    cs = calib.camera_settings
+    if not cs:
+        rows.append(("camera settings", "not recorded (calibrated from image files)", ""))
+    else:
+        for side in ("left", "right"):
+            for k in KEYS:
+                v = (cs.get(side) or {}).get(k)
+                rows.append(
+                    (f"{side} {WORDS[k]}", "not reported by the driver" if v is None else fmt(k, v), "")
+                )
     return rows
 
 

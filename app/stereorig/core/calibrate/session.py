@@ -84,6 +84,7 @@ class Session:
         self.excluded: set[int] = set()  # pairs left out of the calibration (kept on disk)
         self.limits = QualityLimits()
         self._prev_corners = None
+        self.camera_settings: dict | None = None  # what the cameras reported for the first pair kept
 
     # -- files --------------------------------------------------------------------------------
     @classmethod
@@ -152,6 +153,11 @@ class Session:
             if not isinstance(excluded, list):
                 raise SessionError(f"{path}: 'excluded' should be a list of pair numbers")
             s.excluded = {int(i) for i in excluded} & seen
+            cs = data.get("camera_settings")
+            if isinstance(cs, dict):
+                from stereorig.core.acquire.camera_settings import clean
+
+                s.camera_settings = {side: clean(cs.get(side)) for side in ("left", "right")}
         except StereorigError:
             raise
         except (KeyError, TypeError, ValueError) as e:
@@ -167,6 +173,7 @@ class Session:
             "source": self.source,
             "pairs": [p.to_json() for p in self.pairs],
             "excluded": sorted(self.excluded),
+            **({"camera_settings": self.camera_settings} if self.camera_settings else {}),
         }
 
     def save(self):
@@ -298,4 +305,4 @@ class Session:
             PairObservation(p.index, f"pair {p.index}", p.ids, p.corners_left, p.corners_right)
             for p in self.pairs
         )
-        return Observations(self.board, tuple(self.image_size), pairs)
+        return Observations(self.board, tuple(self.image_size), pairs, camera_settings=self.camera_settings)

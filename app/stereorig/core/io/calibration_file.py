@@ -86,6 +86,25 @@ def save_calibration(path: str | Path, calib: StereoCalibration, geom: RectifyGe
     for k, v in sorted(calib.options.items()):
         fs.write(k, str(v))
     fs.endWriteStruct()
+    if calib.camera_settings:
+        # extra keys OpenCV's readers ignore: what the cameras reported at capture
+        fs.startWriteStruct("camera_settings", cv2.FileNode_MAP)
+        for side in ("left", "right"):
+            s = calib.camera_settings.get(side) or {}
+            fs.startWriteStruct(side, cv2.FileNode_MAP)
+            for k, v in s.items():
+                if v is None:
+                    continue  # not reported by the driver: no key, never a made-up number
+                if k == "resolution":
+                    fs.write(k, np.asarray(v, np.int32).reshape(1, 2))
+                elif isinstance(v, bool):
+                    fs.write(k, int(v))
+                elif isinstance(v, str):
+                    fs.write(k, v)
+                else:
+                    fs.write(k, float(v))
+            fs.endWriteStruct()
+        fs.endWriteStruct()
     if calib.std:
         fs.startWriteStruct("std", cv2.FileNode_MAP)
         for k, v in sorted(calib.std.items()):
@@ -316,6 +335,7 @@ def load_calibration(path: str | Path) -> tuple[StereoCalibration, RectifyGeomet
             for k in sn.keys():
                 std[k.replace("_", ".", 1)] = float(sn.getNode(k).real())
         sq = real("square_size")
+        camera_settings = _read_camera_settings(fs.getNode("camera_settings"))
         calib = StereoCalibration(
             CameraIntrinsics(M1, D1, (w, h)),
             CameraIntrinsics(M2, D2, (w, h)),
@@ -329,6 +349,7 @@ def load_calibration(path: str | Path) -> tuple[StereoCalibration, RectifyGeomet
             options=options,
             std=std,
             created=string("created"),
+            camera_settings=camera_settings,
         ).with_essential()
         alpha = real("alpha", float(options.get("alpha", 0.0) or 0.0))
     except (cv2.error, SystemError, TypeError, ValueError) as e:
@@ -347,6 +368,33 @@ def load_calibration(path: str | Path) -> tuple[StereoCalibration, RectifyGeomet
             "coefficients or camera matrices?)"
         )
     return calib, geom
+
+
+def _read_camera_settings(node):
+    """The camera_settings map (see save_calibration), or None."""
+    from stereorig.core.acquire.camera_settings import clean
+
+    if node.empty() or not node.isMap():
+        return None
+    out = {}
+    for side in ("left", "right"):
+        n = node.getNode(side)
+        d = {}
+        if not n.empty() and n.isMap():
+            for k in n.keys():
+                v = n.getNode(k)
+                if k == "resolution":
+                    m = v.mat()
+                    d[k] = [int(x) for x in np.asarray(m).ravel()[:2]] if m is not None else None
+                elif v.isInt() or v.isReal():
+                    d[k] = v.real()
+                elif v.isString():
+                    d[k] = v.string()
+        for k in ("autofocus", "auto_white_balance"):
+            if isinstance(d.get(k), float):
+                d[k] = bool(d[k])
+        out[side] = clean(d)
+    return out
 
 
 def _parse_option(s: str):

@@ -132,6 +132,12 @@ class DepthPage(Page):
         self.health_monitor = HealthMonitor(period_s=self.HEALTH_PERIOD_S)
         self.health = HealthPanel(rig=rig, bridge=bridge, show_reading=True, history=False)
         main.addWidget(self.health)
+        # other cameras or settings than the calibration's (autofocus, resolution, ...)
+        self.settings_warning = QtWidgets.QLabel("")
+        self.settings_warning.setWordWrap(True)
+        self.settings_warning.setStyleSheet("color:#b06000; font-weight:600;")
+        self.settings_warning.hide()
+        main.addWidget(self.settings_warning)
         side = QtWidgets.QVBoxLayout()
         outer.addLayout(side, 0)
         scroll = QtWidgets.QScrollArea()
@@ -181,6 +187,7 @@ class DepthPage(Page):
         )
         bridge.connect("calibrationChanged", self.job.set_calibration, owner=self)
         bridge.connect("calibrationChanged", self.health_monitor.set_calibration, owner=self)
+        bridge.connect("calibrationChanged", lambda *_: self.check_camera_settings(), owner=self)
         bridge.connect("matcherChanged", self._matcher_changed, owner=self)
         bridge.connect("sourceChanged", self._source_changed, owner=self)
         self.job.set_calibration(rig.calibration)
@@ -214,6 +221,19 @@ class DepthPage(Page):
     def _source_changed(self, *_):
         if self.recorder is not None:
             self.stop_recording()
+        self.check_camera_settings()
+
+    def check_camera_settings(self) -> list[str]:
+        """Say when the cameras run with other settings, or are other cameras, than those the
+        calibration was made with (autofocus changes the focal length)."""
+        msgs = self.rig.settings_mismatch()
+        self.settings_warning.setText(
+            "These cameras differ from the calibration's — depth may be off: " + "; ".join(msgs) + "."
+            if msgs
+            else ""
+        )
+        self.settings_warning.setVisible(bool(msgs))
+        return msgs
 
     def set_params(self, params):
         """The matcher panel was edited: the rig takes the parameters (every view follows)."""
@@ -274,6 +294,7 @@ class DepthPage(Page):
         self.health_monitor.set_calibration(self.rig.calibration)
         self.health.visit()
         self.rig.start_consumer(self.HEALTH, self.health_monitor)
+        self.check_camera_settings()
         self.shown_stats.reset()
         self._hud_timer.start()
 
