@@ -114,64 +114,133 @@ def triangulate_depth(calib, pl: np.ndarray, pr: np.ndarray) -> np.ndarray:
     return X[2] / X[3]
 
 
-def calibration_covariance(result) -> CalibrationCovariance:
-    """The covariance of a CalibrationResult's rig parameters at its solution."""
+def _pose_rows(c, pts, rv, tv, k, ni, n_rig, n_cols):
+    """Jacobian rows (4·m, n_cols) of board pose *k*'s m corners in both views, and the
+    projections (left, right) of *pts*."""
+    m = len(pts)
+    rvR, _ = cv2.Rodrigues(np.asarray(c.R, float))
+    T = np.asarray(c.T, float).reshape(3, 1)
+    rows = np.zeros((4 * m, n_cols))
+    pl, jl = cv2.projectPoints(pts, rv, tv, c.left.K, c.left.D)
+    jl = jl.reshape(2 * m, -1)
+    rows[: 2 * m, n_rig + 6 * k : n_rig + 6 * k + 6] = jl[:, :6]
+    rows[: 2 * m, :ni] = jl[:, 6 : 6 + ni]
+    r3, t3, dr3dr1, dr3dt1, dr3dr2, dr3dt2, dt3dr1, dt3dt1, dt3dr2, dt3dt2 = cv2.composeRT(
+        np.asarray(rv, float).reshape(3, 1), np.asarray(tv, float).reshape(3, 1), rvR, T
+    )
+    pr, jr = cv2.projectPoints(pts, r3, t3, c.right.K, c.right.D)
+    jr = jr.reshape(2 * m, -1)
+    jr_r, jr_t = jr[:, :3], jr[:, 3:6]
+    rows[2 * m :, n_rig + 6 * k : n_rig + 6 * k + 3] = jr_r @ dr3dr1 + jr_t @ dt3dr1
+    rows[2 * m :, n_rig + 6 * k + 3 : n_rig + 6 * k + 6] = jr_r @ dr3dt1 + jr_t @ dt3dt1
+    rows[2 * m :, ni : 2 * ni] = jr[:, 6 : 6 + ni]
+    rows[2 * m :, 2 * ni : 2 * ni + 3] = jr_r @ dr3dr2 + jr_t @ dt3dr2
+    rows[2 * m :, 2 * ni + 3 : 2 * ni + 6] = jr_t @ dt3dt2
+    return rows, pl.reshape(-1, 2), pr.reshape(-1, 2)
+
+
+def visible_corners(calib, pts, rv, tv, margin: float = 2.0) -> np.ndarray:
+    """Which of a board pose's corners land inside both images (and in front of both cameras)."""
+    w, h = calib.image_size
+    R, _ = cv2.Rodrigues(np.asarray(rv, float))
+    X = pts @ R.T + np.asarray(tv, float).reshape(1, 3)
+    Xr = X @ np.asarray(calib.R, float).T + np.asarray(calib.T, float).reshape(1, 3)
+    ok = (X[:, 2] > 0) & (Xr[:, 2] > 0)
+    _, pl, pr = _pose_rows(calib, pts, rv, tv, 0, 0, 0, 6)
+    lim = np.array([w - margin, h - margin])
+    ok &= np.all((pl >= margin) & (pl <= lim), axis=1) & np.all((pr >= margin) & (pr <= lim), axis=1)
+    return ok
+
+
+@dataclass(frozen=True)
+class RigInformation:
+    """The information matrix of the rig parameters with the board poses eliminated (Schur
+    complement, pose by pose), and what it needs to take more poses."""
+
+    info: np.ndarray  # (n_rig, n_rig) over the free rig parameters' columns (fixed ones zero)
+    free: np.ndarray  # (n_rig,) bool
+    sigma2: float
+    dof: int
+    n_dist: int
+    aspect: tuple  # (left fy/fx, right fy/fx) when the aspect ratio was fixed, else ()
+
+
+def _schur(rows, n_rig, free, aspect, ni):
+    J = rows.copy()
+    for base, a in zip((0, ni), aspect):
+        J[:, base] += a * J[:, base + 1]
+    Jr, Jp = J[:, :n_rig] * free, J[:, n_rig:]
+    A, B, D = Jr.T @ Jr, Jr.T @ Jp, Jp.T @ Jp
+    return A - B @ np.linalg.pinv(D) @ B.T
+
+
+def rig_information(result) -> RigInformation:
+    """The rig parameters' information at a CalibrationResult's solution."""
     c = result.calibration
     obj = result.observations.board.object_points().astype(np.float64)
     n_dist = np.asarray(c.left.D).size
     ni = N_INTR + n_dist
     n_rig = 2 * ni + 6
-    pairs = result.used_pairs()
-    n_pose = len(pairs)
-    rvR, _ = cv2.Rodrigues(np.asarray(c.R, float))
-    T = np.asarray(c.T, float).reshape(3)
-    blocks, res = [], []
-    for k, (p, rv, tv) in enumerate(zip(pairs, result.rvecs, result.tvecs)):
-        pts = obj[p.ids]
-        m = len(pts)
-        rows = np.zeros((4 * m, n_rig + 6 * n_pose))
-        pl, jl = cv2.projectPoints(pts, rv, tv, c.left.K, c.left.D)
-        jl = jl.reshape(2 * m, -1)
-        rows[: 2 * m, n_rig + 6 * k : n_rig + 6 * k + 6] = jl[:, :6]
-        rows[: 2 * m, :ni] = jl[:, 6 : 6 + ni]
-        r3, t3, dr3dr1, dr3dt1, dr3dr2, dr3dt2, dt3dr1, dt3dt1, dt3dr2, dt3dt2 = cv2.composeRT(
-            np.asarray(rv, float).reshape(3, 1), np.asarray(tv, float).reshape(3, 1), rvR, T.reshape(3, 1)
-        )
-        pr, jr = cv2.projectPoints(pts, r3, t3, c.right.K, c.right.D)
-        jr = jr.reshape(2 * m, -1)
-        jr_r, jr_t = jr[:, :3], jr[:, 3:6]
-        rows[2 * m :, n_rig + 6 * k : n_rig + 6 * k + 3] = jr_r @ dr3dr1 + jr_t @ dt3dr1
-        rows[2 * m :, n_rig + 6 * k + 3 : n_rig + 6 * k + 6] = jr_r @ dr3dt1 + jr_t @ dt3dt1
-        rows[2 * m :, ni : 2 * ni] = jr[:, 6 : 6 + ni]
-        rows[2 * m :, 2 * ni : 2 * ni + 3] = jr_r @ dr3dr2 + jr_t @ dt3dr2
-        rows[2 * m :, 2 * ni + 3 : 2 * ni + 6] = jr_t @ dt3dt2
-        blocks.append(rows)
-        res += [(p.left - pl.reshape(-1, 2)).ravel(), (p.right - pr.reshape(-1, 2)).ravel()]
-    J = np.vstack(blocks)
-    r = np.concatenate(res)
     opts = c.options or {}
-    free = np.concatenate([_free_mask(n_dist, opts), np.ones(6 * n_pose, bool)])
+    free = _free_mask(n_dist, opts).astype(float)
+    aspect = ()
     if opts.get("fix_aspect_ratio"):  # fy = a·fx: one parameter per camera
-        for base in (0, ni):
-            a = c.right.fy / c.right.fx if base else c.left.fy / c.left.fx
-            J[:, base] += a * J[:, base + 1]
-            free[base + 1] = False
-    Jf = J[:, free]
-    dof = max(1, len(r) - Jf.shape[1])
-    sigma2 = float(r @ r) / dof
-    # normalise the columns: focal lengths in px and rotations in rad differ by 10⁶
-    scale = np.linalg.norm(Jf, axis=0)
-    scale[scale == 0] = 1.0
-    cov_f = np.linalg.pinv((Jf / scale).T @ (Jf / scale)) / np.outer(scale, scale) * sigma2
-    cov = np.zeros((len(free), len(free)))
-    cov[np.ix_(free, free)] = cov_f
-    cov = cov[:n_rig, :n_rig]
-    if opts.get("fix_aspect_ratio"):
-        for base in (0, ni):
-            a = c.right.fy / c.right.fx if base else c.left.fy / c.left.fx
-            cov[base + 1, :] = a * cov[base, :]
-            cov[:, base + 1] = a * cov[:, base]
-    return CalibrationCovariance(rig_theta(c), cov, n_dist, float(np.sqrt(sigma2)), dof)
+        aspect = (c.left.fy / c.left.fx, c.right.fy / c.right.fx)
+        free[1] = free[ni + 1] = 0.0
+    info = np.zeros((n_rig, n_rig))
+    ssr, n_res = 0.0, 0
+    for p, rv, tv in zip(result.used_pairs(), result.rvecs, result.tvecs):
+        rows, pl, pr = _pose_rows(c, obj[p.ids], rv, tv, 0, ni, n_rig, n_rig + 6)
+        info += _schur(rows, n_rig, free, aspect, ni)
+        r = np.concatenate([(p.left - pl).ravel(), (p.right - pr).ravel()])
+        ssr, n_res = ssr + float(r @ r), n_res + len(r)
+    dof = max(1, n_res - int(free.sum()) - 6 * len(result.used_pairs()))
+    return RigInformation(info, free.astype(bool), ssr / dof, dof, n_dist, aspect)
+
+
+def with_poses(result, information: RigInformation, poses) -> RigInformation:
+    """*information* with hypothetical further board poses [(rvec, tvec), ...] of *result*'s
+    board (their corners inside both views), at the real residual σ."""
+    c = result.calibration
+    obj = result.observations.board.object_points().astype(np.float64)
+    ni = N_INTR + information.n_dist
+    n_rig = 2 * ni + 6
+    info = information.info.copy()
+    for rv, tv in poses:
+        ok = visible_corners(c, obj, rv, tv)
+        if ok.sum() < 4:
+            continue
+        rows, _, _ = _pose_rows(c, obj[ok], rv, tv, 0, ni, n_rig, n_rig + 6)
+        info += _schur(rows, n_rig, information.free.astype(float), information.aspect, ni)
+    return replace(information, info=info)
+
+
+def covariance_from(result, information: RigInformation) -> CalibrationCovariance:
+    c = result.calibration
+    ni = N_INTR + information.n_dist
+    f = information.free
+    S = information.info[np.ix_(f, f)]
+    # normalise: focal lengths in px and rotations in rad differ by 10⁶
+    scale = np.sqrt(np.clip(np.diag(S), 1e-300, None))
+    cov_f = np.linalg.pinv(S / np.outer(scale, scale)) / np.outer(scale, scale) * information.sigma2
+    cov = np.zeros(information.info.shape)
+    cov[np.ix_(f, f)] = cov_f
+    for base, a in zip((0, ni), information.aspect):
+        cov[base + 1, :] = a * cov[base, :]
+        cov[:, base + 1] = a * cov[:, base]
+    return CalibrationCovariance(
+        rig_theta(c), cov, information.n_dist, float(np.sqrt(information.sigma2)), information.dof
+    )
+
+
+def calibration_covariance(result, extra_poses=()) -> CalibrationCovariance:
+    """The covariance of a CalibrationResult's rig parameters at its solution. *extra_poses*
+    [(rvec, tvec), ...]: hypothetical further board poses, at the residual σ of the real ones —
+    what one more pose of that kind would give."""
+    info = rig_information(result)
+    if extra_poses:
+        info = with_poses(result, info, extra_poses)
+    return covariance_from(result, info)
 
 
 def depth_sensitivity(calib, z_m: float, rays: np.ndarray, step: np.ndarray):
@@ -193,10 +262,16 @@ def depth_sensitivity(calib, z_m: float, rays: np.ndarray, step: np.ndarray):
     return G
 
 
-def depth_sigma_pct(cov: CalibrationCovariance, calib, z_m: float) -> float:
-    """The relative depth σ (%) the covariance predicts at *z_m*: RMS over a grid across the view."""
-    step = np.where(np.diag(cov.cov) > 0, np.maximum(1e-6, 0.5 * cov.std()), 0.0)
-    G = depth_sensitivity(calib, z_m, view_rays(calib), step)
+def sensitivity_steps(cov: CalibrationCovariance) -> np.ndarray:
+    """Finite-difference steps for depth_sensitivity: half a σ of each estimated parameter."""
+    return np.where(np.diag(cov.cov) > 0, np.maximum(1e-6, 0.5 * cov.std()), 0.0)
+
+
+def depth_sigma_pct(cov: CalibrationCovariance, calib, z_m: float, G: np.ndarray | None = None) -> float:
+    """The relative depth σ (%) the covariance predicts at *z_m*: RMS over a grid across the
+    view (*G*: depth_sensitivity's result, when already computed for this calibration and z)."""
+    if G is None:
+        G = depth_sensitivity(calib, z_m, view_rays(calib), sensitivity_steps(cov))
     if not len(G):
         return float("nan")
     var = np.einsum("ij,jk,ik->i", G, cov.cov, G)
