@@ -49,6 +49,14 @@ def test_timed_capture_writes_pairs_and_manifest(window, qtbot, tmp_path):
         for r in rejected
     )
     assert len(Session.open(tmp_path / "s").pairs) == 6
+    # enough samples? the calibration so far is solved after each pair, its depth σ plotted
+    sp = page.samples
+    qtbot.waitUntil(lambda: sp.assessment is not None and sp.assessment.pairs == 6, timeout=30000)
+    assert sorted(sp.history) == [3, 4, 5, 6] and sp.history[6] < sp.history[3]
+    assert sp.advice.text() and not sp.assessment.enough  # 6 pairs do not cover the view
+    window.rig.set_accuracy_target(0.01)  # the rig's one value: the panel follows and re-assesses
+    assert sp.target.value() == 0.01
+    qtbot.waitUntil(lambda: "above the target 0.01 %" in sp.advice.text(), timeout=30000)
     page.delete_pair(3)
     assert page.strip.indices() == [1, 2, 4, 5, 6]
     assert [p.index for p in Session.open(tmp_path / "s").pairs] == [1, 2, 4, 5, 6]
@@ -296,8 +304,8 @@ def test_cross_validation_tab_and_verdict_line(window, qtbot, board_rig_frames):
         ),
         timeout=60000,
     )
-    window.rig.set_working_distance(2.5)  # a change made elsewhere shows here
-    assert cal.working.value() == 2.5
+    window.rig.set_working_distance(2.5)  # a change made elsewhere shows here (and on Capture)
+    assert cal.working.value() == 2.5 and window.page("capture").samples.working.value() == 2.5
     cal.tabs.setCurrentWidget(cal.crossval)
     qtbot.waitUntil(
         lambda: (

@@ -19,6 +19,7 @@ signal                 argument                    emitted when
 ``syntheticChanged``   misalignment (dict)         the synthetic rig's misalignment changed
 ``rangeRowsChanged``   rows (tuple of RangeRow)    range-check rows were added, replaced, deleted
 ``workingDistanceChanged`` metres (float)          the distance the rig will measure at changed
+``accuracyTargetChanged``  percent (float)         the depth accuracy the capture aims at changed
 ``healthRecorded``     history (list of dict)      a health check was stored beside the calibration
 ``resultReady``        consumer key (str)          a consumer published a result (worker thread)
 =====================  ==========================  =============================================
@@ -50,6 +51,7 @@ MISALIGNMENT_KEYS = ("roll_deg", "pitch_deg", "toe_in_deg", "vertical_offset_mm"
 SAME_DISTANCE_M = 5e-4  # range rows closer than this are the same tape distance
 TRUE_CALIBRATION = "true calibration of the synthetic rig"
 DEFAULT_WORKING_DISTANCE_M = 2.0
+DEFAULT_ACCURACY_TARGET_PCT = 0.5
 
 
 class RigEvents(SignalGroup):
@@ -65,6 +67,7 @@ class RigEvents(SignalGroup):
     syntheticChanged = Signal(dict)
     rangeRowsChanged = Signal(tuple)
     workingDistanceChanged = Signal(float)
+    accuracyTargetChanged = Signal(float)
     healthRecorded = Signal(list)
     resultReady = Signal(str)
 
@@ -93,6 +96,7 @@ class Rig:
         self.misalignment: dict = dict.fromkeys(MISALIGNMENT_KEYS, 0.0)
         self.range_rows: tuple[RangeRow, ...] = ()
         self.working_distance_m = DEFAULT_WORKING_DISTANCE_M  # where the technician will measure
+        self.accuracy_target_pct = DEFAULT_ACCURACY_TARGET_PCT  # depth σ the capture aims at there
 
     # -- source ----------------------------------------------------------------------------
     @property
@@ -458,6 +462,15 @@ class Rig:
         if metres != self.working_distance_m:
             self.working_distance_m = metres
             self.events.workingDistanceChanged.emit(metres)
+
+    def set_accuracy_target(self, percent: float):
+        """The depth σ (% of the distance) the capture aims at, at the working distance."""
+        percent = float(percent)
+        if not 0.001 <= percent <= 50:
+            raise ValueError(f"a depth accuracy target of {percent} % is outside 0.001-50 %")
+        if percent != self.accuracy_target_pct:
+            self.accuracy_target_pct = percent
+            self.events.accuracyTargetChanged.emit(percent)
 
     # -- range check -----------------------------------------------------------------------
     def add_range_rows(self, rows) -> tuple[int, int]:

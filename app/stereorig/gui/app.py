@@ -35,6 +35,15 @@ def make_app(argv=None):
     app.setApplicationName("stereorig")
     app.setOrganizationName("stereorig")
     pg.setConfigOptions(imageAxisOrder="row-major", antialias=False)
+    if not hasattr(app, "_stereorig_gc"):
+        # Python's cyclic garbage collector runs in whichever thread allocates when its
+        # threshold is crossed; a Qt widget in a collected cycle would then be destroyed in a
+        # worker thread, which deadlocks (seen: a worker importing pairs stuck in ~QObject
+        # waiting for the GIL). pyqtgraph's collector disables automatic collection and
+        # collects on a GUI-thread timer instead.
+        from pyqtgraph.util.garbage_collector import GarbageCollector
+
+        app._stereorig_gc = GarbageCollector(interval=1.0)
     return app
 
 

@@ -24,6 +24,7 @@ from stereorig.gui.widgets.board_editor import BoardEditor
 from stereorig.gui.widgets.coverage_bars import CoverageBars
 from stereorig.gui.widgets.heatmap_view import HeatmapView
 from stereorig.gui.widgets.image_pane import ImagePane
+from stereorig.gui.widgets.samples_panel import SamplesPanel
 from stereorig.gui.widgets.side_panel import SidePanel
 from stereorig.gui.widgets.thumbnail_strip import ThumbnailStrip
 
@@ -127,6 +128,8 @@ class CapturePage(Page):
         side.addWidget(tbox)
         self.coverage = CoverageBars()
         side.addWidget(self.coverage)
+        self.samples = SamplesPanel(rig=rig, bridge=bridge)
+        side.addWidget(self.samples)
         side.addStretch(1)
         # views
         main = QtWidgets.QVBoxLayout()
