@@ -51,6 +51,16 @@ def save_workflow_screenshots(window, folder, wait, session_folder) -> list[Path
     wait(800)
     out.append(folder / "3-capture.png")
     grab_with_gl(window).save(str(out[-1]))
+    # the side panel scrolled to "Enough samples?" (the assessment of the 15 pairs)
+    for _ in range(100):
+        if cap.samples.worker is None and cap.samples.assessment is not None:
+            break
+        wait(100)
+    cap.side.ensureWidgetVisible(cap.samples)
+    wait(500)
+    out.append(folder / "3-capture-samples.png")
+    grab_with_gl(window).save(str(out[-1]))
+    cap.side.verticalScrollBar().setValue(0)
     window.steps.setCurrentRow(3)
     cal = window.page("calibrate")
     cal.measured.setValue(80.0)

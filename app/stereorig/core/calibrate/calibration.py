@@ -25,6 +25,8 @@ MIN_PAIRS = 3
 MIN_COMMON_CORNERS = 6
 MODELS = ("radial2", "radial3", "rational")
 _CRIT = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 200, 1e-9)
+# an estimate while capturing ("enough samples?"): a few iterations, the solution to ~1e-6
+QUICK_CRIT = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 30, 1e-6)
 
 
 @dataclass(frozen=True)
@@ -250,8 +252,9 @@ def _intrinsic_std(std: np.ndarray, n_dist: int) -> dict:
     return {n: float(s[i]) for i, n in enumerate(names[: 4 + n_dist]) if i < len(s)}
 
 
-def calibrate(obs: Observations, options: CalibOptions | None = None):
-    """Job: calibrate each camera, then the pair. Returns a CalibrationResult."""
+def calibrate(obs: Observations, options: CalibOptions | None = None, criteria=_CRIT):
+    """Job: calibrate each camera, then the pair. Returns a CalibrationResult. *criteria*:
+    OpenCV's termination criteria (QUICK_CRIT for an estimate while capturing)."""
     options = options or CalibOptions()
     used = [p for p in obs.pairs if p.index not in options.exclude]
     if len(used) < MIN_PAIRS:
@@ -275,7 +278,7 @@ def calibrate(obs: Observations, options: CalibOptions | None = None):
         K0 = np.eye(3)
         try:
             rms, K, D, rv, tv, std_i, _, _ = cv2.calibrateCameraExtended(
-                objp, ip, size, K0, None, flags=flags, criteria=_CRIT
+                objp, ip, size, K0, None, flags=flags, criteria=criteria
             )
         except cv2.error as e:
             raise CalibrationError(f"the {side} camera could not be calibrated: {e.err}") from None
@@ -289,7 +292,7 @@ def calibrate(obs: Observations, options: CalibOptions | None = None):
     sflags = flags | (cv2.CALIB_USE_INTRINSIC_GUESS if options.joint else cv2.CALIB_FIX_INTRINSIC)
     try:
         rms, K1, D1, K2, D2, R, T, E, F, srv, stv, pve = cv2.stereoCalibrateExtended(
-            objp, ipl, ipr, K1, D1, K2, D2, size, None, None, flags=sflags, criteria=_CRIT
+            objp, ipl, ipr, K1, D1, K2, D2, size, None, None, flags=sflags, criteria=criteria
         )
     except cv2.error as e:
         raise CalibrationError(f"the stereo calibration failed: {e.err}") from None

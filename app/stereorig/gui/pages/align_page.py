@@ -18,6 +18,7 @@ from stereorig.gui.widgets.gauge_panel import AlignmentGauges
 from stereorig.gui.widgets.health_panel import HealthPanel
 from stereorig.gui.widgets.image_pane import ImagePane
 from stereorig.gui.widgets.misalignment_panel import MisalignmentPanel
+from stereorig.gui.widgets.side_panel import SidePanel
 
 MODES = list(ALIGN_MODES)
 
@@ -49,8 +50,9 @@ class AlignPage(Page):
         views.addWidget(self.left_view)
         views.addWidget(self.right_view)
         main.addLayout(views, 1)
-        side = QtWidgets.QVBoxLayout()
-        outer.addLayout(side, 0)
+        self.side = SidePanel()  # scrolls on a short (1366x768) screen
+        side = self.side.column
+        outer.addWidget(self.side, 0)
         self.gauges = AlignmentGauges()
         self.gauges.setMinimumWidth(330)
         side.addWidget(self.gauges, 1)

@@ -27,12 +27,16 @@ class HealthPanel(QtWidgets.QGroupBox):
         self.reading = None
         self.worker = None
         self._recorded_for = None  # the calibration the first reading of this visit was stored for
+        self.compact = show_reading  # the Depth step: one line, the reading beside the button
         lay = QtWidgets.QVBoxLayout(self)
         lay.setContentsMargins(6, 6, 6, 6)
+        if self.compact:
+            self.setTitle("")
+            self.setFlat(True)
+            lay.setContentsMargins(0, 2, 0, 2)
         self.line = QtWidgets.QLabel("")
         self.line.setWordWrap(True)
         self.line.setVisible(show_reading)
-        lay.addWidget(self.line)
         row = QtWidgets.QHBoxLayout()
         self.reestimate_button = QtWidgets.QPushButton("Re-estimate rotation")
         self.reestimate_button.setToolTip(
@@ -41,13 +45,18 @@ class HealthPanel(QtWidgets.QGroupBox):
             "(the old file is kept). Point the rig at a textured scene first."
         )
         self.reestimate_button.clicked.connect(lambda: self.reestimate())
-        row.addWidget(self.reestimate_button)
-        row.addStretch(1)
+        if self.compact:
+            row.addWidget(self.line, 1)
+            row.addWidget(self.reestimate_button)
+        else:
+            row.addWidget(self.reestimate_button)
+            row.addStretch(1)
         lay.addLayout(row)
         self.status = QtWidgets.QLabel("")
         self.status.setWordWrap(True)
         self.status.setStyleSheet("color:#5f6368;")
         lay.addWidget(self.status)
+        self.status.setVisible(not self.compact)  # compact: shown once there is something to say
         self.plot = None
         if history:
             self.plot = pg.PlotWidget(background="w")
@@ -58,10 +67,17 @@ class HealthPanel(QtWidgets.QGroupBox):
             self.plot.setLabel("bottom", "check (stored beside the calibration)")
             self.plot.showGrid(x=False, y=True, alpha=0.3)
             self.plot.setMouseEnabled(False, False)
+            # a plot's own size hint is 640 px wide: the panel takes the width of its controls instead
+            self.plot.setSizePolicy(QtWidgets.QSizePolicy.Ignored, QtWidgets.QSizePolicy.Preferred)
             lay.addWidget(self.plot)
         bridge.connect("calibrationChanged", lambda *_: self._calibration_changed(), owner=self)
         bridge.connect("healthRecorded", self.show_history, owner=self)
         self._calibration_changed()
+
+    def _say(self, text: str):
+        self.status.setText(text)
+        if self.compact:
+            self.status.setVisible(bool(text))
 
     # -- readings ---------------------------------------------------------------------------
     def visit(self):
@@ -91,8 +107,8 @@ class HealthPanel(QtWidgets.QGroupBox):
         calib = self.rig.calibration
         if isinstance(reading, HealthReport) and calib is not None and self._recorded_for is not calib:
             self._recorded_for = calib
-            if self.rig.calibration_path is None:
-                self.status.setText("Export the calibration to keep a history of its checks beside it.")
+            if self.rig.calibration_path is None and not self.compact:
+                self._say("Export the calibration to keep a history of its checks beside it.")
             else:
                 rig = self.rig
                 start_job(lambda: rig.record_health(reading), owner=self)
@@ -125,11 +141,11 @@ class HealthPanel(QtWidgets.QGroupBox):
         if self.worker is not None or calib is None:
             return None
         if frame is None:
-            self.status.setText("No frame yet: start a source on the Rig step.")
+            self._say("No frame yet: start a source on the Rig step.")
             return None
         rig, pair = self.rig, (frame.left, frame.right)
         self.reestimate_button.setEnabled(False)
-        self.status.setText("Re-estimating the rotation from the scene's features…")
+        self._say("Re-estimating the rotation from the scene's features…")
 
         def job():
             est = yield from reestimate_rotation(calib, [pair])
@@ -138,7 +154,7 @@ class HealthPanel(QtWidgets.QGroupBox):
         def done(out):
             est, path = out
             where = f"saved as {path.name} (the old file is kept)" if path else "not saved yet: export it"
-            self.status.setText(
+            self._say(
                 f"Rotation re-estimated: pitch {est.pitch_deg:+.3f}°, roll {est.roll_deg:+.3f}°; vertical "
                 f"mismatch {est.before_px:.2f} → {est.after_px:.2f} px over {est.matches} matches; {where}. "
                 "Yaw is not seen by features: check the distance on the Range check step."
@@ -148,7 +164,5 @@ class HealthPanel(QtWidgets.QGroupBox):
             self.worker = None
             self.reestimate_button.setEnabled(self.rig.calibration is not None)
 
-        self.worker = start_job(
-            job, owner=self, done=done, failed=lambda m: self.status.setText(m), finished=finished
-        )
+        self.worker = start_job(job, owner=self, done=done, failed=self._say, finished=finished)
         return self.worker

@@ -44,6 +44,8 @@ class SamplesPanel(QtWidgets.QGroupBox):
         self.plot.getAxis("left").enableAutoSIPrefix(False)
         self.plot.showGrid(x=True, y=True, alpha=0.3)
         self.plot.setMouseEnabled(False, False)
+        # a plot's own size hint is 640 px wide: the panel takes the width of its controls instead
+        self.plot.setSizePolicy(QtWidgets.QSizePolicy.Ignored, QtWidgets.QSizePolicy.Preferred)
         lay.addWidget(self.plot)
         self.advice = QtWidgets.QLabel("The first estimate comes after 3 pairs.")
         self.advice.setWordWrap(True)
