@@ -314,3 +314,39 @@ def test_a_pipeline_built_for_an_old_calibration_is_never_kept(monkeypatch, synt
     t.join(10)
     assert built[0].calib is old  # that frame used the pipeline it asked for
     assert job.pipeline().calib is new  # but it was not kept
+
+
+def test_the_depth_job_builds_clouds_and_measures_only_at_the_rates_asked_for():
+    """The Depth step's 3D view takes 10 clouds a second and the box is read 10 times a second:
+    the job makes them for those frames only; the others carry the latest measurement, and a
+    moved box is measured on the very next frame."""
+    src = SyntheticRig(width=320, height=240, paced=False)
+    src.open()
+    frames = [src.read() for _ in range(6)]
+    clock = [0.0]
+    job = DepthJob(
+        preset("fast", num_disparities=32), PipelineOptions(make_cloud=True), clock=lambda: clock[0]
+    )
+    job.set_calibration(src.true_calibration())
+    job.set_roi((140, 100, 40, 30))
+    every = [job(f) for f in frames[:2]]  # by default: every frame, as the options say
+    assert all(d.result.cloud is not None and d.measured_index == d.result.index for d in every)
+    job.set_cloud_rate(10)
+    job.set_measure_rate(10)
+    out = []
+    for f, t in zip(frames, (0.0, 0.03, 0.06, 0.1, 0.13, 0.2)):
+        clock[0] = t
+        out.append(job(f))
+    assert [d.result.cloud is not None for d in out] == [True, False, False, True, False, True]
+    assert [d.measured_index == d.result.index for d in out] == [True, False, False, True, False, True]
+    carried = out[1]
+    assert carried.box is out[0].box and carried.measured_index == out[0].result.index
+    assert carried.result.index == frames[1].index and carried.result.disparity is not out[0].result.disparity
+    clock[0] = 0.21  # not due, but the box moved: measured now, on this frame
+    job.set_roi((100, 100, 40, 30))
+    moved = job(frames[0])
+    assert moved.measured_index == moved.result.index and moved.roi == (100, 100, 40, 30)
+    assert moved.result.cloud is None
+    job.set_cloud_rate(0)  # the 3D view hidden: no cloud at all
+    clock[0] = 5.0
+    assert job(frames[1]).result.cloud is None

@@ -33,7 +33,8 @@ def test_box_distance_matches_the_target(window, qtbot):
     label = page.disparity.box_label  # the value is also drawn in the view, at the box
     assert label.isVisible() and label.textItem.toPlainText().startswith("2.0")
     assert (label.pos().x(), label.pos().y()) == roi[:2]
-    assert page.last.result.cloud is not None and len(page.last.result.cloud) > 1000
+    # the cloud is built for the frames the 3D view takes (10 a second), and shown
+    qtbot.waitUntil(lambda: page.cloud.points > 1000, timeout=5000)
 
 
 def test_a_frozen_scene_is_measured_again_when_the_box_moves(window, qtbot):
@@ -89,11 +90,12 @@ def test_parameters_change_the_disparity_and_freeze_keeps_the_frame(window, qtbo
         timeout=10000,
     )
     page.freeze_button.toggle()
-    frozen = page.last
+    frozen = page.last.result  # (its box is measured again if it carried an earlier frame's)
     qtbot.wait(800)
-    assert page.last is frozen and page.frozen
+    assert page.last.result is frozen and page.frozen
+    assert page.last.measured_index == frozen.index
     page.freeze_button.toggle()
-    qtbot.waitUntil(lambda: page.last is not frozen, timeout=5000)
+    qtbot.waitUntil(lambda: page.last.result is not frozen, timeout=5000)
 
 
 def test_save_scene_and_record(window, qtbot, tmp_path):

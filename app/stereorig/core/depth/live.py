@@ -5,7 +5,9 @@ thread-safe: the GUI changes the settings while frame-parallel workers call it."
 
 from __future__ import annotations
 
+import math
 import threading
+import time
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -37,12 +39,21 @@ class DepthFrame:
     roi: tuple[int, int, int, int] | None = None  # the box the measurement was made on
     box_problem: str = ""  # why the box has no distance (measure_box's reason), when it has none
     wall: object = None  # FlatWallMetrics of the box (the Depth Quality Tool's), or None
+    measured_index: int = -1  # the frame the box and points were measured on (see set_measure_rate)
 
 
 class DepthJob:
     """Consumer: ``job(frame) -> DepthFrame``. Settings (calibration, matcher, options, the box,
     the points, box or points mode) may change from any thread; each call uses one consistent
-    snapshot of them. The rectify maps are kept while the calibration stays the same."""
+    snapshot of them. The rectify maps are kept while the calibration stays the same.
+
+    By default every frame gets its cloud (as ``options.make_cloud`` says) and its own box and
+    point measurements. ``set_cloud_rate`` and ``set_measure_rate`` make them at most so many
+    times a second instead (the Depth step: the 3D view takes 10 clouds a second and a person
+    reads the box 10 times a second; building them for every frame cost ~7 ms of the ~45 ms a
+    640x360 frame takes). A frame not measured carries the latest measurement made with the same
+    box, points, matcher and calibration (``measured_index`` says which frame it was made on); a
+    change of any of them is measured on the next frame."""
 
     def __init__(
         self,
@@ -51,8 +62,15 @@ class DepthJob:
         roi: tuple[int, int, int, int] = (100, 100, 80, 60),
         measure_box: bool = True,
         measure_points: bool = True,
+        clock=time.monotonic,
     ):
         self._lock = threading.Lock()
+        self._clock = clock
+        self._cloud_hz: float | None = None  # None: options.make_cloud on every frame
+        self._next_cloud = -math.inf
+        self._measure_hz: float | None = None  # None: every frame measured
+        self._next_measure = -math.inf
+        self._carried: tuple | None = None  # (settings key, DepthFrame) of the latest measurement
         self._params = params
         self._options = options or PipelineOptions()
         self._calib = None
@@ -68,7 +86,7 @@ class DepthJob:
     def set_calibration(self, calib):
         with self._lock:
             if calib is not self._calib:
-                self._calib, self._pipeline = calib, None
+                self._calib, self._pipeline, self._carried = calib, None, None
                 # swapped cameras measure 2-8 m for a board at 0.5 m: refuse instead (once per
                 # calibration, not per frame)
                 problem = calib.layout_problem() if calib is not None else ""
@@ -98,6 +116,29 @@ class DepthJob:
     def set_box_mode(self, on: bool):
         with self._lock:
             self._box = bool(on)
+
+    def set_cloud_rate(self, hz: float | None):
+        """Build the point cloud for at most *hz* frames a second (0: none; None: every frame,
+        as ``options.make_cloud`` says)."""
+        with self._lock:
+            self._cloud_hz = None if hz is None else max(0.0, float(hz))
+            self._next_cloud = -math.inf
+
+    def set_measure_rate(self, hz: float | None):
+        """Measure the box and the points on at most *hz* frames a second (None: every frame);
+        the frames in between carry the latest measurement."""
+        with self._lock:
+            self._measure_hz = None if hz is None or hz <= 0 else float(hz)
+            self._next_measure = -math.inf
+            self._carried = None
+
+    def _claim(self, hz: float | None, next_t: float) -> tuple[bool, float]:
+        """Whether this frame is due (with the lock held) and the next due time."""
+        now = self._clock()
+        if now < next_t:
+            return False, next_t
+        # 0.95: frames arrive with jitter; a period a little short keeps the rate at hz
+        return True, now + 0.95 / hz
 
     @property
     def params(self) -> MatcherParams:
@@ -143,8 +184,34 @@ class DepthJob:
         pipe = self.pipeline()
         if (frame.left.shape[1], frame.left.shape[0]) != tuple(pipe.geometry.size):
             raise StereorigError("the calibration is for another image size than the source delivers")
-        r = pipe.process(frame.left, frame.right, frame.index)
-        return self.measure(r, pipe.geometry, max(frame.t_left, frame.t_right))
+        with self._lock:
+            cloud = None
+            if self._cloud_hz is not None:
+                cloud = self._cloud_hz > 0
+                if cloud:
+                    cloud, self._next_cloud = self._claim(self._cloud_hz, self._next_cloud)
+        r = pipe.process(frame.left, frame.right, frame.index, cloud=cloud)
+        t_capture = max(frame.t_left, frame.t_right)
+        with self._lock:
+            key = self._measure_key()
+            carried = self._carried
+            due = self._measure_hz is None or carried is None or carried[0] != key
+            if self._measure_hz is not None:
+                fresh, nxt = self._claim(self._measure_hz, -math.inf if due else self._next_measure)
+                due, self._next_measure = due or fresh, nxt
+        if not due:
+            c = carried[1]
+            return replace(c, result=r, t_capture=t_capture)
+        out = self.measure(r, pipe.geometry, t_capture)
+        if self._measure_hz is not None:
+            with self._lock:
+                if self._measure_key() == key:
+                    self._carried = (key, out)
+        return out
+
+    def _measure_key(self) -> tuple:
+        """What a measurement depends on besides the frame (with the lock held)."""
+        return (self._roi, self._points, self._box, self._measure_points, self._params, id(self._calib))
 
     def measure(self, r: DepthResult, geometry, t_capture: float) -> DepthFrame:
         """The box and the points on a result, as they are set now (a frozen scene too)."""
@@ -174,7 +241,7 @@ class DepthJob:
         size = (
             float(np.linalg.norm(p3[0] - p3[1])) if len(p3) == 2 and all(p is not None for p in p3) else None
         )
-        return DepthFrame(r, box, p3, size, t_capture, roi if box_mode else None, problem, wall)
+        return DepthFrame(r, box, p3, size, t_capture, roi if box_mode else None, problem, wall, r.index)
 
 
 def speed_advice(params: MatcherParams) -> list[str]:

@@ -80,8 +80,15 @@ class DepthPipeline:
         return m
 
     def process(
-        self, left: np.ndarray, right: np.ndarray, index: int = 0, grab_ms: float = 0.0
+        self,
+        left: np.ndarray,
+        right: np.ndarray,
+        index: int = 0,
+        grab_ms: float = 0.0,
+        cloud: bool | None = None,
     ) -> DepthResult:
+        """One pair through the loop. *cloud* overrides ``options.make_cloud`` for this
+        frame (the live loop builds the cloud only for the frames the 3D view takes)."""
         t = time.perf_counter()
         st = {"grab": grab_ms}
         # The left view is rectified in colour (display, cloud colours), the right one in grey
@@ -98,6 +105,7 @@ class DepthPipeline:
         st["filter"] = timing.get("filter", 0.0)
         t2 = time.perf_counter()
         o = self.options
+        want_cloud = o.make_cloud if cloud is None else cloud
         depth = depth_from_disparity(disp, self.geometry) if o.make_depth else None
         cloud = (
             make_cloud(
@@ -109,7 +117,7 @@ class DepthPipeline:
                 x_range_m=o.x_range_m,
                 y_range_m=o.y_range_m,
             )
-            if o.make_cloud
+            if want_cloud
             else None
         )
         t3 = time.perf_counter()

@@ -5,8 +5,6 @@ record, and a performance read-out."""
 
 from __future__ import annotations
 
-import time
-
 from PySide6 import QtCore, QtGui, QtWidgets
 
 from stereorig.core.acquire.live import ShownStats, default_workers
@@ -153,6 +151,8 @@ class DepthPage(Page):
         )
         self.show_cloud = QtWidgets.QCheckBox("Show the 3D view", checked=True)
         self.show_cloud.toggled.connect(self.cloud.setVisible)
+        self.show_cloud.toggled.connect(lambda *_: self._cloud_rate_changed())
+        self.cloud_rate.valueChanged.connect(lambda *_: self._cloud_rate_changed())
         cf.addRow("Depth cut", self.max_depth)
         cf.addRow("Decimation", self.step)
         cf.addRow("Point size", self.point_size)
@@ -185,6 +185,15 @@ class DepthPage(Page):
         self._hud_timer = QtCore.QTimer(self, interval=500)
         self._hud_timer.timeout.connect(self._update_hud)
         self.cloud.setVisible(True)
+        # the box and the points are read 10 times a second, the cloud built only for the frames
+        # the 3D view takes: ~7 ms of the ~45 ms a 640x360 frame costs on the workers (README)
+        self.job.set_measure_rate(self.MEASURE_HZ)
+        self._cloud_rate_changed()
+
+    MEASURE_HZ = 10.0
+
+    def _cloud_rate_changed(self):
+        self.job.set_cloud_rate(self.cloud_rate.value() if self.show_cloud.isChecked() else 0)
 
     # -- pipeline ---------------------------------------------------------------------------
     @property
@@ -307,13 +316,7 @@ class DepthPage(Page):
         if self.range_mode.currentIndex() != 0 or r.colour_map != cmap:
             colour = colourise(r.disparity, *drange, cmap)
         self.disparity.set_disparity(r.disparity, colour, self.job.geometry, drange, cmap)
-        now = time.monotonic()
-        if (
-            r.cloud is not None
-            and self.cloud.isVisible()
-            and now - getattr(self, "_cloud_t", 0.0) >= 0.95 / self.cloud_rate.value()
-        ):
-            self._cloud_t = now
+        if r.cloud is not None and self.cloud.isVisible():  # the job builds clouds at the 3D rate
             self.cloud.set_cloud(r.cloud.xyz, r.cloud.rgb)
         text = []
         if item.box is not None:
@@ -357,6 +360,8 @@ class DepthPage(Page):
         self.freeze_button.setText("Resume (Space)" if on else "Freeze (Space)")
         if on:
             self.record_measurement()
+            if self.last is not None and self.last.measured_index != self.last.result.index:
+                self._remeasure_frozen()  # it carried an earlier frame's measurement
 
     def _update_hud(self):
         st = process_stats()
