@@ -57,6 +57,7 @@ def main() -> int:
     ap.add_argument("--cloud-hz", type=int, default=10, help="the Depth step's 3D refresh rate")
     ap.add_argument("--scale", type=float, default=1.0, help="match at this fraction of the resolution")
     ap.add_argument("--nice", type=int, default=None, help="the workers' nice increment (default: the app's)")
+    ap.add_argument("--workers", type=int, default=None, help="frame-parallel workers (default: the app's)")
     args = ap.parse_args()
     w_, h_ = (int(v) for v in args.size.split("x"))
 
@@ -69,6 +70,10 @@ def main() -> int:
 
     if args.nice is not None:
         MainWindow.NICE = args.nice
+    from stereorig.gui.pages.depth_page import DepthPage
+
+    if args.workers is not None:
+        DepthPage.WORKERS = args.workers
     app = make_app()
     win = MainWindow(settings={}, warnings=[], autostart=False)
     win.resize(1400, 860)
@@ -89,6 +94,7 @@ def main() -> int:
         "cloud_hz": args.cloud_hz,
         "source_fps": args.fps,
         "workers_nice": MainWindow.NICE,
+        "workers": DepthPage.WORKERS,
     }
     rec: dict = {}
 

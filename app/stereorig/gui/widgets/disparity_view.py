@@ -111,14 +111,16 @@ class DisparityView(pg.GraphicsLayoutWidget):
         """Values drawn next to the box (above its top-left corner) and the two-point line
         (above its middle); None hides a label."""
         if box_text and self.mode == "box":
-            self.box_label.setText(box_text)
+            if box_text != self.box_label.textItem.toPlainText():  # setText re-lays out: 0.8 ms
+                self.box_label.setText(box_text)
             self._place_box_label()
             self.box_label.setVisible(True)
         else:
             self.box_label.setVisible(False)
         if size_text and self.mode == "points" and len(self.points) == 2:
             (x0, y0), (x1, y1) = self.points
-            self.size_label.setText(size_text)
+            if size_text != self.size_label.textItem.toPlainText():
+                self.size_label.setText(size_text)
             self.size_label.setPos((x0 + x1) / 2, min(y0, y1) - 4)
             self.size_label.setVisible(True)
         else:
