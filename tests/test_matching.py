@@ -113,6 +113,29 @@ def test_half_resolution_option(rectified_synthetic):
     assert np.median(np.abs(d - gt)[m]) < 0.5
 
 
+def test_at_half_resolution_the_colours_are_made_on_the_matched_pixels_and_equal_the_full_ones():
+    """The pipeline colours the half-resolution disparity and enlarges the colours (a quarter of
+    the work at 1280x720): exactly what colouring the enlarged disparity gives, odd sizes too."""
+    from stereorig.core.colour import colourise
+    from stereorig.core.depth.pipeline import DepthPipeline
+
+    for w, h, scale in ((321, 181, 0.5), (320, 240, 0.3)):
+        src = SyntheticRig(width=w, height=h, paced=False)
+        src.open()
+        f = src.read()
+        native = {}
+        params = preset("fast", num_disparities=32, scale=scale)
+        pipe = DepthPipeline(src.true_calibration(), params)
+        r = pipe.process(f.left, f.right)
+        assert r.colour.shape == (h, w, 3)
+        np.testing.assert_array_equal(r.colour, colourise(r.disparity, 0, 32))
+        full = Matcher(params).compute(r.rect_left, r.rect_right, native=native)
+        assert native["disparity"].shape[1] < w
+        np.testing.assert_array_equal(full, r.disparity)
+        big = cv2.resize(native["disparity"], (w, h), interpolation=cv2.INTER_NEAREST)
+        np.testing.assert_array_equal(big, full)
+
+
 def test_middlebury_quality_beats_plain_sgbm(shared):
     scores = {}
     for scene in ("Adirondack", "Motorcycle", "Piano", "Playroom"):

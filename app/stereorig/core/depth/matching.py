@@ -207,9 +207,14 @@ class Matcher:
             mode=SGBM_MODES[p.mode],
         )
 
-    def compute(self, left: np.ndarray, right: np.ndarray, timings: dict | None = None) -> np.ndarray:
+    def compute(
+        self, left: np.ndarray, right: np.ndarray, timings: dict | None = None, native: dict | None = None
+    ) -> np.ndarray:
         """Float32 disparity (pixels, rectified left view, full input size); NaN where invalid.
-        If *timings* is given, 'match' and 'filter' milliseconds are stored in it."""
+        If *timings* is given, 'match' and 'filter' milliseconds are stored in it. If *native* is
+        given, native['disparity'] is the disparity at the matched resolution (in full-size
+        pixels): the result is its nearest-neighbour enlargement, so whatever is done pixel by
+        pixel (colouring) can be done on it, at a quarter of the cost for scale 0.5."""
         t0 = time.perf_counter()
         p, w = self.params, self._work
         gl, gr = _grey(left), _grey(right)
@@ -234,8 +239,12 @@ class Matcher:
         if p.fill_holes:
             disp = fill_holes(disp)
         if p.scale != 1.0:
+            disp *= np.float32(full[1] / gl.shape[1])  # before enlarging: a quarter of the pixels
+            if native is not None:
+                native["disparity"] = disp
             disp = cv2.resize(disp, (full[1], full[0]), interpolation=cv2.INTER_NEAREST)
-            disp *= np.float32(full[1] / gl.shape[1])
+        elif native is not None:
+            native["disparity"] = disp
         if timings is not None:
             timings["match"] = (t1 - t0) * 1e3
             timings["filter"] = (time.perf_counter() - t1) * 1e3

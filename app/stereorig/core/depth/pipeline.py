@@ -100,7 +100,8 @@ class DepthPipeline:
         t1 = time.perf_counter()
         st["rectify"] = (t1 - t) * 1e3
         timing: dict = {}
-        disp = self._matcher().compute(rgl, rgr, timings=timing)
+        native: dict = {}
+        disp = self._matcher().compute(rgl, rgr, timings=timing, native=native)
         st["match"] = timing.get("match", 0.0)
         st["filter"] = timing.get("filter", 0.0)
         t2 = time.perf_counter()
@@ -123,7 +124,13 @@ class DepthPipeline:
         t3 = time.perf_counter()
         st["reconstruct"] = (t3 - t2) * 1e3
         lo, hi = o.disparity_range or (self.params.min_disparity, self.params.max_disparity)
-        colour = colourise(disp, lo, hi, o.colour_map)
+        small = native["disparity"]
+        if small.shape != disp.shape:  # matched at a lower scale: colour those pixels, then enlarge
+            colour = cv2.resize(
+                colourise(small, lo, hi, o.colour_map), disp.shape[::-1], interpolation=cv2.INTER_NEAREST
+            )
+        else:
+            colour = colourise(disp, lo, hi, o.colour_map)
         st["colourise"] = (time.perf_counter() - t3) * 1e3
         views = RawViews(self.maps, left, right)
         return DepthResult(index, rl, rgr, disp, depth, colour, cloud, st, o.colour_map, views)
