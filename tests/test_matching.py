@@ -136,6 +136,26 @@ def test_at_half_resolution_the_colours_are_made_on_the_matched_pixels_and_equal
         np.testing.assert_array_equal(big, full)
 
 
+@pytest.mark.parametrize("size", [(640, 360), (1280, 720)])
+def test_the_live_rectification_equals_the_fixed_point_remap_within_two_grey_levels(size):
+    """rectify_live resamples with float maps (BGRA for the colour view): faster here, and it
+    differs from cv2.remap with the fixed-point maps by at most 2 grey levels (measured: max 2,
+    mean 0.06-0.09, one pixel in 10^5 off by more than 1)."""
+    src = SyntheticRig(width=size[0], height=size[1], paced=False)
+    src.open()
+    f = src.read()
+    maps = RectifyMaps.from_calibration(src.true_calibration())
+    rl, gl, gr = maps.rectify_live(f.left, f.right)
+    ref_l, ref_r = maps.rectify(f.left, cv2.cvtColor(f.right, cv2.COLOR_BGR2GRAY))
+    for got, ref in ((rl, ref_l), (gl, cv2.cvtColor(ref_l, cv2.COLOR_BGR2GRAY)), (gr, ref_r)):
+        assert got.shape == ref.shape and got.dtype == np.uint8
+        diff = np.abs(got.astype(int) - ref.astype(int))
+        assert diff.max() <= 2 and diff.mean() < 0.15 and (diff > 1).mean() < 1e-4
+    grey_l, grey_r = (cv2.cvtColor(v, cv2.COLOR_BGR2GRAY) for v in (f.left, f.right))
+    g2l, g2l_grey, g2r = maps.rectify_live(grey_l, grey_r)  # grey cameras
+    assert g2l.ndim == 2 and np.abs(g2l.astype(int) - gl).max() <= 2 and np.array_equal(g2r, gr)
+
+
 def test_middlebury_quality_beats_plain_sgbm(shared):
     scores = {}
     for scene in ("Adirondack", "Motorcycle", "Piano", "Playroom"):

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from stereorig.core.colour import colourise, to_gray
+from stereorig.core.colour import colourise
 from stereorig.core.depth.matching import Matcher, MatcherParams
 from stereorig.core.depth.reconstruction import PointCloud, RawViews, depth_from_disparity, make_cloud
 from stereorig.core.model import StereoCalibration
@@ -92,11 +92,8 @@ class DepthPipeline:
         t = time.perf_counter()
         st = {"grab": grab_ms}
         # The left view is rectified in colour (display, cloud colours), the right one in grey
-        # (only matched): the cheapest order measured at 640x360.
-        ml, mr = self.maps.left, self.maps.right
-        rl = cv2.remap(left, ml[0], ml[1], cv2.INTER_LINEAR)
-        rgl = to_gray(rl)
-        rgr = cv2.remap(to_gray(right), mr[0], mr[1], cv2.INTER_LINEAR)
+        # (only matched): the cheapest order measured.
+        rl, rgl, rgr = self.maps.rectify_live(left, right)
         t1 = time.perf_counter()
         st["rectify"] = (t1 - t) * 1e3
         timing: dict = {}
