@@ -25,78 +25,86 @@ def run_bench(
     options: PipelineOptions | None = None,
     progress=None,
     workers: int = 1,
+    blocks: int = 4,
 ) -> dict:
     """The live loop on *frames* frames. workers == 1: one frame after the other, OpenCV using
     its own threads. workers > 1: the Depth step's design, consecutive frames in parallel
     threads with single-threaded OpenCV (the grab stays in order, under a lock). The matcher
-    alone is measured the same way on the same rectified frames."""
+    alone is measured the same way on the same rectified frames, in *blocks* turns with the
+    loop (loop, matcher, loop, matcher, ...): another program's load then weighs on both alike
+    (measured one after the other, the ratio swung from 0.43 to 1.16 with a test suite running
+    beside it)."""
     import cv2
 
     workers = max(1, int(workers))
+    blocks = max(1, min(int(blocks), frames))
     pipe = DepthPipeline(calib, params, options)
     threads_before = cv2.getNumThreads()
     if workers > 1:
         cv2.setNumThreads(1)
+    stages = {k: [] for k in STAGES}
+    kept: list = []
+    last: list = [None]
+    lock = threading.Lock()
+    errors: list = []
+    total = matcher_total = 0.0
+    matchers = [Matcher(params) for _ in range(workers)]  # one per thread, as in the pipeline
     source.open()
     try:
         for _ in range(warmup):
             f = source.read()
-            pipe.process(f.left, f.right)
-        stages = {k: [] for k in STAGES}
-        kept: list = []
-        last: list = [None]
-        lock = threading.Lock()
-        taken = _Counter(frames, lock)
-        errors: list = []
+            r = pipe.process(f.left, f.right)
+        for m in matchers:
+            m.compute(r.rect_left, r.rect_right)
+        done_frames = 0
+        for b in range(blocks):
+            n = frames * (b + 1) // blocks - frames * b // blocks
+            taken = _Counter(n, lock, offset=done_frames)
 
-        def loop():
-            try:
-                while True:
+            def loop(taken=taken):
+                try:
+                    while True:
+                        with lock:
+                            i = taken.claim()
+                            if i is None:
+                                return
+                            t0 = time.perf_counter()
+                            f = source.read()
+                            grab = (time.perf_counter() - t0) * 1e3
+                        r = pipe.process(f.left, f.right, i, grab)
+                        with lock:
+                            for k in STAGES:
+                                stages[k].append(r.stages_ms.get(k, 0.0))
+                            if len(kept) < 32:
+                                kept.append((r.rect_left, r.rect_right))
+                            last[0] = r
+                        if progress and i % 20 == 0:
+                            progress(i / frames)
+                except BaseException as e:  # surfaced below, in the caller's thread
+                    errors.append(e)
                     with lock:
-                        i = taken.claim()
-                        if i is None:
-                            return
-                        t0 = time.perf_counter()
-                        f = source.read()
-                        grab = (time.perf_counter() - t0) * 1e3
-                    r = pipe.process(f.left, f.right, i, grab)
-                    with lock:
-                        for k in STAGES:
-                            stages[k].append(r.stages_ms.get(k, 0.0))
-                        if len(kept) < 32:
-                            kept.append((r.rect_left, r.rect_right))
-                        last[0] = r
-                    if progress and i % 20 == 0:
-                        progress(i / frames)
-            except BaseException as e:  # surfaced below, in the caller's thread
-                errors.append(e)
-                with lock:
-                    taken.n = frames  # the other workers stop too
+                        taken.n = taken.limit  # the other workers stop too
 
-        t_start = time.perf_counter()
-        _in_threads(loop, workers)
-        total = time.perf_counter() - t_start
-        if errors:
-            raise errors[0]
+            t_start = time.perf_counter()
+            _in_threads(loop, workers)
+            total += time.perf_counter() - t_start
+            if errors:
+                raise errors[0]
+            # the matcher alone, on the same rectified frames, same parameters, same threading
+            done = _Counter(n, lock, offset=done_frames)
+
+            def match_loop(k, done=done):
+                m = matchers[k]
+                while (j := done.locked_claim()) is not None:
+                    rl, rr = kept[j % len(kept)]
+                    m.compute(rl, rr)
+
+            t0 = time.perf_counter()
+            _in_threads(match_loop, workers, indexed=True)
+            matcher_total += time.perf_counter() - t0
+            done_frames += n
     finally:
         source.close()
-    try:
-        # the matcher alone, on the same rectified frames, same parameters, same threading
-        done = _Counter(frames, lock)
-
-        def match_loop():
-            m = Matcher(params)  # one per thread, as in the pipeline
-            while (n := done.locked_claim()) is not None:
-                rl, rr = kept[n % len(kept)]
-                m.compute(rl, rr)
-
-        m0 = Matcher(params)
-        for rl, rr in kept[:3]:
-            m0.compute(rl, rr)
-        t0 = time.perf_counter()
-        _in_threads(match_loop, workers)
-        matcher_total = time.perf_counter() - t0
-    finally:
         cv2.setNumThreads(threads_before)
     r = last[0]
     fps = frames / total
@@ -107,6 +115,7 @@ def run_bench(
         "matcher_only_fps": mfps,
         "ratio": fps / mfps,
         "workers": workers,
+        "blocks": blocks,
         "stages_ms": {k: float(np.mean(v)) for k, v in stages.items()},
         "stages_ms_p95": {k: float(np.percentile(v, 95)) for k, v in stages.items()},
         "size": f"{w}x{h}",
@@ -119,28 +128,32 @@ def run_bench(
 
 
 class _Counter:
-    """Hands out frame numbers 0..limit-1, each once, to the bench's threads."""
+    """Hands out frame numbers offset..offset+limit-1, each once, to the bench's threads."""
 
-    def __init__(self, limit: int, lock: threading.Lock):
-        self.n, self.limit, self.lock = 0, limit, lock
+    def __init__(self, limit: int, lock: threading.Lock, offset: int = 0):
+        self.n, self.limit, self.lock, self.offset = 0, limit, lock, offset
 
     def claim(self) -> int | None:
-        """The next number, or None when all are taken; call with *lock* held."""
+        """The next number (plus *offset*), or None when all are taken; call with *lock* held."""
         if self.n >= self.limit:
             return None
         self.n += 1
-        return self.n - 1
+        return self.offset + self.n - 1
 
     def locked_claim(self) -> int | None:
         with self.lock:
             return self.claim()
 
 
-def _in_threads(fn, n: int):
+def _in_threads(fn, n: int, indexed: bool = False):
+    """fn() in n threads (fn(i) with *indexed*), or in this one for n == 1."""
     if n == 1:
-        fn()
+        fn(0) if indexed else fn()
         return
-    ts = [threading.Thread(target=fn, name=f"stereorig-bench-{i}", daemon=True) for i in range(n)]
+    ts = [
+        threading.Thread(target=fn, args=(i,) if indexed else (), name=f"stereorig-bench-{i}", daemon=True)
+        for i in range(n)
+    ]
     for t in ts:
         t.start()
     for t in ts:
