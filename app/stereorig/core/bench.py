@@ -25,7 +25,7 @@ def run_bench(
     options: PipelineOptions | None = None,
     progress=None,
     workers: int = 1,
-    blocks: int = 4,
+    blocks: int = 10,
 ) -> dict:
     """The live loop on *frames* frames. workers == 1: one frame after the other, OpenCV using
     its own threads. workers > 1: the Depth step's design, consecutive frames in parallel
