@@ -388,6 +388,23 @@ def test_bench_processes_every_frame_once_and_restores_opencv_threads(workers):
     assert r["fps"] > 0 and 0 < r["ratio"] < 2
 
 
+def test_bench_builds_the_cloud_for_every_third_frame_as_the_depth_step(monkeypatch):
+    from stereorig.core.bench import run_bench
+    from stereorig.core.depth import pipeline
+    from stereorig.core.depth.matching import preset
+
+    built = []
+    real = pipeline.make_cloud
+    monkeypatch.setattr(pipeline, "make_cloud", lambda *a, **k: built.append(1) or real(*a, **k))
+    rig = SyntheticRig(width=320, height=240, paced=False)
+    params = preset("fast", num_disparities=32)
+    r = run_bench(rig, rig.true_calibration(), params, frames=12, warmup=2, workers=2)
+    assert r["cloud_every"] == 3 and len(built) == 2 + 4  # the warm-up frames, then frames 0, 3, 6, 9
+    built.clear()
+    run_bench(rig, rig.true_calibration(), params, frames=12, warmup=2, workers=1, cloud_every=1)
+    assert len(built) == 14
+
+
 def test_bench_refuses_zero_workers(capsys):
     assert main(["bench", "--workers", "0", "--frames", "2"]) == 2
     assert "at least 1" in capsys.readouterr().err

@@ -482,7 +482,9 @@ def cmd_bench(args):
     workers = default_workers() if args.workers is None else args.workers
     if workers < 1:
         raise StereorigError("--workers must be at least 1")
-    r = run_bench(source, calib, params, frames=args.frames, options=opts, workers=workers)
+    r = run_bench(
+        source, calib, params, frames=args.frames, options=opts, workers=workers, cloud_every=args.cloud_every
+    )
     st = ", ".join(f"{k} {v:.2f}" for k, v in r["stages_ms"].items())
     _emit(
         args,
@@ -749,6 +751,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--frames", type=int, default=200)
     p.add_argument("--no-cloud", action="store_true")
     p.add_argument("--cloud-step", type=int, default=2)
+    p.add_argument(
+        "--cloud-every",
+        type=int,
+        default=3,
+        help="build the cloud for every Nth frame (3: the Depth step's 3D view, 10 Hz of 30 fps; 1: all)",
+    )
     p.add_argument(
         "--workers",
         type=int,

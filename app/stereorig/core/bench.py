@@ -26,6 +26,7 @@ def run_bench(
     progress=None,
     workers: int = 1,
     blocks: int = 10,
+    cloud_every: int = 3,
 ) -> dict:
     """The live loop on *frames* frames. workers == 1: one frame after the other, OpenCV using
     its own threads. workers > 1: the Depth step's design, consecutive frames in parallel
@@ -33,12 +34,15 @@ def run_bench(
     alone is measured the same way on the same rectified frames, in *blocks* turns with the
     loop (loop, matcher, loop, matcher, ...): another program's load then weighs on both alike
     (measured one after the other, the ratio swung from 0.43 to 1.16 with a test suite running
-    beside it)."""
+    beside it). The cloud is built for every *cloud_every*-th frame (3: what the Depth step's 3D
+    view takes at 10 Hz from a 30 fps source; 1: every frame)."""
     import cv2
 
     workers = max(1, int(workers))
     blocks = max(1, min(int(blocks), frames))
     pipe = DepthPipeline(calib, params, options)
+    cloud_every = max(1, int(cloud_every))
+    clouds = pipe.options.make_cloud
     threads_before = cv2.getNumThreads()
     if workers > 1:
         cv2.setNumThreads(1)
@@ -71,7 +75,7 @@ def run_bench(
                             t0 = time.perf_counter()
                             f = source.read()
                             grab = (time.perf_counter() - t0) * 1e3
-                        r = pipe.process(f.left, f.right, i, grab)
+                        r = pipe.process(f.left, f.right, i, grab, cloud=clouds and i % cloud_every == 0)
                         with lock:
                             for k in STAGES:
                                 stages[k].append(r.stages_ms.get(k, 0.0))
@@ -116,6 +120,7 @@ def run_bench(
         "ratio": fps / mfps,
         "workers": workers,
         "blocks": blocks,
+        "cloud_every": cloud_every,
         "stages_ms": {k: float(np.mean(v)) for k, v in stages.items()},
         "stages_ms_p95": {k: float(np.percentile(v, 95)) for k, v in stages.items()},
         "size": f"{w}x{h}",
