@@ -48,7 +48,7 @@ def run_bench(
         cv2.setNumThreads(1)
     stages = {k: [] for k in STAGES}
     kept: list = []
-    last: list = [None]
+    last_cloud: list = [0]  # points in the latest cloud built
     lock = threading.Lock()
     errors: list = []
     total = matcher_total = 0.0
@@ -81,7 +81,8 @@ def run_bench(
                                 stages[k].append(r.stages_ms.get(k, 0.0))
                             if len(kept) < 32:
                                 kept.append((r.rect_left, r.rect_right))
-                            last[0] = r
+                            if r.cloud is not None:
+                                last_cloud[0] = len(r.cloud)
                         if progress and i % 20 == 0:
                             progress(i / frames)
                 except BaseException as e:  # surfaced below, in the caller's thread
@@ -110,7 +111,6 @@ def run_bench(
     finally:
         source.close()
         cv2.setNumThreads(threads_before)
-    r = last[0]
     fps = frames / total
     mfps = frames / matcher_total
     w, h = source.size
@@ -127,7 +127,7 @@ def run_bench(
         "num_disparities": params.num_disparities,
         "frames": frames,
         "matcher": params.to_dict(),
-        "cloud_points_last": int(len(r.cloud)) if r is not None and r.cloud is not None else 0,
+        "cloud_points_last": int(last_cloud[0]),
         "machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "cpu": platform.processor()},
     }
 
