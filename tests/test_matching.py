@@ -113,6 +113,49 @@ def test_half_resolution_option(rectified_synthetic):
     assert np.median(np.abs(d - gt)[m]) < 0.5
 
 
+def test_at_half_resolution_the_colours_are_made_on_the_matched_pixels_and_equal_the_full_ones():
+    """The pipeline colours the half-resolution disparity and enlarges the colours (a quarter of
+    the work at 1280x720): exactly what colouring the enlarged disparity gives, odd sizes too."""
+    from stereorig.core.colour import colourise
+    from stereorig.core.depth.pipeline import DepthPipeline
+
+    for w, h, scale in ((321, 181, 0.5), (320, 240, 0.3)):
+        src = SyntheticRig(width=w, height=h, paced=False)
+        src.open()
+        f = src.read()
+        native = {}
+        params = preset("fast", num_disparities=32, scale=scale)
+        pipe = DepthPipeline(src.true_calibration(), params)
+        r = pipe.process(f.left, f.right)
+        assert r.colour.shape == (h, w, 3)
+        np.testing.assert_array_equal(r.colour, colourise(r.disparity, 0, 32))
+        full = Matcher(params).compute(r.rect_left, r.rect_right, native=native)
+        assert native["disparity"].shape[1] < w
+        np.testing.assert_array_equal(full, r.disparity)
+        big = cv2.resize(native["disparity"], (w, h), interpolation=cv2.INTER_NEAREST)
+        np.testing.assert_array_equal(big, full)
+
+
+@pytest.mark.parametrize("size", [(640, 360), (1280, 720)])
+def test_the_live_rectification_equals_the_fixed_point_remap_within_two_grey_levels(size):
+    """rectify_live resamples with float maps (BGRA for the colour view): faster here, and it
+    differs from cv2.remap with the fixed-point maps by at most 2 grey levels (measured: max 2,
+    mean 0.06-0.09, one pixel in 10^5 off by more than 1)."""
+    src = SyntheticRig(width=size[0], height=size[1], paced=False)
+    src.open()
+    f = src.read()
+    maps = RectifyMaps.from_calibration(src.true_calibration())
+    rl, gl, gr = maps.rectify_live(f.left, f.right)
+    ref_l, ref_r = maps.rectify(f.left, cv2.cvtColor(f.right, cv2.COLOR_BGR2GRAY))
+    for got, ref in ((rl, ref_l), (gl, cv2.cvtColor(ref_l, cv2.COLOR_BGR2GRAY)), (gr, ref_r)):
+        assert got.shape == ref.shape and got.dtype == np.uint8
+        diff = np.abs(got.astype(int) - ref.astype(int))
+        assert diff.max() <= 2 and diff.mean() < 0.15 and (diff > 1).mean() < 1e-4
+    grey_l, grey_r = (cv2.cvtColor(v, cv2.COLOR_BGR2GRAY) for v in (f.left, f.right))
+    g2l, g2l_grey, g2r = maps.rectify_live(grey_l, grey_r)  # grey cameras
+    assert g2l.ndim == 2 and np.abs(g2l.astype(int) - gl).max() <= 2 and np.array_equal(g2r, gr)
+
+
 def test_middlebury_quality_beats_plain_sgbm(shared):
     scores = {}
     for scene in ("Adirondack", "Motorcycle", "Piano", "Playroom"):

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from stereorig.core.colour import colourise, to_gray
+from stereorig.core.colour import colourise
 from stereorig.core.depth.matching import Matcher, MatcherParams
 from stereorig.core.depth.reconstruction import PointCloud, RawViews, depth_from_disparity, make_cloud
 from stereorig.core.model import StereoCalibration
@@ -80,24 +80,30 @@ class DepthPipeline:
         return m
 
     def process(
-        self, left: np.ndarray, right: np.ndarray, index: int = 0, grab_ms: float = 0.0
+        self,
+        left: np.ndarray,
+        right: np.ndarray,
+        index: int = 0,
+        grab_ms: float = 0.0,
+        cloud: bool | None = None,
     ) -> DepthResult:
+        """One pair through the loop. *cloud* overrides ``options.make_cloud`` for this
+        frame (the live loop builds the cloud only for the frames the 3D view takes)."""
         t = time.perf_counter()
         st = {"grab": grab_ms}
         # The left view is rectified in colour (display, cloud colours), the right one in grey
-        # (only matched): the cheapest order measured at 640x360.
-        ml, mr = self.maps.left, self.maps.right
-        rl = cv2.remap(left, ml[0], ml[1], cv2.INTER_LINEAR)
-        rgl = to_gray(rl)
-        rgr = cv2.remap(to_gray(right), mr[0], mr[1], cv2.INTER_LINEAR)
+        # (only matched): the cheapest order measured.
+        rl, rgl, rgr = self.maps.rectify_live(left, right)
         t1 = time.perf_counter()
         st["rectify"] = (t1 - t) * 1e3
         timing: dict = {}
-        disp = self._matcher().compute(rgl, rgr, timings=timing)
+        native: dict = {}
+        disp = self._matcher().compute(rgl, rgr, timings=timing, native=native)
         st["match"] = timing.get("match", 0.0)
         st["filter"] = timing.get("filter", 0.0)
         t2 = time.perf_counter()
         o = self.options
+        want_cloud = o.make_cloud if cloud is None else cloud
         depth = depth_from_disparity(disp, self.geometry) if o.make_depth else None
         cloud = (
             make_cloud(
@@ -109,13 +115,19 @@ class DepthPipeline:
                 x_range_m=o.x_range_m,
                 y_range_m=o.y_range_m,
             )
-            if o.make_cloud
+            if want_cloud
             else None
         )
         t3 = time.perf_counter()
         st["reconstruct"] = (t3 - t2) * 1e3
         lo, hi = o.disparity_range or (self.params.min_disparity, self.params.max_disparity)
-        colour = colourise(disp, lo, hi, o.colour_map)
+        small = native["disparity"]
+        if small.shape != disp.shape:  # matched at a lower scale: colour those pixels, then enlarge
+            colour = cv2.resize(
+                colourise(small, lo, hi, o.colour_map), disp.shape[::-1], interpolation=cv2.INTER_NEAREST
+            )
+        else:
+            colour = colourise(disp, lo, hi, o.colour_map)
         st["colourise"] = (time.perf_counter() - t3) * 1e3
         views = RawViews(self.maps, left, right)
         return DepthResult(index, rl, rgr, disp, depth, colour, cloud, st, o.colour_map, views)
