@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from stereorig.core.acquire import sources
-from stereorig.core.acquire.camera_settings import clean, compare_settings, describe, from_capture
 from stereorig.core.acquire.sources import CameraInfo, CameraSettings, UsbStereoSource
 from stereorig.core.acquire.synthetic import SyntheticRig
+from stereorig.core.camera_settings import clean, compare_settings, describe, from_capture
 from stereorig.core.io import load_calibration, save_calibration
 
 

@@ -37,6 +37,8 @@ def test_a_wrong_baseline_and_yaw_are_corrected_on_rendered_targets(rig):
     # held back (0.07 % on the farther half from the nearer half), 0.075 % at most measured again
     assert corr.baseline_scale == pytest.approx(1 / 1.01, abs=0.002)
     assert corr.yaw_deg == pytest.approx(-0.05, abs=0.005)
+    # what the yaw added to every disparity: f·tan(0.05°) = +0.54 px at f = 621 px
+    assert corr.disparity_offset_px == pytest.approx(g.focal_px * np.tan(np.radians(0.05)), rel=0.05)
     assert max(abs(v) for v in corr.before_pct) > 2.5
     assert max(abs(v) for v in corr.held_out_pct) < 0.3 and corr.worth_saving
     assert "holds on rows held back" in corr.verdict
@@ -96,6 +98,30 @@ def test_correct_command(tmp_path, capsys):
     new, _ = load_calibration(tmp_path / "calib.v2.yaml")
     assert new.options["derived_from"] == "calib.yaml" and "range_corrected" in new.options
     assert depth_difference_pct(true, new, 2.0) < 0.02
+    # rows a correction cannot help (all within their σ): nothing is written without --force
+    (tmp_path / "good.csv").write_text(rows_to_csv(_rows([1.0, 2.0, 3.0], [0.01, -0.02, 0.03])))
+    out = tmp_path / "calib.v3.yaml"
+    rc = main(["correct", "--calib", str(cal), "--rows", str(tmp_path / "good.csv"), "-o", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 2 and "no correction needed" in err and "--force" in err and not out.exists()
+    assert (
+        main(
+            [
+                "correct",
+                "--calib",
+                str(cal),
+                "--rows",
+                str(tmp_path / "good.csv"),
+                "-o",
+                str(out),
+                "--force",
+                "-q",
+            ]
+        )
+        == 0
+    )
+    assert out.exists()
+    capsys.readouterr()
     (tmp_path / "bad.csv").write_text("real_m,measured_m\n1.0,abc\n")
     rc = main(["correct", "--calib", str(cal), "--rows", str(tmp_path / "bad.csv")])
     err = capsys.readouterr().err

@@ -30,10 +30,54 @@ def test_the_covariance_predicts_the_true_depth_error(synthetic_calibration):
         sigma = depth_sigma_pct(cov, res.calibration, z)
         err = depth_difference_pct(true, res.calibration, z)
         assert 0.01 < sigma < 1.0, (z, sigma)
-        assert err < 3 * sigma, (z, err, sigma)
+        # neither too small nor 10x too large (measured for this seed: err/σ 0.92-1.02)
+        assert 0.3 * sigma < err < 3 * sigma, (z, err, sigma)
     # the focal length's σ is of the order of its real error, not 10x it
     assert cov.std()[0] < 0.5
     assert abs(res.calibration.left.fx - true.left.fx) < 4 * cov.std()[0]
+
+
+def test_the_jacobian_is_the_derivative_of_the_reprojection(synthetic_calibration):
+    """Every column of the analytic Jacobian (projectPoints and composeRT's derivatives, as
+    the covariance uses them) against central differences of the reprojection itself."""
+    import cv2
+
+    from stereorig.core.calibrate.covariance import N_INTR, _pose_rows, rig_theta, with_theta
+
+    _, _, res = synthetic_calibration
+    c = res.calibration
+    obj = res.observations.board.object_points().astype(np.float64)
+    p, rv, tv = res.used_pairs()[0], res.rvecs[0], res.tvecs[0]
+    pts = obj[p.ids]
+    ni = N_INTR + c.left.D.size
+    n_rig = 2 * ni + 6
+    J, _, _ = _pose_rows(c, pts, rv, tv, 0, ni, n_rig, n_rig + 6)
+
+    def project(theta, pose):
+        cc = with_theta(c, theta)
+        r, t = pose[:3], pose[3:]
+        pl, _ = cv2.projectPoints(pts, r, t, cc.left.K, cc.left.D)
+        Rl, _ = cv2.Rodrigues(r)
+        rr, _ = cv2.Rodrigues(cc.R @ Rl)
+        pr, _ = cv2.projectPoints(pts, rr, cc.R @ t + cc.T.ravel(), cc.right.K, cc.right.D)
+        return np.concatenate([pl.ravel(), pr.ravel()])
+
+    theta, pose = rig_theta(c), np.concatenate([rv, tv]).astype(float)
+    worst = 0.0
+    for j in range(n_rig + 6):
+        h = 1e-6 * max(1.0, abs((theta if j < n_rig else pose)[j if j < n_rig else j - n_rig]))
+        a, b = theta.copy(), theta.copy()
+        pa, pb = pose.copy(), pose.copy()
+        if j < n_rig:
+            a[j] += h
+            b[j] -= h
+        else:
+            pa[j - n_rig] += h
+            pb[j - n_rig] -= h
+        num = (project(a, pa) - project(b, pb)) / (2 * h)
+        col = J[:, j]
+        worst = max(worst, np.abs(num - col).max() / max(1e-9, np.abs(col).max()))
+    assert worst < 1e-4, worst
 
 
 def test_two_halves_of_a_good_capture_agree(synthetic_calibration):

@@ -8,7 +8,8 @@ import pytest
 
 from stereorig.core.acquire.synthetic import SyntheticRig
 from stereorig.core.calibrate.health import HealthError, check_health
-from stereorig.core.calibrate.reestimate import next_version_path, reestimate_rotation
+from stereorig.core.calibrate.reestimate import reestimate_rotation
+from stereorig.core.io.calibration_file import next_version_path
 from stereorig.core.jobs import run_job
 
 
@@ -46,7 +47,10 @@ def test_yaw_is_kept_not_guessed():
     est = run_job(reestimate_rotation(old, [pair]))
     # a yaw change moves matches along the rows: the estimate must not invent pitch or roll for it
     assert abs(est.pitch_deg) < 0.02 and abs(est.roll_deg) < 0.02
-    assert abs(est.as_dict()["rotation_change_deg"]["yaw"] or 0) == 0
+    # and it keeps the yaw: the change it applies has no component about the vertical axis
+    change = _rotation_error_deg(est.calibration, old)
+    assert abs(change[1]) < 1e-6 and np.all(np.abs(change) < 0.03)
+    assert est.as_dict()["rotation_change_deg"]["yaw"] is None  # said as unknown, not as 0
 
 
 def test_a_blank_scene_gets_a_sentence():
@@ -75,7 +79,7 @@ def test_the_rig_adopts_the_new_version_and_keeps_the_old(tmp_path):
     seen = []
     rig.events.calibrationChanged.connect(seen.append)
     est = run_job(reestimate_rotation(rig.calibration, [pair]))
-    out = rig.adopt_reestimated(est)
+    out = rig.save_version(est.calibration, "rotation re-estimated")
     assert out == tmp_path / "calib.v2.yaml" and rig.calibration_path == out and seen
     assert "re-estimated" in rig.calibration_origin
     saved, _ = load_calibration(out)

@@ -104,6 +104,8 @@ def cmd_calibrate(args):
     from stereorig.core.io.images import image_pairs, pair_folder
     from stereorig.core.jobs import run_job
 
+    if args.working_distance is not None and not (0 < args.working_distance < 1000):
+        raise StereorigError("--working-distance must be a distance in metres above 0")
     prog = _progress(args)
     if args.session:
         from stereorig.core.calibrate.session import Session
@@ -404,8 +406,9 @@ def cmd_quality(args):
 def cmd_reestimate(args):
     from dataclasses import replace
 
-    from stereorig.core.calibrate.reestimate import next_version_path, reestimate_rotation
+    from stereorig.core.calibrate.reestimate import reestimate_rotation
     from stereorig.core.io import load_calibration, save_calibration
+    from stereorig.core.io.calibration_file import next_version_path
     from stereorig.core.io.images import read_image
     from stereorig.core.jobs import run_job
 
@@ -448,6 +451,8 @@ def cmd_correct(args):
         ),
         corr.verdict,
     ]
+    if args.output and not corr.worth_saving and not args.force:
+        raise StereorigError(f"not written: {corr.verdict} (give --force to write it anyway)")
     if args.output:
         from dataclasses import replace
 
@@ -546,6 +551,8 @@ def cmd_capture(args):
 
 
 def cmd_bench(args):
+    if args.cloud_every < 1:
+        raise StereorigError("--cloud-every must be 1 or more (1: a cloud for every frame)")
     from stereorig.core.acquire.factory import open_source
     from stereorig.core.bench import run_bench
     from stereorig.core.depth.pipeline import PipelineOptions
@@ -846,6 +853,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--calib", required=True)
     p.add_argument("--rows", required=True, help="range-check CSV (real_m, measured_m, uncertainty_m)")
     p.add_argument("-o", "--output", help="write the corrected calibration here (the old one is kept)")
+    p.add_argument(
+        "--force", action="store_true", help="write it even when the rows held back say it does not hold"
+    )
 
     p = add("board", cmd_board, "write a printable calibration board at exact scale")
     p.add_argument("spec")

@@ -479,6 +479,8 @@ def test_range_check_rows_correct_a_wrong_baseline_and_yaw(window, qtbot, tmp_pa
     qtbot.waitUntil(lambda: rig.calibration_path == tmp_path / "calib.v2.yaml", timeout=10000)
     assert "saved as calib.v2.yaml" in page.banner.message and (tmp_path / "calib.yaml").exists()
     assert depth_difference_pct(true, rig.calibration, 3.0) < 0.05
+    # the rows were measured with the old calibration: a second correction is refused
+    assert page.correct() is None and "measured with another calibration" in page.banner.message
     rig.clear_range_rows()
     assert page.correct() is None and "at least 3" in page.banner.message
 

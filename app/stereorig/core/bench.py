@@ -55,7 +55,7 @@ def run_bench(
     matchers = [Matcher(params) for _ in range(workers)]  # one per thread, as in the pipeline
     source.open()
     try:
-        for _ in range(warmup):
+        for _ in range(max(1, warmup)):  # at least one frame: the matchers warm up on it
             f = source.read()
             r = pipe.process(f.left, f.right)
         for m in matchers:

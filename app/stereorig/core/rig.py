@@ -95,6 +95,7 @@ class Rig:
         self.matcher: MatcherParams = preset("fast")
         self.misalignment: dict = dict.fromkeys(MISALIGNMENT_KEYS, 0.0)
         self.range_rows: tuple[RangeRow, ...] = ()
+        self.range_rows_calibration = None  # the calibration the newest rows were measured with
         self.working_distance_m = DEFAULT_WORKING_DISTANCE_M  # where the technician will measure
         self.accuracy_target_pct = DEFAULT_ACCURACY_TARGET_PCT  # depth σ the capture aims at there
 
@@ -294,7 +295,7 @@ class Rig:
     def settings_mismatch(self) -> list[str]:
         """How the current cameras differ from those the calibration was made with (sentences;
         [] when nothing known differs or either side is unknown)."""
-        from stereorig.core.acquire.camera_settings import compare_settings
+        from stereorig.core.camera_settings import compare_settings
 
         if self.calibration is None or self.source is None:
             return []
@@ -320,27 +321,30 @@ class Rig:
 
         return read_history(self.calibration_path) if self.calibration_path is not None else []
 
-    def adopt_version(self, calib, what: str) -> Path | None:
-        """Make *calib* — a new version of the current calibration (*what* made it, in words:
-        "rotation re-estimated", "range-check correction") — current. With a calibration file,
-        it is saved as that file's next version beside it (calib.v2.yaml, ...; the old file is
-        kept) and the path returned; otherwise it is only in memory (None: export it)."""
-        from stereorig.core.calibrate.reestimate import next_version_path
-        from stereorig.core.io import save_calibration
+    def adopt_version(self, calib, what: str, saved_path=None, old_path=None) -> None:
+        """Make *calib* — a new version of a calibration (*what* made it, in words: "rotation
+        re-estimated", "range-check correction") — current. *saved_path*: where
+        save_next_version wrote it (beside *old_path*); None: it is only in memory."""
+        if saved_path is not None:
+            origin = f"{Path(saved_path).name} ({what}" + (
+                f" from {Path(old_path).name})" if old_path else ")"
+            )
+            self.set_calibration(calib, path=saved_path, origin=origin)
+        else:
+            self.set_calibration(calib, origin=f"{what}, not saved yet: export it")
+
+    def save_version(self, calib, what: str) -> Path | None:
+        """Save *calib* as the next version of the current calibration's file (when it has one;
+        the old file is kept) and make it current, in the caller's thread. Returns the path."""
+        from stereorig.core.io.calibration_file import save_next_version
 
         old = self.calibration_path
         if old is not None and old.suffix.lower() in (".yaml", ".yml", ".xml"):
-            out = next_version_path(old)
-            calib = replace(calib, options={**calib.options, "derived_from": old.name})
-            save_calibration(out, calib)
-            self.set_calibration(calib, path=out, origin=f"{out.name} ({what} from {old.name})")
+            out, calib = save_next_version(old, calib)
+            self.adopt_version(calib, what, out, old)
             return out
-        self.set_calibration(calib, origin=f"{what}, not saved yet: export it")
+        self.adopt_version(calib, what)
         return None
-
-    def adopt_reestimated(self, estimate) -> Path | None:
-        """adopt_version for a RotationEstimate."""
-        return self.adopt_version(estimate.calibration, "rotation re-estimated")
 
     # -- session ---------------------------------------------------------------------------
     def set_session(self, session: Session | None):
@@ -383,7 +387,7 @@ class Rig:
         """Judge a shot for the current session and keep it if good (see Session.add_pair).
         Safe in a worker thread; pairsChanged follows a kept pair."""
         s = self._require_session()
-        if s.camera_settings is None and self.source is not None:
+        if s.camera_settings is None and not s.pairs and self.source is not None:
             s.camera_settings = self.source.camera_settings()  # they travel to the calibration
         res = s.add_pair(left, right, **kw)
         if res.accepted:
@@ -477,6 +481,7 @@ class Rig:
         """Add rows; a row at a distance already in the table replaces that row (a second run
         measures the same distances again, it does not add copies). Returns (added, replaced)."""
         table = list(self.range_rows)
+        self.range_rows_calibration = self.calibration
         added = replaced = 0
         for r in rows:
             same = [i for i, old in enumerate(table) if abs(old.real_m - r.real_m) < SAME_DISTANCE_M]

@@ -95,7 +95,7 @@ class FrameSource(abc.ABC):
     def camera_settings(self) -> dict:
         """What the cameras report of their settings ({"left": {...}, "right": {...}}, see
         camera_settings.py): a replay knows only its resolution."""
-        from stereorig.core.acquire.camera_settings import empty
+        from stereorig.core.camera_settings import empty
 
         return {"left": empty(self.size), "right": empty(self.size)}
 
@@ -210,6 +210,7 @@ class UsbStereoSource(FrameSource):
                 c.release()
             raise
         self._caps = caps
+        self._snapshot_settings()
         w = int(caps[0].get(cv2.CAP_PROP_FRAME_WIDTH)) or self.settings[0].size[0]
         h = int(caps[0].get(cv2.CAP_PROP_FRAME_HEIGHT)) or self.settings[0].size[1]
         self._size = (w, h)
@@ -264,14 +265,26 @@ class UsbStereoSource(FrameSource):
         return f"USB cameras {self.settings[0].index} (left) and {self.settings[1].index} (right)"
 
     def camera_settings(self) -> dict:
-        from stereorig.core.acquire.camera_settings import empty, from_capture
+        """What the cameras reported when they were opened (read once there: the OS listing is
+        slow and the captures belong to the reader thread afterwards)."""
+        from stereorig.core.camera_settings import empty
 
-        names = {c.index: c.name for c in list_cameras(self.settings[0].backend)}
-        out = {}
-        for side, s, cap in zip(("left", "right"), self.settings, self._caps or (None, None)):
-            name = names.get(s.index)
-            out[side] = from_capture(cap, name) if cap is not None else empty(s.size, name)
-        return out
+        snap = getattr(self, "_settings_snapshot", None)
+        if snap is not None:
+            return {side: dict(v) for side, v in snap.items()}
+        return {side: empty(s.size) for side, s in zip(("left", "right"), self.settings)}
+
+    def _snapshot_settings(self):
+        from stereorig.core.camera_settings import from_capture
+
+        try:
+            names = {c.index: c.name for c in list_cameras(self.settings[0].backend)}
+        except Exception:  # the OS listing failing must not stop the cameras
+            names = {}
+        self._settings_snapshot = {
+            side: from_capture(cap, names.get(s.index))
+            for side, s, cap in zip(("left", "right"), self.settings, self._caps)
+        }
 
 
 class SideBySideSource(FrameSource):
@@ -302,6 +315,15 @@ class SideBySideSource(FrameSource):
             if not self._cap.isOpened():
                 raise SourceError(f"cannot read the video {self.device} (unknown or damaged format)")
         self._index = 0
+        self._settings_snapshot = None
+        if isinstance(self.device, int):  # read once here: the reader thread owns the capture after
+            from stereorig.core.camera_settings import from_capture
+
+            try:
+                name = next((c.name for c in list_cameras() if c.index == self.device), self.name)
+            except Exception:
+                name = self.name
+            self._settings_snapshot = from_capture(self._cap, name)
         return self
 
     def read(self):
@@ -340,13 +362,14 @@ class SideBySideSource(FrameSource):
         return f"side-by-side {self.device}"
 
     def camera_settings(self) -> dict:
-        """One device for both views: its settings for each, at half its width."""
-        from stereorig.core.acquire.camera_settings import empty, from_capture
+        """One device for both views: its settings (read when it was opened) for each, at half
+        its width; a side-by-side video knows only its resolution."""
+        from stereorig.core.camera_settings import empty
 
-        name = self.name
-        if isinstance(self.device, int):
-            name = next((c.name for c in list_cameras() if c.index == self.device), name)
-        s = from_capture(self._cap, name) if self._cap is not None else empty(self.size, name)
+        snap = getattr(self, "_settings_snapshot", None)
+        if snap is None:
+            return {"left": empty(self.size), "right": empty(self.size)}
+        s = dict(snap)
         s["resolution"] = list(self.size)
         return {"left": dict(s), "right": dict(s)}
 

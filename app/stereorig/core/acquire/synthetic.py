@@ -466,7 +466,7 @@ class SyntheticRig(FrameSource):
 
     def camera_settings(self) -> dict:
         """The synthetic cameras' settings: fixed focus, the profile's gain and white balance."""
-        from stereorig.core.acquire.camera_settings import empty
+        from stereorig.core.camera_settings import empty
 
         cfg = self.config
         out = {}

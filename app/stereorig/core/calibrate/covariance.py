@@ -222,7 +222,15 @@ def covariance_from(result, information: RigInformation) -> CalibrationCovarianc
     S = information.info[np.ix_(f, f)]
     # normalise: focal lengths in px and rotations in rad differ by 10⁶
     scale = np.sqrt(np.clip(np.diag(S), 1e-300, None))
-    cov_f = np.linalg.pinv(S / np.outer(scale, scale)) / np.outer(scale, scale) * information.sigma2
+    Sn = S / np.outer(scale, scale)
+    if np.linalg.eigvalsh(Sn).min() < 1e-12 * len(Sn):
+        # a free parameter the poses do not determine: its variance is unbounded, not the 0
+        # that pinv would give; every σ derived from this is unknown
+        cov = np.full(information.info.shape, np.nan)
+        return CalibrationCovariance(
+            rig_theta(c), cov, information.n_dist, float(np.sqrt(information.sigma2)), information.dof
+        )
+    cov_f = np.linalg.inv(Sn) / np.outer(scale, scale) * information.sigma2
     cov = np.zeros(information.info.shape)
     cov[np.ix_(f, f)] = cov_f
     for base, a in zip((0, ni), information.aspect):
@@ -264,7 +272,8 @@ def depth_sensitivity(calib, z_m: float, rays: np.ndarray, step: np.ndarray):
 
 def sensitivity_steps(cov: CalibrationCovariance) -> np.ndarray:
     """Finite-difference steps for depth_sensitivity: half a σ of each estimated parameter."""
-    return np.where(np.diag(cov.cov) > 0, np.maximum(1e-6, 0.5 * cov.std()), 0.0)
+    d = np.nan_to_num(np.diag(cov.cov), nan=0.0)
+    return np.where(d > 0, np.maximum(1e-6, 0.5 * np.sqrt(np.clip(d, 0, None))), 0.0)
 
 
 def depth_sigma_pct(cov: CalibrationCovariance, calib, z_m: float, G: np.ndarray | None = None) -> float:
@@ -273,6 +282,8 @@ def depth_sigma_pct(cov: CalibrationCovariance, calib, z_m: float, G: np.ndarray
     if G is None:
         G = depth_sensitivity(calib, z_m, view_rays(calib), sensitivity_steps(cov))
     if not len(G):
+        return float("nan")
+    if not np.all(np.isfinite(cov.cov)):
         return float("nan")
     var = np.einsum("ij,jk,ik->i", G, cov.cov, G)
     return float(100.0 * np.sqrt(np.mean(np.clip(var, 0, None))))

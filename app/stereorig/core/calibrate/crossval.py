@@ -47,6 +47,7 @@ class CrossValidation:
     predicted_sigma_pct: tuple[float, ...]  # of that difference, from the full calibration's std
     chronological_pct: tuple[float, ...]  # first half against second half
     full_sigma_pct: tuple[float, ...]  # the full calibration's own depth σ, from its covariance
+    # (predicted_sigma_pct comes from the two halves' own covariances: √(σa² + σb²))
     working_distance_m: float | None = None
     verdict: str = ""
     consistent: bool = True
@@ -111,9 +112,9 @@ def _halves(indices):
     return inter, chrono
 
 
-def cross_validate(result: CalibrationResult, options: CalibOptions | None = None, working_distance_m=None):
-    """Job: calibrate two interleaved halves (and a first and a second half) of *result*'s
-    pairs with *options* and compare their depths. Returns a CrossValidation. Raises
+def calibrate_halves(result: CalibrationResult, options: CalibOptions | None = None):
+    """Job: calibrate the interleaved halves and the first and second half of *result*'s
+    pairs with *options* (the result's own). Returns the four CalibrationResults. Raises
     CalibrationError, with what to do, when there are too few pairs or a half fails."""
     options = options or CalibOptions()
     used = list(result.calibration.pairs_used)
@@ -135,6 +136,20 @@ def cross_validate(result: CalibrationResult, options: CalibOptions | None = Non
         except CalibrationError as e:
             raise CalibrationError(f"cross-validation: {name} could not be calibrated ({e})") from None
         results.append(res)
+    return tuple(results)
+
+
+def cross_validate(result: CalibrationResult, options: CalibOptions | None = None, working_distance_m=None):
+    """Job: calibrate_halves, then compare_halves. Returns a CrossValidation."""
+    halves = yield from calibrate_halves(result, options)
+    out = compare_halves(result, halves, working_distance_m)
+    yield Progress("cross-validation", 1.0, "cross-validation done")
+    return out
+
+
+def compare_halves(result: CalibrationResult, results, working_distance_m=None) -> CrossValidation:
+    """How far apart the halves' depths are (calibrate_halves' four results) against the σ
+    their covariances predict, at 1-4 m and the working distance (a fraction of a second)."""
     zs = tuple(DISTANCES_M)
     if working_distance_m and all(abs(working_distance_m - z) > 1e-6 for z in zs):
         zs = tuple(sorted(zs + (float(working_distance_m),)))
@@ -179,9 +194,19 @@ def cross_validate(result: CalibrationResult, options: CalibOptions | None = Non
         )
     else:
         zw = working_distance_m or 2.0
-        i = min((j for j in range(len(zs)) if in_range[j]), key=lambda j: abs(zs[j] - zw))
+        shown = [j for j in range(len(zs)) if in_range[j] and np.isfinite(inter[j])] or [
+            j for j in range(len(zs)) if in_range[j]
+        ]
+        i = min(shown, key=lambda j: abs(zs[j] - zw))
         verdict = f"the halves agree: {inter[i]:.2f} % apart at {zs[i]:.3g} m (predicted σ {pred[i]:.2f} %)"
-    yield Progress("cross-validation", 1.0, "cross-validation done")
     return CrossValidation(
-        (len(ia), len(ib)), zs, inter, pred, chrono, full_sigma, working_distance_m, verdict, not far
+        (len(results[0].calibration.pairs_used), len(results[1].calibration.pairs_used)),
+        zs,
+        inter,
+        pred,
+        chrono,
+        full_sigma,
+        working_distance_m,
+        verdict,
+        not far,
     )

@@ -14,9 +14,7 @@ rows, so matches cannot see it: it is kept, and a range-check row corrects it (1
 from __future__ import annotations
 
 import datetime as _dt
-import re
 from dataclasses import dataclass, replace
-from pathlib import Path
 
 import cv2
 import numpy as np
@@ -157,14 +155,3 @@ def reestimate_rotation(calib, pairs, alpha: float = 0.0):
         before,
         after,
     )
-
-
-def next_version_path(path) -> Path:
-    """Where a new version of the calibration at *path* goes, keeping the old one:
-    calib.yaml -> calib.v2.yaml -> calib.v3.yaml ..."""
-    p = Path(path)
-    m = re.match(r"^(.*)\.v(\d+)$", p.stem)
-    stem, n = (m.group(1), int(m.group(2)) + 1) if m else (p.stem, 2)
-    while (cand := p.with_name(f"{stem}.v{n}{p.suffix}")).exists():
-        n += 1
-    return cand

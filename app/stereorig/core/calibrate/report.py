@@ -47,7 +47,7 @@ def parameter_rows(calib) -> list[tuple[str, str, str]]:
     for a, v in zip("xyz", np.asarray(calib.T).ravel()):
         rows.append((f"T{a} (mm)", f"{v:.3f}", s(f"T.{a}_mm")))
     rows.append(("baseline (mm)", f"{calib.baseline_mm:.3f}", s("baseline_mm")))
-    from stereorig.core.acquire.camera_settings import KEYS, WORDS, fmt
+    from stereorig.core.camera_settings import KEYS, WORDS, fmt
 
     cs = calib.camera_settings
     if not cs:

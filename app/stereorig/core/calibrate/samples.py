@@ -83,7 +83,7 @@ def candidate_poses(result: CalibrationResult) -> dict[str, list]:
     z = float(np.median([np.asarray(t).reshape(3)[2] for t in result.tvecs]))
     f = float(c.left.fx)
     w, h = c.image_size
-    cx = -0.5 * float(c.baseline_mm)  # between the cameras: seen by both
+    cx = 0.5 * float(c.baseline_mm)  # between the cameras (T = (−B, 0, 0): the right one at +B)
 
     def pose(R, x, y, zz):
         t = np.array([x, y, zz]) - R @ centre
@@ -110,6 +110,12 @@ def advise(result, working_distance_m: float, target_pct: float, coverage: dict 
     # the depth's sensitivity to the parameters, once: only the covariance changes below
     G = depth_sensitivity(c, working_distance_m, view_rays(c), sensitivity_steps(cov))
     sigma = depth_sigma_pct(cov, c, working_distance_m, G)
+    if not np.isfinite(sigma):
+        raise CalibrationError(
+            f"the depth error at {working_distance_m:g} m cannot be predicted: no point of the view is seen "
+            "by both cameras there, or the pairs so far leave a parameter undetermined; check the "
+            "working distance and take more varied poses"
+        )
     cov_ok = coverage is None or all(v >= COVERAGE_GOOD for v in coverage.values())
     gains = []
     for kind, poses in candidate_poses(result).items():

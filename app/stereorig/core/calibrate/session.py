@@ -155,7 +155,7 @@ class Session:
             s.excluded = {int(i) for i in excluded} & seen
             cs = data.get("camera_settings")
             if isinstance(cs, dict):
-                from stereorig.core.acquire.camera_settings import clean
+                from stereorig.core.camera_settings import clean
 
                 s.camera_settings = {side: clean(cs.get(side)) for side in ("left", "right")}
         except StereorigError:

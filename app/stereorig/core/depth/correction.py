@@ -5,11 +5,11 @@ board calibration and show on a tape: the baseline's scale (B' = s·B: every dis
 the same %) and the yaw between the cameras (every disparity off by the same δ px, so the error
 grows with distance). Then
 
-    1 / Z_true = a / Z_measured + b,      s = 1 / a,   δ = b · f·B / a
+    1 / Z_true = a / Z_measured + b,      s = 1 / a,   δ = −b · f·B / a
 
 which is linear in (a, b): weighted least squares over the rows, each weighted by its σ. The
 corrected calibration scales T by s and turns the right camera about its vertical axis by
-δ / f (about its own centre, as a yaw knock does).
+−δ / f (about its own centre, as a yaw knock does).
 
 Tape-based corrections are known to hold only near the distances they were made at; this one is
 checked on rows held back: each row predicted from a fit on the others (leave-one-out), and,
@@ -108,8 +108,10 @@ def fit_correction(rows, focal_px: float, baseline_mm: float) -> RangeCorrection
     w = z**2 / sig  # σ of 1/Z is σ_Z / Z²
     a, b = _fit(1 / m, 1 / z, w)
     f_b = focal_px * baseline_mm / 1000.0  # px·m
-    scale, delta = 1.0 / a, b * f_b / a
-    yaw = float(np.degrees(delta / focal_px))
+    # the yaw added δ to every disparity: d_measured = (d_true·s) − δ ⇔ 1/Z_true = a/Z_m + b with
+    # s = 1/a and δ = −b·f·B/a; the correction turns the right camera by −δ/f
+    scale, delta = 1.0 / a, -b * f_b / a
+    yaw = float(np.degrees(-delta / focal_px))
     if abs(scale - 1) > MAX_SCALE_CHANGE or abs(yaw) > MAX_YAW_DEG:
         raise CorrectionError(
             f"the rows call for a baseline {100 * (scale - 1):+.1f} % off and a yaw of {yaw:+.2f}°: "
@@ -183,7 +185,9 @@ def corrected_calibration(calib, corr: RangeCorrection):
         T=T,
         E=None,
         F=None,
-        std={},  # the board's covariance no longer describes these two parameters
+        # the board's standard deviations of the baseline and the rotation no longer describe
+        # the corrected ones (the tape's rows set them): those are dropped, the lenses' kept
+        std={k: v for k, v in (calib.std or {}).items() if not k.startswith(("R.", "T.", "baseline"))},
         options={**(calib.options or {}), "range_corrected": note},
         created=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
     ).with_essential()

@@ -4,6 +4,8 @@ sample (M1 D1 M2 D2 R T E F R1 R2 P1 P2 Q), T and Q in mm, plus metadata."""
 from __future__ import annotations
 
 import math
+import re
+from dataclasses import replace
 from pathlib import Path
 
 import cv2
@@ -370,9 +372,31 @@ def load_calibration(path: str | Path) -> tuple[StereoCalibration, RectifyGeomet
     return calib, geom
 
 
+def next_version_path(path) -> Path:
+    """Where a new version of the calibration at *path* goes, keeping the old one:
+    calib.yaml -> calib.v2.yaml -> calib.v3.yaml ..."""
+    p = Path(path)
+    m = re.match(r"^(.*)\.v(\d+)$", p.stem)
+    stem, n = (m.group(1), int(m.group(2)) + 1) if m else (p.stem, 2)
+    while (cand := p.with_name(f"{stem}.v{n}{p.suffix}")).exists():
+        n += 1
+    return cand
+
+
+def save_next_version(old_path, calib: StereoCalibration) -> tuple[Path, StereoCalibration]:
+    """Save *calib* — a new version of the calibration in the file *old_path* — beside it as
+    its next version (the old file is kept); its options name the file it came from. Returns
+    the path and the calibration as saved."""
+    old = Path(old_path)
+    calib = replace(calib, options={**(calib.options or {}), "derived_from": old.name})
+    out = next_version_path(old)
+    save_calibration(out, calib)
+    return out, calib
+
+
 def _read_camera_settings(node):
     """The camera_settings map (see save_calibration), or None."""
-    from stereorig.core.acquire.camera_settings import clean
+    from stereorig.core.camera_settings import clean
 
     if node.empty() or not node.isMap():
         return None

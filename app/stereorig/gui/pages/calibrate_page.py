@@ -72,6 +72,7 @@ class CalibratePage(Page):
         self.working = QtWidgets.QDoubleSpinBox(
             minimum=0.1, maximum=50, value=rig.working_distance_m, decimals=2, singleStep=0.1, suffix=" m"
         )
+        self.working.setKeyboardTracking(False)  # one change when the typing is done, not per key
         self.working.setToolTip(
             "The distance you will measure at: the cross-validation reports how well the "
             "calibration holds there"
@@ -146,6 +147,8 @@ class CalibratePage(Page):
         self.tabs.addTab(self.crossval, "Cross-validation")
         self.cv_worker = None
         self.cv_line = ""  # the cross-validation's verdict line (in the verdict list once known)
+        self._halves, self._halves_for = None, None  # the halves' calibrations, per result
+        self.result_options = None  # the options the shown result was solved with
         bridge.connect("workingDistanceChanged", self._working_distance_changed, owner=self)
         bridge.connect("sessionChanged", self._session_changed, owner=self)
         bridge.connect("pairsChanged", lambda s: self._update_exclusion_buttons(), owner=self)
@@ -210,7 +213,7 @@ class CalibratePage(Page):
             res = yield from calibrate(obs, opts)
             # what the result views need, prepared here so the GUI thread only draws it
             first = res.calibration.pairs_used[0] if res.calibration.pairs_used else None
-            return res, res.residuals(), _pair_view(session, res, first)
+            return res, res.residuals(), _pair_view(session, res, first), opts
 
         self.calibrate_button.setEnabled(False)
         self.cancel_button.setEnabled(True)
@@ -275,8 +278,8 @@ class CalibratePage(Page):
 
     def _done(self, out):
         """Show a result in small steps, each its own event, so the window never freezes."""
-        res, residuals, first_view = out
-        self.result = res
+        res, residuals, first_view, opts = out
+        self.result, self.result_options = res, opts
         self._residuals = residuals
         self._images, self._rect = {}, {}
         self._store_view(first_view)
@@ -339,19 +342,31 @@ class CalibratePage(Page):
             self.cv_worker = None
 
     def start_cross_validation(self):
-        """Calibrate two halves of the result's pairs in a worker and show how far apart their
-        depths are (the Cross-validation tab and a verdict line). Returns the worker."""
-        from stereorig.core.calibrate.crossval import cross_validate
+        """Calibrate two halves of the result's pairs in a worker (once per result, with the
+        result's own options) and show how far apart their depths are at the working distance
+        (the Cross-validation tab and a verdict line). Returns the worker."""
+        from stereorig.core.calibrate.crossval import calibrate_halves, compare_halves
 
         self._stop_cross_validation()
-        res, opts, zw = self.result, self.options(), self.rig.working_distance_m
+        res, opts, zw = self.result, self.result_options, self.rig.working_distance_m
         if res is None:
             return None
         self.cv_line = ""
-        self.crossval.show_message("Cross-validation: calibrating two halves of the pairs…")
+        cached = self._halves if self._halves_for is res else None
+        self.crossval.show_message(
+            "Cross-validation: comparing the halves…"
+            if cached
+            else "Cross-validation: calibrating two halves of the pairs…"
+        )
 
-        def done(cv):
+        def job():
+            halves = cached if cached is not None else (yield from calibrate_halves(res, opts))
+            return halves, compare_halves(res, halves, zw)
+
+        def done(out):
+            halves, cv = out
             if self.result is res:
+                self._halves, self._halves_for = halves, res
                 self.crossval.set_cross_validation(cv)
                 self.cv_line = f"cross-validation: {cv.verdict}"
                 self._show_verdict()
@@ -365,9 +380,6 @@ class CalibratePage(Page):
         def finished():
             if self.cv_worker is worker:
                 self.cv_worker = None
-
-        def job():
-            return (yield from cross_validate(res, opts, zw))
 
         worker = start_job(
             job,

@@ -296,6 +296,7 @@ class RangePage(Page):
         on rows held back; offer to save the corrected calibration as the next version.
         Returns the RangeCorrection (or None when there is none to offer)."""
         from stereorig.core.depth.correction import CorrectionError, corrected_calibration, fit_correction
+        from stereorig.core.io.calibration_file import save_next_version
 
         calib, geom = self.rig.calibration, self.rig.geometry
         if calib is None or geom is None:
@@ -327,9 +328,21 @@ class RangePage(Page):
         box.exec()
         if box.clickedButton() is not save:
             return corr
-        rig, new = self.rig, corrected_calibration(calib, corr)
+        rig, new, old_path = self.rig, corrected_calibration(calib, corr), self.rig.calibration_path
 
-        def saved(path):
+        def job():  # the file only: the rig is changed on the GUI thread, in saved()
+            if old_path is not None and old_path.suffix.lower() in (".yaml", ".yml", ".xml"):
+                return save_next_version(old_path, new)
+            return None, new
+
+        def saved(out):
+            path, version = out
+            if rig.calibration is not calib:
+                self.banner.show_message(
+                    "The calibration changed meanwhile; the correction was not applied.", "error"
+                )
+                return
+            rig.adopt_version(version, "range-check correction", path, old_path)
             where = f"saved as {path.name} (the old file is kept)" if path else "not saved yet: export it"
             self.banner.show_message(
                 f"Corrected calibration {where}. The table's rows were measured with the old one: "
@@ -337,12 +350,7 @@ class RangePage(Page):
                 "info",
             )
 
-        start_job(
-            lambda: rig.adopt_version(new, "range-check correction"),
-            owner=self,
-            done=saved,
-            failed=lambda m: self.banner.show_message(m, "error"),
-        )
+        start_job(job, owner=self, done=saved, failed=lambda m: self.banner.show_message(m, "error"))
         return corr
 
     def _ask_replace_or_add(self) -> str | None:

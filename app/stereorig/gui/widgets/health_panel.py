@@ -12,6 +12,7 @@ from PySide6 import QtCore, QtWidgets
 
 from stereorig.core.calibrate.health import FITS_PX, MOVED_PX, HealthReport
 from stereorig.core.calibrate.reestimate import reestimate_rotation
+from stereorig.core.io.calibration_file import save_next_version
 from stereorig.gui.jobs import start_job
 
 COLOURS = {"ok": "#188038", "loose": "#b06000", "moved": "#c5221f", "none": "#5f6368"}
@@ -143,16 +144,24 @@ class HealthPanel(QtWidgets.QGroupBox):
         if frame is None:
             self._say("No frame yet: start a source on the Rig step.")
             return None
-        rig, pair = self.rig, (frame.left, frame.right)
+        rig, pair, old_path = self.rig, (frame.left, frame.right), self.rig.calibration_path
         self.reestimate_button.setEnabled(False)
         self._say("Re-estimating the rotation from the scene's features…")
 
-        def job():
+        def job():  # core work only: the rig is changed on the GUI thread, in done()
             est = yield from reestimate_rotation(calib, [pair])
-            return est, rig.adopt_reestimated(est)  # writes the new version beside the old file
+            if old_path is not None and old_path.suffix.lower() in (".yaml", ".yml", ".xml"):
+                path, new = save_next_version(old_path, est.calibration)  # the old file is kept
+            else:
+                path, new = None, est.calibration
+            return est, path, new
 
         def done(out):
-            est, path = out
+            est, path, new = out
+            if rig.calibration is not calib:
+                self._say("The calibration changed while the rotation was re-estimated; nothing applied.")
+                return
+            rig.adopt_version(new, "rotation re-estimated", path, old_path)
             where = f"saved as {path.name} (the old file is kept)" if path else "not saved yet: export it"
             self._say(
                 f"Rotation re-estimated: pitch {est.pitch_deg:+.3f}°, roll {est.roll_deg:+.3f}°; vertical "

@@ -8,9 +8,25 @@ from __future__ import annotations
 import pyqtgraph as pg
 from PySide6 import QtCore, QtWidgets
 
+from stereorig.core.calibrate.calibration import CalibOptions
 from stereorig.core.calibrate.samples import assess_samples
 from stereorig.core.errors import StereorigError
 from stereorig.gui.jobs import start_job
+
+
+def options_like(calib) -> CalibOptions:
+    """The lens model and flags of the current calibration (what a recalibration would use),
+    or the defaults before the first one."""
+    o = (calib.options or {}) if calib is not None else {}
+    try:
+        return CalibOptions(
+            model=str(o.get("model", "radial3")),
+            tangential=bool(o.get("tangential", True)),
+            fix_principal_point=bool(o.get("fix_principal_point", False)),
+            fix_aspect_ratio=bool(o.get("fix_aspect_ratio", False)),
+        )
+    except StereorigError:  # a file with a model this version does not know
+        return CalibOptions()
 
 
 class SamplesPanel(QtWidgets.QGroupBox):
@@ -31,6 +47,8 @@ class SamplesPanel(QtWidgets.QGroupBox):
             minimum=0.01, maximum=20, value=rig.accuracy_target_pct, decimals=2, singleStep=0.05, suffix=" %"
         )
         self.target.setToolTip("The depth σ, in % of the distance, that the calibration should reach there")
+        for box in (self.working, self.target):
+            box.setKeyboardTracking(False)  # one change when the typing is done, not per key
         self.working.valueChanged.connect(lambda v: self._set(rig.set_working_distance, v))
         self.target.valueChanged.connect(lambda v: self._set(rig.set_accuracy_target, v))
         form.addRow("Working distance", self.working)
@@ -94,22 +112,29 @@ class SamplesPanel(QtWidgets.QGroupBox):
             return None
         cov = s.coverage()
         todo = [n for n in range(3, len(obs.pairs)) if n not in self.history][-12:]  # earlier points, a few
+        todo.reverse()  # the newest first: a job replaced by the next pair has drawn the most useful
+
+        opts = options_like(self.rig.calibration)
 
         def job():
             from dataclasses import replace
 
-            past = {}
-            for n in todo:
-                a = yield from assess_samples(replace(obs, pairs=obs.pairs[:n]), wd, target)
-                past[n] = a.sigma_pct
-            a = yield from assess_samples(obs, wd, target, cov)
-            return past, a
+            from stereorig.core.jobs import Progress
 
-        def done(out):
-            past, a = out
+            for n in todo:  # each earlier point is published as soon as it is known (the solves'
+                # own progress yields are cancellation points, ignored by point())
+                a = yield from assess_samples(replace(obs, pairs=obs.pairs[:n]), wd, target, None, opts)
+                yield Progress("samples-point", 0.0, str(n), a.sigma_pct)
+            return (yield from assess_samples(obs, wd, target, cov, opts))
+
+        def point(p):
+            if p.stage == "samples-point" and self._for == (s, wd):
+                self.history[int(p.message)] = float(p.value)
+                self._draw()
+
+        def done(a):
             if self._for != (s, wd):
                 return
-            self.history.update(past)
             self.history[a.pairs] = a.sigma_pct
             self.assessment = a
             self._draw()

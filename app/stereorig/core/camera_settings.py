@@ -132,12 +132,14 @@ def compare_settings(calibrated: dict | None, now: dict | None) -> list[str]:
     now = now or {}
     for side in ("left", "right"):
         c, n = calibrated.get(side) or {}, now.get(side) or {}
+        # a recording knows its resolution only: nothing else to say about what it does not report
+        replay = all(n.get(k) is None for k in KEYS if k != "resolution")
         for key in sorted(KEYS, key=lambda k: (k not in GEOMETRY, KEYS.index(k))):
             a, b = c.get(key), n.get(key)
             if a is None:
                 continue
             if b is None:
-                if key in GEOMETRY and key != "name":
+                if key in GEOMETRY and key != "name" and not replay:
                     out.append(
                         f"the {side} camera's driver does not report its {WORDS[key]} now (it was "
                         f"{fmt(key, a)} at calibration): check it by hand"
@@ -145,10 +147,15 @@ def compare_settings(calibrated: dict | None, now: dict | None) -> list[str]:
                 continue
             if not _same(key, a, b):
                 out.append(f"{side} {WORDS[key]} is {fmt(key, b)}, calibrated with {fmt(key, a)}")
-        if n.get("autofocus") is True and c.get("autofocus") is not True:
+        if n.get("autofocus") is True:
             out.append(
                 f"the {side} camera's autofocus is on: focusing changes the focal length and the "
                 "calibration with it — turn autofocus off"
+                + (
+                    " (it was on at calibration too: then recalibrate with it off)"
+                    if c.get("autofocus")
+                    else ""
+                )
             )
     return list(dict.fromkeys(out))  # the autofocus sentence once, even if both paths add it
 
