@@ -471,7 +471,8 @@ def test_range_check_rows_correct_a_wrong_baseline_and_yaw(window, qtbot, tmp_pa
     def answer():
         box = QtWidgets.QApplication.activeModalWidget()
         seen.append(box.text())
-        next(b for b in box.buttons() if b.text() == "Save the corrected calibration").click()
+        save = next(b for b in box.buttons() if b.text() == "Save the corrected calibration")
+        (save if save.isEnabled() else box.button(QtWidgets.QMessageBox.Cancel)).click()  # never hang
 
     QtCore.QTimer.singleShot(300, answer)
     corr = page.correct()

@@ -304,6 +304,13 @@ class RangePage(Page):
                 "A correction needs a calibration: calibrate or load one first.", "error"
             )
             return None
+        if self.rows and self.rig.range_rows_calibration is not calib:
+            self.banner.show_message(
+                "The table's rows were measured with another calibration (a correction would be applied "
+                "twice): measure the distances again (Record or Auto) with this one first.",
+                "error",
+            )
+            return None
         try:
             corr = fit_correction(self.rows, geom.focal_px, geom.baseline_mm)
         except CorrectionError as e:
