@@ -403,6 +403,36 @@ def cmd_quality(args):
     _emit(args, m.as_dict(), "\n".join(lines))
 
 
+def cmd_tune(args):
+    from stereorig.core.depth.tune import tune_matcher
+    from stereorig.core.jobs import run_job
+
+    if not args.budget_ms > 0:
+        raise StereorigError(
+            "--budget-ms is the longest match of one frame in milliseconds: give a positive number"
+        )
+    calib, geom, maps, raw, (rl, rr), disp, roi_r = _match_box(args)
+    res = run_job(tune_matcher(_matcher_params(args), rl, rr, geom, roi_r, args.budget_ms), _progress(args))
+    d = res.as_dict()
+    if args.output:
+        res.after.params.save(args.output)
+        d["output"] = str(args.output)
+    b, a = res.before, res.after
+    changed = (
+        ", ".join(f"{k} {v}" for k, v in d["changed"].items())
+        or "nothing (the settings given are the best found)"
+    )
+    _emit(
+        args,
+        d,
+        f"before: fill {b.fill_rate_pct:.1f} %, subpixel RMS {b.subpixel_rms_px:.3f} px, "
+        f"match {b.ms:.0f} ms\n"
+        f"after:  fill {a.fill_rate_pct:.1f} %, subpixel RMS {a.subpixel_rms_px:.3f} px, match {a.ms:.0f} ms "
+        f"(budget {res.budget_ms:g} ms, {res.tried} settings tried)\nchanged: {changed}"
+        + (f"\nwritten {args.output}" if args.output else ""),
+    )
+
+
 def cmd_reestimate(args):
     from dataclasses import replace
 
@@ -824,6 +854,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--roi", required=True, type=_roi, help="X,Y,W,H in raw left-image pixels")
     p.add_argument("--distance", type=float, help="the true distance in metres (for Z accuracy)")
     _add_matcher_args(p)
+
+    p = add(
+        "tune",
+        cmd_tune,
+        "tune the matcher on a box on a flat target: best fill rate and subpixel RMS within a time budget",
+    )
+    p.add_argument("--calib", required=True)
+    p.add_argument("left")
+    p.add_argument("right")
+    p.add_argument("--roi", required=True, type=_roi, help="X,Y,W,H in raw left-image pixels")
+    p.add_argument(
+        "--budget-ms", type=float, default=50.0, help="longest match of one frame allowed (ms, this machine)"
+    )
+    p.add_argument("-o", "--output", help="save the tuned matcher settings (JSON, as the Depth step's Save)")
+    _add_matcher_args(p, default="fast")
 
     p = add("health", cmd_health, "does the calibration still fit the rig? (vertical mismatch of features)")
     p.add_argument("--calib", required=True)

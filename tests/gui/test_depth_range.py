@@ -499,3 +499,21 @@ def test_depth_says_when_the_cameras_differ_from_the_calibrations(window, qtbot)
     assert "synthetic ideal camera (left)" in page.settings_warning.text()
     rig.set_calibration(replace(rig.calibration, camera_settings=rig.source.camera_settings()))
     qtbot.waitUntil(lambda: not page.settings_warning.isVisible(), timeout=5000)
+
+
+def test_tune_on_the_box_applies_better_settings(window, qtbot):
+    src = window.rig.source
+    src.set_target(1500.0)
+    page = _depth(window, qtbot)
+    page.disparity.set_roi(roi_to_rectified(window.rig.calibration, window.rig.geometry, src.target_roi()))
+    roi = page.disparity.roi_rect()
+    qtbot.waitUntil(lambda: page.last.roi == roi, timeout=10000)
+    before = window.rig.matcher
+    assert page.tune() is not None and not page.tune_button.isEnabled()
+    qtbot.waitUntil(lambda: page.tune_worker is None, timeout=120000)
+    text = page.tune_status.text()
+    assert text.startswith("Tuned (") and "subpixel RMS" in text, text
+    # the result is the rig's matcher (every view and the matcher panel follow), unless the
+    # starting settings were already the best this machine could afford
+    assert window.rig.matcher != before or "nothing changed" in text
+    assert page.matcher.params() == window.rig.matcher

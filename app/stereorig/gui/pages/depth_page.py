@@ -146,6 +146,20 @@ class DepthPage(Page):
         scroll.setWidget(self.matcher)
         scroll.setMinimumWidth(300)
         side.addWidget(scroll, 1)
+        self.tune_button = QtWidgets.QPushButton("Tune on the box")
+        self.tune_button.setToolTip(
+            "Put the box on a flat, textured target: searches block size, P1/P2, uniqueness, speckle "
+            "filter, prefilter and scale for the best fill rate and subpixel RMS that still keep up "
+            "with the source, shows before and after, and applies the result (Save in the matcher "
+            "panel keeps it)"
+        )
+        self.tune_button.clicked.connect(lambda: self.tune())
+        side.addWidget(self.tune_button)
+        self.tune_status = QtWidgets.QLabel("")
+        self.tune_status.setWordWrap(True)
+        self.tune_status.hide()
+        side.addWidget(self.tune_status)
+        self.tune_worker = None
         cbox = QtWidgets.QGroupBox("Cloud")
         cf = QtWidgets.QFormLayout(cbox)
         self.max_depth = QtWidgets.QDoubleSpinBox(minimum=0.2, maximum=50, value=5.0, suffix=" m")
@@ -231,6 +245,62 @@ class DepthPage(Page):
         if self.recorder is not None:
             self.stop_recording()
         self.check_camera_settings()
+
+    def tune(self):
+        """Tune the matcher on the box of the newest frame, in a worker; the result is applied
+        (the rig's matcher) and before/after shown. Returns the worker."""
+        from stereorig.core.colour import to_gray
+        from stereorig.core.depth.tune import tune_matcher
+
+        item, geom = self.last, self.job.geometry
+        if self.tune_worker is not None:
+            return None
+        if item is None or geom is None or item.roi is None:
+            self._tune_say("Tune needs a calibration, a live view and a box on a flat target.")
+            return None
+        src = self.rig.source
+        fps = self.rig.capture_fps() or (src.fps if src is not None else 0.0) or 30.0
+        # the match of one frame may take what the workers have per frame, less the other stages
+        budget = 0.8 * self.WORKERS * 1000.0 / max(1.0, fps or 30.0)
+        rl, rr, roi, params = (
+            to_gray(item.result.rect_left),
+            item.result.rect_right,
+            item.roi,
+            self.rig.matcher,
+        )
+        self.tune_button.setEnabled(False)
+        self._tune_say("Tuning the matcher on the box…")
+
+        def job():
+            return (yield from tune_matcher(params, rl, rr, geom, roi, budget))
+
+        def done(res):
+            b, a = res.before, res.after
+            self.rig.set_matcher(a.params)
+            changed = ", ".join(f"{k} {v}" for k, v in res.as_dict()["changed"].items()) or "nothing changed"
+            self._tune_say(
+                f"Tuned ({res.tried} settings tried, match budget {budget:.0f} ms): fill "
+                f"{b.fill_rate_pct:.1f} → {a.fill_rate_pct:.1f} %, subpixel RMS {b.subpixel_rms_px:.3f} → "
+                f"{a.subpixel_rms_px:.3f} px, match {b.ms:.0f} → {a.ms:.0f} ms; {changed}. "
+                "Save in the matcher panel keeps it."
+            )
+
+        def finished():
+            self.tune_worker = None
+            self.tune_button.setEnabled(True)
+
+        self.tune_worker = start_job(
+            job,
+            owner=self,
+            done=done,
+            failed=self._tune_say,
+            finished=finished,
+        )
+        return self.tune_worker
+
+    def _tune_say(self, text: str):
+        self.tune_status.setText(text)
+        self.tune_status.setVisible(bool(text))
 
     def check_camera_settings(self) -> list[str]:
         """Say when the cameras run with other settings, or are other cameras, than those the
