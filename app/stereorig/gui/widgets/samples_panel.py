@@ -146,7 +146,12 @@ class SamplesPanel(QtWidgets.QGroupBox):
                 self.worker = None
 
         worker = start_job(
-            job, owner=self, done=done, failed=lambda m: self.advice.setText(m), finished=finished
+            job,
+            owner=self,
+            done=done,
+            progress=point,
+            failed=lambda m: self.advice.setText(m),
+            finished=finished,
         )
         self.worker = worker
         return worker
