@@ -302,7 +302,10 @@ class AlignAnalysis:
 
     HEALTH_PERIOD_S = 1.0  # the health check (~80 ms at 640x480) runs at most this often
 
-    def __init__(self, clock=time.monotonic):
+    def __init__(self, clock=time.monotonic, health: bool = True):
+        """*health*: carry the health check in the results (False: a separate HealthMonitor
+        consumer runs it, so that a check never delays the gauges)."""
+        self._with_health = health
         self._lens_dy = 0.0
         self._size = None
         self._lock = threading.Lock()
@@ -320,6 +323,8 @@ class AlignAnalysis:
 
     def _check_health(self, frame):
         """The rig health check on this frame, at most every HEALTH_PERIOD_S."""
+        if not self._with_health:
+            return None
         self._health.period_s = self.HEALTH_PERIOD_S
         return self._health(frame)
 

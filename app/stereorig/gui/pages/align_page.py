@@ -13,6 +13,7 @@ from stereorig.core.calibrate.alignment import (
     AlignAnalysis,
     AlignDisplay,
 )
+from stereorig.core.calibrate.health import HealthMonitor
 from stereorig.gui.pages.page import Page
 from stereorig.gui.widgets.gauge_panel import AlignmentGauges
 from stereorig.gui.widgets.health_panel import HealthPanel
@@ -27,11 +28,15 @@ class AlignPage(Page):
     title = "Align"
     KEY = "align-view"  # the views; the gauges come from the "align" consumer
     GAUGES = "align"
+    HEALTH = "align-health"
 
     def __init__(self, *, rig, bridge, parent=None):
         super().__init__(rig=rig, bridge=bridge, parent=parent)
         self.display = AlignDisplay()
-        self.analysis = AlignAnalysis()
+        # the gauges, and the health check in a consumer of its own: a check (~90 ms, 350 ms
+        # the first time) never holds back the gauges
+        self.analysis = AlignAnalysis(health=False)
+        self.health_monitor = HealthMonitor(period_s=AlignAnalysis.HEALTH_PERIOD_S)
         outer = QtWidgets.QHBoxLayout(self)
         main = QtWidgets.QVBoxLayout()
         outer.addLayout(main, 1)
@@ -73,12 +78,15 @@ class AlignPage(Page):
         """The page became visible: start the views and the gauges."""
         self.rig.start_consumer(self.KEY, self.display)
         self.rig.start_consumer(self.GAUGES, self.analysis)
+        self.health_monitor.set_calibration(self.rig.calibration)
+        self.rig.start_consumer(self.HEALTH, self.health_monitor)
         self.health.visit()
         self._source_changed()
 
     def deactivate(self):
         self.rig.stop_consumer(self.KEY)
         self.rig.stop_consumer(self.GAUGES)
+        self.rig.stop_consumer(self.HEALTH)
 
     def _source_changed(self, *_):
         self.misalignment.setVisible(self.rig.synthetic is not None)
@@ -87,6 +95,7 @@ class AlignPage(Page):
     def _calibration_changed(self, c):
         self.display.set_calibration(c, self.rig.geometry)
         self.analysis.set_calibration(c)
+        self.health_monitor.set_calibration(c)
         item = self.mode.model().item(MODES.index("Rectified"))
         item.setEnabled(c is not None)
         if c is None and self.mode.currentText() == "Rectified":
@@ -105,9 +114,12 @@ class AlignPage(Page):
             if res is not None and res is not self._last_result:
                 self._last_result = res
                 self.gauges.show_report(res.report, res.poor, res.stills)
-                self.gauges.show_health(res.health)
-                if res.health is not self.health.reading:
-                    self.health.show_reading(res.health)
+        health = self.rig.consumer(self.HEALTH)
+        if health is not None:
+            _, reading = health.outbox.peek()
+            if reading is not self.health.reading:
+                self.gauges.show_health(reading)
+                self.health.show_reading(reading)
         view = self.rig.consumer(self.KEY)
         if view is None:
             return
