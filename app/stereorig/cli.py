@@ -404,9 +404,11 @@ def cmd_quality(args):
 
 
 def cmd_tune(args):
-    from stereorig.core.depth.tune import tune_matcher
+    from stereorig.core.depth.tune import DEFAULT_BUDGET_MS, tune_matcher
     from stereorig.core.jobs import run_job
 
+    if args.budget_ms is None:
+        args.budget_ms = DEFAULT_BUDGET_MS
     if not args.budget_ms > 0:
         raise StereorigError(
             "--budget-ms is the longest match of one frame in milliseconds: give a positive number"
@@ -746,6 +748,14 @@ def cmd_gui(args):
 
 
 # -- parser ----------------------------------------------------------------------------------
+def _add_box_args(p):
+    """A calibration, a raw pair and a box on it: what measure, quality and tune take."""
+    p.add_argument("--calib", required=True)
+    p.add_argument("left")
+    p.add_argument("right")
+    p.add_argument("--roi", required=True, type=_roi, help="X,Y,W,H in raw left-image pixels")
+
+
 def _add_matcher_args(p, default="balanced"):
     g = p.add_argument_group("matcher")
     g.add_argument("--preset", default=default, choices=["fast", "balanced", "quality"])
@@ -836,10 +846,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--step", type=int, default=1, help="cloud decimation")
 
     p = add("measure", cmd_measure, "distance to a region of the left image")
-    p.add_argument("--calib", required=True)
-    p.add_argument("left")
-    p.add_argument("right")
-    p.add_argument("--roi", required=True, type=_roi, help="X,Y,W,H in raw left-image pixels")
+    _add_box_args(p)
     p.add_argument("--no-refine", action="store_true", help="median disparity only")
     _add_matcher_args(p)
 
@@ -848,10 +855,7 @@ def build_parser() -> argparse.ArgumentParser:
         cmd_quality,
         "depth quality over a box on a flat target, as RealSense's Depth Quality Tool measures it",
     )
-    p.add_argument("--calib", required=True)
-    p.add_argument("left")
-    p.add_argument("right")
-    p.add_argument("--roi", required=True, type=_roi, help="X,Y,W,H in raw left-image pixels")
+    _add_box_args(p)
     p.add_argument("--distance", type=float, help="the true distance in metres (for Z accuracy)")
     _add_matcher_args(p)
 
@@ -860,12 +864,12 @@ def build_parser() -> argparse.ArgumentParser:
         cmd_tune,
         "tune the matcher on a box on a flat target: best fill rate and subpixel RMS within a time budget",
     )
-    p.add_argument("--calib", required=True)
-    p.add_argument("left")
-    p.add_argument("right")
-    p.add_argument("--roi", required=True, type=_roi, help="X,Y,W,H in raw left-image pixels")
+    _add_box_args(p)
     p.add_argument(
-        "--budget-ms", type=float, default=50.0, help="longest match of one frame allowed (ms, this machine)"
+        "--budget-ms",
+        type=float,
+        default=None,
+        help="longest match of one frame allowed (ms, this machine; default 50)",
     )
     p.add_argument("-o", "--output", help="save the tuned matcher settings (JSON, as the Depth step's Save)")
     _add_matcher_args(p, default="fast")

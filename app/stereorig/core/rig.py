@@ -339,12 +339,9 @@ class Rig:
         from stereorig.core.io.calibration_file import save_next_version
 
         old = self.calibration_path
-        if old is not None and old.suffix.lower() in (".yaml", ".yml", ".xml"):
-            out, calib = save_next_version(old, calib)
-            self.adopt_version(calib, what, out, old)
-            return out
-        self.adopt_version(calib, what)
-        return None
+        out, calib = save_next_version(old, calib)
+        self.adopt_version(calib, what, out, old)
+        return out
 
     # -- session ---------------------------------------------------------------------------
     def set_session(self, session: Session | None):

@@ -383,10 +383,16 @@ def next_version_path(path) -> Path:
     return cand
 
 
-def save_next_version(old_path, calib: StereoCalibration) -> tuple[Path, StereoCalibration]:
+VERSIONED_SUFFIXES = (".yaml", ".yml", ".xml")  # files a new version is saved beside
+
+
+def save_next_version(old_path, calib: StereoCalibration) -> tuple[Path | None, StereoCalibration]:
     """Save *calib* — a new version of the calibration in the file *old_path* — beside it as
     its next version (the old file is kept); its options name the file it came from. Returns
-    the path and the calibration as saved."""
+    the path and the calibration as saved; (None, calib) when there is no OpenCV file to put
+    it beside (no file yet, or a MATLAB .mat): it is then only in memory."""
+    if old_path is None or Path(old_path).suffix.lower() not in VERSIONED_SUFFIXES:
+        return None, calib
     old = Path(old_path)
     calib = replace(calib, options={**(calib.options or {}), "derived_from": old.name})
     out = next_version_path(old)

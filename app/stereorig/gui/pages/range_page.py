@@ -338,9 +338,7 @@ class RangePage(Page):
         rig, new, old_path = self.rig, corrected_calibration(calib, corr), self.rig.calibration_path
 
         def job():  # the file only: the rig is changed on the GUI thread, in saved()
-            if old_path is not None and old_path.suffix.lower() in (".yaml", ".yml", ".xml"):
-                return save_next_version(old_path, new)
-            return None, new
+            return save_next_version(old_path, new)
 
         def saved(out):
             path, version = out

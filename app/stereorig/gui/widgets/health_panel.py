@@ -150,10 +150,7 @@ class HealthPanel(QtWidgets.QGroupBox):
 
         def job():  # core work only: the rig is changed on the GUI thread, in done()
             est = yield from reestimate_rotation(calib, [pair])
-            if old_path is not None and old_path.suffix.lower() in (".yaml", ".yml", ".xml"):
-                path, new = save_next_version(old_path, est.calibration)  # the old file is kept
-            else:
-                path, new = None, est.calibration
+            path, new = save_next_version(old_path, est.calibration)  # the old file is kept
             return est, path, new
 
         def done(out):
