@@ -176,7 +176,8 @@ def cmd_calibrate(args):
             ]
     text = "\n".join(
         [
-            f"calibrated from {len(c.pairs_used)} of {len(pairs)} pairs; stereo RMS {c.rms:.4f} px",
+            f"calibrated from {len(c.pairs_used)} of {len(pairs)} pairs; stereo RMS {c.rms:.4f} px"
+            + (" (fisheye lens model)" if c.fisheye else ""),
             f"baseline {c.baseline_mm:.3f} (units of the square size, mm)",
             f"epipolar error {res.epipolar_rms_px:.3f} px RMS, {res.epipolar_max_px:.3f} px max",
             f"left  fx {c.left.fx:.2f} fy {c.left.fy:.2f} cx {c.left.cx:.2f} cy {c.left.cy:.2f}",
@@ -788,7 +789,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--right", help="folder or glob of right images (paired in sorted order)")
     p.add_argument("--board", help="checkerboard:COLSxROWS:SQUARE_MM or charuco:...")
     p.add_argument("--session", help="a capture session folder (uses its stored corners)")
-    p.add_argument("--model", default="radial3", choices=["radial2", "radial3", "rational"])
+    p.add_argument(
+        "--model",
+        default="radial3",
+        choices=["radial2", "radial3", "rational", "fisheye"],
+        help="lens model: radial2/radial3/rational (OpenCV's pinhole distortion) or fisheye "
+        "(Kannala–Brandt, for 100-180 degree lenses)",
+    )
     p.add_argument("--no-tangential", action="store_true")
     p.add_argument("--fix-principal-point", action="store_true")
     p.add_argument("--fix-aspect-ratio", action="store_true")

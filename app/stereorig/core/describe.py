@@ -48,6 +48,7 @@ def describe_file(path: str | Path) -> dict:
             "type": "stereo calibration",
             "size": list(c.image_size),
             "rms": c.rms,
+            "lens_model": c.left.model,
             "baseline_mm": c.baseline_mm,
             "fx_left": c.left.fx,
             "fx_right": c.right.fx,

@@ -12,11 +12,18 @@ MIN_BASELINE_MM = 1.0  # a solve with a shorter baseline had the same images on 
 
 @dataclass(frozen=True)
 class CameraIntrinsics:
-    """Pinhole camera with OpenCV distortion. K is 3x3 (pixels), D is 1xN (N = 4, 5, 8, 12, 14)."""
+    """A camera: K is 3x3 (pixels). ``model`` "pinhole": OpenCV's distortion, D is 1xN (N = 4, 5,
+    8, 12, 14); "fisheye": Kannala–Brandt (cv2.fisheye, ROS "equidistant"), D is 1x4 (k1..k4).
+    ``core.lens`` projects and undistorts through either."""
 
     K: np.ndarray
     D: np.ndarray
     size: tuple[int, int]  # (width, height) in pixels
+    model: str = "pinhole"  # "pinhole" | "fisheye"
+
+    @property
+    def fisheye(self) -> bool:
+        return self.model == "fisheye"
 
     @property
     def fx(self) -> float:
@@ -37,6 +44,8 @@ class CameraIntrinsics:
     def fov_deg(self) -> tuple[float, float]:
         """Horizontal and vertical field of view in degrees, from f and the image size."""
         w, h = self.size
+        if self.fisheye:  # equidistant: the angle grows with the radius (k1..k4 ignored)
+            return (math.degrees(w / self.fx), math.degrees(h / self.fy))
         return (
             math.degrees(2 * math.atan(w / (2 * self.fx))),
             math.degrees(2 * math.atan(h / (2 * self.fy))),
@@ -71,6 +80,10 @@ class StereoCalibration:
     @property
     def baseline_mm(self) -> float:
         return float(np.linalg.norm(self.T))
+
+    @property
+    def fisheye(self) -> bool:
+        return self.left.fisheye
 
     def layout_problem(self) -> str:
         """Why this rig cannot be measured with, or "" if it can: a baseline under 1 mm (the

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from stereorig.core import lens
 from stereorig.core.colour import to_gray
 from stereorig.core.model import StereoCalibration
 
@@ -50,8 +51,11 @@ class RectifyGeometry:
 
 def stereo_rectify(calib: StereoCalibration, alpha: float = 0.0) -> RectifyGeometry:
     """alpha = 0 crops to valid pixels only, 1 keeps every source pixel (black borders), -1 is
-    OpenCV's default scaling."""
+    OpenCV's default scaling. A fisheye rig is rectified by cv2.fisheye.stereoRectify: alpha 0
+    keeps the lenses' resolution at the centre, 1 shows the whole view (-1 as 0)."""
     size = tuple(int(v) for v in calib.image_size)
+    if calib.fisheye:
+        return _fisheye_rectify(calib, alpha, size)
     R1, R2, P1, P2, Q, roi1, roi2 = cv2.stereoRectify(
         calib.left.K,
         calib.left.D,
@@ -66,6 +70,77 @@ def stereo_rectify(calib: StereoCalibration, alpha: float = 0.0) -> RectifyGeome
     return RectifyGeometry(R1, R2, P1, P2, Q, tuple(roi1), tuple(roi2), float(alpha), size)
 
 
+def _fisheye_rectify(calib: StereoCalibration, alpha: float, size) -> RectifyGeometry:
+    """cv2.fisheye.stereoRectify, scaled so that alpha 0 keeps the centre of the view at the
+    lenses' own resolution (the rectified focal length is theirs) and alpha 1 shows the whole
+    view (OpenCV's balance 1); in between, the focal length in proportion. OpenCV's balance 0
+    alone makes the centre 15 % coarser on a 130° lens, and depth resolution with it."""
+    alpha = float(min(1.0, max(0.0, alpha)))
+
+    def rectify(balance, fov_scale=1.0):
+        return cv2.fisheye.stereoRectify(
+            calib.left.K,
+            np.asarray(calib.left.D, float).reshape(4, 1),
+            calib.right.K,
+            np.asarray(calib.right.D, float).reshape(4, 1),
+            size,
+            np.asarray(calib.R, float),
+            np.asarray(calib.T, float).reshape(3, 1),
+            cv2.CALIB_ZERO_DISPARITY,
+            newImageSize=size,
+            balance=balance,
+            fov_scale=fov_scale,
+        )
+
+    native = float(np.mean([calib.left.fx, calib.left.fy, calib.right.fx, calib.right.fy]))
+    whole = float(rectify(1.0)[2][0, 0])
+    target = (1 - alpha) * native + alpha * whole
+    f_b = float(rectify(alpha)[2][0, 0])
+    R1, R2, P1, P2, Q = rectify(alpha, f_b / target)
+    rois = [
+        valid_rectangle(_lands_inside(cam, R, P, size))
+        for cam, R, P in ((calib.left, R1, P1), (calib.right, R2, P2))
+    ]
+    return RectifyGeometry(R1, R2, P1, P2, Q, rois[0], rois[1], alpha, size)
+
+
+def _lands_inside(cam, R, P, size) -> np.ndarray:
+    """Which rectified pixels sample a raw pixel inside the image."""
+    mx, my = lens.rectify_map(cam, R, P, size)
+    w, h = size
+    return (mx >= 0) & (mx <= w - 1) & (my >= 0) & (my <= h - 1)
+
+
+def valid_rectangle(mask: np.ndarray) -> tuple[int, int, int, int]:
+    """An axis-aligned rectangle (x, y, w, h) of valid pixels in *mask*: its bounding box, shrunk
+    one line at a time on the side with the largest invalid share (the ROI cv2.stereoRectify
+    gives for pinhole rigs; cv2.fisheye.stereoRectify gives none)."""
+    ys, xs = np.nonzero(mask)
+    if len(xs) == 0:
+        return (0, 0, 0, 0)
+    x0, x1, y0, y1 = int(xs.min()), int(xs.max()) + 1, int(ys.min()), int(ys.max()) + 1
+    bad = ~mask
+    while x1 > x0 and y1 > y0:
+        edges = {
+            "top": bad[y0, x0:x1].mean(),
+            "bottom": bad[y1 - 1, x0:x1].mean(),
+            "left": bad[y0:y1, x0].mean(),
+            "right": bad[y0:y1, x1 - 1].mean(),
+        }
+        side = max(edges, key=edges.get)
+        if edges[side] == 0:
+            break
+        if side == "top":
+            y0 += 1
+        elif side == "bottom":
+            y1 -= 1
+        elif side == "left":
+            x0 += 1
+        else:
+            x1 -= 1
+    return (x0, y0, max(0, x1 - x0), max(0, y1 - y0))
+
+
 class RectifyMaps:
     """Fixed-point remap tables (CV_16SC2 + CV_16UC1) for both cameras: fast to apply."""
 
@@ -73,12 +148,8 @@ class RectifyMaps:
         self.calib = calib
         self.geometry = geometry
         size = geometry.size
-        self.left = cv2.initUndistortRectifyMap(
-            calib.left.K, calib.left.D, geometry.R1, geometry.P1, size, cv2.CV_16SC2
-        )
-        self.right = cv2.initUndistortRectifyMap(
-            calib.right.K, calib.right.D, geometry.R2, geometry.P2, size, cv2.CV_16SC2
-        )
+        self.left = lens.rectify_map(calib.left, geometry.R1, geometry.P1, size, cv2.CV_16SC2)
+        self.right = lens.rectify_map(calib.right, geometry.R2, geometry.P2, size, cv2.CV_16SC2)
 
     @classmethod
     def from_calibration(cls, calib: StereoCalibration, alpha: float = 0.0) -> RectifyMaps:
@@ -90,8 +161,8 @@ class RectifyMaps:
         if maps is None:
             c, g, size = self.calib, self.geometry, self.geometry.size
             maps = self._float = (
-                cv2.initUndistortRectifyMap(c.left.K, c.left.D, g.R1, g.P1, size, cv2.CV_32FC1),
-                cv2.initUndistortRectifyMap(c.right.K, c.right.D, g.R2, g.P2, size, cv2.CV_32FC1),
+                lens.rectify_map(c.left, g.R1, g.P1, size, cv2.CV_32FC1),
+                lens.rectify_map(c.right, g.R2, g.P2, size, cv2.CV_32FC1),
             )
         return maps
 
@@ -145,14 +216,9 @@ class RectifyMaps:
         return rl, rr
 
 
-_CRIT = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 40, 1e-10)
-
-
 def rectify_points(calib: StereoCalibration, geom: RectifyGeometry, pts: np.ndarray, side: str) -> np.ndarray:
     cam, R, P = (calib.left, geom.R1, geom.P1) if side == "left" else (calib.right, geom.R2, geom.P2)
-    return cv2.undistortPoints(
-        np.asarray(pts, np.float64).reshape(-1, 1, 2), cam.K, cam.D, R=R, P=P, criteria=_CRIT
-    ).reshape(-1, 2)
+    return lens.normalize(cam, pts, R=R, P=P)
 
 
 def epipolar_errors(calib: StereoCalibration, geom: RectifyGeometry, pairs) -> list[np.ndarray]:

@@ -143,7 +143,10 @@ class Rig:
             proc.stop()
             self._consumers[key] = self._new_consumer(key, proc.fn, proc.workers)
         self.events.sourceChanged.emit(source.name)
-        if isinstance(source, SyntheticRig) and self.calibration is None:
+        if isinstance(source, SyntheticRig) and (
+            self.calibration is None or self.calibration_origin == TRUE_CALIBRATION
+        ):
+            # the previous synthetic rig's truth is not this one's (other lenses, size or baseline)
             self.set_calibration(source.true_calibration(), origin=TRUE_CALIBRATION)
 
     def stop_source(self, timeout: float = 2.0) -> bool:

@@ -21,6 +21,7 @@ from stereorig.core.errors import SourceError
 SOURCE_SPEC_HELP = (
     "synthetic[:key=value,...] (keys: width, height, fps, seed, board, baseline, roll, pitch, "
     "toe_in, voffset, profile = webcam or ideal, noise (ideal profile), paced, "
+    "lens = pinhole or fisheye (wide angle), fov = the fisheye's diagonal degrees, "
     "period = frames a board pose is held, move = frames the board moves into each pose, "
     "exposure = ms, skew = ms the right camera lags); "
     "usb:LEFT,RIGHT[:WxH[@FPS]][:backend]; sbs:DEVICE[:WxH[@FPS]] "
@@ -56,6 +57,8 @@ def source_from_spec(spec: str) -> FrameSource:
                 "voffset": ("vertical_offset_mm", float),
                 "noise": ("noise_sigma", float),
                 "profile": ("profile", str),
+                "lens": ("lens", str),
+                "fov": ("fov_deg", float),
                 "period": ("board_period", int),
                 "move": ("board_move_frames", int),
                 "exposure": ("exposure_ms", float),
@@ -118,6 +121,7 @@ def source_from_dict(spec: dict) -> FrameSource:
             seed=int(spec["seed"]),
             baseline_mm=float(spec["baseline_mm"]),
             profile=str(spec.get("profile", "webcam")),
+            lens=str(spec.get("lens", "pinhole")),
             paced=True,
             **{k: float(v) for k, v in spec.get("misalignment", {}).items()},
         )

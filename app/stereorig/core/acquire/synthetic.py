@@ -22,12 +22,18 @@ from dataclasses import dataclass, field, replace
 import cv2
 import numpy as np
 
+from stereorig.core import lens as _lens
 from stereorig.core.acquire.imaging import PROFILES, WEBCAM_LOOKS, CameraLook, develop, expose, ideal_looks
 from stereorig.core.acquire.sources import FrameSource, StereoFrame
 from stereorig.core.calibrate.boards import BoardSpec, parse_board_spec
 from stereorig.core.model import CameraIntrinsics, StereoCalibration
 
 _UNDISTORT_CRIT = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 60, 1e-12)
+LENSES = ("pinhole", "fisheye")
+# Kannala–Brandt k1..k4 of the two wide-angle lenses (``lens="fisheye"``), of the size real
+# 120-150 degree webcam lenses calibrate to
+FISHEYE_DIST_LEFT = (0.032, -0.011, 0.0035, -0.0006)
+FISHEYE_DIST_RIGHT = (0.026, -0.008, 0.0022, -0.0003)
 
 
 def rot_x(deg: float) -> np.ndarray:
@@ -76,10 +82,16 @@ class RigConfig:
     board_move_frames: int = 0  # frames at the start of each pose in which the board moves in
     exposure_ms: float = 20.0  # exposure time: a moving board is blurred over it
     capture_skew_ms: float = 0.0  # the right camera's frame is taken this much after the left
+    lens: str = "pinhole"  # "pinhole" (dist_left/right) or "fisheye" (Kannala–Brandt, wide angle)
+    fov_deg: float = 130.0  # the fisheye lens's diagonal field of view
 
     def __post_init__(self):
         if self.profile not in PROFILES:
             raise ValueError(f"unknown synthetic rig profile '{self.profile}' (use {', '.join(PROFILES)})")
+        if self.lens not in LENSES:
+            raise ValueError(f"unknown synthetic rig lens '{self.lens}' (use {', '.join(LENSES)})")
+        if not 60 <= self.fov_deg <= 170:
+            raise ValueError("the fisheye field of view must be between 60 and 170 degrees")
 
     def looks(self) -> tuple[CameraLook, CameraLook]:
         """The two cameras' imaging chains."""
@@ -90,12 +102,18 @@ class RigConfig:
     def intrinsics(self) -> tuple[CameraIntrinsics, CameraIntrinsics]:
         w, h = self.width, self.height
         f = self.focal_scale * w
+        dl, dr = self.dist_left, self.dist_right
+        if self.lens == "fisheye":
+            # the image's corner sees the ray at half the diagonal field of view
+            dl, dr = FISHEYE_DIST_LEFT, FISHEYE_DIST_RIGHT
+            t = math.radians(self.fov_deg / 2)
+            f = math.hypot(w, h) / 2 / (t * (1 + sum(k * t ** (2 * i + 2) for i, k in enumerate(dl))))
         s = w / 640.0
         kl = np.array([[f, 0, w / 2 + 3.2 * s], [0, f, h / 2 - 2.4 * s], [0, 0, 1]])
         kr = np.array([[f * 1.004, 0, w / 2 - 2.1 * s], [0, f * 1.004, h / 2 + 1.7 * s], [0, 0, 1]])
-        dl = np.array(self.dist_left, float).reshape(1, -1)
-        dr = np.array(self.dist_right, float).reshape(1, -1)
-        return CameraIntrinsics(kl, dl, (w, h)), CameraIntrinsics(kr, dr, (w, h))
+        dl = np.array(dl, float).reshape(1, -1)
+        dr = np.array(dr, float).reshape(1, -1)
+        return CameraIntrinsics(kl, dl, (w, h), self.lens), CameraIntrinsics(kr, dr, (w, h), self.lens)
 
     def right_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Right camera-to-world rotation and centre (mm)."""
@@ -157,7 +175,7 @@ class _Camera:
         ys = (np.arange(h * ss, dtype=np.float64) + 0.5) / ss - 0.5
         gx, gy = np.meshgrid(xs, ys)
         pts = np.stack([gx, gy], -1).reshape(-1, 1, 2)
-        und = cv2.undistortPoints(pts, intr.K, intr.D, criteria=_UNDISTORT_CRIT).reshape(h * ss, w * ss, 2)
+        und = _lens.normalize(intr, pts, criteria=_UNDISTORT_CRIT).reshape(h * ss, w * ss, 2)
         self.nx = und[..., 0].astype(np.float32)
         self.ny = und[..., 1].astype(np.float32)
         self.shape = (h * ss, w * ss)
@@ -270,11 +288,25 @@ class SyntheticRig(FrameSource):
     def _scene(self) -> list[Plane]:
         rng = np.random.default_rng([self.config.seed, 7])
         ex, ey, ez = np.eye(3)
+        # a wide-angle lens sees past the pinhole rig's wall and floor: twice their size for it
+        g = 2.0 if self.config.lens == "fisheye" else 1.0
         planes = [
             Plane(
-                "back wall", (-6000, -4000, 6000), ex, ey, noise_texture(rng, 1500, 650, (1, 0.95, 0.9)), 8.0
+                "back wall",
+                (-6000 * g, -4000 * g, 6000),
+                ex,
+                ey,
+                noise_texture(rng, 1500, 650, (1, 0.95, 0.9)),
+                8.0 * g,
             ),
-            Plane("floor", (-6000, 1200, 400), ex, ez, noise_texture(rng, 1500, 700, (0.9, 1.0, 1.05)), 8.0),
+            Plane(
+                "floor",
+                (-6000 * g, 1200, 400),
+                ex,
+                ez,
+                noise_texture(rng, 1500, 700, (0.9, 1.0, 1.05)),
+                8.0 * g,
+            ),
             Plane("box", (-950, -250, 1500), ex, ey, noise_texture(rng, 300, 500, (1.1, 0.9, 0.8)), 1.6),
             Plane(
                 "card 400 mm", (250, -300, 2500), ex, ey, noise_texture(rng, 200, 300, (0.8, 1.0, 1.2)), 2.0
@@ -390,17 +422,13 @@ class SyntheticRig(FrameSource):
         if plane is None:
             raise ValueError("no target placed")
         if box_px is not None:
-            pt, _ = cv2.projectPoints(
-                plane.corners().mean(axis=0), np.zeros(3), np.zeros(3), self.left_intr.K, self.left_intr.D
-            )
-            cx, cy = pt.reshape(2)
+            cx, cy = _lens.project(self.left_intr, plane.corners().mean(axis=0)).reshape(2)
             b = int(box_px)
             return int(round(cx - b / 2)), int(round(cy - b / 2)), b, b
         c = plane.corners()
         centre = c.mean(axis=0)
         c = centre + (c - centre) * (1 - shrink)
-        pts, _ = cv2.projectPoints(c, np.zeros(3), np.zeros(3), self.left_intr.K, self.left_intr.D)
-        pts = pts.reshape(-1, 2)
+        pts = _lens.project(self.left_intr, c)
         x0, y0 = np.ceil(pts.min(axis=0)).astype(int)
         x1, y1 = np.floor(pts.max(axis=0)).astype(int)
         return int(x0), int(y0), int(x1 - x0), int(y1 - y0)
@@ -415,12 +443,18 @@ class SyntheticRig(FrameSource):
         fx = self.left_intr.fx
         z = fx * bw / (frac * cfg.width)
         r = rot_z(rng.uniform(-20, 20)) @ rot_y(rng.uniform(-38, 38)) @ rot_x(rng.uniform(-38, 38))
-        half = 0.5 - frac / 2 - 0.04
+        # a wide-angle lens shrinks a board off-axis: it can be taken farther out (towards the
+        # corners, where its distortion is largest) and still be seen whole
+        reach = 0.4 if self.left_intr.fisheye else 0.5
+        half = 0.5 - frac * reach - 0.04
         u = cfg.width * (0.5 + rng.uniform(-half, half))
         hfrac = frac * bh / bw * cfg.width / cfg.height
-        vhalf = max(0.0, 0.5 - hfrac / 2 - 0.04)
+        vhalf = max(0.0, 0.5 - hfrac * reach - 0.04)
         v = cfg.height * (0.5 + rng.uniform(-vhalf, vhalf))
-        ray = np.linalg.inv(self.left_intr.K) @ np.array([u, v, 1.0])
+        if self.left_intr.fisheye:  # the ray through (u, v) itself: its pinhole ray is far off
+            ray = np.append(_lens.normalize(self.left_intr, [(u, v)]).reshape(2), 1.0)
+        else:
+            ray = np.linalg.inv(self.left_intr.K) @ np.array([u, v, 1.0])
         centre = ray * z + np.array([cfg.baseline_mm / 2 * 0.5, 0, 0])
         t = centre - r @ np.array([bw / 2, bh / 2, 0.0])
         return r, t

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field, replace
 import cv2
 import numpy as np
 
+from stereorig.core import lens
 from stereorig.core.calibrate.boards import BoardSpec, Detection, detect, orient_pair
 from stereorig.core.errors import CalibrationError, RigLayoutError, SourceError
 from stereorig.core.io.images import SAME_IMAGES
@@ -23,7 +24,7 @@ from stereorig.core.rectification import RectifyGeometry, epipolar_errors, stere
 
 MIN_PAIRS = 3
 MIN_COMMON_CORNERS = 6
-MODELS = ("radial2", "radial3", "rational")
+MODELS = ("radial2", "radial3", "rational", "fisheye")
 _CRIT = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 200, 1e-9)
 # an estimate while capturing ("enough samples?"): a few iterations, the solution to ~1e-6
 QUICK_CRIT = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 30, 1e-6)
@@ -67,7 +68,7 @@ class Observations:
 
 @dataclass(frozen=True)
 class CalibOptions:
-    model: str = "radial3"  # radial2 | radial3 | rational
+    model: str = "radial3"  # radial2 | radial3 | rational | fisheye (Kannala–Brandt, cv2.fisheye)
     tangential: bool = True
     fix_principal_point: bool = False
     fix_aspect_ratio: bool = False
@@ -78,10 +79,23 @@ class CalibOptions:
     def __post_init__(self):
         if self.model not in MODELS:
             raise CalibrationError(f"unknown lens model '{self.model}' (use {', '.join(MODELS)})")
+        if self.model == "fisheye" and self.fix_aspect_ratio:
+            raise CalibrationError(
+                "the fisheye model cannot fix the aspect ratio (fx and fy are both estimated)"
+            )
         if not -1.0 <= self.alpha <= 1.0:
             raise CalibrationError("the rectification alpha must be between 0 and 1 (or -1)")
 
+    @property
+    def fisheye(self) -> bool:
+        return self.model == "fisheye"
+
     def flags(self) -> int:
+        if self.fisheye:  # cv2.fisheye's own flags; it has no tangential terms or aspect ratio
+            f = cv2.fisheye.CALIB_RECOMPUTE_EXTRINSIC | cv2.fisheye.CALIB_FIX_SKEW
+            if self.fix_principal_point:
+                f |= cv2.fisheye.CALIB_FIX_PRINCIPAL_POINT
+            return f
         f = 0
         if self.model == "radial2":
             f |= cv2.CALIB_FIX_K3
@@ -130,13 +144,8 @@ class CalibrationResult:
         obj = self.observations.board.object_points().astype(np.float64)
         out = []
         for p, rv, tv in zip(self.used_pairs(), self.rvecs, self.tvecs):
-            pts = obj[p.ids]
-            pl, _ = cv2.projectPoints(pts, rv, tv, c.left.K, c.left.D)
-            Rl, _ = cv2.Rodrigues(rv)
-            rr, _ = cv2.Rodrigues(c.R @ Rl)
-            tr = c.R @ np.asarray(tv).reshape(3) + np.asarray(c.T).reshape(3)
-            pr, _ = cv2.projectPoints(pts, rr, tr, c.right.K, c.right.D)
-            out.append((p.left - pl.reshape(-1, 2), p.right - pr.reshape(-1, 2)))
+            pl, pr = _reproject(c, obj[p.ids], rv, tv)
+            out.append((p.left - pl, p.right - pr))
         return out
 
     def board_corners_3d(self) -> list[np.ndarray]:
@@ -156,6 +165,7 @@ class CalibrationResult:
             cams[side] = {"fx": cam.fx, "fy": cam.fy, "cx": cam.cx, "cy": cam.cy}
         return {
             "rms": c.rms,
+            "lens_model": c.left.model,
             "pairs_used": list(c.pairs_used),
             "pairs_rejected": [
                 {"index": r.index, "name": r.name, "reason": r.reason} for r in self.observations.rejected
@@ -168,6 +178,15 @@ class CalibrationResult:
             "T_mm": np.asarray(c.T).ravel().tolist(),
             **cams,
         }
+
+
+def _reproject(c: StereoCalibration, pts, rv, tv):
+    """The board points *pts* at pose (rv, tv) in the left camera, in both raw views."""
+    pl = lens.project(c.left, pts, rv, tv)
+    Rl, _ = cv2.Rodrigues(np.asarray(rv, float))
+    rr, _ = cv2.Rodrigues(c.R @ Rl)
+    tr = c.R @ np.asarray(tv, float).reshape(3) + np.asarray(c.T, float).reshape(3)
+    return pl, lens.project(c.right, pts, rr, tr)
 
 
 # -- detection -----------------------------------------------------------------------------
@@ -270,8 +289,112 @@ def calibrate(obs: Observations, options: CalibOptions | None = None, criteria=_
     objp = [allobj[p.ids].astype(np.float32).reshape(-1, 1, 3) for p in used]
     ipl = [p.left.astype(np.float32).reshape(-1, 1, 2) for p in used]
     ipr = [p.right.astype(np.float32).reshape(-1, 1, 2) for p in used]
-    flags = options.flags()
+    solve = _solve_fisheye if options.fisheye else _solve_pinhole
+    s = yield from solve(objp, ipl, ipr, size, options, criteria)
+    model = lens.FISHEYE if options.fisheye else lens.PINHOLE
+    rvecs = tuple(np.asarray(v, float).reshape(3) for v in s.rvecs)
+    tvecs = tuple(np.asarray(v, float).reshape(3) for v in s.tvecs)
+    calib = StereoCalibration(
+        CameraIntrinsics(s.K1, s.D1, size, model),
+        CameraIntrinsics(s.K2, s.D2, size, model),
+        s.R,
+        s.T.reshape(3, 1),
+        s.E,
+        s.F,
+        float(s.rms),
+        None,
+        tuple(p.index for p in used),
+        obs.board.square_mm,
+        obs.board.to_spec(),
+        options.as_dict(),
+        s.std,
+        _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        obs.camera_settings,
+    ).with_essential()
+    pve = s.per_view
+    if pve is None:  # cv2.fisheye reports no per-view errors
+        errs = [_reproject(calib, allobj[p.ids], rv, tv) for p, rv, tv in zip(used, rvecs, tvecs)]
+        pve = [
+            [
+                float(np.sqrt(np.mean(np.sum((p.left - a) ** 2, 1)))),
+                float(np.sqrt(np.mean(np.sum((p.right - b) ** 2, 1)))),
+            ]
+            for p, (a, b) in zip(used, errs)
+        ]
+    calib = replace(calib, per_view_errors=np.asarray(pve, float).reshape(-1, 2))
+    problem = calib.layout_problem()
+    if problem:
+        raise RigLayoutError(problem, swapped="swapped" in problem)
+    yield Progress("rectify", 0.9, "computing the rectification")
+    geom = stereo_rectify(calib, options.alpha)
+    errs = epipolar_errors(calib, geom, [(p.left, p.right) for p in used])
+    allerr = np.concatenate(errs)
+    per_pair = np.array([float(np.sqrt(np.mean(e**2))) for e in errs])
+    notes = []
+    folds = [lens.reach(cam) for cam in (calib.left, calib.right)]
+    if min(folds) < 1.0:
+        notes.append(
+            f"the {options.model} lens model folds back inside the image ({100 * min(folds):.0f} % of the "
+            "way to the corner): the lens is wider than it can describe there; calibrate with the "
+            "fisheye model"
+            if not options.fisheye
+            else f"the fisheye model folds back inside the image ({100 * min(folds):.0f} % of the way "
+            "to the corner): take board pairs nearer the corners"
+        )
+    if options.joint and s.rms > max(s.rms_left, s.rms_right) * 1.5:
+        notes.append("the stereo RMS is much larger than the per-camera ones: check the pairing")
+    yield Progress("done", 1.0, f"RMS {s.rms:.3f} px from {len(used)} pairs")
+    result = CalibrationResult(
+        calib,
+        geom,
+        float(np.sqrt(np.mean(allerr**2))),
+        float(np.max(np.abs(allerr))),
+        per_pair,
+        obs,
+        float(s.rms_left),
+        float(s.rms_right),
+        tuple(notes),
+        rvecs,
+        tvecs,
+    )
+    if options.fisheye:
+        # cv2.fisheye reports no standard deviations: the covariance of the same problem gives them
+        from stereorig.core.calibrate.covariance import intrinsic_std
 
+        result = replace(result, calibration=replace(calib, std={**intrinsic_std(result), **s.std}))
+    return result
+
+
+@dataclass
+class _Solved:
+    rms_left: float
+    rms_right: float
+    rms: float
+    K1: np.ndarray
+    D1: np.ndarray
+    K2: np.ndarray
+    D2: np.ndarray
+    R: np.ndarray
+    T: np.ndarray
+    rvecs: list
+    tvecs: list
+    std: dict
+    per_view: np.ndarray | None = None
+    E: np.ndarray | None = None
+    F: np.ndarray | None = None
+
+
+def _check_stereo_rms(rms: float):
+    if rms > 20:
+        raise CalibrationError(
+            f"the stereo solution did not converge (RMS {rms:.1f} px); are left and right swapped "
+            "or the board spec wrong?"
+        )
+
+
+def _solve_pinhole(objp, ipl, ipr, size, options: CalibOptions, criteria):
+    """OpenCV's pinhole models: cv2.calibrateCameraExtended per camera, then stereoCalibrateExtended."""
+    flags = options.flags()
     per_cam = []
     for k, (side, ip) in enumerate((("left", ipl), ("right", ipr))):
         yield Progress("calibrate", 0.05 + 0.3 * k, f"calibrating the {side} camera")
@@ -297,59 +420,53 @@ def calibrate(obs: Observations, options: CalibOptions | None = None, criteria=_
     except cv2.error as e:
         raise CalibrationError(f"the stereo calibration failed: {e.err}") from None
     _check_finite("stereo", K1, D1, K2, D2, R, T, rms, pve)
-    if rms > 20:
-        raise CalibrationError(
-            f"the stereo solution did not converge (RMS {rms:.1f} px); are left and right swapped "
-            "or the board spec wrong?"
-        )
-
+    _check_stereo_rms(rms)
     std = {f"left.{k}": v for k, v in _intrinsic_std(std1, D1.size).items()}
     std.update({f"right.{k}": v for k, v in _intrinsic_std(std2, D2.size).items()})
     std.update(_relative_pose_std(rv1, tv1, rv2, tv2))
     n_dist = 8 if options.model == "rational" else 5  # OpenCV may return 14, the rest fixed at 0
     D1, D2 = D1.ravel()[:n_dist].reshape(1, -1), D2.ravel()[:n_dist].reshape(1, -1)
-    calib = StereoCalibration(
-        CameraIntrinsics(K1, D1, size),
-        CameraIntrinsics(K2, D2, size),
-        R,
-        T.reshape(3, 1),
-        E,
-        F,
-        float(rms),
-        np.asarray(pve, float).reshape(-1, 2),
-        tuple(p.index for p in used),
-        obs.board.square_mm,
-        obs.board.to_spec(),
-        options.as_dict(),
-        std,
-        _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-        obs.camera_settings,
+    return _Solved(rms_l, rms_r, rms, K1, D1, K2, D2, R, T, srv, stv, std, pve, E, F)
+
+
+def _solve_fisheye(objp, ipl, ipr, size, options: CalibOptions, criteria):
+    """The Kannala–Brandt model: cv2.fisheye.calibrate per camera, then cv2.fisheye.stereoCalibrate
+    (which wants float64 points as 1xN rows)."""
+    flags = options.flags()
+    obj = [o.reshape(1, -1, 3).astype(np.float64) for o in objp]
+    views = [[p.reshape(1, -1, 2).astype(np.float64) for p in ip] for ip in (ipl, ipr)]
+    per_cam = []
+    for k, side in enumerate(("left", "right")):
+        yield Progress("calibrate", 0.05 + 0.3 * k, f"calibrating the {side} camera (fisheye)")
+        try:
+            rms, K, D, rv, tv = cv2.fisheye.calibrate(
+                obj, views[k], size, np.eye(3), np.zeros((4, 1)), flags=flags, criteria=criteria
+            )
+        except cv2.error as e:
+            raise CalibrationError(
+                f"the {side} camera could not be calibrated with the fisheye model: {e.err} "
+                "(a board seen almost edge-on, or a lens that is not wide-angle?)"
+            ) from None
+        _check_finite(f"{side} camera", K, D, rms)
+        if K[0, 0] <= 0 or K[1, 1] <= 0:
+            raise CalibrationError(f"the {side} camera solution did not converge (negative focal length)")
+        per_cam.append((rms, K, D, rv, tv))
+    yield Progress("calibrate", 0.7, "calibrating the stereo pair (fisheye)")
+    (rms_l, K1, D1, rv1, tv1), (rms_r, K2, D2, rv2, tv2) = per_cam
+    sflags = flags | (
+        cv2.fisheye.CALIB_USE_INTRINSIC_GUESS if options.joint else cv2.fisheye.CALIB_FIX_INTRINSIC
     )
-    problem = calib.layout_problem()
-    if problem:
-        raise RigLayoutError(problem, swapped="swapped" in problem)
-    yield Progress("rectify", 0.9, "computing the rectification")
-    geom = stereo_rectify(calib, options.alpha)
-    errs = epipolar_errors(calib, geom, [(p.left, p.right) for p in used])
-    allerr = np.concatenate(errs)
-    per_pair = np.array([float(np.sqrt(np.mean(e**2))) for e in errs])
-    notes = []
-    if options.joint and rms > max(rms_l, rms_r) * 1.5:
-        notes.append("the stereo RMS is much larger than the per-camera ones: check the pairing")
-    yield Progress("done", 1.0, f"RMS {rms:.3f} px from {len(used)} pairs")
-    return CalibrationResult(
-        calib,
-        geom,
-        float(np.sqrt(np.mean(allerr**2))),
-        float(np.max(np.abs(allerr))),
-        per_pair,
-        obs,
-        float(rms_l),
-        float(rms_r),
-        tuple(notes),
-        tuple(np.asarray(v, float).reshape(3) for v in srv),
-        tuple(np.asarray(v, float).reshape(3) for v in stv),
-    )
+    try:
+        rms, K1, D1, K2, D2, R, T, srv, stv = cv2.fisheye.stereoCalibrate(
+            obj, views[0], views[1], K1, D1, K2, D2, size, flags=sflags, criteria=criteria
+        )
+    except cv2.error as e:
+        raise CalibrationError(f"the fisheye stereo calibration failed: {e.err}") from None
+    _check_finite("stereo", K1, D1, K2, D2, R, T, rms)
+    _check_stereo_rms(rms)
+    std = _relative_pose_std(rv1, tv1, rv2, tv2)
+    D1, D2 = np.asarray(D1, float).reshape(1, 4), np.asarray(D2, float).reshape(1, 4)
+    return _Solved(rms_l, rms_r, rms, K1, D1, K2, D2, R, np.asarray(T, float), srv, stv, std)
 
 
 @dataclass(frozen=True)

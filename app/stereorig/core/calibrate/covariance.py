@@ -3,7 +3,8 @@
 OpenCV's stereoCalibrate returns no covariance. This module rebuilds the Jacobian of the same
 least-squares problem at the solution — every corner in both views as a function of the two
 cameras' intrinsics and distortion, the relative pose (R, T) and the board's pose per pair —
-from cv2.projectPoints' and cv2.composeRT's analytic derivatives, and takes
+from the lens model's analytic derivatives (cv2.projectPoints, cv2.fisheye.projectPoints; see
+``core.lens``) and cv2.composeRT's, and takes
 Cov = σ² (JᵀJ)⁻¹ with σ² the residual variance (Gauss–Markov; as mrcal does). The parameters
 the options fixed are left out.
 
@@ -20,7 +21,7 @@ from dataclasses import dataclass, replace
 import cv2
 import numpy as np
 
-from stereorig.core.model import CameraIntrinsics
+from stereorig.core import lens
 
 N_INTR = 4  # fx, fy, cx, cy
 GRID = 7  # points across the view per distance
@@ -45,7 +46,9 @@ def _free_mask(n_dist: int, options: dict) -> np.ndarray:
     cam = np.ones(N_INTR + n_dist, bool)
     if options.get("fix_principal_point"):
         cam[2:4] = False
-    if not options.get("tangential", True):
+    if options.get("model") == "fisheye":
+        pass  # k1..k4 are all estimated
+    elif not options.get("tangential", True):
         cam[N_INTR + 2 : N_INTR + 4] = False
     if options.get("model") == "radial2" and n_dist >= 5:
         cam[N_INTR + 4] = False
@@ -68,7 +71,7 @@ def with_theta(calib, theta: np.ndarray):
 
     def cam(t, old):
         K = np.array([[t[0], 0, t[2]], [0, t[1], t[3]], [0, 0, 1]], float)
-        return CameraIntrinsics(K, np.asarray(t[N_INTR:], float).reshape(1, nd), old.size)
+        return replace(old, K=K, D=np.asarray(t[N_INTR:], float).reshape(1, nd))
 
     R, _ = cv2.Rodrigues(np.asarray(theta[2 * n : 2 * n + 3], float))
     return replace(
@@ -87,27 +90,25 @@ def view_rays(calib, n: int = GRID, margin: float = 0.15) -> np.ndarray:
     w, h = calib.image_size
     us = np.linspace(margin * w, (1 - margin) * w, n)
     vs = np.linspace(margin * h, (1 - margin) * h, n)
-    px = np.array([(u, v) for v in vs for u in us], np.float64).reshape(-1, 1, 2)
-    xy = cv2.undistortPoints(px, calib.left.K, calib.left.D).reshape(-1, 2)
+    px = np.array([(u, v) for v in vs for u in us], np.float64)
+    xy = lens.normalize(calib.left, px)
     return np.column_stack([xy, np.ones(len(xy))])
 
 
 def project_both(calib, pts_mm: np.ndarray):
     """Raw pixels of left-camera points in both views, and which land inside both images."""
     w, h = calib.image_size
-    zero = np.zeros(3)
-    pl, _ = cv2.projectPoints(pts_mm, zero, zero, calib.left.K, calib.left.D)
+    pl = lens.project(calib.left, pts_mm)
     rv, _ = cv2.Rodrigues(np.asarray(calib.R, float))
-    pr, _ = cv2.projectPoints(pts_mm, rv, np.asarray(calib.T, float).reshape(3), calib.right.K, calib.right.D)
-    pl, pr = pl.reshape(-1, 2), pr.reshape(-1, 2)
+    pr = lens.project(calib.right, pts_mm, rv, np.asarray(calib.T, float).reshape(3))
     inside = np.all((pl >= 0) & (pl < (w, h)) & (pr >= 0) & (pr < (w, h)), axis=1)
     return pl, pr, inside
 
 
 def triangulate_depth(calib, pl: np.ndarray, pr: np.ndarray) -> np.ndarray:
     """Depth (mm, left camera frame) of raw pixel pairs through *calib*."""
-    nl = cv2.undistortPoints(pl.reshape(-1, 1, 2), calib.left.K, calib.left.D).reshape(-1, 2)
-    nr = cv2.undistortPoints(pr.reshape(-1, 1, 2), calib.right.K, calib.right.D).reshape(-1, 2)
+    nl = lens.normalize(calib.left, pl)
+    nr = lens.normalize(calib.right, pr)
     P1 = np.hstack([np.eye(3), np.zeros((3, 1))])
     P2 = np.hstack([np.asarray(calib.R, float), np.asarray(calib.T, float).reshape(3, 1)])
     X = cv2.triangulatePoints(P1, P2, nl.T.astype(np.float64), nr.T.astype(np.float64))
@@ -121,15 +122,13 @@ def _pose_rows(c, pts, rv, tv, k, ni, n_rig, n_cols):
     rvR, _ = cv2.Rodrigues(np.asarray(c.R, float))
     T = np.asarray(c.T, float).reshape(3, 1)
     rows = np.zeros((4 * m, n_cols))
-    pl, jl = cv2.projectPoints(pts, rv, tv, c.left.K, c.left.D)
-    jl = jl.reshape(2 * m, -1)
+    pl, jl = lens.project(c.left, pts, rv, tv, jacobian=True)
     rows[: 2 * m, n_rig + 6 * k : n_rig + 6 * k + 6] = jl[:, :6]
     rows[: 2 * m, :ni] = jl[:, 6 : 6 + ni]
     r3, t3, dr3dr1, dr3dt1, dr3dr2, dr3dt2, dt3dr1, dt3dt1, dt3dr2, dt3dt2 = cv2.composeRT(
         np.asarray(rv, float).reshape(3, 1), np.asarray(tv, float).reshape(3, 1), rvR, T
     )
-    pr, jr = cv2.projectPoints(pts, r3, t3, c.right.K, c.right.D)
-    jr = jr.reshape(2 * m, -1)
+    pr, jr = lens.project(c.right, pts, r3, t3, jacobian=True)
     jr_r, jr_t = jr[:, :3], jr[:, 3:6]
     rows[2 * m :, n_rig + 6 * k : n_rig + 6 * k + 3] = jr_r @ dr3dr1 + jr_t @ dt3dr1
     rows[2 * m :, n_rig + 6 * k + 3 : n_rig + 6 * k + 6] = jr_r @ dr3dt1 + jr_t @ dt3dt1
@@ -249,6 +248,22 @@ def calibration_covariance(result, extra_poses=()) -> CalibrationCovariance:
     if extra_poses:
         info = with_poses(result, info, extra_poses)
     return covariance_from(result, info)
+
+
+def intrinsic_std(result) -> dict:
+    """Standard deviations of both cameras' intrinsics ("left.fx", …, "right.k4") from the
+    covariance (for cv2.fisheye, which reports none)."""
+    c = result.calibration
+    names = ["fx", "fy", "cx", "cy"] + [f"k{i + 1}" for i in range(np.asarray(c.left.D).size)]
+    std = calibration_covariance(result).std()
+    n = len(names)
+    out = {}
+    for k, side in enumerate(("left", "right")):
+        for i, name in enumerate(names):
+            v = float(std[k * n + i])
+            if np.isfinite(v) and v > 0:
+                out[f"{side}.{name}"] = v
+    return out
 
 
 def depth_sensitivity(calib, z_m: float, rays: np.ndarray, step: np.ndarray):

@@ -20,6 +20,7 @@ import cv2
 import numpy as np
 from scipy.optimize import least_squares
 
+from stereorig.core import lens
 from stereorig.core.calibrate.health import HealthError, HealthReport, check_health, rectified_matches
 from stereorig.core.jobs import Progress
 from stereorig.core.rectification import RectifyMaps, stereo_rectify
@@ -49,13 +50,12 @@ class RotationEstimate:
         }
 
 
-def _to_raw(pts, K, D, R, P):
-    """Rectified pixels back to raw pixels of the camera (inverse of undistortPoints(R, P))."""
+def _to_raw(pts, cam, R, P):
+    """Rectified pixels back to raw pixels of the camera (inverse of lens.normalize(R, P))."""
     x = (pts[:, 0] - P[0, 2]) / P[0, 0]
     y = (pts[:, 1] - P[1, 2]) / P[1, 1]
     rays = np.column_stack([x, y, np.ones(len(x))]) @ np.asarray(R, float)  # Rᵀ·ray, row-wise
-    raw, _ = cv2.projectPoints(rays, np.zeros(3), np.zeros(3), K, D)
-    return raw.reshape(-1, 2)
+    return lens.project(cam, rays)
 
 
 def _turned(calib, omega):
@@ -72,9 +72,9 @@ def _turned(calib, omega):
 
 def _vertical(calib, raw_l, raw_r, alpha):
     g = stereo_rectify(calib, alpha)
-    yl = cv2.undistortPoints(raw_l.reshape(-1, 1, 2), calib.left.K, calib.left.D, R=g.R1, P=g.P1)
-    yr = cv2.undistortPoints(raw_r.reshape(-1, 1, 2), calib.right.K, calib.right.D, R=g.R2, P=g.P2)
-    return yr.reshape(-1, 2)[:, 1] - yl.reshape(-1, 2)[:, 1]
+    yl = lens.normalize(calib.left, raw_l, R=g.R1, P=g.P1)
+    yr = lens.normalize(calib.right, raw_r, R=g.R2, P=g.P2)
+    return yr[:, 1] - yl[:, 1]
 
 
 def reestimate_rotation(calib, pairs, alpha: float = 0.0):
@@ -95,8 +95,8 @@ def reestimate_rotation(calib, pairs, alpha: float = 0.0):
         except HealthError as e:
             problems.append(str(e))
             continue
-        raw_l.append(_to_raw(pl, calib.left.K, calib.left.D, g.R1, g.P1))
-        raw_r.append(_to_raw(pr, calib.right.K, calib.right.D, g.R2, g.P2))
+        raw_l.append(_to_raw(pl, calib.left, g.R1, g.P1))
+        raw_r.append(_to_raw(pr, calib.right, g.R2, g.P2))
     if not raw_l:
         raise HealthError(problems[0])
     raw_l, raw_r = np.concatenate(raw_l), np.concatenate(raw_r)

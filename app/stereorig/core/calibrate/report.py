@@ -34,7 +34,7 @@ def parameter_rows(calib) -> list[tuple[str, str, str]]:
             (f"{side} cx (px)", f"{cam.cx:.3f}", s(f"{side}.cx")),
             (f"{side} cy (px)", f"{cam.cy:.3f}", s(f"{side}.cy")),
         ]
-        names = ["k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6"]
+        names = ["k1", "k2", "k3", "k4"] if cam.fisheye else ["k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6"]
         for n, v in zip(names, np.asarray(cam.D).ravel()):
             rows.append((f"{side} {n}", f"{v:.6f}", s(f"{side}.{n}", "{:.6f}")))
         rows.append((f"{side} field of view (°)", f"{fovh:.2f} x {fovv:.2f}", ""))
@@ -206,7 +206,12 @@ def write_report_pdf(
     w, h = c.image_size
     pg.wrapped(f"source: {source or '—'}")
     pg.text(
-        f"image size: {w} x {h} px   lens model: {len(np.asarray(c.left.D).ravel())} distortion coefficients"
+        f"image size: {w} x {h} px   lens model: "
+        + (
+            "fisheye (Kannala–Brandt, k1..k4)"
+            if c.fisheye
+            else f"{np.asarray(c.left.D).size} distortion coefficients"
+        )
     )
     b = obs.board
     pg.text(f"board: {b.to_spec()}  ({b.cols} x {b.rows}, square {b.square_mm} mm)")

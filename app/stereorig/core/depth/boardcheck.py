@@ -12,6 +12,7 @@ from dataclasses import asdict, dataclass, replace
 import cv2
 import numpy as np
 
+from stereorig.core import lens
 from stereorig.core.calibrate.boards import BoardSpec, detect
 from stereorig.core.depth.matching import MatcherParams, preset
 from stereorig.core.depth.pipeline import DepthPipeline, PipelineOptions
@@ -44,13 +45,13 @@ class BoardCheck:
         return d
 
 
-def _pose_distance(obj, img, K, D, ray) -> tuple[float, float] | None:
+def _pose_distance(obj, img, cam, ray) -> tuple[float, float] | None:
     """Distance along *ray* (unit, left camera frame) to the board plane from solvePnP, and its
     σ from the pose covariance σ_reproj² (JᵀJ)⁻¹ propagated numerically."""
-    ok, rvec, tvec = cv2.solvePnP(obj, img, K, D, flags=cv2.SOLVEPNP_ITERATIVE)
-    if not ok:
+    pose = lens.solve_pose(cam, obj, img)
+    if pose is None:
         return None
-    rvec, tvec = cv2.solvePnPRefineLM(obj, img, K, D, rvec, tvec)
+    rvec, tvec = pose
 
     def dist(p):
         R, _ = cv2.Rodrigues(p[:3].reshape(3, 1))
@@ -58,8 +59,8 @@ def _pose_distance(obj, img, K, D, ray) -> tuple[float, float] | None:
         return float((n @ p[3:]) / (n @ ray))
 
     p0 = np.concatenate([rvec.ravel(), tvec.ravel()])
-    proj, jac = cv2.projectPoints(obj, rvec, tvec, K, D)
-    res = (proj.reshape(-1, 2) - img.reshape(-1, 2)).ravel()
+    proj, jac = lens.project(cam, obj, rvec, tvec, jacobian=True)
+    res = (proj - img.reshape(-1, 2)).ravel()
     J = jac[:, :6]
     dof = max(1, len(res) - 6)
     cov = np.linalg.inv(J.T @ J) * float(res @ res / dof)
@@ -91,7 +92,6 @@ def board_distance_check(
     of BoardCheck (with a problem, not numbers, where the board or the box could not be used)."""
     pipe = DepthPipeline(calib, params, PipelineOptions(make_cloud=False))
     geom = pipe.geometry
-    K, D = calib.left.K, calib.left.D
     cal_sigma = calibration_depth_sigma(calib)
     obj_all = spec.object_points().astype(np.float64)
     out = []
@@ -111,9 +111,14 @@ def board_distance_check(
         centre = obj.mean(axis=0)
         half = squares * spec.square_mm / 2
         quad = centre + np.array([[-half, -half, 0], [half, -half, 0], [half, half, 0], [-half, half, 0]])
-        ok, rvec, tvec = cv2.solvePnP(obj, img, K, D)
-        px, _ = cv2.projectPoints(quad, rvec, tvec, K, D)
-        px = px.reshape(-1, 2)
+        pose = lens.solve_pose(calib.left, obj, img)
+        if pose is None:
+            out.append(
+                BoardCheck(name, np.nan, np.nan, np.nan, np.nan, "the board's pose could not be solved")
+            )
+            continue
+        rvec, tvec = pose
+        px = lens.project(calib.left, quad, rvec, tvec)
         x0, y0 = np.ceil(px.min(axis=0)).astype(int)
         x1, y1 = np.floor(px.max(axis=0)).astype(int)
         roi = (int(x0), int(y0), int(x1 - x0), int(y1 - y0))
@@ -138,7 +143,7 @@ def board_distance_check(
             continue
         p = np.asarray(m.point_raw_m, float) * 1e3
         stereo = float(np.linalg.norm(p))
-        pose = _pose_distance(obj, img, K, D, p / stereo)
+        pose = _pose_distance(obj, img, calib.left, p / stereo)
         if pose is None:
             out.append(
                 BoardCheck(name, np.nan, np.nan, np.nan, np.nan, "the board's pose could not be solved")

@@ -1,5 +1,7 @@
 """Stereo calibration files: OpenCV FileStorage YAML/XML with the keys of OpenCV's stereo_calib
-sample (M1 D1 M2 D2 R T E F R1 R2 P1 P2 Q), T and Q in mm, plus metadata."""
+sample (M1 D1 M2 D2 R T E F R1 R2 P1 P2 Q), T and Q in mm, plus metadata. ``lens_model`` says
+how D1/D2 are read: "pinhole" (OpenCV's distortion; the default when the key is missing) or
+"fisheye" (Kannala–Brandt k1..k4, for cv2.fisheye)."""
 
 from __future__ import annotations
 
@@ -57,6 +59,7 @@ def save_calibration(path: str | Path, calib: StereoCalibration, geom: RectifyGe
     w, h = calib.image_size
     fs.write("image_width", int(w))
     fs.write("image_height", int(h))
+    fs.write("lens_model", calib.left.model)
     for key, val in (
         ("M1", calib.left.K),
         ("D1", calib.left.D),
@@ -301,6 +304,11 @@ def load_calibration(path: str | Path) -> tuple[StereoCalibration, RectifyGeomet
         _check_camera(M1, "M1", path)
         _check_camera(M2, "M2", path)
         D1, D2 = _dist(fs, "D1", path), _dist(fs, "D2", path)
+        model = _lens_model(fs, path)
+        if model == "fisheye" and (D1.size != 4 or D2.size != 4):
+            raise FormatError(
+                f"{path}: a fisheye calibration has 4 distortion coefficients per camera (k1..k4)"
+            )
         R = _mat(fs, "R", (3, 3), path)
         _check_rotation(R, path)
         T = _mat(fs, "T", (3, 1), path)
@@ -339,8 +347,8 @@ def load_calibration(path: str | Path) -> tuple[StereoCalibration, RectifyGeomet
         sq = real("square_size")
         camera_settings = _read_camera_settings(fs.getNode("camera_settings"))
         calib = StereoCalibration(
-            CameraIntrinsics(M1, D1, (w, h)),
-            CameraIntrinsics(M2, D2, (w, h)),
+            CameraIntrinsics(M1, D1, (w, h), model),
+            CameraIntrinsics(M2, D2, (w, h), model),
             R,
             T,
             rms=real("rms"),
@@ -398,6 +406,17 @@ def save_next_version(old_path, calib: StereoCalibration) -> tuple[Path | None, 
     out = next_version_path(old)
     save_calibration(out, calib)
     return out, calib
+
+
+def _lens_model(fs, path) -> str:
+    n = fs.getNode("lens_model")
+    if n.empty():
+        o = fs.getNode("options").getNode("model")  # files written before the key existed
+        return "fisheye" if not o.empty() and o.string() == "fisheye" else "pinhole"
+    model = n.string() if n.isString() else ""
+    if model not in ("pinhole", "fisheye"):
+        raise FormatError(f"{path}: unknown lens_model '{model}' (pinhole or fisheye)")
+    return model
 
 
 def _read_camera_settings(node):

@@ -108,6 +108,11 @@ def load_matlab(path: str | Path) -> StereoCalibration:
 
 
 def _camera_struct(c: CameraIntrinsics) -> dict:
+    if c.fisheye:
+        raise FormatError(
+            "MATLAB's stereoParameters has no Kannala–Brandt fisheye model (its fisheye is "
+            "Scaramuzza's): export a fisheye calibration as OpenCV YAML or ROS camera_info"
+        )
     K = np.asarray(c.K, float).copy()
     K[0, 2] += 1.0
     K[1, 2] += 1.0

@@ -1,4 +1,5 @@
-"""ROS camera_info left.yaml / right.yaml (plumb_bob or rational_polynomial)."""
+"""ROS camera_info left.yaml / right.yaml (plumb_bob, rational_polynomial, or equidistant for a
+fisheye calibration: ROS's name for the Kannala–Brandt model with k1..k4)."""
 
 from __future__ import annotations
 
@@ -18,9 +19,13 @@ from stereorig.core.io.calibration_file import (
 from stereorig.core.model import CameraIntrinsics, StereoCalibration
 from stereorig.core.rectification import RectifyGeometry
 
-
 # -- ROS camera_info ----------------------------------------------------------------------------
-def _ros_model(D: np.ndarray) -> str:
+FISHEYE_MODELS = ("equidistant", "fisheye")  # what ROS tools write for Kannala–Brandt
+
+
+def _ros_model(cam: CameraIntrinsics, D: np.ndarray) -> str:
+    if cam.fisheye:
+        return "equidistant"
     return "rational_polynomial" if D.size >= 8 else "plumb_bob"
 
 
@@ -29,7 +34,7 @@ def ros_camera_info(calib: StereoCalibration, geom: RectifyGeometry, side: str, 
     R = geom.R1 if side == "left" else geom.R2
     P = geom.P1 if side == "left" else geom.P2
     D = cam.D.ravel()
-    if D.size not in (5, 8):
+    if not cam.fisheye and D.size not in (5, 8):
         D = np.concatenate([D, np.zeros(max(0, 5 - D.size))])[: 8 if D.size > 5 else 5]
     P = np.array(P, float)
     P[:, 3] = P[:, 3] / 1000.0  # ROS uses metres in P: Tx = -fx' * B[m]
@@ -43,7 +48,7 @@ def ros_camera_info(calib: StereoCalibration, geom: RectifyGeometry, side: str, 
         "image_height": int(h),
         "camera_name": name or f"stereorig_{side}",
         "camera_matrix": m(3, 3, cam.K),
-        "distortion_model": _ros_model(D),
+        "distortion_model": _ros_model(cam, D),
         "distortion_coefficients": m(1, D.size, D),
         "rectification_matrix": m(3, 3, R),
         "projection_matrix": m(3, 4, P),
@@ -94,13 +99,16 @@ def read_ros_camera_info(path: str | Path) -> dict:
     D = _ros_matrix(data, "distortion_coefficients", None, path)
     R = _ros_matrix(data, "rectification_matrix", (3, 3), path)
     P = _ros_matrix(data, "projection_matrix", (3, 4), path)
+    model = str(data.get("distortion_model", "") or "")
+    if model in FISHEYE_MODELS and D.size != 4:
+        raise FormatError(f"{path}: the {model} model has 4 distortion coefficients, found {D.size}")
     return {
         "size": (w, h),
         "K": K,
         "D": D,
         "R": R,
         "P": P,
-        "model": data.get("distortion_model", ""),
+        "model": model,
         "name": data.get("camera_name", ""),
     }
 
@@ -131,9 +139,15 @@ def load_ros(left_path: str | Path, right_path: str | Path) -> tuple[StereoCalib
     t_rect = np.array([tx, ty, 0.0])
     R = b["R"].T @ a["R"]
     T = (b["R"].T @ t_rect).reshape(3, 1)
+    lens = ["fisheye" if d["model"] in FISHEYE_MODELS else "pinhole" for d in (a, b)]
+    if lens[0] != lens[1]:
+        raise FormatError(
+            f"the left camera_info is {a['model'] or 'pinhole'} but the right is {b['model'] or 'pinhole'}: "
+            "both cameras must use the same lens model"
+        )
     calib = StereoCalibration(
-        CameraIntrinsics(a["K"], a["D"], a["size"]),
-        CameraIntrinsics(b["K"], b["D"], b["size"]),
+        CameraIntrinsics(a["K"], a["D"], a["size"], lens[0]),
+        CameraIntrinsics(b["K"], b["D"], b["size"], lens[1]),
         R,
         T,
         created="imported from ROS camera_info",

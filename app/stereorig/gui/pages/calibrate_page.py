@@ -31,6 +31,7 @@ MODELS = [
     ("radial2", "2 radial coefficients"),
     ("radial3", "3 radial coefficients"),
     ("rational", "rational model"),
+    ("fisheye", "fisheye (wide angle, Kannala–Brandt)"),
 ]
 VERDICT_COLOUR = {"good": "#188038", "usable": "#b06000", "redo": "#c5221f"}
 
@@ -63,6 +64,11 @@ class CalibratePage(Page):
         self.measured = QtWidgets.QDoubleSpinBox(minimum=0, maximum=5000, value=0, decimals=1, suffix=" mm")
         self.measured.setSpecialValueText("not measured")
         self.measured.setToolTip("The baseline you measured with a ruler, to check the calibration against")
+        self.model.setToolTip(
+            "Radial and rational: OpenCV's pinhole distortion, for lenses up to ~100°. Fisheye: "
+            "the Kannala–Brandt model (cv2.fisheye, ROS 'equidistant') for 100-180° webcams"
+        )
+        self.model.currentIndexChanged.connect(self._model_changed)
         form.addRow("Lens model", self.model)
         form.addRow(self.tangential)
         form.addRow(self.fix_pp)
@@ -170,6 +176,13 @@ class CalibratePage(Page):
     def _update_exclusion_buttons(self):
         self.restore_button.setEnabled(bool(self.excluded) and self.worker is None)
 
+    def _model_changed(self, *_):
+        """The fisheye model has no tangential terms and estimates fx and fy apart."""
+        fisheye = self.model.currentData() == "fisheye"
+        for box in (self.tangential, self.fix_aspect):
+            box.setEnabled(not fisheye)
+            box.setToolTip("not part of the fisheye model" if fisheye else "")
+
     def _working_changed(self, value: float):
         try:
             self.rig.set_working_distance(value)
@@ -188,7 +201,7 @@ class CalibratePage(Page):
             model=self.model.currentData(),
             tangential=self.tangential.isChecked(),
             fix_principal_point=self.fix_pp.isChecked(),
-            fix_aspect_ratio=self.fix_aspect.isChecked(),
+            fix_aspect_ratio=self.fix_aspect.isEnabled() and self.fix_aspect.isChecked(),
             alpha=self.alpha.value(),
             exclude=frozenset(self.excluded),
         )

@@ -95,6 +95,14 @@ class RigPage(Page):
             "Ideal cameras: clean images with a little noise, for comparison."
         )
         sf.addRow("Camera look", self.profile)
+        self.lens = QtWidgets.QComboBox()
+        self.lens.addItem("Normal (about 90°)", "pinhole")
+        self.lens.addItem("Wide angle fisheye (130°)", "fisheye")
+        self.lens.setToolTip(
+            "Normal: lenses OpenCV's radial models fit. Wide angle: 130° fisheye lenses; calibrate "
+            "them with the fisheye lens model."
+        )
+        sf.addRow("Lenses", self.lens)
         sl.addLayout(sf)
         self.misalignment = MisalignmentPanel(rig=rig, bridge=bridge)
         sl.addWidget(self.misalignment)
@@ -232,6 +240,7 @@ class RigPage(Page):
             "seed": self.seed.value(),
             "baseline_mm": self.baseline.value(),
             "profile": self.profile.currentData(),
+            "lens": self.lens.currentData(),
             "misalignment": dict(self.rig.misalignment),  # the rig's one value
             "left": self.left_cam.value(),
             "right": self.right_cam.value(),
@@ -328,9 +337,10 @@ class RigPage(Page):
                 w.setValue(int(s[key]))
         if isinstance(s.get("baseline_mm"), (int, float)):
             self.baseline.setValue(float(s["baseline_mm"]))
-        i = self.profile.findData(s.get("profile"))
-        if i >= 0:
-            self.profile.setCurrentIndex(i)
+        for key, box in (("profile", self.profile), ("lens", self.lens)):
+            i = box.findData(s.get(key))
+            if i >= 0:
+                box.setCurrentIndex(i)
         mis = s.get("misalignment")
         if isinstance(mis, dict) and all(isinstance(v, (int, float)) for v in mis.values()):
             self.rig.set_misalignment(**{k: v for k, v in mis.items() if k in self.misalignment.boxes})
