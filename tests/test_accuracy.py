@@ -97,10 +97,10 @@ def own_calibration():
 def test_webcam_board_calibration_is_close_to_the_truth(own_calibration):
     rig, c = own_calibration
     t = rig.true_calibration()
-    # measured: focal lengths within 0.06 %, baseline within 0.002 %
+    # measured: focal lengths within 0.005 % (0.046 % before refine_corners), baseline 0.004 %
     for a, b in ((c.left, t.left), (c.right, t.right)):
-        assert a.fx == pytest.approx(b.fx, rel=1e-3)
-    assert c.baseline_mm == pytest.approx(t.baseline_mm, rel=5e-4)
+        assert a.fx == pytest.approx(b.fx, rel=3e-4)
+    assert c.baseline_mm == pytest.approx(t.baseline_mm, rel=2e-4)
     assert 0.02 < c.rms < 0.5
 
 
@@ -110,8 +110,9 @@ def test_range_with_the_apps_own_calibration(own_calibration):
     rows = run_job(synthetic_range_check(rig, calib, preset("fast"), box_px=small_box_px))
     s = summarise(rows)
     assert s["rows"] == 16
-    # measured: max 0.44 %, median 0.21 %
-    assert s["max_rel_error_pct"] <= 1.0
+    # measured: max 0.30 %, median 0.10 % (0.44 % and 0.21 % before refine_corners)
+    assert s["max_rel_error_pct"] <= 0.4
+    assert s["median_rel_error_pct"] <= 0.15
     assert s["within_3_sigma_pct"] == 100
 
 

@@ -65,6 +65,49 @@ def test_detect_synthetic_board_subpixel(board_rig_frames):
     assert max(errs) < 0.1
 
 
+def test_corner_refinement_beats_opencvs_sample_recipe(board_rig_frames):
+    """Against the true corners of the webcam-grade rig: refine_corners (cornerSubPix on the
+    image smoothed by σ 1 px, window 0.45 x the spacing) against cornerSubPix with an 11x11
+    window on the raw image (what detect did before) on the same initial corners."""
+    from stereorig.core.colour import to_gray
+
+    rig, frames = board_rig_frames
+    spec = parse_board_spec("checkerboard:9x6:30")
+    pattern = spec.inner_corners
+    obj = spec.object_points().astype(np.float64)
+    ours, sample = [], []
+    crit = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 40, 0.001)
+    for k, f in enumerate(frames):
+        gray = to_gray(f.left)
+        ok, c0 = cv2.findChessboardCorners(
+            gray, pattern, cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
+        )
+        d = detect(f.left, spec)
+        if not ok or not d.found:
+            continue
+        r, t = rig.board_pose(k)
+        proj, _ = cv2.projectPoints(obj, cv2.Rodrigues(r)[0], t, rig.left_intr.K, rig.left_intr.D)
+        proj = proj.reshape(-1, 2)
+        if (
+            np.linalg.norm(d.corners - proj, axis=1).mean()
+            > np.linalg.norm(d.corners[::-1] - proj, axis=1).mean()
+        ):
+            proj = proj[::-1]  # the symmetric board reported from its other end
+        ref = cv2.cornerSubPix(gray, c0.copy(), (5, 5), (-1, -1), crit).reshape(-1, 2)
+        if np.linalg.norm(ref - proj, axis=1).mean() > 1.0:
+            continue  # the sample's initial corners in the other order
+        ours.append(d.corners - proj)
+        sample.append(ref - proj)
+    assert len(ours) >= 20
+
+    def rms(e):
+        return float(np.sqrt(np.mean(np.sum(np.concatenate(e) ** 2, axis=1))))
+
+    # measured: 0.026 px against 0.045 px (29 boards)
+    assert rms(ours) < 0.035
+    assert rms(ours) < 0.75 * rms(sample)
+
+
 def test_fast_detection_finds_board_and_reports_absence(board_rig_frames):
     _, frames = board_rig_frames
     spec = parse_board_spec("checkerboard:9x6:30")

@@ -115,7 +115,7 @@ def test_opencv_sample_pairs_match_plain_opencv(shared):
     plain = cv2.stereoCalibrate(
         objp, ipl, ipr, K1, D1, K2, D2, obs.image_size, flags=cv2.CALIB_FIX_INTRINSIC
     )[0]
-    # quality bar: at least as good as plain OpenCV on the same corners (measured 0.2151 vs 0.2168)
+    # quality bar: at least as good as plain OpenCV on the same corners (measured 0.1937 vs 0.1953)
     assert res.calibration.rms <= plain + 1e-9
     assert res.calibration.rms < 0.3
     assert res.epipolar_rms_px < 0.3

@@ -98,7 +98,7 @@ def test_fisheye_calibration_of_the_wide_rig_is_within_0_05_percent(wide):
     c, t = result.calibration, rig.true_calibration()
     assert c.fisheye and c.options["model"] == "fisheye" and np.asarray(c.left.D).size == 4
     assert len(c.pairs_used) >= 20
-    # measured (seeds 0-5): focal lengths within 0.042 %, baseline within 0.024 %
+    # measured (seeds 0-5): focal lengths within 0.021 %, baseline within 0.018 %
     for a, b in ((c.left, t.left), (c.right, t.right)):
         assert a.fx == pytest.approx(b.fx, rel=5e-4)
         assert a.fy == pytest.approx(b.fy, rel=5e-4)
@@ -106,7 +106,7 @@ def test_fisheye_calibration_of_the_wide_rig_is_within_0_05_percent(wide):
     assert c.baseline_mm == pytest.approx(t.baseline_mm, rel=5e-4)
     assert 0.02 < c.rms < 0.3 and result.epipolar_rms_px < 0.2
     # cv2.fisheye reports no standard deviations: they come from the covariance, and cover
-    # the focal lengths' real error (measured 0.3-1.6 σ)
+    # the focal lengths' real error (measured 0.5 and 0.7 σ)
     for side, a, b in (("left", c.left, t.left), ("right", c.right, t.right)):
         s = c.std[f"{side}.fx"]
         assert 0.005 < s < 1.0
@@ -135,19 +135,21 @@ def test_pinhole_models_fit_the_boards_but_not_the_wide_lens_beyond_them(wide):
     centre = np.hypot(px[:, 0] - 320, px[:, 1] - 240) < 100
     err = ray_angle_error_deg(fe.calibration.left, t.left, px)
     pin_notes = {}
-    # measured: 0.010° at the centre, 0.15° at the edge
-    assert err[centre].max() < 0.05 and err[edge].max() < 0.4
+    # measured: 0.006° at the centre, 0.036° at the edge
+    assert err[centre].max() < 0.05 and err[edge].max() < 0.2
     for model in ("rational", "radial3"):
         res = run_job(calibrate(obs, CalibOptions(model=model)))
         pin, pin_notes[model] = res.calibration, res.notes
-        # the corners are fitted as well as by the fisheye model (RMS 0.064-0.072 px against
-        # 0.064), but the rays at the image's edge are 14-15° off
+        # the corners are fitted about as well as by the fisheye model (RMS 0.039 and 0.052 px
+        # against 0.039), but the rays at the image's edge are off by 1.2° (rational) and 15°
+        # (radial3), 30-400 times the fisheye model's error there
         assert pin.rms < 1.5 * fe.calibration.rms
         e = ray_angle_error_deg(pin.left, t.left, px)
         assert e[centre].max() < 0.1
-        assert e[edge].max() > 5
-        # and the calibration says so: the model folds back at 80-90 % of the way to the corner
-        assert any("fisheye model" in n for n in pin_notes[model])
+        assert e[edge].max() > max(0.5, 10 * err[edge].max())
+        # and the calibration says so: the model folds back at 74-83 % of the way to the corner,
+        # and the fisheye model fits the same corners without folding
+        assert any("calibrate with the fisheye model" in n for n in pin_notes[model])
     assert lens.reach(fe.calibration.left) > 1 and not [n for n in fe.notes if "folds back" in n]
 
 
@@ -156,7 +158,7 @@ def test_fisheye_rectification_aligns_rows_and_keeps_most_of_the_view(wide):
     t = rig.true_calibration()
     g = stereo_rectify(t)
     errs = np.concatenate(epipolar_errors(t, g, [(p.left, p.right) for p in obs.pairs]))
-    # with the true lenses only the corner noise is left (measured RMS 0.04 px)
+    # with the true lenses only the corner noise is left (measured RMS 0.048 px)
     assert np.sqrt(np.mean(errs**2)) < 0.1
     x, y, w, h = g.valid_roi
     assert w * h > 0.8 * 640 * 480
@@ -173,7 +175,7 @@ def test_range_with_the_fisheye_calibration_is_within_1_percent(wide):
     rows = run_job(synthetic_range_check(rig, result.calibration, preset("fast"), box_px=small_box_px))
     s = summarise(rows)
     assert s["rows"] == 16
-    # measured: max 0.35 %, median 0.066 % (true calibration: max 0.58 %, median 0.11 %)
+    # measured: max 0.55 %, median 0.064 % (true calibration: max 0.58 %, median 0.11 %)
     assert s["max_rel_error_pct"] <= 1.0
     assert s["within_3_sigma_pct"] == 100
 
@@ -243,3 +245,36 @@ def test_calibrate_fisheye_from_the_command_line(capsys, tmp_path, wide_frames):
     assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["lens_model"] == "fisheye"
     with pytest.raises(SystemExit):
         main([*args, "--model", "spherical", "-o", str(out)])
+
+
+def test_health_check_and_rotation_re_estimate_on_the_wide_rig():
+    from stereorig.core.calibrate.health import check_health
+    from stereorig.core.calibrate.reestimate import reestimate_rotation
+
+    rig = SyntheticRig(seed=0, lens="fisheye")
+    calib = rig.true_calibration()
+    f = rig.read()
+    r = check_health(calib, f.left, f.right)
+    # measured: -0.008 px over 1375 matches
+    assert abs(r.vertical_error_px) < 0.3 and r.matches > 300 and "still fits" in r.verdict
+    rig.set_misalignment(pitch_deg=0.3)
+    f = rig.read()
+    r = check_health(calib, f.left, f.right)
+    # f·tan(pitch) at the rectified focal length (the lenses' own, 343 px): 1.79 px; measured 1.90
+    assert r.vertical_error_px == pytest.approx(calib.left.fx * math.tan(math.radians(0.3)), rel=0.3)
+    est = run_job(reestimate_rotation(calib, [(f.left, f.right)]))
+    assert abs(est.after_px) < 0.3  # measured 0.18 px
+    turned = est.calibration
+    assert turned.fisheye
+    t = rig.true_calibration()
+    rel = cv2.Rodrigues(np.asarray(turned.R) @ np.asarray(t.R).T)[0]
+    assert np.degrees(np.linalg.norm(rel)) < 0.03  # measured 0.006°
+
+
+def test_cross_validation_of_a_fisheye_calibration(wide):
+    from stereorig.core.calibrate.crossval import cross_validate
+
+    _, _, result = wide
+    cv = run_job(cross_validate(result))
+    assert cv.consistent, cv.verdict
+    assert all(np.isfinite(cv.predicted_sigma_pct[:2]))

@@ -68,11 +68,11 @@ def test_calibration_is_at_least_as_good_as_plain_opencv(real_set):
     assert len(c.pairs_used) + len(res.observations.rejected) >= used
     assert all(r.reason for r in res.observations.rejected)
     assert len(c.pairs_used) == used  # measured: 13 of 13 and 20 of 20
-    # measured: opencv 0.215 px against plain 0.448 px; rig752 0.082 px against 0.248 px
+    # measured: opencv 0.194 px against plain 0.448 px; rig752 0.069 px against 0.248 px
     assert c.rms <= rms + 1e-6, (name, c.rms, rms)
-    # normal lenses: the radial model maps rays one-to-one out to the image's corners (no
-    # "use the fisheye model" note, which a 130° lens gets)
-    assert not [n for n in res.notes if "folds back" in n]
+    # normal lenses: no "calibrate with the fisheye model" (a 130° lens gets it); the 752x480
+    # rig's radial fit folds back at 78 % of the way to its corners, and is told so
+    assert not [n for n in res.notes if "fisheye model" in n]
 
 
 def test_stereo_distance_agrees_with_the_boards_pose(real_set):

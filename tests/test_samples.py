@@ -26,9 +26,9 @@ def test_the_predicted_sigma_falls_as_pairs_come(synthetic_calibration):
         a = run_job(assess_samples(replace(obs, pairs=obs.pairs[:n]), 2.0, 0.5))
         assert a.pairs == n and a.gains
         sig.append(a.sigma_pct)
-    # measured (seed 3, 4/8/16/all pairs): 0.31, 0.11, 0.082, 0.043 % at 2 m
+    # measured (seed 3, 4/8/16/all pairs): 0.187, 0.067, 0.050, 0.026 % at 2 m
     assert all(b < a for a, b in zip(sig, sig[1:]))
-    assert sig[0] > 0.2 and sig[-1] < 0.1
+    assert sig[0] > 4 * sig[-1] and sig[-1] < 0.05
 
 
 def test_one_more_pose_is_predicted_before_it_is_taken(synthetic_calibration):

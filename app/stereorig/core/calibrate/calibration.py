@@ -331,16 +331,26 @@ def calibrate(obs: Observations, options: CalibOptions | None = None, criteria=_
     allerr = np.concatenate(errs)
     per_pair = np.array([float(np.sqrt(np.mean(e**2))) for e in errs])
     notes = []
-    folds = [lens.reach(cam) for cam in (calib.left, calib.right)]
-    if min(folds) < 1.0:
-        notes.append(
-            f"the {options.model} lens model folds back inside the image ({100 * min(folds):.0f} % of the "
-            "way to the corner): the lens is wider than it can describe there; calibrate with the "
-            "fisheye model"
-            if not options.fisheye
-            else f"the fisheye model folds back inside the image ({100 * min(folds):.0f} % of the way "
-            "to the corner): take board pairs nearer the corners"
+    fold = min(lens.reach(cam) for cam in (calib.left, calib.right))
+    if fold < 1.0:
+        note = (
+            f"the {options.model} lens model folds back inside the image, {100 * fold:.0f} % of the way to "
+            "its corners: beyond where the boards reached it maps two directions to one pixel, so "
+            "positions there are wrong"
         )
+        wide = (
+            None
+            if options.fisheye
+            else (yield from _fisheye_instead(objp, ipl, ipr, size, options, criteria))
+        )
+        if wide is not None and wide[1] >= 1.0 and wide[0] <= 1.05 * s.rms:
+            note += (
+                f"; the fisheye model fits the same corners (RMS {wide[0]:.3f} px) and does not fold: "
+                "a wide-angle lens, calibrate with the fisheye model"
+            )
+        else:
+            note += "; take pairs with the board nearer the image's corners"
+        notes.append(note)
     if options.joint and s.rms > max(s.rms_left, s.rms_right) * 1.5:
         notes.append("the stereo RMS is much larger than the per-camera ones: check the pairing")
     yield Progress("done", 1.0, f"RMS {s.rms:.3f} px from {len(used)} pairs")
@@ -390,6 +400,19 @@ def _check_stereo_rms(rms: float):
             f"the stereo solution did not converge (RMS {rms:.1f} px); are left and right swapped "
             "or the board spec wrong?"
         )
+
+
+def _fisheye_instead(objp, ipl, ipr, size, options: CalibOptions, criteria):
+    """(stereo RMS, reach) of the fisheye model on the same corners, or None if it fails: does a
+    pinhole model that folds inside the image face a wide-angle lens?"""
+    try:
+        opts = replace(options, model="fisheye", tangential=True, fix_aspect_ratio=False)
+        s = yield from _solve_fisheye(objp, ipl, ipr, size, opts, criteria)
+    except CalibrationError:
+        return None
+    size = tuple(size)
+    cams = [CameraIntrinsics(K, D, size, lens.FISHEYE) for K, D in ((s.K1, s.D1), (s.K2, s.D2))]
+    return float(s.rms), min(lens.reach(c) for c in cams)
 
 
 def _solve_pinhole(objp, ipl, ipr, size, options: CalibOptions, criteria):
