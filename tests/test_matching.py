@@ -171,9 +171,100 @@ def test_middlebury_quality_beats_plain_sgbm(shared):
         )
         plain[plain < 0] = np.nan
         ours = Matcher(preset("quality", num_disparities=nd)).compute(L, R)
+        assert np.isfinite(ours[mask]).all()  # dense
         scores[scene] = (bad_pixel_rate(plain, gt, mask), bad_pixel_rate(ours, gt, mask))
-    # measured bad-2.0 (% of non-occluded pixels, invalid = bad): plain 16.4/12.5/25.4/20.1,
-    # quality 12.1/7.5/18.3/17.4
+    # measured bad-2.0 (% of non-occluded pixels, invalid = bad): plain 16.4/12.5/25.4/20.1;
+    # quality 3.8/4.0/12.1/9.1 (mean 7.3); before the padding and the edge median 12.1/7.5/18.3/17.4
+    # (13.8), with the padding alone 4.8/4.8/12.8/10.2 (8.1): each bound fails if either is undone
+    bounds = {"Adirondack": 4.3, "Motorcycle": 4.4, "Piano": 12.6, "Playroom": 9.7}
     for scene, (p, q) in scores.items():
-        assert q < p - 1.5, (scene, p, q)
-    assert np.mean([q for _, q in scores.values()]) < np.mean([p for p, _ in scores.values()]) - 3
+        assert q < bounds[scene] and q < p - 5, (scene, p, q)
+    assert np.mean([q for _, q in scores.values()]) < 7.7
+
+
+def _classic(shared, name):
+    """Left, right, ground truth (NaN = unknown) and non-occluded mask of a classic scene. Cones
+    has no mask file: a pixel is non-occluded when the right view's ground truth, where the left
+    one sends it, agrees within 1 px (the usual occlusion test)."""
+    d = shared / "middlebury-classic" / name
+    L, R = cv2.imread(str(d / "imL.png")), cv2.imread(str(d / "imR.png"))
+    if name == "Tsukuba":
+        t = cv2.imread(str(d / "truedisp.pgm"), 0).astype(np.float32) / 16
+        return L, R, np.where(t > 0, t, np.nan), cv2.imread(str(d / "nonocc.png"), 0) == 255, 16
+    g2 = cv2.imread(str(d / "disp2.png"), 0).astype(np.float32) / 4
+    g6 = cv2.imread(str(d / "disp6.png"), 0).astype(np.float32) / 4
+    xr = np.rint(np.arange(g2.shape[1])[None, :] - g2).astype(int)
+    back = np.take_along_axis(g6, np.clip(xr, 0, g2.shape[1] - 1), axis=1)
+    nocc = (xr >= 0) & (g2 > 0) & (back > 0) & (np.abs(back - g2) <= 1.0)
+    return L, R, np.where(g2 > 0, g2, np.nan), nocc, 64
+
+
+@pytest.mark.parametrize(
+    "name, bound, before",
+    # measured bad-2.0: Cones 3.0 (before 5.9, padding alone 3.7), Tsukuba 2.07 (before 2.44,
+    # padding alone 2.43: 16 disparities leave a band narrower than its 18-pixel unscored border)
+    [("Cones", 3.4, 5.9), ("Tsukuba", 2.3, 2.44)],
+)
+def test_classic_middlebury_quality_held_out(shared, name, bound, before):
+    """The classic scenes were not used to choose the quality preset's filters."""
+    L, R, gt, mask, nd = _classic(shared, name)
+    d = Matcher(preset("quality", num_disparities=nd)).compute(L, R)
+    assert np.isfinite(d[mask]).all()
+    assert bad_pixel_rate(d, gt, mask) < min(bound, before - 0.1)
+
+
+def _textured_pair(shift=10, w=160, h=60, seed=3):
+    rng = np.random.default_rng(seed)
+    left = cv2.GaussianBlur(rng.integers(0, 256, (h, w + shift), dtype=np.uint8), (3, 3), 0)
+    return left[:, :w].copy(), left[:, shift:].copy()  # x_right = x_left - shift
+
+
+def test_pad_border_matches_the_leftmost_columns():
+    left, right = _textured_pair(shift=10)
+    base = dict(algorithm="sgbm", mode="hh", block_size=3, num_disparities=32, speckle_window_size=0)
+    plain = Matcher(MatcherParams(**base)).compute(left, right)
+    padded = Matcher(MatcherParams(**base, pad_border=True)).compute(left, right)
+    assert np.isnan(plain[:, :32]).all()  # OpenCV: the first num_disparities columns
+    band = padded[5:-5, 12:32]  # a match exists from x = 10 on
+    assert np.isfinite(band).mean() > 0.95 and np.nanmedian(np.abs(band - 10)) < 0.25
+    np.testing.assert_allclose(padded[5:-5, 40:], plain[5:-5, 40:], atol=0.5)
+    # with the left-right check too (the right view is padded on its own side)
+    lr = Matcher(MatcherParams(**base, pad_border=True, lr_check=True)).compute(left, right)
+    assert np.isfinite(lr[5:-5, 12:-5]).mean() > 0.9
+
+
+def test_edge_median_moves_a_fattened_edge_back_to_the_colour_edge():
+    from stereorig.core.depth.edgemedian import edge_targets, weighted_median
+
+    h, w = 40, 80
+    guide = np.zeros((h, w, 3), np.uint8)
+    guide[:, 40:] = (200, 180, 160)  # colour edge at x = 40
+    truth = np.where(np.arange(w)[None, :] < 40, 10.0, 20.0) + 0.25 * np.arange(h)[:, None] / h
+    fat = truth.astype(np.float32).copy()
+    fat[:, 38:40] = 20.0  # the foreground spilled 2 px over the background
+    fat[0, 0] = np.nan
+    targets = edge_targets(fat)  # the 5x5 windows that span the jump at 37|38
+    assert targets[:, 36:40].all() and not targets[:, 10:25].any()
+    out = weighted_median(fat, guide, targets, 0, 32)
+    assert np.isnan(out[0, 0])  # invalid stays invalid
+    np.testing.assert_allclose(out[1:], truth[1:], atol=0.15)  # sub-pixel values kept
+    np.testing.assert_array_equal(out[:, 10:25], fat[:, 10:25])  # not a target: untouched
+    grey = weighted_median(fat, guide[..., 0], targets, 0, 32)
+    np.testing.assert_allclose(grey[1:], truth[1:], atol=0.15)
+    with pytest.raises(ValueError, match="size"):
+        weighted_median(fat, guide[:10], targets, 0, 32)
+
+
+def test_quality_filters_are_off_in_the_live_presets_and_work_at_any_scale():
+    for name in ("fast", "balanced"):
+        p = preset(name)
+        assert not p.pad_border and not p.edge_median
+    q = preset("quality")
+    assert q.pad_border and q.edge_median
+    left, right = _textured_pair(shift=12, w=200, h=80)
+    for scale, img in ((1.0, cv2.cvtColor(left, cv2.COLOR_GRAY2BGR)), (0.5, left)):
+        d = Matcher(preset("quality", num_disparities=32, scale=scale)).compute(
+            img, right if img.ndim == 2 else cv2.cvtColor(right, cv2.COLOR_GRAY2BGR)
+        )
+        assert d.shape == left.shape
+        assert np.nanmedian(np.abs(d[5:-5, 14:-5] - 12)) < 0.5, scale

@@ -1,6 +1,8 @@
 """Stereo matching: StereoSGBM (its modes) and StereoBM behind one validated parameter object,
 with an optional 3x3 Gaussian prefilter, a left-right consistency check, speckle removal and
-hole filling. Output: float32 disparity in pixels of the rectified left view, NaN = invalid."""
+hole filling, padding so that the leftmost columns are matched too, and a colour-weighted
+median near depth edges (edgemedian.py). Output: float32 disparity in pixels of the rectified
+left view, NaN = invalid."""
 
 from __future__ import annotations
 
@@ -13,6 +15,7 @@ import cv2
 import numpy as np
 
 from stereorig.core.atomic import atomic_write_text
+from stereorig.core.depth.edgemedian import edge_targets, weighted_median
 from stereorig.core.errors import FormatError, MatcherError
 from stereorig.core.resources import load_json_resource
 
@@ -42,6 +45,10 @@ PARAM_HELP = {
     "lr_check": "match right-to-left too and drop pixels where both disagree (occlusions)",
     "lr_tolerance": "allowed left-right disagreement in pixels",
     "fill_holes": "fill invalid pixels from the farther neighbour on the same row (dense map)",
+    "pad_border": "also match the leftmost columns (the images are padded; without it the first "
+    "min+num disparities columns stay invalid)",
+    "edge_median": "near depth edges, replace each disparity by the median of its neighbours' weighted "
+    "by colour likeness in the left image (edges follow the image; slower, for stills)",
     "scale": "match at this fraction of the resolution (0.5 doubles the speed at 1280x720)",
 }
 
@@ -65,6 +72,8 @@ class MatcherParams:
     lr_tolerance: float = 1.0
     fill_holes: bool = False
     scale: float = 1.0
+    pad_border: bool = False
+    edge_median: bool = False
 
     def __post_init__(self):
         self.validate()
@@ -221,16 +230,25 @@ class Matcher:
         if gl.shape != gr.shape:
             raise MatcherError("the left and right images differ in size")
         full = gl.shape
+        guide = left if p.edge_median else None  # colour, unfiltered
         if p.scale != 1.0:
             size = (max(16, int(round(full[1] * p.scale))), max(16, int(round(full[0] * p.scale))))
             gl = cv2.resize(gl, size, interpolation=cv2.INTER_AREA)
             gr = cv2.resize(gr, size, interpolation=cv2.INTER_AREA)
+            if guide is not None:
+                guide = cv2.resize(guide, size, interpolation=cv2.INTER_AREA)
         if p.gaussian_prefilter:
             gl = cv2.GaussianBlur(gl, (3, 3), 0)
             gr = cv2.GaussianBlur(gr, (3, 3), 0)
-        check_matcher_memory(gl.shape[1], gl.shape[0], w.num_disparities, p)
-        raw = self._left.compute(gl, gr)
-        rraw = self._right.compute(cv2.flip(gr, 1), cv2.flip(gl, 1)) if self._right is not None else None
+        # OpenCV leaves the first max_disparity columns invalid (their whole search range is not in
+        # the image): padding both images on the left by that much lets them be matched.
+        pad = max(0, w.max_disparity) if p.pad_border else 0
+        check_matcher_memory(gl.shape[1] + pad, gl.shape[0], w.num_disparities, p)
+        raw = _padded(self._left, gl, gr, pad)
+        if self._right is not None:
+            rraw = _padded(self._right, cv2.flip(gr, 1), cv2.flip(gl, 1), pad)
+        else:
+            rraw = None
         t1 = time.perf_counter()
         disp = _to_float(raw, w.min_disparity)
         if rraw is not None:
@@ -238,6 +256,10 @@ class Matcher:
             disp = lr_check(disp, dr, p.lr_tolerance * (w.num_disparities / p.num_disparities))
         if p.fill_holes:
             disp = fill_holes(disp)
+        if guide is not None:
+            disp = weighted_median(
+                disp, guide, edge_targets(disp), w.min_disparity, w.num_disparities
+            ).astype(np.float32)
         if p.scale != 1.0:
             disp *= np.float32(full[1] / gl.shape[1])  # before enlarging: a quarter of the pixels
             if native is not None:
@@ -249,6 +271,14 @@ class Matcher:
             timings["match"] = (t1 - t0) * 1e3
             timings["filter"] = (time.perf_counter() - t1) * 1e3
         return disp
+
+
+def _padded(matcher, a: np.ndarray, b: np.ndarray, pad: int) -> np.ndarray:
+    if not pad:
+        return matcher.compute(a, b)
+    a = cv2.copyMakeBorder(a, 0, 0, pad, 0, cv2.BORDER_REPLICATE)
+    b = cv2.copyMakeBorder(b, 0, 0, pad, 0, cv2.BORDER_REPLICATE)
+    return matcher.compute(a, b)[:, pad:]
 
 
 def _grey(img: np.ndarray) -> np.ndarray:
