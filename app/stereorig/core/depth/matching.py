@@ -47,8 +47,8 @@ PARAM_HELP = {
     "fill_holes": "fill invalid pixels from the farther neighbour on the same row (dense map)",
     "pad_border": "also match the leftmost columns (the images are padded; without it the first "
     "min+num disparities columns stay invalid)",
-    "edge_median": "near depth edges, replace each disparity by the median of its neighbours' weighted "
-    "by colour likeness in the left image (edges follow the image; slower, for stills)",
+    "edge_median": "near depth edges, replace each disparity by the median of its neighbours' disparities, "
+    "weighted by colour likeness in the left image (edges follow the image; slower, for stills)",
     "scale": "match at this fraction of the resolution (0.5 doubles the speed at 1280x720)",
 }
 
