@@ -72,21 +72,24 @@ def test_lens_projection_round_trips_and_its_jacobian_is_the_derivative():
     cam_pts = pts @ R.T + tv
     back = lens.normalize(cam, px)
     np.testing.assert_allclose(back, cam_pts[:, :2] / cam_pts[:, 2:], atol=1e-9)
-    # d(pixels)/d(fx) and /d(k1) in cv2.projectPoints' column order (rvec tvec fx fy cx cy dist)
-    for col, bump in ((6, "fx"), (10, "k1"), (0, "r0"), (4, "t1")):
-        h = 1e-6
-        K, D = cam.K.copy(), np.asarray(cam.D, float).copy()
-        r2, t2 = rv.copy(), tv.copy()
-        if bump == "fx":
-            K[0, 0] += h
-        elif bump == "k1":
-            D[0, 0] += h
-        elif bump == "r0":
-            r2[0] += h
-        else:
-            t2[1] += h
-        p2 = lens.project(CameraIntrinsics(K, D, cam.size, "fisheye"), pts, r2, t2)
-        np.testing.assert_allclose((p2 - px).reshape(-1) / h, jac[:, col], rtol=1e-3, atol=1e-3)
+    # every column, in cv2.projectPoints' order (rvec tvec fx fy cx cy k1..k4), against central
+    # differences
+    assert jac.shape == (2 * len(pts), 14)
+    theta = np.concatenate([rv, tv, [cam.fx, cam.fy, cam.cx, cam.cy], np.asarray(cam.D, float).ravel()])
+
+    def at(th):
+        K = np.array([[th[6], 0, th[8]], [0, th[7], th[9]], [0, 0, 1]])
+        return lens.project(
+            CameraIntrinsics(K, th[10:].reshape(1, 4), cam.size, "fisheye"), pts, th[:3], th[3:6]
+        )
+
+    for col in range(14):
+        h = 1e-6 * max(1.0, abs(theta[col]))
+        up, down = theta.copy(), theta.copy()
+        up[col] += h
+        down[col] -= h
+        numeric = (at(up) - at(down)).reshape(-1) / (2 * h)
+        np.testing.assert_allclose(numeric, jac[:, col], rtol=1e-4, atol=1e-4 * np.abs(jac[:, col]).max())
     # the pinhole path is OpenCV's projectPoints itself
     pin = SyntheticRig().left_intr
     ref, _ = cv2.projectPoints(pts, rv, tv, pin.K, pin.D)
@@ -150,7 +153,11 @@ def test_pinhole_models_fit_the_boards_but_not_the_wide_lens_beyond_them(wide):
         # and the calibration says so: the model folds back at 74-83 % of the way to the corner,
         # and the fisheye model fits the same corners without folding
         assert any("calibrate with the fisheye model" in n for n in pin_notes[model])
-    assert lens.reach(fe.calibration.left) > 1 and not [n for n in fe.notes if "folds back" in n]
+    assert min(lens.reach(fe.calibration.left), lens.reach(fe.calibration.right)) > 1
+    assert not [n for n in fe.notes if "folds back" in n]
+    # the fisheye model maps rays one-to-one up to 90° for lenses up to 170°
+    for fov in (150, 170):
+        assert lens.reach(SyntheticRig(lens="fisheye", fov_deg=fov).left_intr) > 1
 
 
 def test_fisheye_rectification_aligns_rows_and_keeps_most_of_the_view(wide):
@@ -186,6 +193,7 @@ def test_fisheye_files_round_trip_opencv_yaml_and_ros_equidistant(tmp_path, wide
     p = save_calibration(tmp_path / "calib.yaml", c)
     fs = cv2.FileStorage(str(p), cv2.FILE_STORAGE_READ)
     assert fs.getNode("lens_model").string() == "fisheye" and fs.getNode("D1").mat().size == 4
+    assert fs.getNode("format_version").real() == 2  # version 1 readers would take k1..k4 for k1 k2 p1 p2
     fs.release()
     c2, g2 = load_calibration(p)
     assert c2.fisheye and c2.right.fisheye
@@ -219,8 +227,14 @@ def test_broken_fisheye_files_get_one_clear_message(tmp_path, wide):
     p.write_text(five)
     with pytest.raises(FormatError, match="4 distortion coefficients"):
         load_calibration(p)
+    newer = tmp_path / "newer.yaml"
+    newer.write_text(text.replace("format_version: 2", "format_version: 3"))
+    with pytest.raises(FormatError, match="newer stereorig"):
+        load_calibration(newer)
     with pytest.raises(CalibrationError, match="aspect ratio"):
         CalibOptions(model="fisheye", fix_aspect_ratio=True)
+    # cv2.fisheye.stereoCalibrate would move a fixed principal point: the per-camera one is kept
+    assert not CalibOptions(model="fisheye", fix_principal_point=True).joint
 
 
 def test_calibrate_fisheye_from_the_command_line(capsys, tmp_path, wide_frames):
@@ -261,7 +275,7 @@ def test_health_check_and_rotation_re_estimate_on_the_wide_rig():
     f = rig.read()
     r = check_health(calib, f.left, f.right)
     # f·tan(pitch) at the rectified focal length (the lenses' own, 343 px): 1.79 px; measured 1.90
-    assert r.vertical_error_px == pytest.approx(calib.left.fx * math.tan(math.radians(0.3)), rel=0.3)
+    assert r.vertical_error_px == pytest.approx(calib.left.fx * math.tan(math.radians(0.3)), rel=0.12)
     est = run_job(reestimate_rotation(calib, [(f.left, f.right)]))
     assert abs(est.after_px) < 0.3  # measured 0.18 px
     turned = est.calibration

@@ -47,7 +47,7 @@ def test_calibration_yaml_is_read_by_opencv(tmp_path, calib_result):
     assert fs.getNode("per_view_errors").mat().shape == (len(c.pairs_used), 2)
     assert fs.getNode("square_size").real() == 30
     assert fs.getNode("board").string() == "checkerboard:9x6:30"
-    assert fs.getNode("format_version").real() == 1
+    assert fs.getNode("format_version").real() == 1  # 2 for a fisheye calibration
     fs.release()
     c2, g2 = load_calibration(p)
     np.testing.assert_allclose(c2.right.D, c.right.D)

@@ -71,8 +71,11 @@ def test_calibration_is_at_least_as_good_as_plain_opencv(real_set):
     # measured: opencv 0.194 px against plain 0.448 px; rig752 0.069 px against 0.248 px
     assert c.rms <= rms + 1e-6, (name, c.rms, rms)
     # normal lenses: no "calibrate with the fisheye model" (a 130° lens gets it); the 752x480
-    # rig's radial fit folds back at 78 % of the way to its corners, and is told so
+    # rig's radial fit folds back at 78 % of the way to its corners, and is told so; OpenCV's
+    # pairs' does not fold
     assert not [n for n in res.notes if "fisheye model" in n]
+    folds = [n for n in res.notes if "folds back" in n]
+    assert bool(folds) == (name == "rig752"), folds
 
 
 def test_stereo_distance_agrees_with_the_boards_pose(real_set):

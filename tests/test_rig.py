@@ -188,6 +188,30 @@ def test_the_misalignment_is_one_value_for_the_source_and_its_saved_spec():
         rig.set_misalignment(yaw=1)
 
 
+def test_a_synthetic_rigs_truth_follows_its_cameras_but_never_replaces_the_technicians():
+    from stereorig.core.rig import TRUE_CALIBRATION
+
+    rig = Rig(sync=True)
+    spec = {"kind": "synthetic", "width": 320, "height": 240, "fps": 30, "seed": 0, "baseline_mm": 80}
+    rig.set_source(source_from_dict(spec), dict(spec))
+    first = rig.calibration
+    assert rig.calibration_origin == TRUE_CALIBRATION and not first.fisheye
+    # a simulated knock, then the same cameras applied again: the truth stays the unknocked one
+    rig.set_misalignment(pitch_deg=0.3)
+    spec2 = dict(spec, misalignment=dict(rig.misalignment), profile="ideal")
+    rig.set_source(source_from_dict(spec2), spec2)
+    assert rig.calibration is first
+    # other lenses: the new rig's truth, before its first frame is processed
+    spec3 = dict(spec2, lens="fisheye")
+    rig.set_source(source_from_dict(spec3), spec3)
+    assert rig.calibration.fisheye and rig.calibration_origin == TRUE_CALIBRATION
+    # a calibration the technician solved or loaded is never replaced by a truth
+    mine = first
+    rig.set_calibration(mine, origin="solved in this session")
+    rig.set_source(source_from_dict(spec), dict(spec))
+    assert rig.calibration is mine
+
+
 def test_range_rows_at_the_same_distance_replace_each_other():
     rig = Rig(sync=True)
     rows = [RangeRow(1.0 + 0.2 * i, 1.0 + 0.2 * i, 1.0, 0.001, 3) for i in range(16)]

@@ -82,7 +82,7 @@ def solve_pose(cam: CameraIntrinsics, obj, px):
     if cam.fisheye:
         xy = normalize(cam, px)
         ok, rv, tv = cv2.solvePnP(obj, xy, np.eye(3), None, flags=cv2.SOLVEPNP_ITERATIVE)
-        if not ok:
+        if not ok or not np.all(np.isfinite(rv)) or not np.all(np.isfinite(tv)):
             return None
         rv, tv = rv.reshape(3), tv.reshape(3)
         for _ in range(10):  # Gauss–Newton on the raw pixels
@@ -90,8 +90,10 @@ def solve_pose(cam: CameraIntrinsics, obj, px):
             r = (px - p).reshape(-1)
             step = np.linalg.lstsq(j[:, :6], r, rcond=None)[0]
             rv, tv = rv + step[:3], tv + step[3:]
-            if np.max(np.abs(step)) < 1e-10:
+            if not np.all(np.isfinite(step)) or np.max(np.abs(step)) < 1e-10:
                 break
+        if not (np.all(np.isfinite(rv)) and np.all(np.isfinite(tv))):
+            return None
         return rv.reshape(3, 1), tv.reshape(3, 1)
     ok, rv, tv = cv2.solvePnP(obj, px, cam.K, _dist(cam), flags=cv2.SOLVEPNP_ITERATIVE)
     if not ok:
@@ -107,7 +109,7 @@ def reach(cam: CameraIntrinsics) -> float:
     lens fitted by OpenCV's radial or rational model folds at 0.80-0.90)."""
     w, h = cam.size
     c0 = np.array([cam.cx, cam.cy])
-    t = np.linspace(0.0, 6.0, 3000)  # tan of the ray's angle, to 80.5°
+    t = np.tan(np.radians(np.linspace(0.0, 89.5, 3000)))  # tan of the ray's angle
     out = 2.0
     for corner in ((0, 0), (w, 0), (0, h), (w, h)):
         d = np.asarray(corner, float) - c0

@@ -97,18 +97,29 @@ def _fisheye_rectify(calib: StereoCalibration, alpha: float, size) -> RectifyGeo
     target = (1 - alpha) * native + alpha * whole
     f_b = float(rectify(alpha)[2][0, 0])
     R1, R2, P1, P2, Q = rectify(alpha, f_b / target)
-    rois = [
-        valid_rectangle(_lands_inside(cam, R, P, size))
-        for cam, R, P in ((calib.left, R1, P1), (calib.right, R2, P2))
-    ]
+    rois = [_inside_rectangle(cam, R, P, size) for cam, R, P in ((calib.left, R1, P1), (calib.right, R2, P2))]
     return RectifyGeometry(R1, R2, P1, P2, Q, rois[0], rois[1], alpha, size)
 
 
-def _lands_inside(cam, R, P, size) -> np.ndarray:
-    """Which rectified pixels sample a raw pixel inside the image."""
-    mx, my = lens.rectify_map(cam, R, P, size)
+def _inside_rectangle(cam, R, P, size, step: int = 4) -> tuple[int, int, int, int]:
+    """The valid rectangle (x, y, w, h) of a rectified view: where its pixels sample a raw pixel
+    inside the image, found on a grid of every *step*-th pixel (a full-size map costs 10-30 ms)
+    and shrunk by one grid step on every side that is not the image's edge, so that it stays
+    inside."""
     w, h = size
-    return (mx >= 0) & (mx <= w - 1) & (my >= 0) & (my <= h - 1)
+    sw, sh = -(-w // step), -(-h // step)
+    Ps = np.asarray(P, float).copy()
+    Ps[:2] /= step
+    mx, my = lens.rectify_map(cam, R, Ps, (sw, sh))
+    inside = (mx >= 0) & (mx <= w - 1) & (my >= 0) & (my <= h - 1)
+    x, y, rw, rh = valid_rectangle(inside)
+    if rw <= 2 or rh <= 2:
+        return (0, 0, 0, 0)
+    x0 = 0 if x == 0 else (x + 1) * step
+    y0 = 0 if y == 0 else (y + 1) * step
+    x1 = w if x + rw == sw else min(w, (x + rw - 1) * step)
+    y1 = h if y + rh == sh else min(h, (y + rh - 1) * step)
+    return (x0, y0, max(0, x1 - x0), max(0, y1 - y0))
 
 
 def valid_rectangle(mask: np.ndarray) -> tuple[int, int, int, int]:

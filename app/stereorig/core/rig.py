@@ -36,6 +36,7 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 from psygnal import Signal, SignalGroup
 
 from stereorig.core.acquire.live import Processor, SourceReader
@@ -136,6 +137,9 @@ class Rig:
             self.source_spec["misalignment"] = dict(self.misalignment)
         if self.sync and isinstance(source, SyntheticRig) and source.config.paced:
             source.config = replace(source.config, paced=False)  # frames are pulled, not paced
+        if isinstance(source, SyntheticRig) and self._truth_is_stale(source):
+            # before the consumers start, so that no frame runs through the old rig's truth
+            self.set_calibration(source.true_calibration(), origin=TRUE_CALIBRATION)
         self.reader = SourceReader(source)
         if not self.sync:
             self.reader.start()
@@ -143,11 +147,30 @@ class Rig:
             proc.stop()
             self._consumers[key] = self._new_consumer(key, proc.fn, proc.workers)
         self.events.sourceChanged.emit(source.name)
-        if isinstance(source, SyntheticRig) and (
-            self.calibration is None or self.calibration_origin == TRUE_CALIBRATION
-        ):
-            # the previous synthetic rig's truth is not this one's (other lenses, size or baseline)
-            self.set_calibration(source.true_calibration(), origin=TRUE_CALIBRATION)
+
+    def _truth_is_stale(self, source) -> bool:
+        """No calibration yet, or the previous synthetic rig's true one for other cameras (lenses,
+        image size or baseline). A truth for the same cameras is kept, so that a misalignment set
+        since (a knocked camera, simulated) still shows against it."""
+        c = self.calibration
+        if c is None:
+            return True
+        if self.calibration_origin != TRUE_CALIBRATION:
+            return False  # solved, loaded or derived: the technician's, never replaced
+        t = source.true_calibration()
+        same = (
+            c.image_size == t.image_size
+            and c.left.model == t.left.model
+            and all(
+                np.allclose(a.K, b.K)
+                and np.asarray(a.D).shape == np.asarray(b.D).shape
+                and np.allclose(a.D, b.D)
+                for a, b in ((c.left, t.left), (c.right, t.right))
+            )
+            # the baseline along x: a misalignment (vertical offset, roll) moves T off it only
+            and abs(abs(float(np.ravel(c.T)[0])) - abs(float(np.ravel(t.T)[0]))) < 0.5
+        )
+        return not same
 
     def stop_source(self, timeout: float = 2.0) -> bool:
         """Stop reading (consumers stay registered and resume with the next source)."""

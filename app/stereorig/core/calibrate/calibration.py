@@ -79,6 +79,10 @@ class CalibOptions:
     def __post_init__(self):
         if self.model not in MODELS:
             raise CalibrationError(f"unknown lens model '{self.model}' (use {', '.join(MODELS)})")
+        if self.model == "fisheye" and self.fix_principal_point and self.joint:
+            # cv2.fisheye.stereoCalibrate ignores CALIB_FIX_PRINCIPAL_POINT: keep the per-camera
+            # intrinsics (whose principal points were fixed) instead of letting it move them
+            object.__setattr__(self, "joint", False)
         if self.model == "fisheye" and self.fix_aspect_ratio:
             raise CalibrationError(
                 "the fisheye model cannot fix the aspect ratio (fx and fy are both estimated)"
@@ -271,9 +275,11 @@ def _intrinsic_std(std: np.ndarray, n_dist: int) -> dict:
     return {n: float(s[i]) for i, n in enumerate(names[: 4 + n_dist]) if i < len(s)}
 
 
-def calibrate(obs: Observations, options: CalibOptions | None = None, criteria=_CRIT):
+def calibrate(obs: Observations, options: CalibOptions | None = None, criteria=_CRIT, advise: bool = True):
     """Job: calibrate each camera, then the pair. Returns a CalibrationResult. *criteria*:
-    OpenCV's termination criteria (QUICK_CRIT for an estimate while capturing)."""
+    OpenCV's termination criteria (QUICK_CRIT for an estimate while capturing). *advise*: when a
+    pinhole model folds inside the image, also try the fisheye model to say which advice fits
+    (one more solve; off for the estimates no one reads the notes of)."""
     options = options or CalibOptions()
     used = [p for p in obs.pairs if p.index not in options.exclude]
     if len(used) < MIN_PAIRS:
@@ -338,11 +344,9 @@ def calibrate(obs: Observations, options: CalibOptions | None = None, criteria=_
             "its corners: beyond where the boards reached it maps two directions to one pixel, so "
             "positions there are wrong"
         )
-        wide = (
-            None
-            if options.fisheye
-            else (yield from _fisheye_instead(objp, ipl, ipr, size, options, criteria))
-        )
+        wide = None
+        if advise and not options.fisheye:
+            wide = yield from _scaled(_fisheye_instead(objp, ipl, ipr, size, options, criteria), 0.9, 0.98)
         if wide is not None and wide[1] >= 1.0 and wide[0] <= 1.05 * s.rms:
             note += (
                 f"; the fisheye model fits the same corners (RMS {wide[0]:.3f} px) and does not fold: "

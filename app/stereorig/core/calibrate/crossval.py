@@ -131,7 +131,7 @@ def calibrate_halves(result: CalibrationResult, options: CalibOptions | None = N
         yield Progress("cross-validation", 0.05 + 0.22 * k, f"cross-validation: calibrating {name}")
         drop = frozenset(set(p.index for p in obs.pairs) - set(keep))
         try:
-            job = calibrate(obs, replace(options, exclude=drop))
+            job = calibrate(obs, replace(options, exclude=drop), advise=False)
             res = yield from _scaled(job, 0.05 + 0.22 * k, 0.27 + 0.22 * k)
         except CalibrationError as e:
             raise CalibrationError(f"cross-validation: {name} could not be calibrated ({e})") from None

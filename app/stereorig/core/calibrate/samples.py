@@ -161,7 +161,7 @@ def assess_samples(obs, working_distance_m: float, target_pct: float, coverage=N
     CalibrationError when there are too few pairs to solve yet."""
     if len(obs.pairs) < MIN_PAIRS:
         raise CalibrationError(f"{len(obs.pairs)} pair(s) so far: the first estimate comes at {MIN_PAIRS}")
-    result = yield from _scaled(calibrate(obs, options or CalibOptions(), QUICK_CRIT), 0.0, 0.7)
+    result = yield from _scaled(calibrate(obs, options or CalibOptions(), QUICK_CRIT, advise=False), 0.0, 0.7)
     yield Progress("samples", 0.75, "predicting the depth error")
     out = advise(result, working_distance_m, target_pct, coverage)
     yield Progress("samples", 1.0, out.advice)

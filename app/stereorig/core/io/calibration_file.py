@@ -20,6 +20,9 @@ from stereorig.core.model import CameraIntrinsics, StereoCalibration
 from stereorig.core.rectification import RectifyGeometry, stereo_rectify
 
 FORMAT_VERSION = 1
+# a fisheye calibration's D1/D2 hold k1..k4, which a reader that knows only version 1 would take
+# for OpenCV's k1 k2 p1 p2: such files say version 2
+FISHEYE_FORMAT_VERSION = 2
 MAX_TEXT_BYTES = 4 * 1024 * 1024  # calibration and camera_info files are a few kB
 
 
@@ -53,7 +56,7 @@ def save_calibration(path: str | Path, calib: StereoCalibration, geom: RectifyGe
     calib = calib.with_essential()
     ext = ".xml" if path.suffix.lower() == ".xml" else ".yaml"
     fs = cv2.FileStorage(ext, cv2.FILE_STORAGE_WRITE | cv2.FILE_STORAGE_MEMORY)
-    fs.write("format_version", FORMAT_VERSION)
+    fs.write("format_version", FISHEYE_FORMAT_VERSION if calib.fisheye else FORMAT_VERSION)
     fs.write("generator", "stereorig")
     fs.write("created", calib.created or "")
     w, h = calib.image_size
@@ -299,6 +302,12 @@ def load_calibration(path: str | Path) -> tuple[StereoCalibration, RectifyGeomet
     the calibration so that the two always agree."""
     text = read_text(path, "calibration file")
     fs = _parse_opencv_text(text, path)
+    vn = fs.getNode("format_version")
+    if not vn.empty() and (vn.isInt() or vn.isReal()) and vn.real() > FISHEYE_FORMAT_VERSION:
+        raise FormatError(
+            f"{path} was written by a newer stereorig (format {vn.real():g}); this one reads up to "
+            f"format {FISHEYE_FORMAT_VERSION}"
+        )
     try:
         M1, M2 = _mat(fs, "M1", (3, 3), path), _mat(fs, "M2", (3, 3), path)
         _check_camera(M1, "M1", path)

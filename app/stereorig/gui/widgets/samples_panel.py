@@ -18,9 +18,10 @@ def options_like(calib) -> CalibOptions:
     """The lens model and flags of the current calibration (what a recalibration would use),
     or the defaults before the first one."""
     o = (calib.options or {}) if calib is not None else {}
+    default = "fisheye" if calib is not None and calib.fisheye else "radial3"  # a truth or a ROS import
     try:
         return CalibOptions(
-            model=str(o.get("model", "radial3")),
+            model=str(o.get("model", default)),
             tangential=bool(o.get("tangential", True)),
             fix_principal_point=bool(o.get("fix_principal_point", False)),
             fix_aspect_ratio=bool(o.get("fix_aspect_ratio", False)),
