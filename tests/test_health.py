@@ -108,3 +108,23 @@ def test_the_align_gauges_carry_the_health_check_once_a_period():
     assert moved is not first and moved.vertical_error_px > 1.9
     job.set_calibration(rig.true_calibration())  # recalibrated: checked again at once
     assert abs(job(rig.read()).health.vertical_error_px) < 0.3
+
+
+@pytest.mark.parametrize("pitch", [0.0, 0.25])
+def test_the_live_monitors_capped_check_reads_as_the_full_one(pitch):
+    """The Align and Depth monitors refine at most HealthMonitor.MAX_MATCHES matches (their CPU
+    is the live loop's): the reading stays that of all matches."""
+    from stereorig.core.calibrate.health import HealthMonitor
+
+    rig = SyntheticRig(seed=0)
+    calib = rig.true_calibration()
+    rig.set_misalignment(pitch_deg=pitch)
+    f = rig.read()
+    full = check_health(calib, f.left, f.right)
+    capped = check_health(calib, f.left, f.right, max_matches=HealthMonitor.MAX_MATCHES)
+    assert capped.matches <= HealthMonitor.MAX_MATCHES < full.matches
+    # measured: 0.019 px apart at pitch 0 (336 of 1412 matches), 0.013 px at 0.25° (2.75 px)
+    assert capped.vertical_error_px == pytest.approx(full.vertical_error_px, abs=0.05)
+    reading = HealthMonitor(period_s=0.0)
+    reading.set_calibration(calib)
+    assert reading(f).matches <= HealthMonitor.MAX_MATCHES

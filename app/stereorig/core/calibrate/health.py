@@ -102,10 +102,17 @@ def tukey_plane_fit(x, y, dy, k0: float = 3.0, k_min: float = 1.0, iters: int = 
     return (float(p[0]), float(p[1]), float(p[2])), inl, k
 
 
-def rectified_matches(calib, left: np.ndarray, right: np.ndarray, maps: RectifyMaps | None = None):
+def rectified_matches(
+    calib,
+    left: np.ndarray,
+    right: np.ndarray,
+    maps: RectifyMaps | None = None,
+    max_matches: int | None = None,
+):
     """Natural feature matches between the rectified views of a raw pair: (left, right) points
-    (N, 2) in rectified pixels, the right ones refined to sub-pixel. Raises HealthError when
-    the scene has too few."""
+    (N, 2) in rectified pixels, the right ones refined to sub-pixel. *max_matches*: refine only
+    that many, drawn evenly from all (the refinement is the check's main cost). Raises
+    HealthError when the scene has too few."""
     size = (left.shape[1], left.shape[0])
     if tuple(calib.image_size) != size:
         raise HealthError(
@@ -114,7 +121,10 @@ def rectified_matches(calib, left: np.ndarray, right: np.ndarray, maps: RectifyM
         )
     maps = maps or RectifyMaps.from_calibration(calib)
     rl, rr = maps.rectify(to_gray(left), to_gray(right))
-    orb = cv2.ORB_create(nfeatures=3000, fastThreshold=10)
+    # ~half the features end as refined matches; the live cap needs fewer (ORB and the matching
+    # of 3000 features cost as much as the refinement)
+    nfeatures = 3000 if max_matches is None else int(min(3000, max(500, 2.5 * max_matches)))
+    orb = cv2.ORB_create(nfeatures=nfeatures, fastThreshold=10)
     kl, dl = orb.detectAndCompute(rl, None)
     kr, dr = orb.detectAndCompute(rr, None)
     n = 0
@@ -125,6 +135,10 @@ def rectified_matches(calib, left: np.ndarray, right: np.ndarray, maps: RectifyM
         # rectified stereo: matches lie on (nearly) the same row, right of nothing
         ok = (pl[:, 0] - pr[:, 0] > -2) & (np.abs(pl[:, 1] - pr[:, 1]) < 0.05 * size[1] + 3)
         pl, pr = pl[ok], pr[ok]
+        if max_matches is not None and len(pl) > max_matches:
+            pick = np.random.default_rng(0).choice(len(pl), max_matches, replace=False)
+            pick.sort()
+            pl, pr = pl[pick], pr[pick]
         pr_ref, keep = _refine(rl.astype(np.float32), rr.astype(np.float32), pl, pr)
         pl = pl[keep]
         n = len(pl)
@@ -136,11 +150,18 @@ def rectified_matches(calib, left: np.ndarray, right: np.ndarray, maps: RectifyM
     return pl, pr_ref
 
 
-def check_health(calib, left: np.ndarray, right: np.ndarray, maps: RectifyMaps | None = None) -> HealthReport:
+def check_health(
+    calib,
+    left: np.ndarray,
+    right: np.ndarray,
+    maps: RectifyMaps | None = None,
+    max_matches: int | None = None,
+) -> HealthReport:
     """Check that *calib* still fits the rig that took the raw pair (left, right). Raises
-    HealthError when the scene has too few feature matches to judge."""
+    HealthError when the scene has too few feature matches to judge. *max_matches*: see
+    rectified_matches (the live monitors' cap)."""
     maps = maps or RectifyMaps.from_calibration(calib)
-    pl, pr_ref = rectified_matches(calib, left, right, maps)
+    pl, pr_ref = rectified_matches(calib, left, right, maps, max_matches)
     g = maps.geometry
     f = g.focal_px
     cx, cy = -g.Q[0, 3], -g.Q[1, 3]
@@ -168,6 +189,12 @@ class HealthMonitor:
     (between checks it returns the last reading). A reading is a HealthReport or the sentence
     why there is none; None without a calibration for the frame's image size. Thread-safe."""
 
+    # the live line refines this many matches (from 2.5x as many ORB features): the median
+    # mismatch of ~330 is within 0.02 px of that of all ~1400 on the synthetic rig, for a half to
+    # a third of the CPU (a check of all took 160-300 ms of CPU at 640x360 and 1280x720: 11-13 %
+    # of a core every 2 s on the Depth step, beside the depth workers)
+    MAX_MATCHES = 400
+
     def __init__(self, period_s: float = 1.0, clock=time.monotonic):
         self.period_s = period_s
         self._clock = clock
@@ -193,7 +220,7 @@ class HealthMonitor:
         if maps is None:
             maps = RectifyMaps.from_calibration(calib)
         try:
-            reading = check_health(calib, frame.left, frame.right, maps)
+            reading = check_health(calib, frame.left, frame.right, maps, self.MAX_MATCHES)
         except HealthError as e:
             reading = str(e)
         with self._lock:

@@ -126,7 +126,8 @@ class DepthPage(Page):
         self.keep_up_hint.setStyleSheet("color:#b06000;")
         self.keep_up_hint.hide()
         main.addWidget(self.keep_up_hint)
-        # the rig health check, every 2 s in its own consumer (~80 ms a check at 640x480)
+        # the rig health check, every 4 s in its own consumer (60-90 ms of CPU a check with the
+        # monitor's cap of 400 matches; every 2 s and uncapped it took 11-13 % of a core)
         self.health_monitor = HealthMonitor(period_s=self.HEALTH_PERIOD_S)
         self.health = HealthPanel(rig=rig, bridge=bridge, show_reading=True, history=False)
         main.addWidget(self.health)
@@ -365,7 +366,7 @@ class DepthPage(Page):
     WORKERS = default_workers()
 
     HEALTH = "depth-health"
-    HEALTH_PERIOD_S = 2.0
+    HEALTH_PERIOD_S = 4.0
 
     def activate(self):
         self.job.set_calibration(self.rig.calibration)
