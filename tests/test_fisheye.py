@@ -54,6 +54,10 @@ def test_the_wide_rig_sees_130_degrees_through_a_fisheye_lens():
     corner = np.array([[cam.cx + w / 2, cam.cy + h / 2]])
     x, y = lens.normalize(cam, corner)[0]
     assert math.degrees(math.atan(math.hypot(x, y))) == pytest.approx(65.0, abs=0.01)
+    # the field of view the Parameters tab shows is the edges' ray angles (104.8° across)
+    edges = lens.normalize(cam, [(0, cam.cy), (w, cam.cy), (cam.cx, 0), (cam.cx, h)])
+    ang = np.degrees(np.arctan(np.hypot(*edges.T)))
+    assert cam.fov_deg() == pytest.approx((ang[0] + ang[1], ang[2] + ang[3]), abs=1e-6)
     # a pinhole lens this wide would need a focal length 2.1x shorter to see the same corner
     assert cam.fx < 0.6 * RigConfig().focal_scale * w
     with pytest.raises(ValueError, match="lens"):

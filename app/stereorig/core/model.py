@@ -44,8 +44,22 @@ class CameraIntrinsics:
     def fov_deg(self) -> tuple[float, float]:
         """Horizontal and vertical field of view in degrees, from f and the image size."""
         w, h = self.size
-        if self.fisheye:  # equidistant: the angle grows with the radius (k1..k4 ignored)
-            return (math.degrees(w / self.fx), math.degrees(h / self.fy))
+        if self.fisheye:  # the ray angles of the edges' midpoints, through k1..k4
+
+            def angle(r):
+                k = np.asarray(self.D, float).ravel()[:4]
+                t = r
+                for _ in range(30):  # Newton on θ(1 + k1θ² + k2θ⁴ + k3θ⁶ + k4θ⁸) = r
+                    t2 = t * t
+                    f = t * (1 + t2 * (k[0] + t2 * (k[1] + t2 * (k[2] + t2 * k[3])))) - r
+                    df = 1 + t2 * (3 * k[0] + t2 * (5 * k[1] + t2 * (7 * k[2] + t2 * 9 * k[3])))
+                    t -= f / df
+                return t
+
+            return (
+                math.degrees(angle(self.cx / self.fx) + angle((w - self.cx) / self.fx)),
+                math.degrees(angle(self.cy / self.fy) + angle((h - self.cy) / self.fy)),
+            )
         return (
             math.degrees(2 * math.atan(w / (2 * self.fx))),
             math.degrees(2 * math.atan(h / (2 * self.fy))),
