@@ -12,7 +12,7 @@ from stereorig.core import lens
 from stereorig.core.acquire.factory import source_from_spec
 from stereorig.core.acquire.synthetic import RigConfig, SyntheticRig
 from stereorig.core.calibrate.boards import parse_board_spec
-from stereorig.core.calibrate.calibration import CalibOptions, calibrate, detect_pairs
+from stereorig.core.calibrate.calibration import CalibOptions, calibrate, detect_pairs, verdict
 from stereorig.core.calibrate.covariance import calibration_covariance
 from stereorig.core.depth.matching import preset
 from stereorig.core.depth.rangecheck import small_box_px, summarise, synthetic_range_check
@@ -157,6 +157,9 @@ def test_pinhole_models_fit_the_boards_but_not_the_wide_lens_beyond_them(wide):
         # and the calibration says so: the model folds back at 74-83 % of the way to the corner,
         # and the fisheye model fits the same corners without folding
         assert any("calibrate with the fisheye model" in n for n in pin_notes[model])
+        # and the verdict, which the window and the report show, carries it
+        v = verdict(res)
+        assert v.grade != "good" and any("calibrate with the fisheye model" in r for r in v.reasons)
     assert min(lens.reach(fe.calibration.left), lens.reach(fe.calibration.right)) > 1
     assert not [n for n in fe.notes if "folds back" in n]
     # the fisheye model maps rays one-to-one up to 90° for lenses up to 170°
@@ -263,6 +266,19 @@ def test_calibrate_fisheye_from_the_command_line(capsys, tmp_path, wide_frames):
     assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["lens_model"] == "fisheye"
     with pytest.raises(SystemExit):
         main([*args, "--model", "spherical", "-o", str(out)])
+    # the range check's synthetic rig takes the calibration's lenses, and refuses other ones
+    capsys.readouterr()
+    assert main(["rangecheck", "--calib", str(out), "--lens", "pinhole"]) == 2
+    assert "fisheye calibration" in capsys.readouterr().err
+
+
+def test_a_calibration_for_other_lenses_is_said_to_be_for_other_cameras():
+    from stereorig.core.camera_settings import compare_settings
+
+    wide, normal = SyntheticRig(lens="fisheye"), SyntheticRig()
+    said = compare_settings(wide.camera_settings(), normal.camera_settings())
+    assert said and "fisheye lens" in said[0]
+    assert compare_settings(normal.camera_settings(), SyntheticRig().camera_settings()) == []
 
 
 def test_health_check_and_rotation_re_estimate_on_the_wide_rig():
@@ -296,3 +312,14 @@ def test_cross_validation_of_a_fisheye_calibration(wide):
     cv = run_job(cross_validate(result))
     assert cv.consistent, cv.verdict
     assert all(np.isfinite(cv.predicted_sigma_pct[:2]))
+
+
+def test_cross_validation_says_when_the_poses_do_not_determine_the_lens_model(wide):
+    from stereorig.core.calibrate.crossval import cross_validate
+
+    _, obs, _ = wide
+    # the rational model's 8 coefficients on the wide rig's corners: its σ is unknown, which is
+    # said as such (it was reported as "beyond this rig's range", a wrong square size)
+    rational = run_job(calibrate(obs, CalibOptions(model="rational")))
+    with pytest.raises(CalibrationError, match="do not determine its rational model"):
+        run_job(cross_validate(rational, working_distance_m=2.0))

@@ -628,11 +628,17 @@ def cmd_rangecheck(args):
     from stereorig.core.io import load_calibration
     from stereorig.core.jobs import run_job
 
+    calib = load_calibration(args.calib)[0] if args.calib else None
+    lens = args.lens or (calib.left.model if calib is not None else "pinhole")
+    if calib is not None and calib.left.model != lens:
+        raise StereorigError(
+            f"{args.calib} is a {calib.left.model} calibration but the rig was asked for {lens} lenses: "
+            "a calibration only measures with the lenses it was made for"
+        )
     rig = open_source(
         f"synthetic:width={args.size[0]},height={args.size[1]},baseline={args.baseline},"
-        f"profile={args.profile},seed={args.seed}"
+        f"profile={args.profile},seed={args.seed},lens={lens}"
     )
-    calib = load_calibration(args.calib)[0] if args.calib else None
     job = synthetic_range_check(
         rig,
         calib,
@@ -962,6 +968,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="the synthetic cameras' look: two cheap webcams (default) or ideal cameras",
     )
     p.add_argument("--seed", type=int, default=0, help="scene and noise seed")
+    p.add_argument(
+        "--lens",
+        choices=("pinhole", "fisheye"),
+        default=None,
+        help="the synthetic cameras' lenses: normal, or 130° fisheye (default: the --calib file's)",
+    )
     p.add_argument(
         "--box",
         choices=("small", "large"),

@@ -505,7 +505,8 @@ class SyntheticRig(FrameSource):
         cfg = self.config
         out = {}
         for side, look in zip(("left", "right"), cfg.looks()):
-            s = empty(self.size, f"synthetic {cfg.profile} camera ({side})")
+            lens = ", fisheye lens" if cfg.lens == "fisheye" else ""  # other lenses are other cameras
+            s = empty(self.size, f"synthetic {cfg.profile} camera{lens} ({side})")
             s.update(
                 fps=float(cfg.fps),
                 exposure=float(cfg.exposure_ms),

@@ -543,6 +543,11 @@ def verdict(
             f"coverage: least covered is {worst} at {100 * v:.0f} %"
             + ("" if lvl == 0 else f" (move the board more in {worst})")
         )
+    for note in result.notes:
+        # what the solve noticed (a lens model that folds inside the image, a pairing problem):
+        # usable at best, and said where the verdict is read (the window, the report)
+        levels.append(1)
+        reasons.append(note)
     if measured_baseline_mm:
         d = abs(c.baseline_mm - measured_baseline_mm) / measured_baseline_mm
         lvl = 0 if d <= 0.02 else 1 if d <= 0.05 else 2

@@ -175,6 +175,14 @@ def compare_halves(result: CalibrationResult, results, working_distance_m=None) 
     in_range = [ok and p <= 2 * MAX_SIGMA_PCT for ok, p in zip(in_range, pred)]
     inter, chrono, pred, full_sigma = only(inter), only(chrono), only(pred), only(full_sigma)
     if not any(in_range):
+        if any(f_b / z >= MIN_DISPARITY_PX for z in zs):
+            # the disparity is there, the σ is not: parameters the poses do not pin down
+            raise CalibrationError(
+                "cross-validation: the calibration's predicted depth σ is unknown or over "
+                f"{MAX_SIGMA_PCT:g} % at every distance compared: these poses do not determine its "
+                f"{full.options.get('model', 'lens')} model's parameters (a simpler lens model, or "
+                "pairs with the board nearer the image's corners)"
+            )
         raise CalibrationError(
             "cross-validation: every distance compared is beyond this rig's range (disparity under "
             f"{MIN_DISPARITY_PX:g} px); check the board's square size, which sets the scale"
@@ -187,10 +195,18 @@ def compare_halves(result: CalibrationResult, results, working_distance_m=None) 
     ]
     if far:
         z, m, p, split = max(far, key=lambda t: t[1] / t[2])
+        if any("fisheye model" in n for n in result.notes):
+            # a lens model that cannot describe the lens makes halves disagree too (seen on the
+            # 130° rig calibrated with the radial model): that is the first thing to fix
+            cause = "the lens model does not fit this lens: calibrate with the fisheye model (see the note)"
+        else:
+            cause = (
+                "the board may have flexed or a camera moved during capture; check the board is rigid "
+                "and the cameras are fixed, then capture again"
+            )
         verdict = (
             f"the halves disagree ({split}): their depths are {m:.2f} % apart at {z:.3g} m, "
-            f"{m / p:.0f} × the {p:.2f} % predicted — the board may have flexed or a camera moved "
-            "during capture; check the board is rigid and the cameras are fixed, then capture again"
+            f"{m / p:.0f} × the {p:.2f} % predicted — {cause}"
         )
     else:
         zw = working_distance_m or 2.0

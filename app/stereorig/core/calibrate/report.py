@@ -37,7 +37,7 @@ def parameter_rows(calib) -> list[tuple[str, str, str]]:
         names = ["k1", "k2", "k3", "k4"] if cam.fisheye else ["k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6"]
         for n, v in zip(names, np.asarray(cam.D).ravel()):
             rows.append((f"{side} {n}", f"{v:.6f}", s(f"{side}.{n}", "{:.6f}")))
-        rows.append((f"{side} field of view (°)", f"{fovh:.2f} x {fovv:.2f}", ""))
+        rows.append((f"{side} field of view (°, horizontal x vertical)", f"{fovh:.2f} x {fovv:.2f}", ""))
     rx, ry, rz = calib.rotation_angles_deg()
     rows += [
         ("R about x (°)", f"{rx:.4f}", s("R.x_deg", "{:.4f}")),
