@@ -306,10 +306,16 @@ def test_health_check_and_rotation_re_estimate_on_the_wide_rig():
 
 
 def test_cross_validation_of_a_fisheye_calibration(wide):
-    from stereorig.core.calibrate.crossval import cross_validate
+
+    from stereorig.core.calibrate.crossval import calibrate_halves, compare_halves
 
     _, _, result = wide
-    cv = run_job(cross_validate(result))
+    # the halves are solved with the calibration's own lens model unless told otherwise (they
+    # were solved with radial3 by default, and disagreed 1.5-10x for that reason alone)
+    halves = run_job(calibrate_halves(result))
+    assert all(h.calibration.fisheye for h in halves)
+    cv = compare_halves(result, halves, 2.0)
+    # measured (seeds 0-2, 16 and 24 pairs): the halves agree in 11 of 12, within 0.35-2.1x σ
     assert cv.consistent, cv.verdict
     assert all(np.isfinite(cv.predicted_sigma_pct[:2]))
 

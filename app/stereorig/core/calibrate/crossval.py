@@ -105,6 +105,17 @@ def _nulls(vals):
     return [None if not np.isfinite(v) else float(v) for v in vals]
 
 
+def options_of(calib) -> CalibOptions:
+    """The options a calibration was solved with (its file's ``options``), for solving again."""
+    o = calib.options or {}
+    keys = ("tangential", "fix_principal_point", "fix_aspect_ratio", "alpha", "joint")
+    kw = {k: o[k] for k in keys if k in o}
+    try:
+        return CalibOptions(model=str(o.get("model", "fisheye" if calib.fisheye else "radial3")), **kw)
+    except (CalibrationError, TypeError, ValueError):
+        return CalibOptions(model="fisheye" if calib.fisheye else "radial3")
+
+
 def _halves(indices):
     inter = (indices[0::2], indices[1::2])
     k = len(indices) // 2
@@ -114,9 +125,10 @@ def _halves(indices):
 
 def calibrate_halves(result: CalibrationResult, options: CalibOptions | None = None):
     """Job: calibrate the interleaved halves and the first and second half of *result*'s
-    pairs with *options* (the result's own). Returns the four CalibrationResults. Raises
+    pairs with *options* (by default the result's own: halves solved with another lens model
+    would disagree for that reason alone). Returns the four CalibrationResults. Raises
     CalibrationError, with what to do, when there are too few pairs or a half fails."""
-    options = options or CalibOptions()
+    options = options or options_of(result.calibration)
     used = list(result.calibration.pairs_used)
     if len(used) < MIN_PAIRS:
         raise CalibrationError(
