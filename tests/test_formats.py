@@ -258,3 +258,15 @@ def test_colour_maps_keep_invalid_black_and_are_monotonic_in_grey():
     assert not np.array_equal(colour_lut("jet"), colour_lut("turbo"))
     with pytest.raises(StereorigError, match="unknown colour map"):
         colour_lut("rainbow")
+
+
+def test_an_imported_calibration_has_no_rms_not_minus_one(tmp_path):
+    from stereorig.core.acquire.synthetic import SyntheticRig
+    from stereorig.core.describe import describe_file
+
+    t = SyntheticRig().true_calibration()
+    lp, rp = save_ros(tmp_path, t, stereo_rectify(t))
+    imported, _ = load_ros(lp, rp)
+    p = save_calibration(tmp_path / "imported.yaml", imported)  # stored as -1: not known
+    assert np.isnan(load_calibration(p)[0].rms)
+    assert describe_file(p)["rms"] is None

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import cv2
@@ -47,7 +48,7 @@ def describe_file(path: str | Path) -> dict:
         return {
             "type": "stereo calibration",
             "size": list(c.image_size),
-            "rms": c.rms,
+            "rms": c.rms if math.isfinite(c.rms) else None,  # an imported calibration has none
             "lens_model": c.left.model,
             "baseline_mm": c.baseline_mm,
             "fx_left": c.left.fx,

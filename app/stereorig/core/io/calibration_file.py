@@ -360,7 +360,7 @@ def load_calibration(path: str | Path) -> tuple[StereoCalibration, RectifyGeomet
             CameraIntrinsics(M2, D2, (w, h), model),
             R,
             T,
-            rms=real("rms"),
+            rms=real("rms") if real("rms") >= 0 else float("nan"),  # -1: not known (an import)
             per_view_errors=None if pve is None else pve.reshape(-1, 2),
             pairs_used=() if pu is None else tuple(int(v) for v in pu.ravel()),
             square_size_mm=sq if sq > 0 else float("nan"),
