@@ -63,6 +63,8 @@ class CrossValidationPlot(pg.PlotWidget):
         top = float(np.nanmax(np.concatenate([inter, chrono, FAR_RATIO * pred]))) if len(z) else 1.0
         self.setYRange(0, 1.5 * top)  # room for the legend above the curves
         colour = "#188038" if cv.consistent else "#c5221f"
-        self.setTitle(
-            cv.verdict if len(cv.verdict) < 90 else cv.verdict[:87] + "…", color=colour, size="10pt"
-        )
+        # the measurement, never cut off: the cause and what to do are in the verdict beside
+        head = cv.verdict.split(" — ")[0]
+        if len(head) > 95:
+            head = head.split(": ")[0] + " (the verdict says why)"
+        self.setTitle(head, color=colour, size="10pt")
