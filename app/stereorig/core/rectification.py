@@ -93,7 +93,7 @@ def _fisheye_rectify(calib: StereoCalibration, alpha: float, size) -> RectifyGeo
         )
 
     native = float(np.mean([calib.left.fx, calib.left.fy, calib.right.fx, calib.right.fy]))
-    whole = float(rectify(1.0)[2][0, 0])
+    whole = float(rectify(1.0)[2][0, 0]) if alpha > 0 else native
     target = (1 - alpha) * native + alpha * whole
     f_b = float(rectify(alpha)[2][0, 0])
     R1, R2, P1, P2, Q = rectify(alpha, f_b / target)

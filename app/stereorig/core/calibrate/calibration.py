@@ -113,6 +113,25 @@ class CalibOptions:
             f |= cv2.CALIB_FIX_ASPECT_RATIO
         return f
 
+    @classmethod
+    def of(cls, calib) -> CalibOptions:
+        """The options *calib* was solved with (its ``options``), to solve again alike: the
+        defaults for its lens when it has none (a synthetic truth, an import) or when they are not
+        this version's; the defaults without a calibration."""
+        if calib is None:
+            return cls()
+        o = calib.options or {}
+        model = "fisheye" if calib.fisheye else "radial3"
+        kw = {
+            k: o[k]
+            for k in ("tangential", "fix_principal_point", "fix_aspect_ratio", "alpha", "joint")
+            if k in o
+        }
+        try:
+            return cls(model=str(o.get("model", model)), **kw)
+        except (CalibrationError, TypeError, ValueError):
+            return cls(model=model)
+
     def as_dict(self) -> dict:
         return {
             "model": self.model,

@@ -105,17 +105,6 @@ def _nulls(vals):
     return [None if not np.isfinite(v) else float(v) for v in vals]
 
 
-def options_of(calib) -> CalibOptions:
-    """The options a calibration was solved with (its file's ``options``), for solving again."""
-    o = calib.options or {}
-    keys = ("tangential", "fix_principal_point", "fix_aspect_ratio", "alpha", "joint")
-    kw = {k: o[k] for k in keys if k in o}
-    try:
-        return CalibOptions(model=str(o.get("model", "fisheye" if calib.fisheye else "radial3")), **kw)
-    except (CalibrationError, TypeError, ValueError):
-        return CalibOptions(model="fisheye" if calib.fisheye else "radial3")
-
-
 def _halves(indices):
     inter = (indices[0::2], indices[1::2])
     k = len(indices) // 2
@@ -128,7 +117,7 @@ def calibrate_halves(result: CalibrationResult, options: CalibOptions | None = N
     pairs with *options* (by default the result's own: halves solved with another lens model
     would disagree for that reason alone). Returns the four CalibrationResults. Raises
     CalibrationError, with what to do, when there are too few pairs or a half fails."""
-    options = options or options_of(result.calibration)
+    options = options or CalibOptions.of(result.calibration)
     used = list(result.calibration.pairs_used)
     if len(used) < MIN_PAIRS:
         raise CalibrationError(

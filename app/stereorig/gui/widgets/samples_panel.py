@@ -14,22 +14,6 @@ from stereorig.core.errors import StereorigError
 from stereorig.gui.jobs import start_job
 
 
-def options_like(calib) -> CalibOptions:
-    """The lens model and flags of the current calibration (what a recalibration would use),
-    or the defaults before the first one."""
-    o = (calib.options or {}) if calib is not None else {}
-    default = "fisheye" if calib is not None and calib.fisheye else "radial3"  # a truth or a ROS import
-    try:
-        return CalibOptions(
-            model=str(o.get("model", default)),
-            tangential=bool(o.get("tangential", True)),
-            fix_principal_point=bool(o.get("fix_principal_point", False)),
-            fix_aspect_ratio=bool(o.get("fix_aspect_ratio", False)),
-        )
-    except StereorigError:  # a file with a model this version does not know
-        return CalibOptions()
-
-
 class SamplesPanel(QtWidgets.QGroupBox):
     def __init__(self, *, rig, bridge, parent=None):
         super().__init__("Enough samples?", parent)
@@ -115,7 +99,7 @@ class SamplesPanel(QtWidgets.QGroupBox):
         todo = [n for n in range(3, len(obs.pairs)) if n not in self.history][-12:]  # earlier points, a few
         todo.reverse()  # the newest first: a job replaced by the next pair has drawn the most useful
 
-        opts = options_like(self.rig.calibration)
+        opts = CalibOptions.of(self.rig.calibration)  # what a recalibration would use
 
         def job():
             from dataclasses import replace
