@@ -129,7 +129,7 @@ def test_at_half_resolution_the_colours_are_made_on_the_matched_pixels_and_equal
         r = pipe.process(f.left, f.right)
         assert r.colour.shape == (h, w, 3)
         np.testing.assert_array_equal(r.colour, colourise(r.disparity, 0, 32))
-        full = Matcher(params).compute(r.rect_left, r.rect_right, native=native)
+        full = Matcher(params).compute(*r.matched, native=native, full_size=(w, h))
         assert native["disparity"].shape[1] < w
         np.testing.assert_array_equal(full, r.disparity)
         big = cv2.resize(native["disparity"], (w, h), interpolation=cv2.INTER_NEAREST)
@@ -154,6 +154,62 @@ def test_the_live_rectification_equals_the_fixed_point_remap_within_two_grey_lev
     grey_l, grey_r = (cv2.cvtColor(v, cv2.COLOR_BGR2GRAY) for v in (f.left, f.right))
     g2l, g2l_grey, g2r = maps.rectify_live(grey_l, grey_r)  # grey cameras
     assert g2l.ndim == 2 and np.abs(g2l.astype(int) - gl).max() <= 2 and np.array_equal(g2r, gr)
+
+
+@pytest.mark.parametrize("size", [(1280, 720), (641, 361)])
+def test_below_scale_1_the_live_loop_rectifies_straight_to_the_matched_size_and_matches_the_same(size):
+    """Matching at scale 0.5, the live loop reduces the raw pair (INTER_AREA) and remaps at the
+    small size instead of rectifying at full size and reducing (CPU ~13 -> ~1.5 ms at
+    1280x720). The views are not shifted (phase correlation within 0.03 px; measured <= 0.023)
+    and differ by interpolation blur only (mean 0.7-1.9 grey levels measured, 1280x720 and
+    640x360); the disparities agree (median 0, 95th percentile 0.125 px, 0.07-0.23 % of the
+    pixels > 1 px apart). The full-size views are made on demand and equal rectify_live's."""
+    from stereorig.core.depth.pipeline import DepthPipeline
+
+    src = SyntheticRig(width=size[0], height=size[1], paced=False)
+    src.open()
+    f = src.read()
+    params = preset("fast", num_disparities=64, scale=0.5)
+    pipe = DepthPipeline(src.true_calibration(), params)
+    r = pipe.process(f.left, f.right)
+    m = Matcher(params)
+    work = m.work_size(size)
+    assert r.view.shape[:2] == work[::-1] and r.matched[0].shape == work[::-1]
+    assert r.full_views is None  # not made for the frame
+    rl, gl, gr = pipe.maps.rectify_live(f.left, f.right)
+    assert np.array_equal(r.rect_left, rl) and np.array_equal(r.rect_right, gr)
+    for got, full in ((r.matched[0], gl), (r.matched[1], gr)):
+        ref = cv2.resize(full, work, interpolation=cv2.INTER_AREA)
+        inner = (slice(40, -40), slice(40, -40))
+        (dx, dy), _ = cv2.phaseCorrelate(got[inner].astype(np.float64), ref[inner].astype(np.float64))
+        assert abs(dx) < 0.03 and abs(dy) < 0.03
+        assert np.abs(got.astype(float) - ref).mean() < 2.5
+    old = m.compute(gl, gr)  # rectified at full size, reduced by the matcher
+    both = np.isfinite(old) & np.isfinite(r.disparity)
+    assert abs(np.isfinite(old).mean() - np.isfinite(r.disparity).mean()) < 0.01
+    e = np.abs(old - r.disparity)[both]
+    assert np.median(e) == 0.0 and np.percentile(e, 95) <= 0.25 and (e > 1).mean() < 0.005
+    with pytest.raises(MatcherError, match="matched size"):
+        m.compute(gl, gr, full_size=size)  # full-size views announced as already reduced
+
+
+def test_a_cloud_coloured_from_a_reduced_view_takes_each_point_from_the_pixel_that_holds_it():
+    from stereorig.core.depth.reconstruction import make_cloud
+
+    src = SyntheticRig(width=320, height=240, paced=False)
+    src.open()
+    f = src.read()
+    params = preset("fast", num_disparities=32, scale=0.5)
+    from stereorig.core.depth.pipeline import DepthPipeline
+
+    pipe = DepthPipeline(src.true_calibration(), params)
+    r = pipe.process(f.left, f.right)
+    assert r.view.shape[:2] == (120, 160)
+    doubled = np.repeat(np.repeat(r.view, 2, axis=0), 2, axis=1)
+    for step in (1, 2, 3):
+        a = make_cloud(r.disparity, pipe.geometry, r.view, step=step)
+        b = make_cloud(r.disparity, pipe.geometry, doubled, step=step)
+        assert len(a.xyz) > 1000 and np.array_equal(a.rgb, b.rgb) and np.array_equal(a.xyz, b.xyz)
 
 
 def test_middlebury_quality_beats_plain_sgbm(shared):

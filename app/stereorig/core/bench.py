@@ -58,8 +58,14 @@ def run_bench(
         for _ in range(max(1, warmup)):  # at least one frame: the matchers warm up on it
             f = source.read()
             r = pipe.process(f.left, f.right)
+        size = tuple(pipe.geometry.size)
+
+        def match(m, pair):  # as the loop matches: the pair it matched, at the size it matched
+            gl = pair[0]
+            m.compute(*pair, full_size=None if (gl.shape[1], gl.shape[0]) == size else size)
+
         for m in matchers:
-            m.compute(r.rect_left, r.rect_right)
+            match(m, r.matched)
         done_frames = 0
         for b in range(blocks):
             n = frames * (b + 1) // blocks - frames * b // blocks
@@ -80,7 +86,7 @@ def run_bench(
                             for k in STAGES:
                                 stages[k].append(r.stages_ms.get(k, 0.0))
                             if len(kept) < 32:
-                                kept.append((r.rect_left, r.rect_right))
+                                kept.append(r.matched)
                             if r.cloud is not None:
                                 last_cloud[0] = len(r.cloud)
                         if progress and i % 20 == 0:
@@ -101,8 +107,7 @@ def run_bench(
             def match_loop(k, done=done):
                 m = matchers[k]
                 while (j := done.locked_claim()) is not None:
-                    rl, rr = kept[j % len(kept)]
-                    m.compute(rl, rr)
+                    match(m, kept[j % len(kept)])
 
             t0 = time.perf_counter()
             _in_threads(match_loop, workers, indexed=True)

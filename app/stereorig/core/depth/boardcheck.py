@@ -132,8 +132,6 @@ def board_distance_check(
             geom,
             r.disparity,
             roi_r,
-            r.rect_left,
-            r.rect_right,
             views=r.views,
             calib_sigma=cal_sigma,
             search_range=search,

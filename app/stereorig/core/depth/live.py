@@ -225,19 +225,13 @@ class DepthJob:
                 geometry,
                 r.disparity,
                 roi,
-                r.rect_left,
-                r.rect_right,
-                views=v,
+                views=v,  # the raw pair: the box's windows are resampled from it
                 calib_sigma=cal,
                 search_range=(params.min_disparity, params.max_disparity),
             )
             if box is not None:
                 wall = wall_metrics_or_none(geometry, r.disparity, roi)
-        p3 = (
-            [point_3d(geometry, r.disparity, p, r.rect_left, r.rect_right, views=v) for p in pts]
-            if want_pts
-            else []
-        )
+        p3 = [point_3d(geometry, r.disparity, p, views=v) for p in pts] if want_pts else []
         size = (
             float(np.linalg.norm(p3[0] - p3[1])) if len(p3) == 2 and all(p is not None for p in p3) else None
         )

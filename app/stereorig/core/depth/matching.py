@@ -216,23 +216,43 @@ class Matcher:
             mode=SGBM_MODES[p.mode],
         )
 
+    def work_size(self, size: tuple[int, int]) -> tuple[int, int]:
+        """The (width, height) matched for views of *size*: *size* times the scale."""
+        s = self.params.scale
+        if s == 1.0:
+            return tuple(size)
+        return (max(16, int(round(size[0] * s))), max(16, int(round(size[1] * s))))
+
     def compute(
-        self, left: np.ndarray, right: np.ndarray, timings: dict | None = None, native: dict | None = None
+        self,
+        left: np.ndarray,
+        right: np.ndarray,
+        timings: dict | None = None,
+        native: dict | None = None,
+        full_size: tuple[int, int] | None = None,
     ) -> np.ndarray:
         """Float32 disparity (pixels, rectified left view, full input size); NaN where invalid.
         If *timings* is given, 'match' and 'filter' milliseconds are stored in it. If *native* is
         given, native['disparity'] is the disparity at the matched resolution (in full-size
         pixels): the result is its nearest-neighbour enlargement, so whatever is done pixel by
-        pixel (colouring) can be done on it, at a quarter of the cost for scale 0.5."""
+        pixel (colouring) can be done on it, at a quarter of the cost for scale 0.5.
+        *full_size* (width, height): the views are already at ``work_size(full_size)`` (the
+        live loop rectifies straight to it) and the result is for views of *full_size*."""
         t0 = time.perf_counter()
         p, w = self.params, self._work
         gl, gr = _grey(left), _grey(right)
         if gl.shape != gr.shape:
             raise MatcherError("the left and right images differ in size")
-        full = gl.shape
+        full = gl.shape if full_size is None else (full_size[1], full_size[0])
         guide = left if p.edge_median else None  # colour, unfiltered
-        if p.scale != 1.0:
-            size = (max(16, int(round(full[1] * p.scale))), max(16, int(round(full[0] * p.scale))))
+        if full_size is not None:
+            if (gl.shape[1], gl.shape[0]) != self.work_size(full_size):
+                raise MatcherError(
+                    f"the views are {gl.shape[1]}x{gl.shape[0]}, not the matched size "
+                    f"{self.work_size(full_size)} of {full_size}"
+                )
+        elif p.scale != 1.0:
+            size = self.work_size((full[1], full[0]))
             gl = cv2.resize(gl, size, interpolation=cv2.INTER_AREA)
             gr = cv2.resize(gr, size, interpolation=cv2.INTER_AREA)
             if guide is not None:
@@ -260,7 +280,7 @@ class Matcher:
             disp = weighted_median(
                 disp, guide, edge_targets(disp), w.min_disparity, w.num_disparities
             ).astype(np.float32)
-        if p.scale != 1.0:
+        if gl.shape != full:
             disp *= np.float32(full[1] / gl.shape[1])  # before enlarging: a quarter of the pixels
             if native is not None:
                 native["disparity"] = disp

@@ -22,16 +22,38 @@ STAGES = ("grab", "rectify", "match", "filter", "reconstruct", "colourise")
 
 @dataclass
 class DepthResult:
+    """One processed pair. ``view`` is the rectified left view in colour as the live loop made
+    it: at the matching resolution when matching below scale 1 (then smaller than
+    ``disparity``), else at full size. ``rect_left`` (colour) and ``rect_right`` (grey) are the
+    full-size rectified views; when matching below scale 1 they are made from the raw pair
+    the first time they are asked for (a saved scene, Tune), not for every frame."""
+
     index: int
-    rect_left: np.ndarray
-    rect_right: np.ndarray  # grey
-    disparity: np.ndarray  # float32 px, NaN invalid
+    view: np.ndarray
+    disparity: np.ndarray  # float32 px, NaN invalid, full size
     depth_mm: np.ndarray | None
     colour: np.ndarray | None
     cloud: PointCloud | None
     stages_ms: dict = field(default_factory=dict)
     colour_map: str = "turbo"  # the map *colour* was made with
     views: RawViews | None = None  # the raw pair, for precise measurement of a region
+    full_views: tuple | None = field(default=None, repr=False)  # (rect_left, rect_right) once made
+    matched: tuple | None = field(default=None, repr=False)  # the grey pair as matched (bench)
+
+    def _full(self) -> tuple:
+        if self.full_views is None:  # two threads may both make it: the same images either way
+            v = self.views
+            rl, _, rr = v.maps.rectify_live(v.left, v.right)
+            self.full_views = (rl, rr)
+        return self.full_views
+
+    @property
+    def rect_left(self) -> np.ndarray:
+        return self._full()[0]
+
+    @property
+    def rect_right(self) -> np.ndarray:
+        return self._full()[1]
 
 
 @dataclass
@@ -92,13 +114,22 @@ class DepthPipeline:
         t = time.perf_counter()
         st = {"grab": grab_ms}
         # The left view is rectified in colour (display, cloud colours), the right one in grey
-        # (only matched): the cheapest order measured.
-        rl, rgl, rgr = self.maps.rectify_live(left, right)
+        # (only matched): the cheapest order measured. Matching below scale 1, both are made
+        # at the matched size straight from the raw pair (1280x720 at 0.5: ~1.5 ms, not ~13).
+        matcher = self._matcher()
+        size = tuple(self.geometry.size)
+        work = matcher.work_size(size)
+        if work != size:
+            rl, rgl, rgr = self.maps.rectify_live_reduced(left, right, work)
+            full_views, full_size = None, size
+        else:
+            rl, rgl, rgr = self.maps.rectify_live(left, right)
+            full_views, full_size = (rl, rgr), None
         t1 = time.perf_counter()
         st["rectify"] = (t1 - t) * 1e3
         timing: dict = {}
         native: dict = {}
-        disp = self._matcher().compute(rgl, rgr, timings=timing, native=native)
+        disp = matcher.compute(rgl, rgr, timings=timing, native=native, full_size=full_size)
         st["match"] = timing.get("match", 0.0)
         st["filter"] = timing.get("filter", 0.0)
         t2 = time.perf_counter()
@@ -130,4 +161,6 @@ class DepthPipeline:
             colour = colourise(disp, lo, hi, o.colour_map)
         st["colourise"] = (time.perf_counter() - t3) * 1e3
         views = RawViews(self.maps, left, right)
-        return DepthResult(index, rl, rgr, disp, depth, colour, cloud, st, o.colour_map, views)
+        return DepthResult(
+            index, rl, disp, depth, colour, cloud, st, o.colour_map, views, full_views, (rgl, rgr)
+        )

@@ -249,8 +249,6 @@ def measure_target(pipe: DepthPipeline, frames, roi_raw, calib_sigma=(0.0, 0.0))
             pipe.geometry,
             r.disparity,
             roi,
-            r.rect_left,
-            r.rect_right,
             views=r.views,
             calib_sigma=calib_sigma,
             search_range=search,

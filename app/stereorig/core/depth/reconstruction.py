@@ -61,7 +61,8 @@ def make_cloud(
     y_range_m: tuple[float, float] | None = None,
 ) -> PointCloud:
     """Points from a disparity map: depth cut, optional x/y crop, decimation by *step*,
-    colours from the rectified left view (BGR in, RGB out)."""
+    colours from the rectified left view (BGR in, RGB out; a view smaller than the disparity,
+    as the live loop makes when matching below scale 1, is sampled at the same places)."""
     d = disp[::step, ::step]
     xs, ys = _grid(d.shape, step)
     Q = geom.Q
@@ -84,7 +85,14 @@ def make_cloud(
     xyz = np.stack([X, Y, Zk], -1).astype(np.float32, copy=False)
     rgb = None
     if colour is not None:
-        c = colour[::step, ::step]
+        H, W = disp.shape
+        if colour.shape[:2] == (H, W):
+            c = colour[::step, ::step]
+        else:  # the pixel of the smaller view that holds each kept pixel's centre
+            hc, wc = colour.shape[:2]
+            rows = np.minimum(((np.arange(0, H, step) + 0.5) * (hc / H)).astype(np.intp), hc - 1)
+            cols = np.minimum(((np.arange(0, W, step) + 0.5) * (wc / W)).astype(np.intp), wc - 1)
+            c = colour[rows[:, None], cols[None, :]]
         if c.ndim == 2:
             c = np.repeat(c[..., None], 3, axis=2)
         rgb = c[keep][:, ::-1].copy()
@@ -278,8 +286,9 @@ def measure_box(
             refined = True
     if sigma_fit is None:
         sigma_fit = mad / np.sqrt(max(1, len(xs)))
-    if search_range is not None and rect_left is not None and rect_right is not None:
-        problem = box_match_problem(rect_left, rect_right, (x, y, w, h), med, search_range)
+    if search_range is not None and (views is not None or (rect_left is not None and rect_right is not None)):
+        win = views.window if views is not None else None
+        problem = box_match_problem(rect_left, rect_right, (x, y, w, h), med, search_range, window=win)
         if problem:
             return None, problem
     p_rect = _point_from(geom, xc, yc, d_centre)
@@ -310,24 +319,29 @@ def measure_region(*args, **kwargs) -> RegionMeasurement | None:
     return measure_box(*args, **kwargs)[0]
 
 
-def box_match_problem(rect_left, rect_right, roi_rect, d: float, search_range) -> str:
+def box_match_problem(rect_left, rect_right, roi_rect, d: float, search_range, window=None) -> str:
     """Check a box's disparity *d* against a direct match of the box along its row (ZNCC over
     twice the search range): "" when the views agree there, else why not — the best match lies
     beyond the matcher's search range (the target is too near: SGBM then returns plausible but
     wrong disparities, 1.06 m for a target at 0.5 m measured here), or elsewhere (a repeated
-    pattern, an occlusion), or nowhere (the views do not show the same surface)."""
+    pattern, an occlusion), or nowhere (the views do not show the same surface). *window*
+    (x0, y0, x1, y1) -> (left, right), e.g. RawViews.window, gives the views' strip instead of
+    the rectified images (only the strip is resampled)."""
     x, y, w, h = (int(v) for v in roi_rect)
     lo, hi = (float(v) for v in search_range)
+    x0 = max(0, x - int(2 * hi + 8))
 
     def grey(img, x_from, x_to):
         part = img[y : y + h, x_from:x_to]
         return (cv2.cvtColor(part, cv2.COLOR_BGR2GRAY) if part.ndim == 3 else part).astype(np.float32)
 
-    tmpl = grey(rect_left, x, x + w)
+    if window is not None:
+        wl, wr = window(x0, y, x + w, y + h)
+        tmpl, strip = np.ascontiguousarray(wl[:, x - x0 :], np.float32), wr.astype(np.float32, copy=False)
+    else:
+        tmpl, strip = grey(rect_left, x, x + w), grey(rect_right, x0, x + w)
     if tmpl.size < 16 or float(tmpl.std()) < 2.0:
         return ""  # no texture to judge by: the valid share decides
-    x0 = max(0, x - int(2 * hi + 8))
-    strip = grey(rect_right, x0, x + w)
     if strip.shape[1] < w + 2:
         return ""
     res = cv2.matchTemplate(strip, tmpl, cv2.TM_CCOEFF_NORMED).ravel()

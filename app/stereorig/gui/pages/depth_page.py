@@ -263,16 +263,13 @@ class DepthPage(Page):
         fps = self.rig.capture_fps() or (src.fps if src is not None else 0.0) or 30.0
         # the match of one frame may take what the workers have per frame, less the other stages
         budget = 0.8 * self.WORKERS * 1000.0 / max(1.0, fps or 30.0)
-        rl, rr, roi, params = (
-            to_gray(item.result.rect_left),
-            item.result.rect_right,
-            item.roi,
-            self.rig.matcher,
-        )
+        result, roi, params = item.result, item.roi, self.rig.matcher
         self.tune_button.setEnabled(False)
         self._tune_say("Tuning the matcher on the box…")
 
         def job():
+            # the full-size views: made here, in the worker, when the live loop matched smaller
+            rl, rr = to_gray(result.rect_left), result.rect_right
             return (yield from tune_matcher(params, rl, rr, geom, roi, budget))
 
         def done(res):
@@ -421,7 +418,7 @@ class DepthPage(Page):
 
     def _show(self, item: DepthFrame):
         r = item.result
-        self.left_view.set_image(r.rect_left)
+        self.left_view.set_image(r.view, size=r.disparity.shape[::-1])
         drange = self._drange(r)
         colour, cmap = r.colour, self.colour_map.currentText()
         if self.range_mode.currentIndex() != 0 or r.colour_map != cmap:

@@ -33,7 +33,10 @@ class ImagePane(pg.GraphicsLayoutWidget):
         next set_image shows one again."""
         self.image.setVisible(False)
 
-    def set_image(self, bgr: np.ndarray | None):
+    def set_image(self, bgr: np.ndarray | None, size: tuple[int, int] | None = None):
+        """Show *bgr*; *size* (width, height): the pixel grid it stands for when it is smaller
+        (the live Depth view matched below scale 1), so that overlays, boxes and the mouse stay
+        in full-size pixels."""
         if bgr is None:
             return
         # cvtColor: 0.03 ms at 640x480 where numpy's reversed-stride copy took 1.9 ms; uint8 RGB
@@ -41,9 +44,11 @@ class ImagePane(pg.GraphicsLayoutWidget):
         rgb = cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB) if bgr.ndim == 3 else np.ascontiguousarray(bgr)
         self.image.setImage(rgb, autoLevels=False, levels=None)
         self.image.setVisible(True)
-        size = (bgr.shape[1], bgr.shape[0])
-        if size != self._size:
-            self._size = size
+        shape = (bgr.shape[1], bgr.shape[0])
+        size = tuple(size) if size is not None else shape
+        if (size, shape) != (self._size, getattr(self, "_shape", None)):
+            self._size, self._shape = size, shape
+            self.image.setRect(QtCore.QRectF(0, 0, *size))
             self.view.setRange(QtCore.QRectF(0, 0, *size), padding=0.0)
             self._rebuild()
 
