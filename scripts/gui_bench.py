@@ -47,6 +47,11 @@ def _xserver_cpu() -> float:
     return total
 
 
+def _calls(win) -> int:
+    """Frames the Depth step's workers have taken so far."""
+    return win.page("depth").job.calls
+
+
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--size", default="640x360")
@@ -136,6 +141,8 @@ def main() -> int:
             tick=None,
             t=time.monotonic(),
             cpu=_thread_cpu(),
+            stale=win.rig.consumer(DepthPage.KEY).stale,
+            calls=_calls(win),
             x=_xserver_cpu(),
         )
         QtCore.QTimer.singleShot(int(args.seconds * 1000), finish)
@@ -151,13 +158,17 @@ def main() -> int:
         idx = np.array(rec["idx"])
         out[key] = {
             "shown_fps": round(rec["n"] / dt, 1),
-            "processing_fps": round(win.rig.processing_fps(), 1),
+            "processing_fps": round(win.rig.processing_fps(DepthPage.KEY), 1),
             "capture_fps": round(win.rig.capture_fps(), 1),
             "source_frames_skipped_pct": round(100 * (1 - len(idx) / max(1, idx[-1] - idx[0] + 1)), 1)
             if len(idx)
             else None,
             "latency_ms_median": round(float(np.median(lat)), 1) if len(lat) else None,
             "latency_ms_p95": round(float(np.percentile(lat, 95)), 1) if len(lat) else None,
+            # results thrown away because a later frame's was out first (two workers), and
+            # frames the workers started: CPU spent on frames never shown
+            "stale_results_per_s": round((win.rig.consumer(DepthPage.KEY).stale - rec["stale"]) / dt, 1),
+            "frames_started_per_s": round((_calls(win) - rec["calls"]) / dt, 1),
             "processing_ms_median": round(float(np.median(rec["busy"])), 1) if rec["busy"] else None,
             "processing_ms_p95": round(float(np.percentile(rec["busy"], 95)), 1) if rec["busy"] else None,
             "stages_ms": {k: round(v, 1) for k, v in page.last.result.stages_ms.items()},

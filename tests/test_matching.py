@@ -114,8 +114,9 @@ def test_half_resolution_option(rectified_synthetic):
 
 
 def test_at_half_resolution_the_colours_are_made_on_the_matched_pixels_and_equal_the_full_ones():
-    """The pipeline colours the half-resolution disparity and enlarges the colours (a quarter of
-    the work at 1280x720): exactly what colouring the enlarged disparity gives, odd sizes too."""
+    """The pipeline colours the half-resolution disparity and keeps the colours at that size (a
+    quarter of the work at 1280x720); enlarged, they are exactly what colouring the enlarged
+    disparity gives, odd sizes too."""
     from stereorig.core.colour import colourise
     from stereorig.core.depth.pipeline import DepthPipeline
 
@@ -127,8 +128,9 @@ def test_at_half_resolution_the_colours_are_made_on_the_matched_pixels_and_equal
         params = preset("fast", num_disparities=32, scale=scale)
         pipe = DepthPipeline(src.true_calibration(), params)
         r = pipe.process(f.left, f.right)
-        assert r.colour.shape == (h, w, 3)
-        np.testing.assert_array_equal(r.colour, colourise(r.disparity, 0, 32))
+        assert r.colour.shape[:2] == r.matched[0].shape and r.colour.shape[1] < w
+        big_colour = cv2.resize(r.colour, (w, h), interpolation=cv2.INTER_NEAREST)
+        np.testing.assert_array_equal(big_colour, colourise(r.disparity, 0, 32))
         full = Matcher(params).compute(*r.matched, native=native, full_size=(w, h))
         assert native["disparity"].shape[1] < w
         np.testing.assert_array_equal(full, r.disparity)
@@ -206,7 +208,7 @@ def test_a_cloud_coloured_from_a_reduced_view_takes_each_point_from_the_pixel_th
     r = pipe.process(f.left, f.right)
     assert r.view.shape[:2] == (120, 160)
     doubled = np.repeat(np.repeat(r.view, 2, axis=0), 2, axis=1)
-    for step in (1, 2, 3):
+    for step in (1, 2, 3, 4):
         a = make_cloud(r.disparity, pipe.geometry, r.view, step=step)
         b = make_cloud(r.disparity, pipe.geometry, doubled, step=step)
         assert len(a.xyz) > 1000 and np.array_equal(a.rgb, b.rgb) and np.array_equal(a.xyz, b.xyz)

@@ -66,6 +66,23 @@ def test_stepping_mode_runs_every_consumer_on_every_frame_in_the_callers_thread(
     rig.shutdown()
 
 
+def test_the_processing_rate_is_each_consumers_own():
+    """The status bar's "processing" on the Depth step is the depth consumer's rate: the health
+    check beside it answered every frame, and the fastest rate read 30 fps where depth made 22."""
+    rig = Rig(sync=True)
+    rig.open_source("synthetic:width=160,height=120")
+    rig.start_consumer("fast", lambda f: f.index)
+    rig.start_consumer("slow", lambda f: f.index)
+    fast, slow = rig.consumer("fast"), rig.consumer("slow")
+    for i in range(10):  # as if "fast" published 10 results a second and "slow" 2
+        fast.fps.tick(now=100.0 + 0.1 * i)
+        if i % 5 == 0:
+            slow.fps.tick(now=100.0 + 0.1 * i)
+    assert abs(rig.processing_fps("fast") - 10.0) < 1e-6 and abs(rig.processing_fps("slow") - 2.0) < 1e-6
+    assert rig.processing_fps() == rig.processing_fps("fast") and rig.processing_fps("none") == 0.0
+    rig.shutdown()
+
+
 class Failing(FrameSource):
     kind = "fake"
 

@@ -274,7 +274,13 @@ class Rig:
     def consumer(self, key: str) -> Processor | None:
         return self._consumers.get(key)
 
-    def processing_fps(self) -> float:
+    def processing_fps(self, key: str | None = None) -> float:
+        """Results per second of the consumer *key* (0 when it is not running), or of the
+        fastest consumer. The Depth step's health check answers most frames at once (it
+        measures every few seconds), so the Depth step's own rate needs its key."""
+        if key is not None:
+            p = self._consumers.get(key)
+            return p.fps.rate() if p is not None else 0.0
         rates = [p.fps.rate() for p in self._consumers.values()]
         return max(rates) if rates else 0.0
 

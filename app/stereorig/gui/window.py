@@ -179,7 +179,9 @@ class MainWindow(QtWidgets.QMainWindow):
         self.status_capture.setText(f"capture {self.rig.capture_fps():.1f} fps")
         busy = bool(self.current_page().KEY) and self.rig.consumer(self.current_page().KEY) is not None
         self.status_process.setText(
-            f"processing {self.rig.processing_fps():.1f} fps" if busy else "processing —"
+            f"processing {self.rig.processing_fps(self.current_page().KEY):.1f} fps"
+            if busy
+            else "processing —"
         )
 
     def _source_failed(self, msg: str):

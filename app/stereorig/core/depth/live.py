@@ -81,6 +81,7 @@ class DepthJob:
         self._points: tuple = ()
         self._box = measure_box
         self._measure_points = measure_points
+        self.calls = 0
 
     # -- settings (any thread) ---------------------------------------------------------------
     def set_calibration(self, calib):
@@ -179,6 +180,7 @@ class DepthJob:
 
     # -- work (worker threads) ---------------------------------------------------------------
     def __call__(self, frame) -> DepthFrame:
+        self.calls += 1  # frames taken (benchmarks: with two workers some finish after a later one)
         if self._refusal:
             raise StereorigError(self._refusal)
         pipe = self.pipeline()

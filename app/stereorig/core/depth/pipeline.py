@@ -8,7 +8,6 @@ import threading
 import time
 from dataclasses import dataclass, field
 
-import cv2
 import numpy as np
 
 from stereorig.core.colour import colourise
@@ -32,7 +31,7 @@ class DepthResult:
     view: np.ndarray
     disparity: np.ndarray  # float32 px, NaN invalid, full size
     depth_mm: np.ndarray | None
-    colour: np.ndarray | None
+    colour: np.ndarray | None  # BGR colours of the disparity, at the matched size (as ``view``)
     cloud: PointCloud | None
     stages_ms: dict = field(default_factory=dict)
     colour_map: str = "turbo"  # the map *colour* was made with
@@ -152,13 +151,10 @@ class DepthPipeline:
         t3 = time.perf_counter()
         st["reconstruct"] = (t3 - t2) * 1e3
         lo, hi = o.disparity_range or (self.params.min_disparity, self.params.max_disparity)
-        small = native["disparity"]
-        if small.shape != disp.shape:  # matched at a lower scale: colour those pixels, then enlarge
-            colour = cv2.resize(
-                colourise(small, lo, hi, o.colour_map), disp.shape[::-1], interpolation=cv2.INTER_NEAREST
-            )
-        else:
-            colour = colourise(disp, lo, hi, o.colour_map)
+        # matched at a lower scale: the matched pixels are coloured, and the colours stay that
+        # size (the view draws them over the full-size grid; enlarging them cost ~0.7 ms here
+        # and the GUI thread's conversion 4x the pixels at 1280x720)
+        colour = colourise(native["disparity"], lo, hi, o.colour_map)
         st["colourise"] = (time.perf_counter() - t3) * 1e3
         views = RawViews(self.maps, left, right)
         return DepthResult(

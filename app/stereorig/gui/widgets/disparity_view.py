@@ -134,6 +134,10 @@ class DisparityView(pg.GraphicsLayoutWidget):
             cv2.cvtColor(colour_bgr, cv2.COLOR_BGR2RGB), autoLevels=False, levels=None
         )  # uint8 RGB: no rescaling, no copy (cvtColor is 60x faster than a numpy flip)
         size = (disp.shape[1], disp.shape[0])
+        shape = colour_bgr.shape[1::-1]  # smaller than the disparity when matched below scale 1
+        if (size, shape) != (self._size, getattr(self, "_shape", None)):
+            self.image.setRect(QtCore.QRectF(0, 0, *size))  # colours over the full-size grid
+            self._shape = shape
         if size != self._size:
             self._size = size
             self.view.setRange(QtCore.QRectF(0, 0, *size), padding=0)

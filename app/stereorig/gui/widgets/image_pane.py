@@ -47,8 +47,10 @@ class ImagePane(pg.GraphicsLayoutWidget):
         shape = (bgr.shape[1], bgr.shape[0])
         size = tuple(size) if size is not None else shape
         if (size, shape) != (self._size, getattr(self, "_shape", None)):
-            self._size, self._shape = size, shape
             self.image.setRect(QtCore.QRectF(0, 0, *size))
+            self._shape = shape
+        if size != self._size:
+            self._size = size
             self.view.setRange(QtCore.QRectF(0, 0, *size), padding=0.0)
             self._rebuild()
 
