@@ -177,11 +177,14 @@ class RectifyMaps:
             )
         return maps
 
-    def resample_window(self, left, right, x0: int, y0: int, x1: int, y1: int):
+    def resample_window(
+        self, left, right, x0: int, y0: int, x1: int, y1: int, interpolation=cv2.INTER_LANCZOS4
+    ):
         """A window [x0, x1) x [y0, y1) of both rectified views, in grey float32, resampled from
         the raw images with an 8x8 Lanczos kernel. For sub-pixel measurement: bilinear
         resampling's phase error biases a box's disparity (measured on the webcam-grade synthetic
-        rig, 1-4 m: median error 0.084 % with bilinear, 0.040 % with Lanczos)."""
+        rig, 1-4 m: median error 0.084 % with bilinear, 0.040 % with Lanczos). A coarse check
+        may ask for INTER_LINEAR (a quarter of the cost)."""
         (lx, ly), (rx, ry) = self.float_maps()
         win = (slice(y0, y1), slice(x0, x1))
         out = []
@@ -197,7 +200,7 @@ class RectifyMaps:
             if part is img:
                 ax = ay = 0
             g = cv2.cvtColor(part, cv2.COLOR_BGR2GRAY) if part.ndim == 3 else part
-            out.append(cv2.remap(g, mx - ax, my - ay, cv2.INTER_LANCZOS4).astype(np.float32))
+            out.append(cv2.remap(g, mx - ax, my - ay, interpolation).astype(np.float32))
         return out[0], out[1]
 
     def rectify_live(self, left: np.ndarray, right: np.ndarray):

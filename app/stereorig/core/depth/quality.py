@@ -71,11 +71,16 @@ def flat_wall_metrics(
     disp: np.ndarray,
     roi_rect: tuple[int, int, int, int],
     true_distance_m: float | None = None,
+    step: int = 1,
 ) -> FlatWallMetrics:
     """The Depth Quality Tool's metrics over a box of the rectified left view (see the module
-    docstring). Raises QualityError when the box has fewer than MIN_PLANE_POINTS valid pixels."""
+    docstring). Raises QualityError when the box has fewer than MIN_PLANE_POINTS valid pixels.
+    *step* > 1 takes every step-th pixel of each row and column: for a disparity matched at
+    scale 1/step and enlarged (the live loop), those are the matched pixels, each once; the
+    others repeat them (a 213x120 box at 1280x720 cost ~10 ms a time on the live workers)."""
     x, y, w, h = (int(v) for v in roi_rect)
-    sub = disp[y : y + h, x : x + w]
+    step = max(1, int(step))
+    sub = disp[y : y + h : step, x : x + w : step]
     valid = np.isfinite(sub) & (sub > 0)
     n_box = max(1, sub.size)
     n = int(valid.sum())
@@ -88,7 +93,7 @@ def flat_wall_metrics(
     ys, xs = np.nonzero(valid)
     d = sub[valid].astype(np.float64)
     Q = geom.Q
-    u, v = xs + x, ys + y
+    u, v = xs * step + x, ys * step + y
     hom = np.stack([u, v, d, np.ones_like(d)], 1) @ Q.T
     pts = hom[:, :3] / hom[:, 3:4]  # mm, rectified left frame
     c, nrm = _plane(pts)
@@ -131,10 +136,10 @@ def flat_wall_metrics(
     )
 
 
-def wall_metrics_or_none(geom, disp, roi_rect, true_distance_m=None) -> FlatWallMetrics | None:
+def wall_metrics_or_none(geom, disp, roi_rect, true_distance_m=None, step: int = 1) -> FlatWallMetrics | None:
     """flat_wall_metrics, or None where the box has too few valid pixels for a plane (for the
     live read-out and the range rows, which show the metrics only when there are some)."""
     try:
-        return flat_wall_metrics(geom, disp, roi_rect, true_distance_m)
+        return flat_wall_metrics(geom, disp, roi_rect, true_distance_m, step=step)
     except QualityError:
         return None

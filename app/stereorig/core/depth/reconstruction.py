@@ -196,6 +196,10 @@ class RawViews:
     def window(self, x0: int, y0: int, x1: int, y1: int):
         return self.maps.resample_window(self.left, self.right, x0, y0, x1, y1)
 
+    def coarse_window(self, x0: int, y0: int, x1: int, y1: int):
+        """The same window resampled bilinearly: for checks that correlate, not measure."""
+        return self.maps.resample_window(self.left, self.right, x0, y0, x1, y1, cv2.INTER_LINEAR)
+
 
 MIN_VALID_SHARE = 0.25  # of the box's pixels with a disparity, to give the box a distance
 MAX_REFINE_PIXELS = 1600  # a bigger box is refined on a regular subgrid of about this many
@@ -290,7 +294,7 @@ def measure_box(
     if sigma_fit is None:
         sigma_fit = mad / np.sqrt(max(1, len(xs)))
     if search_range is not None and (views is not None or (rect_left is not None and rect_right is not None)):
-        win = views.window if views is not None else None
+        win = views.coarse_window if views is not None else None
         problem = box_match_problem(rect_left, rect_right, (x, y, w, h), med, search_range, window=win)
         if problem:
             return None, problem

@@ -26,6 +26,7 @@ class ImagePane(pg.GraphicsLayoutWidget):
         self._want = {"centre": False, "lines": False, "grid": False}
         self.markers = pg.ScatterPlotItem(size=7, pen=pg.mkPen("#00e5ff", width=1.5), brush=None, symbol="o")
         self.markers.setZValue(15)
+        self.markers.setVisible(False)  # until there are markers
         self.view.addItem(self.markers)
 
     def clear_image(self):
@@ -68,6 +69,8 @@ class ImagePane(pg.GraphicsLayoutWidget):
             self.markers.setData([], [])
         else:
             self.markers.setData(pts[:, 0], pts[:, 1])
+        # an empty scatter still cost ~1 ms of the GUI thread per repaint (the live Depth view)
+        self.markers.setVisible(pts is not None and len(pts) > 0)
 
     def _rebuild(self):
         for it in self._overlays:
