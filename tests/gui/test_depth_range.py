@@ -517,3 +517,37 @@ def test_tune_on_the_box_applies_better_settings(window, qtbot):
     # starting settings were already the best this machine could afford
     assert window.rig.matcher != before or "nothing changed" in text
     assert page.matcher.params() == window.rig.matcher
+
+
+def test_matched_at_half_scale_the_views_cover_the_full_grid_and_nothing_full_size_is_made_live(
+    window, qtbot, tmp_path
+):
+    """At scale 0.5 the live loop sends the left view and the disparity colours at the matched
+    size: they are drawn over the full-size pixel grid (the box, points and mouse stay in
+    full-size pixels), the GUI thread never makes the full-size views, and a saved scene still
+    holds them at full size."""
+    src = window.rig.source
+    src.set_target(2000.0)
+    page = _depth(window, qtbot)
+    window.rig.set_matcher(replace(window.rig.matcher, scale=0.5))
+    qtbot.waitUntil(lambda: page.last.result.view.shape[:2] == (240, 320), timeout=10000)
+    page.disparity.set_roi(roi_to_rectified(window.rig.calibration, window.rig.geometry, src.target_roi()))
+    roi = page.disparity.roi_rect()
+    qtbot.waitUntil(lambda: page.last.box is not None and page.last.box.roi_rect == roi, timeout=10000)
+    assert page.last.box.depth_m == pytest.approx(2.0, rel=0.005)
+    r = page.last.result
+    assert r.colour.shape[:2] == (240, 320) and r.disparity.shape == (480, 640)
+    for item in (page.left_view.image, page.disparity.image):
+        rect = item.mapRectToParent(item.boundingRect())  # in the view's (full-size pixel) coordinates
+        assert (rect.x(), rect.y(), rect.width(), rect.height()) == (0, 0, 640, 480)
+    qtbot.wait(500)
+    assert page.last.result.full_views is None  # drawing and measuring did not make them
+    done = []
+    w = page.save_scene_dialog(str(tmp_path / "scene"))
+    w.returned.connect(done.append)
+    qtbot.waitUntil(lambda: bool(done), timeout=20000)
+    import cv2
+
+    assert cv2.imread(str(tmp_path / "scene" / "rect_left.png")).shape == (480, 640, 3)
+    assert cv2.imread(str(tmp_path / "scene" / "rect_right.png"), cv2.IMREAD_UNCHANGED).shape == (480, 640)
+    window.rig.set_matcher(replace(window.rig.matcher, scale=1.0))
