@@ -212,6 +212,19 @@ def test_a_cloud_coloured_from_a_reduced_view_takes_each_point_from_the_pixel_th
         a = make_cloud(r.disparity, pipe.geometry, r.view, step=step)
         b = make_cloud(r.disparity, pipe.geometry, doubled, step=step)
         assert len(a.xyz) > 1000 and np.array_equal(a.rgb, b.rgb) and np.array_equal(a.xyz, b.xyz)
+    # an odd size (not an exact half): the colour comes from the matched pixel the disparity
+    # came from, as the nearest-neighbour enlargement of the view says
+    src = SyntheticRig(width=321, height=241, paced=False)
+    src.open()
+    f = src.read()
+    pipe = DepthPipeline(src.true_calibration(), params)
+    r = pipe.process(f.left, f.right)
+    assert r.view.shape[:2] == (120, 160)
+    near = cv2.resize(r.view, (321, 241), interpolation=cv2.INTER_NEAREST)
+    for step in (1, 2, 3):
+        a = make_cloud(r.disparity, pipe.geometry, r.view, step=step)
+        b = make_cloud(r.disparity, pipe.geometry, near, step=step)
+        assert len(a.xyz) > 1000 and np.array_equal(a.rgb, b.rgb)
 
 
 def test_middlebury_quality_beats_plain_sgbm(shared):

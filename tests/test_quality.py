@@ -119,3 +119,10 @@ def test_the_live_metrics_of_a_half_scale_match_take_each_matched_pixel_once():
             assert half.subpixel_rms_px == pytest.approx(every.subpixel_rms_px, rel=0.03)
             assert half.plane_fit_rms_mm == pytest.approx(every.plane_fit_rms_mm, rel=0.03)
             assert half.distance_m == pytest.approx(every.distance_m, rel=1e-3)
+    # the Depth step's live job reads the matched pixels; the Range check step's takes every one
+    from stereorig.core.depth.live import DepthJob
+
+    for every_pixel, expected in ((False, half), (True, every)):
+        job = DepthJob(pipe.params, wall_every_pixel=every_pixel, roi=roi)
+        got = job.measure(r, pipe.geometry, 0.0).wall
+        assert got is not None and got.points == expected.points

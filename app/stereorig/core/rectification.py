@@ -225,23 +225,25 @@ class RectifyMaps:
         """Float maps that make the rectified views at *size* (smaller than the geometry's) from
         the raw images reduced to the same fraction (INTER_AREA, *raw_size* -> the reduced raw
         size): the live loop's rectification when it matches at a scale below 1. Made on first
-        use for each pair of sizes."""
+        use; only the newest pair of sizes is kept (each scale tried would keep ~15 MB x scale^2
+        at 1280x720)."""
         key = (tuple(size), tuple(raw_size))
-        cache = self.__dict__.setdefault("_reduced", {})
-        if key not in cache:
-            W, H = self.geometry.size
-            w, h = size
-            rw, rh = _reduced_raw_size(raw_size, size, self.geometry.size)
-            sx, sy = rw / raw_size[0], rh / raw_size[1]
-            out = []
-            for mx, my in self.float_maps():
-                # INTER_LINEAR downsizing samples the full map at each reduced pixel's centre
-                # ((u + 0.5) W / w - 0.5); the raw coordinates then move to the reduced raw image
-                ax = cv2.resize(mx, (w, h), interpolation=cv2.INTER_LINEAR)
-                ay = cv2.resize(my, (w, h), interpolation=cv2.INTER_LINEAR)
-                out.append(((ax + 0.5) * np.float32(sx) - 0.5, (ay + 0.5) * np.float32(sy) - 0.5))
-            cache[key] = ((rw, rh), out[0], out[1])
-        return cache[key]
+        cached = getattr(self, "_reduced", None)
+        if cached is not None and cached[0] == key:
+            return cached[1]
+        w, h = size
+        rw, rh = _reduced_raw_size(raw_size, size, self.geometry.size)
+        sx, sy = rw / raw_size[0], rh / raw_size[1]
+        out = []
+        for mx, my in self.float_maps():
+            # INTER_LINEAR downsizing samples the full map at each reduced pixel's centre
+            # ((u + 0.5) W / w - 0.5); the raw coordinates then move to the reduced raw image
+            ax = cv2.resize(mx, (w, h), interpolation=cv2.INTER_LINEAR)
+            ay = cv2.resize(my, (w, h), interpolation=cv2.INTER_LINEAR)
+            out.append(((ax + 0.5) * np.float32(sx) - 0.5, (ay + 0.5) * np.float32(sy) - 0.5))
+        made = ((rw, rh), out[0], out[1])
+        self._reduced = (key, made)  # one assignment: a thread reads the old pair or the new
+        return made
 
     def rectify_live_reduced(self, left: np.ndarray, right: np.ndarray, size: tuple[int, int]):
         """``rectify_live`` at *size* (w, h), smaller than the geometry's: the raw images are

@@ -5,6 +5,7 @@ thread-safe: the GUI changes the settings while frame-parallel workers call it."
 
 from __future__ import annotations
 
+import itertools
 import math
 import threading
 import time
@@ -63,6 +64,7 @@ class DepthJob:
         measure_box: bool = True,
         measure_points: bool = True,
         clock=time.monotonic,
+        wall_every_pixel: bool = False,
     ):
         self._lock = threading.Lock()
         self._clock = clock
@@ -81,7 +83,9 @@ class DepthJob:
         self._points: tuple = ()
         self._box = measure_box
         self._measure_points = measure_points
+        self._calls = itertools.count(1)  # next() is atomic: two workers take frames at once
         self.calls = 0
+        self.wall_every_pixel = wall_every_pixel
 
     # -- settings (any thread) ---------------------------------------------------------------
     def set_calibration(self, calib):
@@ -180,7 +184,7 @@ class DepthJob:
 
     # -- work (worker threads) ---------------------------------------------------------------
     def __call__(self, frame) -> DepthFrame:
-        self.calls += 1  # frames taken (benchmarks: with two workers some finish after a later one)
+        self.calls = next(self._calls)  # frames taken (benchmarks: with two workers some finish late)
         if self._refusal:
             raise StereorigError(self._refusal)
         pipe = self.pipeline()
@@ -232,7 +236,8 @@ class DepthJob:
                 search_range=(params.min_disparity, params.max_disparity),
             )
             if box is not None:
-                wall = wall_metrics_or_none(geometry, r.disparity, roi, step=live_wall_step(roi, params))
+                step = 1 if self.wall_every_pixel else live_wall_step(roi, params)
+                wall = wall_metrics_or_none(geometry, r.disparity, roi, step=step)
         p3 = [point_3d(geometry, r.disparity, p, views=v) for p in pts] if want_pts else []
         size = (
             float(np.linalg.norm(p3[0] - p3[1])) if len(p3) == 2 and all(p is not None for p in p3) else None
@@ -248,7 +253,8 @@ def live_wall_step(roi, params: MatcherParams) -> int:
     pixel (the matched ones, not their k x k copies); and a regular subgrid of at most
     LIVE_WALL_PIXELS pixels for a big box (a 640x360 box at 1280x720 cost the workers ~85 ms
     a time, a subgrid of 16000 ~6 ms; the RMS of 16000 residuals is within ~1 % of the whole
-    box's). ``stereorig quality`` and the Range check's rows take every pixel."""
+    box's). ``stereorig quality``, ``stereorig rangecheck`` and the Range check step's rows
+    (``DepthJob(wall_every_pixel=True)``) take every pixel."""
     k = max(1, int(round(1.0 / params.scale)))
     k = k if abs(k * params.scale - 1.0) < 1e-6 else 1
     _, _, w, h = roi

@@ -92,9 +92,9 @@ def make_cloud(
             c = colour[::step, ::step]
         elif k and step % k == 0:  # an exact fraction: a slice (fancy indexing took 2.5x longer)
             c = colour[:: step // k, :: step // k]
-        else:  # the pixel of the smaller view that holds each kept pixel's centre
-            rows = np.minimum(((np.arange(0, H, step) + 0.5) * (hc / H)).astype(np.intp), hc - 1)
-            cols = np.minimum(((np.arange(0, W, step) + 0.5) * (wc / W)).astype(np.intp), wc - 1)
+        else:  # the matched pixel each kept pixel's disparity came from (INTER_NEAREST's floor)
+            rows = np.minimum((np.arange(0, H, step) * (hc / H)).astype(np.intp), hc - 1)
+            cols = np.minimum((np.arange(0, W, step) * (wc / W)).astype(np.intp), wc - 1)
             c = colour[rows[:, None], cols[None, :]]
         if c.ndim == 2:
             c = np.repeat(c[..., None], 3, axis=2)

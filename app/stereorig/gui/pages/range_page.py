@@ -55,7 +55,10 @@ class RangePage(Page):
     def __init__(self, *, rig, bridge, parent=None):
         super().__init__(rig=rig, bridge=bridge, parent=parent)
         # the live loop's consumer: the depth at the box, with the rig's matcher
-        self.job = DepthJob(rig.matcher, PipelineOptions(make_cloud=False), roi=(280, 200, 80, 60))
+        # its rows' flat-wall figures over every pixel of the box, as `stereorig rangecheck`'s
+        self.job = DepthJob(
+            rig.matcher, PipelineOptions(make_cloud=False), roi=(280, 200, 80, 60), wall_every_pixel=True
+        )
         self.job.set_calibration(rig.calibration)
         self.recording: RangeRecording | None = None
         self.worker = None
