@@ -75,6 +75,8 @@ class DisparityView(pg.GraphicsLayoutWidget):
             it.setVisible(False)
             self.view.addItem(it)
         self.mode = "box"
+        for it in (self.point_items, self.line):  # points mode only (an empty scatter cost ~1 ms a repaint)
+            it.setVisible(False)
         self.disp = None
         self.geometry = None
         self._range = (0.0, 64.0)
