@@ -422,7 +422,11 @@ class DepthPage(Page):
         drange = self._drange(r)
         colour, cmap = r.colour, self.colour_map.currentText()
         if self.range_mode.currentIndex() != 0 or r.colour_map != cmap:
-            colour = colourise(r.disparity, *drange, cmap)
+            # recoloured here: on the matched pixels when the loop matched at an exact fraction
+            # (every k-th pixel of the enlarged disparity is one; a quarter of the work at 0.5)
+            (h, w), (hc, wc) = r.disparity.shape, r.colour.shape[:2]
+            k = w // wc if wc and w % wc == 0 and h == hc * (w // wc) else 1
+            colour = colourise(r.disparity[::k, ::k], *drange, cmap)
         self.disparity.set_disparity(r.disparity, colour, self.job.geometry, drange, cmap)
         if r.cloud is not None and self.cloud.isVisible():  # the job builds clouds at the 3D rate
             self.cloud.set_cloud(r.cloud.xyz, r.cloud.rgb)
