@@ -133,6 +133,7 @@ def test_at_half_resolution_the_colours_are_made_on_the_matched_pixels_and_equal
         np.testing.assert_array_equal(big_colour, colourise(r.disparity, 0, 32))
         full = Matcher(params).compute(*r.matched, native=native, full_size=(w, h))
         assert native["disparity"].shape[1] < w
+        assert r.matched_step == 1  # neither 321 -> 160 nor 320 -> 96 is an exact fraction
         np.testing.assert_array_equal(full, r.disparity)
         big = cv2.resize(native["disparity"], (w, h), interpolation=cv2.INTER_NEAREST)
         np.testing.assert_array_equal(big, full)
@@ -178,6 +179,7 @@ def test_below_scale_1_the_live_loop_rectifies_straight_to_the_matched_size_and_
     work = m.work_size(size)
     assert r.view.shape[:2] == work[::-1] and r.matched[0].shape == work[::-1]
     assert r.full_views is None  # not made for the frame
+    assert r.matched_step == (2 if size[0] % 2 == 0 else 1)  # 641 -> 320 is not an exact half
     rl, gl, gr = pipe.maps.rectify_live(f.left, f.right)
     assert np.array_equal(r.rect_left, rl) and np.array_equal(r.rect_right, gr)
     for got, full in ((r.matched[0], gl), (r.matched[1], gr)):
@@ -219,7 +221,7 @@ def test_a_cloud_coloured_from_a_reduced_view_takes_each_point_from_the_pixel_th
     f = src.read()
     pipe = DepthPipeline(src.true_calibration(), params)
     r = pipe.process(f.left, f.right)
-    assert r.view.shape[:2] == (120, 160)
+    assert r.view.shape[:2] == (120, 160) and r.matched_step == 1
     near = cv2.resize(r.view, (321, 241), interpolation=cv2.INTER_NEAREST)
     for step in (1, 2, 3):
         a = make_cloud(r.disparity, pipe.geometry, r.view, step=step)

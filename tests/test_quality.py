@@ -95,11 +95,9 @@ def test_the_live_metrics_of_a_half_scale_match_take_each_matched_pixel_once():
     RMS within 0.5 %). A big box is read on a subgrid of at most 16000 pixels."""
     from stereorig.core.depth.live import LIVE_WALL_PIXELS, live_wall_step
 
-    half_scale = preset("fast", scale=0.5)
-    assert live_wall_step((0, 0, 80, 60), preset("fast")) == 1
-    assert live_wall_step((0, 0, 80, 60), half_scale) == 2
-    assert live_wall_step((0, 0, 80, 60), preset("fast", scale=0.3)) == 1  # not a whole fraction
-    k = live_wall_step((0, 0, 640, 360), half_scale)
+    assert live_wall_step((0, 0, 80, 60), 1) == 1
+    assert live_wall_step((0, 0, 80, 60), 2) == 2
+    k = live_wall_step((0, 0, 640, 360), 2)
     assert k == 4 and (640 // k) * (360 // k) <= LIVE_WALL_PIXELS
     rig = SyntheticRig(width=1280, height=720, seed=1)
     calib = rig.true_calibration()

@@ -211,38 +211,27 @@ class RectifyMaps:
         13.0 ms) and the result is nearer the exact bilinear interpolation (largest difference
         0.5 grey levels against 1.3); it differs from ``rectify`` by at most 2 grey levels
         (mean 0.09, measured on the synthetic rig)."""
-        (lx, ly), (rx, ry) = self.float_maps()
-        if left.ndim == 3 and left.shape[2] == 3:
-            quad = cv2.remap(cv2.cvtColor(left, cv2.COLOR_BGR2BGRA), lx, ly, cv2.INTER_LINEAR)
-            rl, gl = cv2.cvtColor(quad, cv2.COLOR_BGRA2BGR), cv2.cvtColor(quad, cv2.COLOR_BGRA2GRAY)
-        else:
-            rl = cv2.remap(left, lx, ly, cv2.INTER_LINEAR)
-            gl = to_gray(rl)
-        gr = cv2.remap(to_gray(right), rx, ry, cv2.INTER_LINEAR)
-        return rl, gl, gr
+        return _remap_live(left, right, *self.float_maps())
 
-    def reduced_float_maps(self, size: tuple[int, int], raw_size: tuple[int, int]):
+    def reduced_float_maps(self, size: tuple[int, int]):
         """Float maps that make the rectified views at *size* (smaller than the geometry's) from
-        the raw images reduced to the same fraction (INTER_AREA, *raw_size* -> the reduced raw
-        size): the live loop's rectification when it matches at a scale below 1. Made on first
-        use; only the newest pair of sizes is kept (each scale tried would keep ~15 MB x scale^2
-        at 1280x720)."""
-        key = (tuple(size), tuple(raw_size))
+        the raw images reduced to that size by INTER_AREA (raw and rectified views have the
+        calibration's size): the live loop's rectification when it matches at a scale below 1.
+        Made on first use; only the newest size is kept (each scale tried would keep ~15 MB x
+        scale^2 at 1280x720)."""
         cached = getattr(self, "_reduced", None)
-        if cached is not None and cached[0] == key:
+        if cached is not None and cached[0] == tuple(size):
             return cached[1]
-        w, h = size
-        rw, rh = _reduced_raw_size(raw_size, size, self.geometry.size)
-        sx, sy = rw / raw_size[0], rh / raw_size[1]
-        out = []
+        (W, H), (w, h) = self.geometry.size, size
+        sx, sy = np.float32(w / W), np.float32(h / H)
+        made = []
         for mx, my in self.float_maps():
             # INTER_LINEAR downsizing samples the full map at each reduced pixel's centre
             # ((u + 0.5) W / w - 0.5); the raw coordinates then move to the reduced raw image
             ax = cv2.resize(mx, (w, h), interpolation=cv2.INTER_LINEAR)
             ay = cv2.resize(my, (w, h), interpolation=cv2.INTER_LINEAR)
-            out.append(((ax + 0.5) * np.float32(sx) - 0.5, (ay + 0.5) * np.float32(sy) - 0.5))
-        made = ((rw, rh), out[0], out[1])
-        self._reduced = (key, made)  # one assignment: a thread reads the old pair or the new
+            made.append(((ax + 0.5) * sx - 0.5, (ay + 0.5) * sy - 0.5))
+        self._reduced = (tuple(size), made)  # one assignment: a thread reads the old maps or the new
         return made
 
     def rectify_live_reduced(self, left: np.ndarray, right: np.ndarray, size: tuple[int, int]):
@@ -250,18 +239,9 @@ class RectifyMaps:
         reduced by INTER_AREA first, then remapped at the small size, (left BGR, left grey,
         right grey). At 1280x720 -> 640x360 this takes ~1.5 ms of CPU where rectifying at full
         size and then reducing took ~13 ms."""
-        raw_size = (left.shape[1], left.shape[0])
-        rsize, (lx, ly), (rx, ry) = self.reduced_float_maps(size, raw_size)
-        small_l = cv2.resize(left, rsize, interpolation=cv2.INTER_AREA)
-        small_r = cv2.resize(to_gray(right), rsize, interpolation=cv2.INTER_AREA)
-        if small_l.ndim == 3 and small_l.shape[2] == 3:
-            quad = cv2.remap(cv2.cvtColor(small_l, cv2.COLOR_BGR2BGRA), lx, ly, cv2.INTER_LINEAR)
-            rl, gl = cv2.cvtColor(quad, cv2.COLOR_BGRA2BGR), cv2.cvtColor(quad, cv2.COLOR_BGRA2GRAY)
-        else:
-            rl = cv2.remap(small_l, lx, ly, cv2.INTER_LINEAR)
-            gl = to_gray(rl)
-        gr = cv2.remap(small_r, rx, ry, cv2.INTER_LINEAR)
-        return rl, gl, gr
+        small_l = cv2.resize(left, tuple(size), interpolation=cv2.INTER_AREA)
+        small_r = cv2.resize(to_gray(right), tuple(size), interpolation=cv2.INTER_AREA)
+        return _remap_live(small_l, small_r, *self.reduced_float_maps(size))
 
     def rectify(self, left: np.ndarray, right: np.ndarray, out=None):
         ol = or_ = None
@@ -272,15 +252,17 @@ class RectifyMaps:
         return rl, rr
 
 
-def _reduced_raw_size(raw_size, size, geometry_size) -> tuple[int, int]:
-    """The raw images' size reduced by the same fraction as the rectified views (*size* of
-    *geometry_size*); the same size when raw and rectified sizes are equal (the usual case)."""
-    if tuple(raw_size) == tuple(geometry_size):
-        return tuple(size)
-    return (
-        max(1, int(round(raw_size[0] * size[0] / geometry_size[0]))),
-        max(1, int(round(raw_size[1] * size[1] / geometry_size[1]))),
-    )
+def _remap_live(left, right, left_maps, right_maps):
+    """(left BGR, left grey, right grey) resampled with float maps; a colour left view as BGRA
+    (see RectifyMaps.rectify_live), the right one in grey only."""
+    (lx, ly), (rx, ry) = left_maps, right_maps
+    if left.ndim == 3 and left.shape[2] == 3:
+        quad = cv2.remap(cv2.cvtColor(left, cv2.COLOR_BGR2BGRA), lx, ly, cv2.INTER_LINEAR)
+        rl, gl = cv2.cvtColor(quad, cv2.COLOR_BGRA2BGR), cv2.cvtColor(quad, cv2.COLOR_BGRA2GRAY)
+    else:
+        rl = cv2.remap(left, lx, ly, cv2.INTER_LINEAR)
+        gl = to_gray(rl)
+    return rl, gl, cv2.remap(to_gray(right), rx, ry, cv2.INTER_LINEAR)
 
 
 def rectify_points(calib: StereoCalibration, geom: RectifyGeometry, pts: np.ndarray, side: str) -> np.ndarray:

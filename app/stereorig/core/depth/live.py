@@ -236,7 +236,7 @@ class DepthJob:
                 search_range=(params.min_disparity, params.max_disparity),
             )
             if box is not None:
-                step = 1 if self.wall_every_pixel else live_wall_step(roi, params)
+                step = 1 if self.wall_every_pixel else live_wall_step(roi, r.matched_step)
                 wall = wall_metrics_or_none(geometry, r.disparity, roi, step=step)
         p3 = [point_3d(geometry, r.disparity, p, views=v) for p in pts] if want_pts else []
         size = (
@@ -248,17 +248,16 @@ class DepthJob:
 LIVE_WALL_PIXELS = 16000  # the live flat-wall read-out's most pixels per box
 
 
-def live_wall_step(roi, params: MatcherParams) -> int:
-    """The pixel step of the live flat-wall read-out: matched at 1/k of the size, every k-th
-    pixel (the matched ones, not their k x k copies); and a regular subgrid of at most
-    LIVE_WALL_PIXELS pixels for a big box (a 640x360 box at 1280x720 cost the workers ~85 ms
-    a time, a subgrid of 16000 ~6 ms; the RMS of 16000 residuals is within ~1 % of the whole
-    box's). ``stereorig quality``, ``stereorig rangecheck`` and the Range check step's rows
-    (``DepthJob(wall_every_pixel=True)``) take every pixel."""
-    k = max(1, int(round(1.0 / params.scale)))
-    k = k if abs(k * params.scale - 1.0) < 1e-6 else 1
+def live_wall_step(roi, matched_step: int = 1) -> int:
+    """The pixel step of the live flat-wall read-out: matched at 1/k of the size
+    (DepthResult.matched_step), every k-th pixel (the matched ones, not their copies); and a
+    regular subgrid of at most LIVE_WALL_PIXELS pixels for a big box (a 640x360 box at
+    1280x720 cost the workers ~85 ms a time, a subgrid of 16000 ~6 ms; the RMS of 16000
+    residuals is within ~1 % of the whole box's). ``stereorig quality``, ``stereorig
+    rangecheck`` and the Range check step's rows (``DepthJob(wall_every_pixel=True)``) take
+    every pixel."""
     _, _, w, h = roi
-    return max(k, int(np.ceil(np.sqrt(max(1, w * h) / LIVE_WALL_PIXELS))))
+    return max(int(matched_step), int(np.ceil(np.sqrt(max(1, w * h) / LIVE_WALL_PIXELS))))
 
 
 def speed_advice(params: MatcherParams) -> list[str]:

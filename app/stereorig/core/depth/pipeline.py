@@ -47,6 +47,14 @@ class DepthResult:
         return self.full_views
 
     @property
+    def matched_step(self) -> int:
+        """k when the disparity was matched at exactly 1/k of its size (``disparity[::k, ::k]``
+        are then the matched pixels, each once, and the rest their copies), else 1."""
+        (h, w), (hc, wc) = self.disparity.shape, self.colour.shape[:2]
+        k = w // wc if wc and w % wc == 0 else 1
+        return k if h == hc * k else 1
+
+    @property
     def rect_left(self) -> np.ndarray:
         return self._full()[0]
 

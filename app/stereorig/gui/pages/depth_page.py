@@ -424,8 +424,7 @@ class DepthPage(Page):
         if self.range_mode.currentIndex() != 0 or r.colour_map != cmap:
             # recoloured here: on the matched pixels when the loop matched at an exact fraction
             # (every k-th pixel of the enlarged disparity is one; a quarter of the work at 0.5)
-            (h, w), (hc, wc) = r.disparity.shape, r.colour.shape[:2]
-            k = w // wc if wc and w % wc == 0 and h == hc * (w // wc) else 1
+            k = r.matched_step
             colour = colourise(r.disparity[::k, ::k], *drange, cmap)
         self.disparity.set_disparity(r.disparity, colour, self.job.geometry, drange, cmap)
         if r.cloud is not None and self.cloud.isVisible():  # the job builds clouds at the 3D rate
