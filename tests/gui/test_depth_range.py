@@ -246,10 +246,15 @@ def test_the_3d_view_draws_the_cloud_in_its_own_gl_window(window, qtbot):
         rgb = _qimage_rgb(page.cloud.host.grab_image()).astype(int)
         return rgb, np.abs(rgb - background).sum(-1) > 30
 
-    # points, grid and axes (measured ~12 % of the view); the first paint may come a moment later
-    qtbot.waitUntil(lambda: drawn_share()[1].mean() > 0.03, timeout=10000)
+    def colours(rgb, drawn):
+        return len(np.unique(rgb[drawn] // 32, axis=0))
+
+    # points, grid and axes (measured ~12 % of the view), coloured from the left image; the first
+    # paint may come a moment later, and under load a first one held the grid and few points
+    # (9 colours once in a CI run with a core kept busy)
+    qtbot.waitUntil(lambda: drawn_share()[1].mean() > 0.03 and colours(*drawn_share()) > 10, timeout=10000)
     rgb, drawn = drawn_share()
-    assert len(np.unique(rgb[drawn] // 32, axis=0)) > 10  # coloured from the left image
+    assert drawn.mean() > 0.03 and colours(rgb, drawn) > 10
     assert window.findChildren(QtOpenGLWidgets.QOpenGLWidget) == []
     shot = _qimage_rgb(grab_with_gl(window).toImage()).astype(int)
     c = page.cloud.host.container
