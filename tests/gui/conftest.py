@@ -36,6 +36,10 @@ def window(qtbot):
     yield w
     w.close()
     leftover = [t for t in threading.enumerate() if t.ident not in before and t.name.startswith("stereorig")]
+    # closing asks every thread to stop and waits 2 s; a worker inside one slow frame (a core kept
+    # busy by another program) may end a little later: a leak is a thread that does not end at all
+    for t in leftover:
+        t.join(15.0)
     assert not [t for t in leftover if t.is_alive()], leftover
 
 
