@@ -298,6 +298,15 @@ def test_quality_of_the_target_box(capsys, synthetic_pairs, calib_file):
     assert rc == 2 and "pixels in the box have a disparity" in err and not out
     rc, _, err = run(capsys, "quality", "--calib", calib_file, *pair, "--roi", "1,1,5,5", "--distance", "-1")
     assert rc == 2 and "--distance" in err
+    # a box measure refuses gets the same reason here, not figures (exit 0 with a fill rate and a
+    # Z accuracy of +32 % for a box beyond the search range, on a real pair, before)
+    roi = f"{x},{y},{w},{h}"
+    for extra, why in (((), "has a disparity"), (("--num-disparities", "16"), "search range")):
+        left_twice = (pair[0], pair[0]) if not extra else pair
+        rc, out, err = run(capsys, "quality", "--calib", calib_file, *left_twice, "--roi", roi, *extra)
+        assert rc == 2 and "no depth quality for that box" in err and why in err and not out, err
+        rc, _, err2 = run(capsys, "measure", "--calib", calib_file, *left_twice, "--roi", roi, *extra)
+        assert rc == 2 and err2.split("box: ", 1)[1] == err.split("box: ", 1)[1]
 
 
 def test_measure_refuses_wrong_image_size(capsys, calib_file, tmp_path):

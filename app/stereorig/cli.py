@@ -353,29 +353,32 @@ def _match_box(args):
     return calib, geom, maps, (li, ri), (rl, rr), disp, roi_to_rectified(calib, geom, args.roi)
 
 
-def cmd_measure(args):
-    from stereorig.core.depth.reconstruction import (
-        RawViews,
-        calibration_depth_sigma,
-        measure_box,
-    )
+def _checked_box(args, calib, geom, maps, raw, rect, disp, roi_r, refusal: str):
+    """The box measured as the Depth step measures it (refined, with its checks: the search
+    range's edge, the valid share, a direct match along the row); StereorigError with the reason
+    when the matcher cannot measure it."""
+    from stereorig.core.depth.reconstruction import RawViews, calibration_depth_sigma, measure_box
 
-    calib, geom, maps, (li, ri), (rl, rr), disp, roi_r = _match_box(args)
     params = _matcher_params(args)
-    search = (params.min_disparity, params.max_disparity)
     m, why = measure_box(
         geom,
         disp,
         roi_r,
-        rl,
-        rr,
-        refine=not args.no_refine,
-        views=RawViews(maps, li, ri),
+        rect[0],
+        rect[1],
+        refine=not getattr(args, "no_refine", False),
+        views=RawViews(maps, raw[0], raw[1]),
         calib_sigma=calibration_depth_sigma(calib),
-        search_range=search,
+        search_range=(params.min_disparity, params.max_disparity),
     )
     if m is None:
-        raise StereorigError(f"no distance for that box: {why}")
+        raise StereorigError(f"{refusal}: {why}")
+    return m
+
+
+def cmd_measure(args):
+    calib, geom, maps, (li, ri), (rl, rr), disp, roi_r = _match_box(args)
+    m = _checked_box(args, calib, geom, maps, (li, ri), (rl, rr), disp, roi_r, "no distance for that box")
     d = m.as_dict()
     _emit(
         args,
@@ -394,6 +397,9 @@ def cmd_quality(args):
         )
     calib, geom, maps, raw, rect, disp, roi_r = _match_box(args)
     m = flat_wall_metrics(geom, disp, roi_r, args.distance)
+    # a box the matcher cannot measure (beyond its search range, the same image twice, views
+    # that do not match there) gets the reason, not figures: as on the Depth step
+    _checked_box(args, calib, geom, maps, raw, rect, disp, roi_r, "no depth quality for that box")
     lines = [
         f"fill rate {m.fill_rate_pct:.1f} %",
         f"plane-fit RMS {m.plane_fit_rms_mm:.2f} mm ({m.plane_fit_rms_pct:.3f} % of {m.distance_m:.3f} m)",
