@@ -34,6 +34,15 @@ def test_box_distance_matches_the_target(window, qtbot):
     assert "box: distance" in page.readout.text()
     label = page.disparity.box_label  # the value is also drawn in the view, at the box
     assert label.isVisible() and label.textItem.toPlainText().startswith("2.0")
+    # the distance goes with its own ±: the depth's, scaled by distance / depth along the ray (it
+    # had the depth's ± beside the distance); the read-out says which figure is which
+    from stereorig.gui.pages.depth_page import _along_ray
+
+    b = page.last.box
+    assert _along_ray(b) == pytest.approx(b.uncertainty_m * b.distance_m / b.depth_m)
+    assert label.textItem.toPlainText() == f"{b.distance_m:.3f} m ± {_along_ray(b) * 1000:.0f} mm"
+    assert f"distance {b.distance_m:.3f} ± {_along_ray(b):.3f} m from the left camera" in page.readout.text()
+    assert f"depth along its axis {b.depth_m:.3f} m" in page.readout.text()
     assert (label.pos().x(), label.pos().y()) == roi[:2]
     # the cloud is built for the frames the 3D view takes (10 a second), and shown
     qtbot.waitUntil(lambda: page.cloud.points > 1000, timeout=5000)

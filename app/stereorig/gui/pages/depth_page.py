@@ -433,8 +433,8 @@ class DepthPage(Page):
         if item.box is not None:
             b = item.box
             text.append(
-                f"box: distance {b.distance_m:.3f} m, depth {b.depth_m:.3f} ± {b.uncertainty_m:.3f} m, "
-                f"{100 * b.valid_fraction:.0f} % valid"
+                f"box: distance {b.distance_m:.3f} ± {_along_ray(b):.3f} m from the left camera "
+                f"(depth along its axis {b.depth_m:.3f} m), {100 * b.valid_fraction:.0f} % valid"
             )
             wall = item.wall
             if wall is not None:
@@ -450,7 +450,7 @@ class DepthPage(Page):
         self.readout.setText("   |   ".join(text))
         b = item.box
         self.disparity.show_measurements(
-            f"{b.distance_m:.3f} m ± {b.uncertainty_m * 1000:.0f} mm" if b is not None else None,
+            f"{b.distance_m:.3f} m ± {_along_ray(b) * 1000:.0f} mm" if b is not None else None,
             f"{item.size_m * 1000:.1f} mm" if item.size_m is not None else None,
         )
 
@@ -620,3 +620,10 @@ class DepthPage(Page):
             self.colour_map.setCurrentText(s["colour_map"])
         if isinstance(s.get("range_mode"), int) and 0 <= s["range_mode"] < self.range_mode.count():
             self.range_mode.setCurrentIndex(s["range_mode"])
+
+
+def _along_ray(b) -> float:
+    """The box's ± for its distance along the ray: its ± is for the depth, and distance and
+    depth differ by a fixed factor along one ray (the read-out had put the depth's ± beside the
+    distance)."""
+    return b.uncertainty_m * (b.distance_m / b.depth_m if b.depth_m > 0 else 1.0)
