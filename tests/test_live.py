@@ -8,7 +8,7 @@ import time
 import numpy as np
 import pytest
 
-from stereorig.core.acquire.live import LatestSlot, Processor, ShownStats, SourceReader
+from stereorig.core.acquire.live import LatestSlot, Processor, RateMeter, ShownStats, SourceReader
 from stereorig.core.acquire.synthetic import SyntheticRig
 from stereorig.core.depth.matching import preset
 from stereorig.core.depth.pipeline import DepthPipeline
@@ -126,6 +126,27 @@ def test_workers_run_below_the_callers_priority_and_the_caller_keeps_its_own():
     assert proc.stop(2.0)
     assert seen and set(seen) == {min(19, before + 5)}
     assert os.getpriority(os.PRIO_PROCESS, threading.get_native_id()) == before  # this thread untouched
+
+
+def test_the_rate_is_counted_over_the_time_that_passed():
+    m = RateMeter(window=2.0, now=0.0)
+    # two workers of a slow matcher finish their first frames 6 ms apart, 0.6 s after the start:
+    # that is not 166 fps (the Depth step's HUD said 163.6 while its status bar said 8.7)
+    m.tick(0.600)
+    m.tick(0.606)
+    assert m.rate(0.61) == pytest.approx(2 / 0.61)
+    for k in range(1, 20):  # then a pair every 0.6 s: 3.3 results a second
+        m.tick(0.6 + 0.6 * k)
+        m.tick(0.606 + 0.6 * k)
+    assert 3.0 <= m.rate(12.01) <= 4.0  # 3, 4 or 3 pairs in the last 2 s: 10/3 on average
+    assert 3.0 <= m.rate(11.9) <= 4.0
+    assert m.rate(30.0) == 0.0  # the results stopped: the rate falls to 0, not the last value
+    steady = RateMeter(window=2.0, now=0.0)
+    for k in range(300):
+        steady.tick(k / 30)
+    assert steady.rate(10.0) == pytest.approx(30.0, rel=0.02)
+    steady.reset(20.0)
+    assert steady.rate(20.5) == 0.0
 
 
 def test_shown_stats_count_skipped_source_frames_and_latency():

@@ -2,6 +2,7 @@
 stepping mode in which frames are pulled on demand (no threads, no waiting)."""
 
 import threading
+import time
 
 import pytest
 
@@ -74,11 +75,15 @@ def test_the_processing_rate_is_each_consumers_own():
     rig.start_consumer("fast", lambda f: f.index)
     rig.start_consumer("slow", lambda f: f.index)
     fast, slow = rig.consumer("fast"), rig.consumer("slow")
-    for i in range(10):  # as if "fast" published 10 results a second and "slow" 2
-        fast.fps.tick(now=100.0 + 0.1 * i)
+    now = time.monotonic()
+    for p in (fast, slow):
+        p.fps.reset(now - 2.0)
+    for i in range(20):  # as if over the last 2 s "fast" published 10 results a second and "slow" 2
+        fast.fps.tick(now=now - 1.95 + 0.1 * i)
         if i % 5 == 0:
-            slow.fps.tick(now=100.0 + 0.1 * i)
-    assert abs(rig.processing_fps("fast") - 10.0) < 1e-6 and abs(rig.processing_fps("slow") - 2.0) < 1e-6
+            slow.fps.tick(now=now - 1.95 + 0.1 * i)
+    assert rig.processing_fps("fast") == pytest.approx(10.0, rel=1e-3)
+    assert rig.processing_fps("slow") == pytest.approx(2.0, rel=1e-3)
     assert rig.processing_fps() == rig.processing_fps("fast") and rig.processing_fps("none") == 0.0
     rig.shutdown()
 

@@ -53,26 +53,38 @@ class LatestSlot:
 
 
 class RateMeter:
-    """Events per second over the last *window* seconds."""
+    """Events per second over the last *window* seconds (or since ``reset``, if that is less).
+    Counting over the time that passed, not between the first and last event, keeps two events
+    that come close together (two workers finishing one after the other at start) from reading
+    as 160 fps, and lets the rate fall to 0 when the events stop."""
 
-    def __init__(self, window: float = 2.0):
+    def __init__(self, window: float = 2.0, now: float | None = None):
         self.window = window
         self._t: deque = deque()
         self._lock = threading.Lock()
+        self.reset(now)
+
+    def reset(self, now: float | None = None):
+        with self._lock:
+            self._t.clear()
+            self._t0 = time.monotonic() if now is None else now
 
     def tick(self, now: float | None = None):
         now = time.monotonic() if now is None else now
         with self._lock:
             self._t.append(now)
-            while self._t and now - self._t[0] > self.window:
-                self._t.popleft()
+            self._prune(now)
 
-    def rate(self) -> float:
+    def _prune(self, now: float):
+        while self._t and now - self._t[0] > self.window:
+            self._t.popleft()
+
+    def rate(self, now: float | None = None) -> float:
+        now = time.monotonic() if now is None else now
         with self._lock:
-            if len(self._t) < 2:
-                return 0.0
-            span = self._t[-1] - self._t[0]
-            return (len(self._t) - 1) / span if span > 0 else 0.0
+            self._prune(now)
+            span = min(self.window, now - self._t0)
+            return len(self._t) / span if span > 0 and self._t else 0.0
 
 
 class ShownStats:
@@ -167,6 +179,7 @@ class SourceReader:
         if self._thread and self._thread.is_alive():
             return self
         self._stop.clear()
+        self.fps.reset()
         self.state = ReaderState(running=True, last_frame_t=time.monotonic())
         self._thread = threading.Thread(target=self._run, name=self._name, daemon=True)
         self._thread.start()
@@ -314,6 +327,7 @@ class Processor:
         if any(t.is_alive() for t in self._threads):
             return self
         self._stop.clear()
+        self.fps.reset()
         self._threads = [
             threading.Thread(
                 target=self._run, name=self._name if i == 0 else f"{self._name}-{i + 1}", daemon=True
