@@ -196,3 +196,40 @@ def test_a_board_cut_by_the_image_edge_is_never_found_shifted():
         assert err < 1.0
     else:
         assert "out of view" in d.reason or "edge" in d.reason or "not found" in d.reason
+
+
+def _found_and_refused(files, spec_text):
+    spec = parse_board_spec(spec_text)
+    found = refused = 0
+    for f in files:
+        d = detect(cv2.imread(str(f)), spec)
+        found += d.found
+        refused += "more inner corners" in d.reason
+    return found, refused
+
+
+def test_a_board_spec_with_too_few_corners_is_refused_with_the_reason(shared):
+    """findChessboardCorners finds an 8x6 grid inside a 9x6 board; calibrating from it gave
+    12 of OpenCV's 13 pairs, a 3 px epipolar error and exit 0. The right spec is never refused."""
+    ocv = sorted((shared / "opencv-stereo-calib").glob("*.jpg"))
+    rig = sorted((shared / "rig-752x480-11x8").glob("*.jpg"))
+    assert len(ocv) == 26 and len(rig) == 40
+    # measured: 26 and 40 found, none refused
+    assert _found_and_refused(ocv, "checkerboard:9x6:25") == (26, 0)
+    assert _found_and_refused(rig, "checkerboard:11x8:30") == (40, 0)
+    # one column too few: 25 of OpenCV's 26 images were found before, now 25 are refused with
+    # the reason (and 1 not found); of the rig's 40, 9 refused, 4 partly out of view, 27 not found
+    found, refused = _found_and_refused(ocv, "checkerboard:8x6:25")
+    assert found == 0 and refused >= 24, (found, refused)
+    found, refused = _found_and_refused(rig, "checkerboard:10x8:30")
+    assert found == 0 and refused >= 8, (found, refused)
+
+
+def test_the_synthetic_boards_are_not_taken_for_larger_ones():
+    from stereorig.core.acquire.synthetic import SyntheticRig
+
+    spec = parse_board_spec("checkerboard:9x6:30")
+    for lens in ("pinhole", "fisheye"):
+        rig = SyntheticRig(board=spec.to_spec(), board_period=1, seed=0, lens=lens)
+        reasons = [detect(rig.read().left, spec).reason for _ in range(24)]
+        assert not [r for r in reasons if "more inner corners" in r], (lens, reasons)

@@ -309,6 +309,25 @@ def test_quality_of_the_target_box(capsys, synthetic_pairs, calib_file):
         assert rc == 2 and err2.split("box: ", 1)[1] == err.split("box: ", 1)[1]
 
 
+def test_calibrate_with_a_board_spec_one_column_short_says_so(capsys, shared, tmp_path):
+    d = shared / "opencv-stereo-calib"
+    rc, out, err = run(
+        capsys,
+        "calibrate",
+        "--left",
+        str(d / "left*.jpg"),
+        "--right",
+        str(d / "right*.jpg"),
+        "--board",
+        "checkerboard:8x6:25",
+        "-o",
+        tmp_path / "c.yaml",
+        "-q",
+    )
+    # before: "calibrated from 12 of 13 pairs", an epipolar error of 3 px, exit 0
+    assert rc == 2 and "more inner corners than 8x6" in err and not (tmp_path / "c.yaml").exists(), err
+
+
 def test_measure_refuses_wrong_image_size(capsys, calib_file, tmp_path):
     cv2.imwrite(str(tmp_path / "a.png"), np.zeros((100, 100, 3), np.uint8))
     rc, _, err = run(

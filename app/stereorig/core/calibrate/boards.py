@@ -197,6 +197,39 @@ def _saddle_scores(gray: np.ndarray, corners: np.ndarray, pattern) -> np.ndarray
     return np.abs((q1 + q3) - (q2 + q4)) / (2 * contrast)
 
 
+GRID_CONTINUES_SCORE = 0.75  # saddle score beyond a side that means more corners lie there
+
+
+def _grid_continues(gray: np.ndarray, corners: np.ndarray, pattern) -> str:
+    """The side ("top", "bottom", "left", "right") beyond which the grid of corners goes on,
+    or "": findChessboardCorners finds an 8x6 grid inside a 9x6 board, and the calibration from
+    such pairs is quietly wrong (12 of OpenCV's 13 pairs used, epipolar error up to 3 px). One
+    square beyond the outer corners lies the board's margin, where the saddle score is about
+    0.5 (0.49–0.61 over the real sets and the synthetic rigs, measured); on a board with more
+    corners, another corner, 0.83–1.0 (the real sets given one column too few; one of 13 pairs of
+    the 752x480 rig read 0.64)."""
+    cols, rows = pattern
+    if cols < 2 or rows < 2:
+        return ""
+    g = corners.reshape(rows, cols, 2).astype(np.float64)
+    e = np.zeros((rows + 2, cols + 2, 2))
+    e[1:-1, 1:-1] = g
+    e[1:-1, 0], e[1:-1, -1] = 2 * g[:, 0] - g[:, 1], 2 * g[:, -1] - g[:, -2]
+    e[0], e[-1] = 2 * e[1] - e[2], 2 * e[-2] - e[-3]
+    sc = _saddle_scores(gray, e.reshape(-1, 2).astype(np.float32), (cols + 2, rows + 2))
+    sc = sc.reshape(rows + 2, cols + 2)
+    h, w = gray.shape[:2]
+    m = 0.5 * float(np.median(np.linalg.norm(np.diff(g, axis=1), axis=2)))
+    inside = (e[..., 0] >= m) & (e[..., 1] >= m) & (e[..., 0] <= w - 1 - m) & (e[..., 1] <= h - 1 - m)
+    sides = (("top", 0, slice(1, -1)), ("bottom", -1, slice(1, -1)))
+    sides += (("left", slice(1, -1), 0), ("right", slice(1, -1), -1))
+    for name, a, b in sides:
+        v, ok = sc[a, b], inside[a, b]
+        if ok.sum() >= 3 and float(np.median(v[ok])) > GRID_CONTINUES_SCORE:
+            return f"{name} side"
+    return ""
+
+
 def _local_spacing(corners: np.ndarray, cols: int) -> np.ndarray:
     """Per corner: the distance to its nearest neighbour along the board's rows and columns (px)."""
     g = corners.reshape(-1, cols, 2).astype(np.float64)
@@ -282,6 +315,15 @@ def detect(image: np.ndarray, spec: BoardSpec, fast: bool = False) -> Detection:
         return Detection(False, reason="board touches the image edge")
     if _saddle_scores(gray, c, pattern).min() < 0.5:
         return Detection(False, reason="board partly out of view (a corner is not a chessboard corner)")
+    side = _grid_continues(gray, c, pattern)
+    if side:
+        cols, rows = pattern
+        return Detection(
+            False,
+            reason=f"the board has more inner corners than {cols}x{rows}: another row of them lies "
+            f"beyond the {side} of the corners found (check the board spec: count the inner "
+            "corners, where four squares meet, along each side)",
+        )
     return Detection(True, c, np.arange(len(c), dtype=np.int32))
 
 

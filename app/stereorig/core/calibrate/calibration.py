@@ -221,21 +221,28 @@ def _load(item) -> np.ndarray:
     return read_image(item, cv2.IMREAD_GRAYSCALE)
 
 
+def _specific(reason: str) -> bool:
+    """A detection reason worth passing on word for word (not "board not found")."""
+    return bool(reason) and not reason.startswith(("board not found", "board not in view"))
+
+
 def observe_pair(index: int, name: str, left_img, right_img, spec: BoardSpec, fast: bool = False):
     """Detect the board in both views: a PairObservation, or a Rejected with the reason."""
     dl = detect(left_img, spec, fast)
     dr = detect(right_img, spec, fast)
     if not dl.found and not dr.found:
+        if dl.reason == dr.reason and _specific(dl.reason):  # e.g. the spec is a column short
+            return Rejected(index, name, f"in both views, {dl.reason}")
         hint = (
             f" (is it {spec.cols}x{spec.rows}? a checkerboard's COLSxROWS counts inner corners)"
             if spec.kind == "checkerboard"
             else ""
         )
         return Rejected(index, name, "board found in neither view" + hint)
-    if not dl.found:
-        return Rejected(index, name, "board not found in the left view")
-    if not dr.found:
-        return Rejected(index, name, "board not found in the right view")
+    for d, side in ((dl, "left"), (dr, "right")):
+        if not d.found:
+            why = f": {d.reason}" if _specific(d.reason) else ""
+            return Rejected(index, name, f"board not found in the {side} view{why}")
     dr = orient_pair(spec, dl, dr)
     return _common(index, name, dl, dr)
 
