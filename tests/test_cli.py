@@ -93,8 +93,20 @@ def test_calibrate_json(capsys, synthetic_pairs, tmp_path):
     assert j["baseline_mm"] == pytest.approx(80.0, rel=1e-3)
     assert j["left"]["fx"] == pytest.approx(scene.left_intr.fx, rel=5e-4)
     assert len(j["pairs_used"]) + len(j["pairs_rejected"]) == 24
+    assert j["verdict"]["grade"] == "good" and any("pairs used" in r for r in j["verdict"]["reasons"])
     fs = cv2.FileStorage(str(tmp_path / "c.yaml"), cv2.FILE_STORAGE_READ)
     assert fs.getNode("Q").mat().shape == (4, 4)
+    # the verdict the Calibrate step gives, in words: 4 pairs are too few ("redo"), and why
+    few = tmp_path / "few"
+    for side in ("L", "R"):
+        (few / side).mkdir(parents=True)
+        for f in sorted((d / side).glob("*.png"))[:4]:
+            (few / side / f.name).write_bytes(f.read_bytes())
+    rc, out, _ = run(
+        capsys, "calibrate", "--left", few / "L", "--right", few / "R", "--board", "checkerboard:9x6:30",
+        "-o", tmp_path / "few.yaml", "-q", "--no-cross-validation",
+    )  # fmt: skip
+    assert rc == 0 and "verdict: redo (4 pairs used (too few; good >= 15))" in out, out
 
 
 def test_calibrate_user_errors(capsys, synthetic_pairs, tmp_path):

@@ -152,6 +152,11 @@ def cmd_calibrate(args):
     if getattr(args, "pairs", None):
         s["pairing"] = found.describe()
     c = res.calibration
+    from stereorig.core.calibrate.calibration import verdict
+
+    v = verdict(res)  # as the Calibrate step grades it (without its coverage, which needs the images)
+    s["verdict"] = {"grade": v.grade, "reasons": list(v.reasons)}
+    verdict_line = f"verdict: {v.grade}" + (f" ({'; '.join(v.deciding)})" if v.deciding else "")
     cv_lines = []
     if not args.no_cross_validation:
         from stereorig.core.calibrate.crossval import board_distance_m, cross_validate
@@ -185,6 +190,7 @@ def cmd_calibrate(args):
             *[f"rejected {r.name}: {r.reason}" for r in obs.rejected],
             *res.notes,
             *cv_lines,
+            verdict_line,
             f"written {args.output}",
         ]
     )
