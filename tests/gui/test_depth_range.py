@@ -85,6 +85,10 @@ def test_two_point_size_matches_the_card(window, qtbot):
     qtbot.waitUntil(lambda: page.disparity.size_label.isVisible(), timeout=3000)
     assert page.disparity.size_label.textItem.toPlainText().startswith(("31", "32"))
     assert not page.disparity.box_label.isVisible()
+    page.mode.setCurrentIndex(0)  # back to the box: its read-out has no "two points" any more
+    qtbot.waitUntil(lambda: page.last.size_m is None and page.last.box is not None, timeout=10000)
+    qtbot.waitUntil(lambda: "box: distance" in page.readout.text(), timeout=3000)
+    assert "apart" not in page.readout.text() and not page.disparity.size_label.isVisible()
 
 
 def test_parameters_change_the_disparity_and_freeze_keeps_the_frame(window, qtbot):

@@ -238,7 +238,8 @@ class DepthJob:
             if box is not None:
                 step = 1 if self.wall_every_pixel else live_wall_step(roi, r.matched_step)
                 wall = wall_metrics_or_none(geometry, r.disparity, roi, step=step)
-        p3 = [point_3d(geometry, r.disparity, p, views=v) for p in pts] if want_pts else []
+        # the two points are measured in their own mode only (they stayed in the box's read-out)
+        p3 = [point_3d(geometry, r.disparity, p, views=v) for p in pts] if want_pts and not box_mode else []
         size = (
             float(np.linalg.norm(p3[0] - p3[1])) if len(p3) == 2 and all(p is not None for p in p3) else None
         )
