@@ -576,3 +576,14 @@ def test_matched_at_half_scale_the_views_cover_the_full_grid_and_nothing_full_si
     assert cv2.imread(str(tmp_path / "scene" / "rect_left.png")).shape == (480, 640, 3)
     assert cv2.imread(str(tmp_path / "scene" / "rect_right.png"), cv2.IMREAD_UNCHANGED).shape == (480, 640)
     window.rig.set_matcher(replace(window.rig.matcher, scale=1.0))
+
+
+def test_range_table_figures_say_which_error_is_which_and_have_no_negative_zero():
+    from stereorig.gui.pages.range_page import COLUMN_TIPS, COLUMNS, _signed
+
+    # the box's refined error and the Depth Quality Tool's per-pixel one read as contradictory
+    # ("error % -0.000" beside "Z acc. % -0.53") without saying which is which
+    assert "box error %" in COLUMNS and "pixel Z acc. %" in COLUMNS
+    assert "refine" in COLUMN_TIPS["box error %"] and "unrefined" in COLUMN_TIPS["pixel Z acc. %"]
+    assert _signed(-0.0000004, 3) == "0.000" and _signed(-0.0004, 3) == "0.000"
+    assert _signed(-0.0006, 3) == "-0.001" and _signed(0.25, 2) == "+0.25"

@@ -22,30 +22,37 @@ from stereorig.gui.widgets.side_panel import SidePanel
 COLUMNS = [
     "real m",
     "measured m",
-    "error mm",
-    "error %",
+    "box error mm",
+    "box error %",
     "valid",
     "σ mm",
     "frames",
     "fill %",
-    "Z acc. %",
+    "pixel Z acc. %",
     "plane RMS mm",
     "subpx RMS px",
 ]
 COLUMN_TIPS = {
-    "error mm": "measured minus real",
-    "error %": "measured minus real, % of the real distance",
+    "box error mm": "the box's distance, refined as the Depth step shows it, minus the real one",
+    "box error %": "the box's refined distance minus the real one, % of the real distance",
     "valid": "share of the box's pixels with a disparity",
     "σ mm": "the ± of the measured distance (one σ): from the fit's residuals, the resampling floor "
     "and the calibration's own uncertainty",
     "frames": "frames averaged into the row",
     "fill %": "Depth Quality Tool: share of the box's pixels with a disparity",
-    "Z acc. %": "Depth Quality Tool: median signed depth error of the box's pixels (SGBM's, not "
-    "refined), % of the real distance",
+    "pixel Z acc. %": "Depth Quality Tool: median signed depth error of the box's pixels as the "
+    "matcher gives them (unrefined, in 1/16 px steps), % of the real distance: larger than the box "
+    "error, which the refinement removes",
     "plane RMS mm": "Depth Quality Tool: RMS distance of the box's points to their best plane "
     "(0.5 % dropped at each end)",
     "subpx RMS px": "Depth Quality Tool: the same residuals in disparity, f·B/Z − f·B/Z_plane",
 }
+
+
+def _signed(v: float, digits: int) -> str:
+    """A signed figure; one that rounds to zero is "0.000", not "-0.000"."""
+    text = f"{v:+.{digits}f}"
+    return text if float(text) != 0 else f"{0:.{digits}f}"
 
 
 class RangePage(Page):
@@ -209,13 +216,13 @@ class RangePage(Page):
             vals = [
                 f"{r.real_m:.3f}",
                 f"{r.measured_m:.4f}",
-                f"{1000 * r.abs_error_m:+.1f}",
-                f"{100 * r.rel_error:+.3f}",
+                _signed(1000 * r.abs_error_m, 1),
+                _signed(100 * r.rel_error, 3),
                 f"{r.valid_fraction:.2f}",
                 f"{1000 * r.uncertainty_m:.2f}",
                 str(r.frames),
                 "" if r.fill_rate_pct is None else f"{r.fill_rate_pct:.0f}",
-                "" if r.z_accuracy_pct is None else f"{r.z_accuracy_pct:+.2f}",
+                "" if r.z_accuracy_pct is None else _signed(r.z_accuracy_pct, 2),
                 "" if r.plane_fit_rms_mm is None else f"{r.plane_fit_rms_mm:.1f}",
                 "" if r.subpixel_rms_px is None else f"{r.subpixel_rms_px:.3f}",
             ]
