@@ -340,6 +340,18 @@ def test_calibrate_with_a_board_spec_one_column_short_says_so(capsys, shared, tm
     assert rc == 2 and "more inner corners than 8x6" in err and not (tmp_path / "c.yaml").exists(), err
 
 
+def test_info_reads_as_figures_a_person_measured(capsys, calib_file):
+    import re
+
+    rc, out, _ = run(capsys, "info", calib_file)
+    assert rc == 0 and "rms: " in out
+    # 6 significant digits at most ("rms: 0.06862943520991034" before); the JSON keeps them all
+    for num in re.findall(r"\d+\.\d+", out):
+        assert len(num.replace(".", "").lstrip("0")) <= 6, (num, out)
+    j = run_json(capsys, "info", calib_file)
+    assert f"rms: {j['rms']:.6g}" in out
+
+
 def test_measure_refuses_wrong_image_size(capsys, calib_file, tmp_path):
     cv2.imwrite(str(tmp_path / "a.png"), np.zeros((100, 100, 3), np.uint8))
     rc, _, err = run(

@@ -695,7 +695,19 @@ def cmd_info(args):
     from stereorig.core.describe import describe_file
 
     info = describe_file(args.path)
-    _emit(args, info, "\n".join(f"{k}: {v}" for k, v in info.items()))
+    _emit(args, info, "\n".join(f"{k}: {_readable(v)}" for k, v in info.items()))
+
+
+def _readable(v):
+    """A value for a person to read: floats to 6 significant digits (the JSON keeps them all;
+    "rms: 0.06862943520991034" said more than anyone measured)."""
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(str(_readable(x)) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{k}: {_readable(x)}" for k, x in v.items()) + "}"
+    return v
 
 
 def cmd_import_ros(args):

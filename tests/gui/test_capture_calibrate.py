@@ -313,3 +313,21 @@ def test_cross_validation_tab_and_verdict_line(window, qtbot, board_rig_frames):
         ),
         timeout=60000,
     )
+
+
+def test_delete_pair_is_enabled_only_with_a_pair_selected(qtbot):
+    import numpy as np
+
+    from stereorig.gui.widgets.thumbnail_strip import ThumbnailStrip
+
+    strip = ThumbnailStrip()
+    qtbot.addWidget(strip)
+    assert not strip.delete_button.isEnabled()  # no pairs: nothing to delete
+    strip.add(3, np.zeros((48, 64, 3), np.uint8))
+    strip.list.setCurrentRow(0)
+    assert strip.delete_button.isEnabled()
+    with qtbot.waitSignal(strip.deleteRequested) as sig:
+        strip.delete_button.click()
+    assert sig.args == [3]
+    strip.clear()
+    assert not strip.delete_button.isEnabled()

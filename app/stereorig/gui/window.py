@@ -198,8 +198,10 @@ class MainWindow(QtWidgets.QMainWindow):
 
     def _session_changed(self, s):
         if s is not None:
-            self.statusBar().showMessage(
-                f"Session {s.folder}: {len(s.pairs)} pairs, board {s.board.to_spec()}", 8000
+            n = len(s.pairs)
+            self.statusBar().showMessage(  # what the session held when opened (not a live count)
+                f"Session opened: {s.folder} ({n} pair{'' if n == 1 else 's'}, board {s.board.to_spec()})",
+                8000,
             )
 
     def _reload_calibration(self, path) -> list[str]:

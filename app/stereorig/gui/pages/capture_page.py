@@ -263,7 +263,8 @@ class CapturePage(Page):
             return
         # the folder's name (its full path in the tooltip and the field above): a long path
         # has no space to wrap at and would widen the panel
-        self.session_label.setText(f"{len(s.pairs)} pairs in {s.folder.name}")
+        n = len(s.pairs)
+        self.session_label.setText(f"{n} pair{'' if n == 1 else 's'} in {s.folder.name}")
         self.session_label.setToolTip(str(s.folder))
         self.coverage.set_coverage(s.coverage())
         if s.image_size:

@@ -23,6 +23,10 @@ class ThumbnailStrip(QtWidgets.QWidget):
         self.list.setFixedHeight(112)
         self.delete_button = QtWidgets.QPushButton("Delete pair")
         self.delete_button.clicked.connect(self._delete)
+        self.delete_button.setEnabled(False)  # until a pair is selected
+        self.list.currentItemChanged.connect(
+            lambda cur, _prev: self.delete_button.setEnabled(cur is not None)
+        )
         lay.addWidget(self.list, 1)
         lay.addWidget(self.delete_button)
 
