@@ -85,7 +85,7 @@ def test_core_modules_import_each_other_without_a_circle():
 # sit side by side and do not know each other. Checked for every import, deferred ones too.
 LAYERS = {
     "errors": 0, "model": 0, "atomic": 0, "jobs": 0, "colour": 0, "lens": 0, "rectification": 0,
-    "resources": 0, "settings": 0, "camera_settings": 0,
+    "resources": 0, "settings": 0, "camera_settings": 0, "text": 0,
     "io": 1, "calibrate": 2, "acquire": 3, "depth": 3, "rig": 4, "describe": 5, "bench": 5, "soak": 5,
 }  # fmt: skip
 

@@ -128,3 +128,11 @@ def test_the_live_monitors_capped_check_reads_as_the_full_one(pitch):
     reading = HealthMonitor(period_s=0.0)
     reading.set_calibration(calib)
     assert reading(f).matches <= HealthMonitor.MAX_MATCHES
+
+
+def test_a_figure_that_rounds_to_zero_has_no_minus_sign():
+    from stereorig.core.text import signed
+
+    # "calibration still fits: -0.00 px (roll +0.01°, pitch -0.00°)" on a rig that had not moved
+    assert signed(-0.004, 2) == "0.00" and signed(-0.0, 1) == "0.0" and signed(0.004, 2) == "0.00"
+    assert signed(-0.006, 2) == "-0.01" and signed(0.3, 2) == "+0.30"

@@ -579,7 +579,8 @@ def test_matched_at_half_scale_the_views_cover_the_full_grid_and_nothing_full_si
 
 
 def test_range_table_figures_say_which_error_is_which_and_have_no_negative_zero():
-    from stereorig.gui.pages.range_page import COLUMN_TIPS, COLUMNS, _signed
+    from stereorig.core.text import signed as _signed
+    from stereorig.gui.pages.range_page import COLUMN_TIPS, COLUMNS
 
     # the box's refined error and the Depth Quality Tool's per-pixel one read as contradictory
     # ("error % -0.000" beside "Z acc. % -0.53") without saying which is which

@@ -23,6 +23,7 @@ from stereorig.core.atomic import atomic_write_text
 from stereorig.core.colour import to_gray
 from stereorig.core.errors import StereorigError
 from stereorig.core.rectification import RectifyMaps
+from stereorig.core.text import signed
 
 MIN_MATCHES = 30  # fewer: the scene lacks texture, no verdict
 FITS_PX = 0.5  # |vertical error| up to this: the calibration still fits
@@ -176,11 +177,11 @@ def check_health(
     pitch = math.degrees(math.atan2(t, f))
     roll = -math.degrees(math.atan(a))  # + = the right camera turned clockwise (as the Align gauge)
     if abs(v) <= FITS_PX:
-        verdict = f"calibration still fits: {v:+.2f} px"
+        verdict = f"calibration still fits: {signed(v, 2)} px"
     elif abs(v) <= MOVED_PX:
-        verdict = f"the calibration fits loosely: {v:+.2f} px (good <= {FITS_PX} px); watch it"
+        verdict = f"the calibration fits loosely: {signed(v, 2)} px (good <= {FITS_PX} px); watch it"
     else:
-        verdict = f"the rig has moved: {v:+.2f} px — recalibrate or re-estimate the rotation"
+        verdict = f"the rig has moved: {signed(v, 2)} px — recalibrate or re-estimate the rotation"
     return HealthReport(v, int(inl.sum()), roll, pitch, verdict)
 
 

@@ -12,6 +12,7 @@ from PySide6 import QtWidgets
 from stereorig.core.depth.live import DepthJob
 from stereorig.core.depth.pipeline import PipelineOptions
 from stereorig.core.depth.rangecheck import RangeRecording, rows_to_csv, summarise, synthetic_range_check
+from stereorig.core.text import signed
 from stereorig.gui.jobs import start_job
 from stereorig.gui.pages.page import Page
 from stereorig.gui.widgets.banner import Banner
@@ -47,12 +48,6 @@ COLUMN_TIPS = {
     "(0.5 % dropped at each end)",
     "subpx RMS px": "Depth Quality Tool: the same residuals in disparity, f·B/Z − f·B/Z_plane",
 }
-
-
-def _signed(v: float, digits: int) -> str:
-    """A signed figure; one that rounds to zero is "0.000", not "-0.000"."""
-    text = f"{v:+.{digits}f}"
-    return text if float(text) != 0 else f"{0:.{digits}f}"
 
 
 class RangePage(Page):
@@ -216,13 +211,13 @@ class RangePage(Page):
             vals = [
                 f"{r.real_m:.3f}",
                 f"{r.measured_m:.4f}",
-                _signed(1000 * r.abs_error_m, 1),
-                _signed(100 * r.rel_error, 3),
+                signed(1000 * r.abs_error_m, 1),
+                signed(100 * r.rel_error, 3),
                 f"{r.valid_fraction:.2f}",
                 f"{1000 * r.uncertainty_m:.2f}",
                 str(r.frames),
                 "" if r.fill_rate_pct is None else f"{r.fill_rate_pct:.0f}",
-                "" if r.z_accuracy_pct is None else _signed(r.z_accuracy_pct, 2),
+                "" if r.z_accuracy_pct is None else signed(r.z_accuracy_pct, 2),
                 "" if r.plane_fit_rms_mm is None else f"{r.plane_fit_rms_mm:.1f}",
                 "" if r.subpixel_rms_px is None else f"{r.subpixel_rms_px:.3f}",
             ]

@@ -7,6 +7,7 @@ import math
 
 from PySide6 import QtWidgets
 
+from stereorig.core.text import signed
 from stereorig.gui.widgets.gauge import Gauge
 
 
@@ -108,7 +109,7 @@ class AlignmentGauges(QtWidgets.QGroupBox):
         v = abs(reading.vertical_error_px)
         colour = "#188038" if v <= 0.5 else "#b06000" if v <= 1.0 else "#c5221f"
         self.health.setText(
-            f"Rig health: {reading.verdict} (roll {reading.roll_deg:+.2f}°, pitch "
-            f"{reading.pitch_deg:+.2f}° implied, {reading.matches} matches)"
+            f"Rig health: {reading.verdict} (roll {signed(reading.roll_deg, 2)}°, pitch "
+            f"{signed(reading.pitch_deg, 2)}° implied, {reading.matches} matches)"
         )
         self.health.setStyleSheet(f"font-size:14px; font-weight:600; color:{colour};")

@@ -13,6 +13,7 @@ from PySide6 import QtCore, QtWidgets
 from stereorig.core.calibrate.health import FITS_PX, MOVED_PX, HealthReport
 from stereorig.core.calibrate.reestimate import reestimate_rotation
 from stereorig.core.io.calibration_file import save_next_version
+from stereorig.core.text import signed
 from stereorig.gui.jobs import start_job
 
 COLOURS = {"ok": "#188038", "loose": "#b06000", "moved": "#c5221f", "none": "#5f6368"}
@@ -102,7 +103,8 @@ class HealthPanel(QtWidgets.QGroupBox):
         else:
             v = abs(reading.vertical_error_px)
             key = "ok" if v <= FITS_PX else "loose" if v <= MOVED_PX else "moved"
-            text = f"{reading.verdict} (roll {reading.roll_deg:+.2f}°, pitch {reading.pitch_deg:+.2f}°)"
+            roll, pitch = signed(reading.roll_deg, 2), signed(reading.pitch_deg, 2)
+            text = f"{reading.verdict} (roll {roll}°, pitch {pitch}°)"
         self.line.setText(f"Rig health: {text}")
         self.line.setStyleSheet(f"color:{COLOURS[key]};" + ("font-weight:600;" if key != "none" else ""))
         calib = self.rig.calibration
@@ -130,7 +132,9 @@ class HealthPanel(QtWidgets.QGroupBox):
         self.plot.plot(list(range(1, len(ys) + 1)), ys, pen=pg.mkPen("#888"), symbol="o", symbolBrush=brushes)
         last = history[-1]
         when = _dt.datetime.fromtimestamp(float(last.get("time", 0))).strftime("%Y-%m-%d %H:%M")
-        self.plot.setTitle(f"{len(ys)} checks; last {when}: {ys[-1]:+.2f} px", color="#3c4043", size="9pt")
+        self.plot.setTitle(
+            f"{len(ys)} checks; last {when}: {signed(ys[-1], 2)} px", color="#3c4043", size="9pt"
+        )
         top = max(1.0, 1.2 * max(abs(y) for y in ys))
         self.plot.setYRange(-top, top)
 
