@@ -57,6 +57,21 @@ def test_a_slanted_plane_is_fitted_not_counted_as_noise(geom):
     m = flat_wall_metrics(geom, disp, (200, 150, 200, 150))
     assert m.subpixel_rms_px < 1e-3 and m.plane_fit_rms_mm < 0.05
     assert m.fill_rate_pct == 100
+    assert m.flat and m.as_dict()["flat"] is True
+
+
+def test_a_box_across_an_edge_is_said_not_to_be_flat(geom):
+    """A box across a card's edge (a card at 1.5 m before a wall at 5.7 m) read "plane-fit RMS
+    202.8 mm" as if it were a wall's figure: it is flagged not flat, a noisy wall is not."""
+    f, b = geom.focal_px, geom.baseline_mm
+    disp = np.full((480, 640), f * b / 5700.0, np.float32)
+    disp[:, 320:] = f * b / 1500.0
+    rng = np.random.default_rng(2)
+    noisy = (f * b / 2000.0 + rng.normal(0, 0.3, disp.shape)).astype(np.float32)
+    edge = flat_wall_metrics(geom, disp, (280, 200, 80, 60))
+    assert not edge.flat and edge.subpixel_rms_px > 2  # measured 2.4 px
+    wall = flat_wall_metrics(geom, noisy, (100, 200, 80, 60))  # a wall at 2 m, 0.3 px of noise
+    assert wall.flat and wall.subpixel_rms_px == pytest.approx(0.3, rel=0.1)
 
 
 def test_a_box_without_enough_valid_pixels_is_refused(geom):

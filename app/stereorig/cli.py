@@ -411,6 +411,8 @@ def cmd_quality(args):
         f"plane-fit RMS {m.plane_fit_rms_mm:.2f} mm ({m.plane_fit_rms_pct:.3f} % of {m.distance_m:.3f} m)",
         f"subpixel RMS {m.subpixel_rms_px:.3f} px",
     ]
+    if not m.flat:
+        lines.append("not one flat surface (subpixel RMS above 1 px): an edge or two objects in the box?")
     if m.z_accuracy_pct is not None:
         lines.append(f"Z accuracy {m.z_accuracy_pct:+.3f} % (median depth error against {args.distance} m)")
     _emit(args, m.as_dict(), "\n".join(lines))

@@ -25,6 +25,9 @@ from stereorig.core.rectification import RectifyGeometry
 
 MIN_PLANE_POINTS = 30  # fewer valid pixels than this: no plane, no metrics
 TRIM_FRACTION = 0.005  # dropped at each end of the residuals
+# a subpixel RMS above this is no flat wall's: the synthetic rig's flat target measured
+# 0.04-0.2 px from 1 to 4 m; a box across the edge of a card on the Depth step, 3.8 px
+NOT_FLAT_SUBPIXEL_RMS_PX = 1.0
 
 
 class QualityError(StereorigError):
@@ -42,10 +45,16 @@ class FlatWallMetrics:
     median_depth_m: float  # median Z of the box's valid pixels, raw left camera frame
     z_accuracy_pct: float | None = None  # only with the true distance
 
+    @property
+    def flat(self) -> bool:
+        """Whether the box looks like one flat surface (else the figures describe an edge)."""
+        return self.subpixel_rms_px <= NOT_FLAT_SUBPIXEL_RMS_PX
+
     def as_dict(self) -> dict:
         d = asdict(self)
         if d["z_accuracy_pct"] is None:
             del d["z_accuracy_pct"]
+        d["flat"] = self.flat
         return d
 
 

@@ -442,6 +442,7 @@ class DepthPage(Page):
                     f"flat wall: fill {wall.fill_rate_pct:.0f} %, "
                     f"plane-fit RMS {wall.plane_fit_rms_mm:.1f} mm ({wall.plane_fit_rms_pct:.2f} %), "
                     f"subpixel RMS {wall.subpixel_rms_px:.3f} px"
+                    + ("" if wall.flat else " — not one flat surface: an edge or two objects in the box?")
                 )
         elif self.mode.currentIndex() == 0:
             text.append(f"box: no distance — {item.box_problem or 'no valid disparity in the box'}")
