@@ -42,7 +42,7 @@ def test_box_distance_matches_the_target(window, qtbot):
     assert _along_ray(b) == pytest.approx(b.uncertainty_m * b.distance_m / b.depth_m)
     assert label.textItem.toPlainText() == f"{b.distance_m:.3f} m ± {_along_ray(b) * 1000:.0f} mm"
     assert f"distance {b.distance_m:.3f} ± {_along_ray(b):.3f} m from the left camera" in page.readout.text()
-    assert f"depth along its axis {b.depth_m:.3f} m" in page.readout.text()
+    assert f"(depth {b.depth_m:.3f} m)" in page.readout.text()
     assert (label.pos().x(), label.pos().y()) == roi[:2]
     # the cloud is built for the frames the 3D view takes (10 a second), and shown
     qtbot.waitUntil(lambda: page.cloud.points > 1000, timeout=5000)
@@ -588,3 +588,24 @@ def test_range_table_figures_say_which_error_is_which_and_have_no_negative_zero(
     assert "refine" in COLUMN_TIPS["box error %"] and "unrefined" in COLUMN_TIPS["pixel Z acc. %"]
     assert _signed(-0.0000004, 3) == "0.000" and _signed(-0.0004, 3) == "0.000"
     assert _signed(-0.0006, 3) == "-0.001" and _signed(0.25, 2) == "+0.25"
+
+
+def test_the_readout_and_hud_keep_their_lines_so_the_images_do_not_jump(window, qtbot):
+    page = _depth(window, qtbot)
+    window.resize(1366, 768)
+    qtbot.waitUntil(
+        lambda: "box: distance" in page.readout.text() and "CPU" in page.hud.text(), timeout=10000
+    )
+    page.set_frozen(True)  # no new read-out meanwhile
+    qtbot.wait(200)
+    top = page.disparity.mapTo(page, page.disparity.rect().topLeft()).y()
+    height = page.disparity.height()
+    page.readout.setText("one short line")  # a read-out of one line instead of two
+    qtbot.wait(200)
+    assert (
+        page.disparity.height() == height
+        and page.disparity.mapTo(page, page.disparity.rect().topLeft()).y() == top
+    )
+    # the HUD's fields never break inside: "CPU" stays with its figure
+    assert "CPU\u00a0" in page.hud.text() and "capture\u00a0" in page.hud.text()
+    page.set_frozen(False)

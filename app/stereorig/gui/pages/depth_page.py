@@ -108,6 +108,9 @@ class DepthPage(Page):
         self.readout = QtWidgets.QLabel("")
         self.readout.setStyleSheet("font-size:15px; font-weight:600;")
         self.readout.setWordWrap(True)
+        # two lines kept for it (and for the HUD below), so that the images above do not jump
+        # each time a read-out takes another line
+        self.readout.setMinimumHeight(2 * _line_px(15, bold=True))
         self.readout.setToolTip(
             "distance: straight from the left camera's centre to the box's 3D point; depth: the same "
             "point along the left camera's optical axis (z, rectified frame); ±: one standard deviation"
@@ -116,6 +119,7 @@ class DepthPage(Page):
         self.hud = QtWidgets.QLabel("")
         self.hud.setStyleSheet("font-family:monospace; color:#5f6368;")
         self.hud.setWordWrap(True)  # a long read-out wraps on a narrow screen instead of widening it
+        self.hud.setMinimumHeight(2 * _line_px(None, monospace=True))
         self.hud.setToolTip(
             "skipped: source frames of the last 2 s that were never shown (the matcher was busy; "
             "frames are dropped, never queued). latency: median time from the grab to the screen."
@@ -434,21 +438,25 @@ class DepthPage(Page):
             b = item.box
             text.append(
                 f"box: distance {b.distance_m:.3f} ± {_along_ray(b):.3f} m from the left camera "
-                f"(depth along its axis {b.depth_m:.3f} m), {100 * b.valid_fraction:.0f} % valid"
+                f"(depth {b.depth_m:.3f} m), {100 * b.valid_fraction:.0f} % valid"
             )
             wall = item.wall
-            if wall is not None:
+            if wall is not None and wall.flat:
                 text.append(
                     f"flat wall: fill {wall.fill_rate_pct:.0f} %, "
                     f"plane-fit RMS {wall.plane_fit_rms_mm:.1f} mm ({wall.plane_fit_rms_pct:.2f} %), "
                     f"subpixel RMS {wall.subpixel_rms_px:.3f} px"
-                    + ("" if wall.flat else " — not one flat surface: an edge or two objects in the box?")
+                )
+            elif wall is not None:  # a plane's figures would describe the edge, not a wall
+                text.append(
+                    f"flat wall: none here (subpixel RMS {wall.subpixel_rms_px:.2f} px): "
+                    "an edge or two objects in the box?"
                 )
         elif self.mode.currentIndex() == 0:
             text.append(f"box: no distance — {item.box_problem or 'no valid disparity in the box'}")
         if item.size_m is not None:
             text.append(f"two points: {item.size_m * 1000:.1f} mm apart")
-        self.readout.setText("   |   ".join(text))
+        self.readout.setText("\n".join(text))  # one line each: the box, the wall, the points
         b = item.box
         self.disparity.show_measurements(
             f"{b.distance_m:.3f} m ± {_along_ray(b) * 1000:.0f} mm" if b is not None else None,
@@ -458,12 +466,12 @@ class DepthPage(Page):
     def record_measurement(self):
         """Add the current read-out to the list (copyable)."""
         if self.readout.text():
-            self.results.addItem(self.readout.text())
+            self.results.addItem(self.readout.text().replace("\n", "   |   "))
 
     def copy_measurements(self):
         lines = [self.results.item(i).text() for i in range(self.results.count())]
         if self.readout.text():
-            lines.append(self.readout.text())
+            lines.append(self.readout.text().replace("\n", "   |   "))
         QtWidgets.QApplication.clipboard().setText("\n".join(lines))
 
     def set_frozen(self, on: bool):
@@ -488,16 +496,17 @@ class DepthPage(Page):
         )
         sh = self.shown_stats.summary()
         self._update_keep_up_hint(sh)
-        keep = (
-            f"  skipped {sh['skipped_pct']:4.1f} %  latency {sh['latency_ms_median']:3.0f} ms"
-            if sh["skipped_pct"] is not None and not self.frozen
-            else ""
-        )
-        self.hud.setText(
-            f"capture {self.rig.capture_fps():5.1f} fps  "
-            f"processing {proc.fps.rate() if proc else 0:5.1f} fps{keep}  "
-            f"[ms] {stages}  CPU {st['cpu_percent']:.0f} %  memory {st['rss_mb']:.0f} MB{rec}"
-        )
+        fields = [
+            f"capture {self.rig.capture_fps():5.1f} fps",
+            f"processing {proc.fps.rate() if proc else 0:5.1f} fps",
+        ]
+        if sh["skipped_pct"] is not None and not self.frozen:
+            fields += [f"skipped {sh['skipped_pct']:4.1f} %", f"latency {sh['latency_ms_median']:3.0f} ms"]
+        fields += [f"[ms] {stages}", f"CPU {st['cpu_percent']:.0f} %", f"memory {st['rss_mb']:.0f} MB"]
+        if rec:
+            fields.append(rec.strip())
+        # a field never breaks inside ("CPU" and its value were wrapped onto two lines at 1366)
+        self.hud.setText("  ".join(f.replace(" ", "\u00a0") for f in fields))
 
     SKIP_HINT_ON, SKIP_HINT_OFF = 10.0, 3.0  # % of source frames skipped (hysteresis)
 
@@ -628,3 +637,12 @@ def _along_ray(b) -> float:
     depth differ by a fixed factor along one ray (the read-out had put the depth's ± beside the
     distance)."""
     return b.uncertainty_m * (b.distance_m / b.depth_m if b.depth_m > 0 else 1.0)
+
+
+def _line_px(pixel_size: int | None, bold: bool = False, monospace: bool = False) -> int:
+    """The height of one line of a label's text in pixels (for the space kept for it)."""
+    f = QtGui.QFontDatabase.systemFont(QtGui.QFontDatabase.FixedFont) if monospace else QtGui.QFont()
+    if pixel_size:
+        f.setPixelSize(pixel_size)
+    f.setBold(bold)
+    return QtGui.QFontMetrics(f).lineSpacing()
