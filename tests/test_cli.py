@@ -340,6 +340,25 @@ def test_calibrate_with_a_board_spec_one_column_short_says_so(capsys, shared, tm
     assert rc == 2 and "more inner corners than 8x6" in err and not (tmp_path / "c.yaml").exists(), err
 
 
+def test_a_mistyped_option_gets_one_line_and_every_option_says_what_it_is(capsys):
+    from stereorig.cli import build_parser
+
+    with pytest.raises(SystemExit) as e:
+        main(["measure", "--calib", "c.yaml", "l.png", "r.png", "--roi", "1,2"])
+    _, err = capsys.readouterr()
+    # before: the whole usage block, then the error
+    assert e.value.code == 2 and err.count("\n") == 1 and "X,Y,W,H" in err and "measure --help" in err
+    ap = build_parser()
+    sub = next(a for a in ap._actions if a.dest == "command")
+    missing = [
+        f"{name} {a.option_strings or a.dest}"
+        for name, p in sub.choices.items()
+        for a in p._actions
+        if not a.help and a.dest != "help"
+    ]
+    assert missing == [] and all(p.description for p in sub.choices.values()), missing
+
+
 def test_info_reads_as_figures_a_person_measured(capsys, calib_file):
     import re
 

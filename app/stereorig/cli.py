@@ -781,19 +781,37 @@ def cmd_gui(args):
 
 
 # -- parser ----------------------------------------------------------------------------------
+class _Parser(argparse.ArgumentParser):
+    """A mistyped option gets one line that names the command's --help, not the whole usage
+    block above the error."""
+
+    def error(self, message):
+        self.exit(EXIT_USER, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+CALIB_HELP = "the calibration file (YAML or XML, as stereorig calibrate writes it)"
+_BOARD_SPEC_HELP = (
+    "checkerboard:COLSxROWS:SQUARE_MM, counting inner corners (where four squares meet), e.g. "
+    "checkerboard:9x6:25; or charuco:SQUARESXxSQUARESY:SQUARE_MM:MARKER_MM:DICT, e.g. "
+    "charuco:5x7:40:30:DICT_5X5_100"
+)
+
+
 def _add_box_args(p):
     """A calibration, a raw pair and a box on it: what measure, quality and tune take."""
-    p.add_argument("--calib", required=True)
-    p.add_argument("left")
-    p.add_argument("right")
+    p.add_argument("--calib", required=True, help=CALIB_HELP)
+    p.add_argument("left", help="raw left image")
+    p.add_argument("right", help="raw right image")
     p.add_argument("--roi", required=True, type=_roi, help="X,Y,W,H in raw left-image pixels")
 
 
 def _add_matcher_args(p, default="balanced"):
     g = p.add_argument_group("matcher")
-    g.add_argument("--preset", default=default, choices=["fast", "balanced", "quality"])
+    g.add_argument(
+        "--preset", default=default, choices=["fast", "balanced", "quality"], help=f"(default {default})"
+    )
     g.add_argument("--num-disparities", type=int, help="multiple of 16")
-    g.add_argument("--min-disparity", type=int)
+    g.add_argument("--min-disparity", type=int, help="smallest disparity searched (px)")
     g.add_argument("--block-size", type=int, help="odd")
     g.add_argument("--scale", type=float, help="match at this fraction of the resolution (0.5 = half)")
     g.add_argument("--matcher-file", help="matcher settings JSON saved by the GUI")
@@ -803,9 +821,7 @@ def build_parser() -> argparse.ArgumentParser:
     from stereorig.core.acquire.factory import SOURCE_SPEC_HELP
     from stereorig.core.colour import COLOUR_MAPS
 
-    ap = argparse.ArgumentParser(
-        prog="stereorig", description="Two USB webcams as a calibrated depth camera."
-    )
+    ap = _Parser(prog="stereorig", description="Two USB webcams as a calibrated depth camera.")
     ap.add_argument("--version", action="version", version=f"stereorig {__version__}")
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
 
@@ -819,7 +835,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("calibrate", cmd_calibrate, "calibrate a stereo rig from checkerboard image pairs")
     p.add_argument("--left", help="folder or glob of left images")
     p.add_argument("--right", help="folder or glob of right images (paired in sorted order)")
-    p.add_argument("--board", help="checkerboard:COLSxROWS:SQUARE_MM or charuco:...")
+    p.add_argument("--board", help=_BOARD_SPEC_HELP)
     p.add_argument("--session", help="a capture session folder (uses its stored corners)")
     p.add_argument(
         "--model",
@@ -828,9 +844,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="lens model: radial2/radial3/rational (OpenCV's pinhole distortion) or fisheye "
         "(Kannala–Brandt, for 100-180 degree lenses)",
     )
-    p.add_argument("--no-tangential", action="store_true")
-    p.add_argument("--fix-principal-point", action="store_true")
-    p.add_argument("--fix-aspect-ratio", action="store_true")
+    p.add_argument("--no-tangential", action="store_true", help="no tangential distortion (p1 = p2 = 0)")
+    p.add_argument(
+        "--fix-principal-point", action="store_true", help="keep the principal point at the image centre"
+    )
+    p.add_argument("--fix-aspect-ratio", action="store_true", help="fx = fy")
     p.add_argument(
         "--alpha", type=float, default=0.0, help="rectification: 0 valid pixels only .. 1 all pixels"
     )
@@ -854,23 +872,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--no-cross-validation", action="store_true", help="skip calibrating two halves to cross-check"
     )
-    p.add_argument("-o", "--output", required=True)
+    p.add_argument("-o", "--output", required=True, help="the calibration file to write (.yaml or .xml)")
 
     p = add("rectify", cmd_rectify, "rectify image pairs with a calibration")
-    p.add_argument("--calib", required=True)
+    p.add_argument("--calib", required=True, help=CALIB_HELP)
     p.add_argument("left", help="left image, folder or glob; alone: one folder holding both cameras")
-    p.add_argument("right", nargs="?")
+    p.add_argument("right", nargs="?", help="right image, folder or glob")
     p.add_argument("-o", "--output", required=True, help="output folder")
     p.add_argument("--lines", action="store_true", help="draw horizontal guide lines")
     p.add_argument("--side-by-side", action="store_true", help="also write both views side by side")
 
     p = add("disparity", cmd_disparity, "compute a disparity map (PFM) and optional colour/depth/cloud")
     g = p.add_mutually_exclusive_group(required=True)
-    g.add_argument("--calib")
+    g.add_argument("--calib", help=CALIB_HELP)
     g.add_argument("--rectified", action="store_true", help="the pair is already rectified")
     p.add_argument("--middlebury", help="with --rectified: a Middlebury calib.txt for depth and clouds")
     p.add_argument("left", help="left image; alone: a folder holding one pair (im0/im1, left/right, ...)")
-    p.add_argument("right", nargs="?")
+    p.add_argument("right", nargs="?", help="right image")
     p.add_argument("-o", "--output", required=True, help="disparity .pfm")
     _add_matcher_args(p)
     p.add_argument("--colour", help="colour disparity PNG")
@@ -880,7 +898,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--depth", help="16-bit depth PNG in mm")
     p.add_argument("--ply", help="point cloud PLY (binary unless --ascii)")
     p.add_argument("--pcd", help="point cloud PCD")
-    p.add_argument("--ascii", action="store_true")
+    p.add_argument("--ascii", action="store_true", help="write the PLY as text")
     p.add_argument("--max-depth", type=float, default=5.0, help="metres (default 5)")
     p.add_argument("--step", type=int, default=1, help="cloud decimation")
 
@@ -914,9 +932,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_matcher_args(p, default="fast")
 
     p = add("health", cmd_health, "does the calibration still fit the rig? (vertical mismatch of features)")
-    p.add_argument("--calib", required=True)
-    p.add_argument("left")
-    p.add_argument("right")
+    p.add_argument("--calib", required=True, help=CALIB_HELP)
+    p.add_argument("left", help="raw left image of a textured scene")
+    p.add_argument("right", help="raw right image")
     p.add_argument(
         "--no-history", action="store_true", help="do not add the check to CALIB.health.json beside it"
     )
@@ -926,9 +944,9 @@ def build_parser() -> argparse.ArgumentParser:
         cmd_reestimate,
         "re-estimate the cameras' relative rotation (pitch, roll) from a textured scene, no board",
     )
-    p.add_argument("--calib", required=True)
+    p.add_argument("--calib", required=True, help=CALIB_HELP)
     p.add_argument("left", help="left image, folder or glob; alone: one folder holding both cameras")
-    p.add_argument("right", nargs="?")
+    p.add_argument("right", nargs="?", help="right image, folder or glob")
     p.add_argument(
         "-o", "--output", help="the new calibration (default: CALIB.v2.yaml beside it; the old one is kept)"
     )
@@ -938,7 +956,7 @@ def build_parser() -> argparse.ArgumentParser:
         cmd_correct,
         "fit a baseline scale and a yaw to tape-measured range-check rows, checked on rows held back",
     )
-    p.add_argument("--calib", required=True)
+    p.add_argument("--calib", required=True, help=CALIB_HELP)
     p.add_argument("--rows", required=True, help="range-check CSV (real_m, measured_m, uncertainty_m)")
     p.add_argument("-o", "--output", help="write the corrected calibration here (the old one is kept)")
     p.add_argument(
@@ -946,26 +964,28 @@ def build_parser() -> argparse.ArgumentParser:
     )
 
     p = add("board", cmd_board, "write a printable calibration board at exact scale")
-    p.add_argument("spec")
+    p.add_argument("spec", help=_BOARD_SPEC_HELP)
     p.add_argument("-o", "--output", required=True, help=".pdf, .png or .svg")
-    p.add_argument("--dpi", type=int, default=300)
-    p.add_argument("--paper", default="a4", choices=["a4", "letter", "a3"])
+    p.add_argument("--dpi", type=int, default=300, help="for .png (default 300)")
+    p.add_argument("--paper", default="a4", choices=["a4", "letter", "a3"], help="for .pdf (default a4)")
 
     p = add("capture", cmd_capture, "timed checkerboard capture into DIR/left and DIR/right")
     p.add_argument("--source", default="synthetic:board=checkerboard;9x6;25,paced=1", help=SOURCE_SPEC_HELP)
     p.add_argument("--board", help="board spec (default: the synthetic rig's, else checkerboard:9x6:25)")
-    p.add_argument("--count", type=int, default=50)
+    p.add_argument("--count", type=int, default=50, help="pairs to keep (default 50)")
     p.add_argument("--interval", type=float, default=2.0, help="seconds between shots")
     p.add_argument("--no-quality", action="store_true", help="keep every pair where the board is found")
-    p.add_argument("-o", "--output", required=True)
+    p.add_argument("-o", "--output", required=True, help="the session folder to write")
 
     p = add("bench", cmd_bench, "benchmark the live depth loop")
     p.add_argument("--source", default="synthetic", help=SOURCE_SPEC_HELP)
-    p.add_argument("--calib")
-    p.add_argument("--size", type=_size, default=(640, 360))
-    p.add_argument("--frames", type=int, default=200)
-    p.add_argument("--no-cloud", action="store_true")
-    p.add_argument("--cloud-step", type=int, default=2)
+    p.add_argument("--calib", help=CALIB_HELP + " (default: the synthetic rig's true one)")
+    p.add_argument(
+        "--size", type=_size, default=(640, 360), help="WxH of the synthetic source (default 640x360)"
+    )
+    p.add_argument("--frames", type=int, default=200, help="frames timed (default 200)")
+    p.add_argument("--no-cloud", action="store_true", help="build no point cloud")
+    p.add_argument("--cloud-step", type=int, default=2, help="cloud decimation (default 2)")
     p.add_argument(
         "--cloud-every",
         type=int,
@@ -984,7 +1004,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = add("rangecheck", cmd_rangecheck, "range check on the synthetic rig (targets 1.0-4.0 m)")
     p.add_argument("--calib", help="calibration to measure with (default: the rig's true one)")
-    p.add_argument("--size", type=_size, default=(640, 480))
+    p.add_argument(
+        "--size", type=_size, default=(640, 480), help="WxH of the synthetic rig (default 640x480)"
+    )
     p.add_argument("--baseline", type=float, default=80.0, help="mm")
     p.add_argument("--frames", type=int, default=3, help="frames averaged per distance")
     p.add_argument(
@@ -1006,30 +1028,35 @@ def build_parser() -> argparse.ArgumentParser:
         default="small",
         help="small: 36 px at 1 m down to 12 px at 4 m (default); large: the target's inner half",
     )
-    p.add_argument("--csv")
+    p.add_argument("--csv", help="also write the rows as CSV here")
     _add_matcher_args(p)
 
     p = add("info", cmd_info, "say what a calibration, camera_info, session, PFM, PLY, PCD or image holds")
-    p.add_argument("path")
+    p.add_argument("path", help="the file (or session folder)")
 
     p = add("import-ros", cmd_import_ros, "convert ROS left.yaml/right.yaml into a stereorig calibration")
-    p.add_argument("left")
-    p.add_argument("right")
-    p.add_argument("-o", "--output", required=True)
+    p.add_argument("left", help="the left camera's camera_info YAML")
+    p.add_argument("right", help="the right camera's camera_info YAML")
+    p.add_argument("-o", "--output", required=True, help="the calibration file to write")
 
     p = add("import-matlab", cmd_import_matlab, "convert MATLAB's toStruct(stereoParameters) .mat")
-    p.add_argument("mat")
-    p.add_argument("-o", "--output", required=True)
+    p.add_argument("mat", help="the .mat file")
+    p.add_argument("-o", "--output", required=True, help="the calibration file to write")
 
     p = add("soak", cmd_soak, "run the live pipeline for many frames, sampling memory and fps")
-    p.add_argument("--frames", type=int, default=20000)
-    p.add_argument("--sample-every", type=int, default=1000)
-    p.add_argument("--size", type=_size, default=(320, 240))
+    p.add_argument("--frames", type=int, default=20000, help="frames to run (default 20000)")
+    p.add_argument("--sample-every", type=int, default=1000, help="frames between samples (default 1000)")
+    p.add_argument(
+        "--size", type=_size, default=(320, 240), help="WxH of the synthetic source (default 320x240)"
+    )
 
     p = add("cameras", cmd_cameras, "list the cameras the system reports")
-    p.add_argument("--backend", default="any")
+    p.add_argument(
+        "--backend", default="any", help="OpenCV capture backend: any, v4l2, dshow, msmf or ffmpeg"
+    )
 
-    p = sub.add_parser("gui", help="open the desktop window (the default)")
+    desc = "open the desktop window (the default)"
+    p = sub.add_parser("gui", help=desc, description=desc)
     p.add_argument("--quit-after", type=float, help="close after this many seconds (smoke tests)")
     p.set_defaults(func=cmd_gui)
     return ap
