@@ -119,11 +119,19 @@ class CapturePage(Page):
         self.now_button = QtWidgets.QPushButton("Capture now (Space)")
         self.now_button.clicked.connect(self.capture_now)
         tl.addRow(self.now_button)
-        self.countdown = QtWidgets.QLabel("–")
+        # the countdown to the next shot: empty while idle (a lone "–" read as a stray mark), with
+        # its line kept so that nothing below moves when a capture starts
+        self.countdown = QtWidgets.QLabel("")
         self.countdown.setAlignment(QtCore.Qt.AlignCenter)
         self.countdown.setStyleSheet("font-size:28px; font-weight:700;")
+        f = self.countdown.font()
+        f.setPixelSize(28)
+        f.setBold(True)
+        self.countdown.setMinimumHeight(QtGui.QFontMetrics(f).lineSpacing())
         tl.addRow(self.countdown)
-        self.progress = QtWidgets.QProgressBar()
+        self.progress = QtWidgets.QProgressBar()  # pairs kept of the pairs asked for, once started
+        self.progress.setFormat("%v of %m pairs")
+        self.progress.hide()
         tl.addRow(self.progress)
         side.addWidget(tbox)
         self.coverage = CoverageBars()
@@ -396,6 +404,7 @@ class CapturePage(Page):
         self.plan.start()
         self.progress.setRange(0, self.count.value())
         self.progress.setValue(0)
+        self.progress.show()
         self._timer.start()
         self._update_buttons()
 
@@ -412,7 +421,7 @@ class CapturePage(Page):
         if self.plan is not None:
             self.plan.stop()
         self._timer.stop()
-        self.countdown.setText("–")
+        self.countdown.setText("")
         self._update_buttons()
 
     def _update_buttons(self):
@@ -423,7 +432,7 @@ class CapturePage(Page):
 
     def _tick(self):
         if not self.running or self.paused:
-            self.countdown.setText("paused" if self.paused else "–")
+            self.countdown.setText("paused" if self.paused else "")
             return
         self.countdown.setText(f"{self.plan.seconds_to_shot():.1f} s")
         if self.plan.due() and not self.busy:
