@@ -106,7 +106,7 @@ def test_calibrate_json(capsys, synthetic_pairs, tmp_path):
         capsys, "calibrate", "--left", few / "L", "--right", few / "R", "--board", "checkerboard:9x6:30",
         "-o", tmp_path / "few.yaml", "-q", "--no-cross-validation",
     )  # fmt: skip
-    assert rc == 0 and "verdict: redo (4 pairs used (too few; good >= 15))" in out, out
+    assert rc == 0 and "verdict: redo (4 pairs used (too few; good from 15))" in out, out
 
 
 def test_calibrate_user_errors(capsys, synthetic_pairs, tmp_path):

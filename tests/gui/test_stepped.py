@@ -66,7 +66,9 @@ def test_an_ideal_mount_reads_green_once_the_lenses_offset_is_known(stepped_wind
     rep = page._last_result.report
     assert abs(rep.vertical_offset_px) < 0.5 and rep.ok_vertical  # measured -0.07 px (4.03 raw)
     assert rep.lens_offset_px == pytest.approx(4.0, abs=0.5)
-    assert "the lenses make by themselves" in page.gauges.advice.text()
+    # said, in grey, apart from the advice (it read red beside green gauges)
+    assert "the lenses make by themselves" in page.gauges.notes.text()
+    assert "the lenses make by themselves" not in page.gauges.advice.text()
     w.rig.set_calibration(None)  # without a calibration: the raw offset, and the page says why
     pull(w)
     assert page._last_result.report.vertical_offset_px > 3

@@ -45,6 +45,7 @@ class AlignmentReport:
     ok_brightness: bool
     advice: tuple[str, ...]
     lens_offset_px: float = 0.0  # the part of the offset the lenses' principal points make
+    notes: tuple[str, ...] = ()  # what the technician should know but need not act on
 
     @property
     def aligned(self) -> bool:
@@ -118,13 +119,14 @@ def judge(n, dy, roll, scale, sh_l, sh_r, b_l, b_r, tol=None, lens_offset_px: fl
     ok_f = soft >= tol.min_sharpness and soft >= tol.sharpness_ratio * sharp_
     ok_b = min(b_l, b_r) >= tol.brightness_ratio * max(b_l, b_r)
     advice = _advice(n, dy, roll, scale, ok_v, ok_r, ok_s, sh_l, sh_r, b_l, b_r, ok_f, ok_b, tol)
-    if lens_offset_px and n >= 12:
-        advice += (
+    notes = ()
+    if lens_offset_px and n >= 12:  # not advice: nothing to do about it (it read red beside green)
+        notes = (
             f"The vertical offset leaves out the {lens_offset_px:+.1f} px the lenses make by themselves "
             "(their principal points, from the calibration): no mount can remove that part.",
         )
     return AlignmentReport(
-        n, dy, roll, scale, sh_l, sh_r, b_l, b_r, ok_v, ok_r, ok_s, ok_f, ok_b, advice, lens_offset_px
+        n, dy, roll, scale, sh_l, sh_r, b_l, b_r, ok_v, ok_r, ok_s, ok_f, ok_b, advice, lens_offset_px, notes
     )
 
 

@@ -23,6 +23,13 @@ from stereorig.core.model import CameraIntrinsics, StereoCalibration
 from stereorig.core.rectification import RectifyGeometry, epipolar_errors, stereo_rectify
 
 MIN_PAIRS = 3
+# what to do about the least covered range (the verdict's and "Enough samples?"'s advice)
+COVERAGE_TIPS = {
+    "x": "move the board to the left and right edges",
+    "y": "move the board to the top and bottom edges",
+    "size": "take pairs with the board near (filling most of the view) and farther away",
+    "skew": "tilt the board",
+}
 MIN_COMMON_CORNERS = 6
 MODELS = ("radial2", "radial3", "rational", "fisheye")
 _CRIT = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 200, 1e-9)
@@ -547,9 +554,11 @@ def verdict(
         lvl = 0 if value <= good else 1 if value <= usable else 2
         levels.append(lvl)
         word = ("good", "usable", "too high")[lvl]
+        limit = f"good up to {fmt.format(good)}"
         reasons.append(
-            f"{name} {fmt.format(value)} ({word}; good <= {fmt.format(good)})"
-            + (f": {advice}" if lvl else "")
+            f"{name} {fmt.format(value)} (good)"
+            if lvl == 0
+            else f"{name} {fmt.format(value)} ({word}; {limit}): {advice}"
         )
 
     judge("stereo RMS", c.rms, 0.5, 1.0, "{:.3f} px", "exclude the pairs with the largest errors")
@@ -559,7 +568,7 @@ def verdict(
     n = len(c.pairs_used)
     lvl = 0 if n >= 15 else 1 if n >= 8 else 2
     levels.append(lvl)
-    reasons.append(f"{n} pairs used ({('good', 'usable', 'too few')[lvl]}; good >= 15)")
+    reasons.append(f"{n} pairs used ({('good', 'usable; good from 15', 'too few; good from 15')[lvl]})")
     if coverage:
         worst = min(coverage, key=coverage.get)
         v = coverage[worst]
@@ -567,7 +576,7 @@ def verdict(
         levels.append(lvl)
         reasons.append(
             f"coverage: least covered is {worst} at {100 * v:.0f} %"
-            + ("" if lvl == 0 else f" (move the board more in {worst})")
+            + ("" if lvl == 0 else f" ({COVERAGE_TIPS.get(worst, 'vary the poses')})")
         )
     for note in result.notes:
         # what the solve noticed (a lens model that folds inside the image, a pairing problem):

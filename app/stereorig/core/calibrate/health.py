@@ -179,7 +179,7 @@ def check_health(
     if abs(v) <= FITS_PX:
         verdict = f"calibration still fits: {signed(v, 2)} px"
     elif abs(v) <= MOVED_PX:
-        verdict = f"the calibration fits loosely: {signed(v, 2)} px (good <= {FITS_PX} px); watch it"
+        verdict = f"the calibration fits loosely: {signed(v, 2)} px (good up to {FITS_PX} px); watch it"
     else:
         verdict = f"the rig has moved: {signed(v, 2)} px — recalibrate or re-estimate the rotation"
     return HealthReport(v, int(inl.sum()), roll, pitch, verdict)

@@ -16,6 +16,7 @@ import cv2
 import numpy as np
 
 from stereorig.core.calibrate.calibration import (
+    COVERAGE_TIPS,
     MIN_PAIRS,
     QUICK_CRIT,
     CalibOptions,
@@ -36,12 +37,6 @@ from stereorig.core.errors import CalibrationError
 from stereorig.core.jobs import Progress
 
 COVERAGE_GOOD = 0.6  # each coverage bar at least this (the verdict's "good")
-COVERAGE_TIPS = {
-    "x": "move the board to the left and right edges",
-    "y": "move the board to the top and bottom edges",
-    "size": "bring the board closer and take it farther",
-    "skew": "tilt the board",
-}
 
 
 @dataclass(frozen=True)

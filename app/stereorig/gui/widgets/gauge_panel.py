@@ -45,6 +45,11 @@ class AlignmentGauges(QtWidgets.QGroupBox):
         self.advice.setWordWrap(True)
         self.advice.setStyleSheet("font-size:14px; padding:6px;")
         lay.addWidget(self.advice)
+        self.notes = QtWidgets.QLabel("")  # information, not advice: in grey
+        self.notes.setWordWrap(True)
+        self.notes.setStyleSheet("color:#5f6368; padding:0 6px;")
+        self.notes.hide()
+        lay.addWidget(self.notes)
         self.texture = QtWidgets.QLabel("")
         self.texture.setWordWrap(True)
         lay.addWidget(self.texture)
@@ -87,6 +92,8 @@ class AlignmentGauges(QtWidgets.QGroupBox):
         good = ok and r.aligned and r.ok_focus and r.ok_brightness
         colour = "#188038" if good else "#c5221f"
         self.advice.setText("\n".join(r.advice))
+        self.notes.setText("\n".join(r.notes))
+        self.notes.setVisible(bool(r.notes))
         self.advice.setStyleSheet(f"font-size:14px; padding:6px; color:{colour};")
         if poor_texture is not None:
             a, b = poor_texture
