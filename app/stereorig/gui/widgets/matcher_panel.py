@@ -24,6 +24,27 @@ RANGES = {  # minimum, maximum, step of each integer parameter's control
 }
 
 
+# the names a technician reads (the settings files and the command line keep OpenCV's)
+LABELS = {
+    "mode": "SGBM mode",
+    "num_disparities": "Disparities searched",
+    "min_disparity": "Min disparity",
+    "p1": "Smoothness P1",
+    "p2": "Smoothness P2",
+    "disp12_max_diff": "Left-right max diff",
+    "pre_filter_cap": "Prefilter cap",
+    "speckle_window_size": "Speckle window",
+    "speckle_range": "Speckle range",
+    "gaussian_prefilter": "Gaussian prefilter",
+    "lr_check": "Left-right check",
+    "lr_tolerance": "Left-right tolerance",
+    "fill_holes": "Fill holes",
+    "scale": "Matching scale",
+    "pad_border": "Pad left border",
+    "edge_median": "Edge-aware median",
+}
+
+
 class MatcherPanel(QtWidgets.QGroupBox):
     paramsChanged = QtCore.Signal(object)  # MatcherParams
 
@@ -49,6 +70,8 @@ class MatcherPanel(QtWidgets.QGroupBox):
             elif name in RANGES:
                 lo, hi, step = RANGES[name]
                 w = QtWidgets.QSpinBox(minimum=lo, maximum=hi, singleStep=step)
+                if name in ("p1", "p2") and lo == 0:  # 0: OpenCV's usual 8 (32) x block size²
+                    w.setSpecialValueText("auto")
                 w.setKeyboardTracking(False)
                 w.valueChanged.connect(self._changed)
             elif name in ("lr_tolerance", "scale"):
@@ -64,7 +87,7 @@ class MatcherPanel(QtWidgets.QGroupBox):
                 w = QtWidgets.QCheckBox()
                 w.toggled.connect(self._changed)
             w.setToolTip(PARAM_HELP.get(name, ""))
-            label = QtWidgets.QLabel(name.replace("_", " "))
+            label = QtWidgets.QLabel(LABELS.get(name, name.replace("_", " ").capitalize()))
             label.setToolTip(PARAM_HELP.get(name, ""))
             form.addRow(label, w)
             self.controls[name] = w
