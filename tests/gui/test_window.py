@@ -496,15 +496,17 @@ def test_the_user_guide_opens_at_the_step_shown(window, qtbot):
         assert f"{i + 1}. {s.title}" in text
     assert text.count("What good looks like.") == 6 and "Stereo RMS under 0.5 px" in text
     assert g.browser.verticalScrollBar().value() > 0  # scrolled to Calibrate, not at the top
+    qtbot.waitUntil(lambda: g.top_line().startswith("4. Calibrate"), timeout=3000)  # its heading first
     g.close()
     # the button under the steps opens it on every step, at that step
     window.steps.setCurrentRow(0)
     window.guide_button.click()
     top = g.browser.verticalScrollBar().value()
     assert g.isVisible() and top < 20  # at Rig, the first step
-    window.steps.setCurrentRow(5)
+    window.steps.setCurrentRow(4)
     window.guide_button.click()
-    assert g.browser.verticalScrollBar().value() > top + 50  # at Range check
+    assert g.browser.verticalScrollBar().value() > top + 50
+    qtbot.waitUntil(lambda: g.top_line().startswith("5. Depth"), timeout=3000)
     g.close()
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import html
 
-from PySide6 import QtWidgets
+from PySide6 import QtCore, QtWidgets
 
 from stereorig.core.resources import load_json_resource
 
@@ -35,10 +35,22 @@ class GuideDialog(QtWidgets.QDialog):
         lay = QtWidgets.QVBoxLayout(self)
         self.browser = QtWidgets.QTextBrowser()
         self.browser.setHtml(guide_html(steps))
+        # room below the last section, so that every step's heading can be scrolled to the top
+        # (the last two are shorter than the view: Depth opened below the end of Calibrate)
+        root = self.browser.document().rootFrame()
+        fmt = root.frameFormat()
+        fmt.setBottomMargin(1200)
+        root.setFrameFormat(fmt)
         lay.addWidget(self.browser)
         close = QtWidgets.QDialogButtonBox(QtWidgets.QDialogButtonBox.Close)
         close.rejected.connect(self.reject)
         lay.addWidget(close)
 
     def show_step(self, key: str):
+        """Scroll to the step's heading (again once the dialog is laid out, as its text reflows)."""
         self.browser.scrollToAnchor(key)
+        QtCore.QTimer.singleShot(0, lambda: self.browser.scrollToAnchor(key))
+
+    def top_line(self) -> str:
+        """The text of the block at the top of the view (what the reader sees first)."""
+        return self.browser.cursorForPosition(QtCore.QPoint(4, 2)).block().text()
