@@ -331,3 +331,15 @@ def test_delete_pair_is_enabled_only_with_a_pair_selected(qtbot):
     assert sig.args == [3]
     strip.clear()
     assert not strip.delete_button.isEnabled()
+
+
+def test_charts_that_count_pairs_tick_whole_numbers_only(qtbot):
+    from stereorig.gui.widgets.error_chart import ErrorChart
+
+    chart = ErrorChart()
+    qtbot.addWidget(chart)
+    chart.resize(400, 200)
+    axis = chart.getAxis("bottom")
+    for lo, hi in ((0.0, 1.0), (0.0, 3.0), (0.0, 60.0)):  # empty, 3 pairs, 60 pairs
+        spacings = [s for s, _ in axis.tickSpacing(lo, hi, 400)]
+        assert spacings and all(s >= 1 and float(s).is_integer() for s in spacings), (lo, hi, spacings)

@@ -7,6 +7,8 @@ import numpy as np
 import pyqtgraph as pg
 from PySide6 import QtCore
 
+from stereorig.gui.widgets.integer_axis import IntegerAxis
+
 LEFT, RIGHT, SEL = "#4285f4", "#fb8c00", "#d93025"
 HEADROOM = 1.6  # the y range's top, as a multiple of the tallest bar
 
@@ -16,7 +18,7 @@ class ErrorChart(pg.PlotWidget):
     pairClicked = QtCore.Signal(int)
 
     def __init__(self, parent=None):
-        super().__init__(parent=parent, background="w")
+        super().__init__(parent=parent, background="w", axisItems={"bottom": IntegerAxis("bottom")})
         self.setLabel("left", "RMS reprojection error (px)")
         self.getAxis("left").enableAutoSIPrefix(False)  # px, not "(x0.001)"
         self.setLabel("bottom", "pair")

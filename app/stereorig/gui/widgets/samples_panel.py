@@ -12,6 +12,7 @@ from stereorig.core.calibrate.calibration import CalibOptions
 from stereorig.core.calibrate.samples import assess_samples
 from stereorig.core.errors import StereorigError
 from stereorig.gui.jobs import start_job
+from stereorig.gui.widgets.integer_axis import IntegerAxis
 
 
 class SamplesPanel(QtWidgets.QGroupBox):
@@ -39,7 +40,7 @@ class SamplesPanel(QtWidgets.QGroupBox):
         form.addRow("Working distance", self.working)
         form.addRow("Depth accuracy target", self.target)
         lay.addLayout(form)
-        self.plot = pg.PlotWidget(background="w")
+        self.plot = pg.PlotWidget(background="w", axisItems={"bottom": IntegerAxis("bottom")})
         self.plot.setMinimumHeight(120)
         self.plot.setMaximumHeight(160)
         self.plot.setLabel("bottom", "pairs taken")
