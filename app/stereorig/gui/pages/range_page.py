@@ -34,6 +34,8 @@ COLUMNS = [
     "subpx RMS px",
 ]
 COLUMN_TIPS = {
+    "measured m": "the box's depth along the left camera's axis, refined (what a tape from the rig to "
+    "a wall facing it measures; the Depth step also gives the distance along the ray)",
     "box error mm": "the box's distance, refined as the Depth step shows it, minus the real one",
     "box error %": "the box's refined distance minus the real one, % of the real distance",
     "valid": "share of the box's pixels with a disparity",
