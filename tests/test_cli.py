@@ -93,7 +93,11 @@ def test_calibrate_json(capsys, synthetic_pairs, tmp_path):
     assert j["baseline_mm"] == pytest.approx(80.0, rel=1e-3)
     assert j["left"]["fx"] == pytest.approx(scene.left_intr.fx, rel=5e-4)
     assert len(j["pairs_used"]) + len(j["pairs_rejected"]) == 24
-    assert j["verdict"]["grade"] == "good" and any("pairs used" in r for r in j["verdict"]["reasons"])
+    # the synthetic rig's 24 poses cover 48 % of the size range: "usable", as Capture would say
+    assert j["verdict"]["grade"] == "usable" and any(
+        "pairs used (good)" in r for r in j["verdict"]["reasons"]
+    )
+    assert any(r.startswith("coverage: least covered is size") for r in j["verdict"]["reasons"])
     fs = cv2.FileStorage(str(tmp_path / "c.yaml"), cv2.FILE_STORAGE_READ)
     assert fs.getNode("Q").mat().shape == (4, 4)
     # the verdict the Calibrate step gives, in words: 4 pairs are too few ("redo"), and why
@@ -106,7 +110,7 @@ def test_calibrate_json(capsys, synthetic_pairs, tmp_path):
         capsys, "calibrate", "--left", few / "L", "--right", few / "R", "--board", "checkerboard:9x6:30",
         "-o", tmp_path / "few.yaml", "-q", "--no-cross-validation",
     )  # fmt: skip
-    assert rc == 0 and "verdict: redo (4 pairs used (too few; good from 15))" in out, out
+    assert rc == 0 and "verdict: redo (4 pairs used (too few; good from 15)" in out, out
 
 
 def test_calibrate_user_errors(capsys, synthetic_pairs, tmp_path):
@@ -313,12 +317,17 @@ def test_quality_of_the_target_box(capsys, synthetic_pairs, calib_file):
     # a box measure refuses gets the same reason here, not figures (exit 0 with a fill rate and a
     # Z accuracy of +32 % for a box beyond the search range, on a real pair, before)
     roi = f"{x},{y},{w},{h}"
-    for extra, why in (((), "has a disparity"), (("--num-disparities", "16"), "search range")):
-        left_twice = (pair[0], pair[0]) if not extra else pair
-        rc, out, err = run(capsys, "quality", "--calib", calib_file, *left_twice, "--roi", roi, *extra)
-        assert rc == 2 and "no depth quality for that box" in err and why in err and not out, err
-        rc, _, err2 = run(capsys, "measure", "--calib", calib_file, *left_twice, "--roi", roi, *extra)
-        assert rc == 2 and err2.split("box: ", 1)[1] == err.split("box: ", 1)[1]
+    rc, out, err = run(
+        capsys, "quality", "--calib", calib_file, *pair, "--roi", roi, "--num-disparities", "16"
+    )
+    assert rc == 2 and "no depth quality for that box" in err and "search range" in err and not out, err
+    rc, _, err2 = run(
+        capsys, "measure", "--calib", calib_file, *pair, "--roi", roi, "--num-disparities", "16"
+    )
+    assert rc == 2 and err2.split("box: ", 1)[1] == err.split("box: ", 1)[1]
+    for cmd in ("quality", "measure"):  # the same image twice: said so, before any matching
+        rc, out, err = run(capsys, cmd, "--calib", calib_file, pair[0], pair[0], "--roi", roi)
+        assert rc == 2 and "same images" in err and not out, err
 
 
 def test_calibrate_with_a_board_spec_one_column_short_says_so(capsys, shared, tmp_path):

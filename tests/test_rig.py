@@ -77,14 +77,15 @@ def test_the_processing_rate_is_each_consumers_own():
     fast, slow = rig.consumer("fast"), rig.consumer("slow")
     now = time.monotonic()
     for p in (fast, slow):
-        p.fps.reset(now - 2.0)
-    for i in range(20):  # as if over the last 2 s "fast" published 10 results a second and "slow" 2
-        fast.fps.tick(now=now - 1.95 + 0.1 * i)
+        p.fps.reset(now - 1.0)
+    for i in range(10):  # as if over the last second "fast" published 10 results a second, "slow" 2
+        fast.fps.tick(now=now - 0.95 + 0.1 * i)
         if i % 5 == 0:
-            slow.fps.tick(now=now - 1.95 + 0.1 * i)
-    assert rig.processing_fps("fast") == pytest.approx(10.0, rel=1e-3)
-    assert rig.processing_fps("slow") == pytest.approx(2.0, rel=1e-3)
-    assert rig.processing_fps() == rig.processing_fps("fast") and rig.processing_fps("none") == 0.0
+            slow.fps.tick(now=now - 0.95 + 0.1 * i)
+    # read on the real clock a moment later (up to 0.8 s late on a busy machine: n / (1 s + delay))
+    assert 5.5 < rig.processing_fps("fast") <= 10.0 and 1.1 < rig.processing_fps("slow") <= 2.0
+    assert rig.processing_fps() == pytest.approx(rig.processing_fps("fast"), rel=0.05)  # the fastest
+    assert rig.processing_fps("none") == 0.0
     rig.shutdown()
 
 

@@ -153,10 +153,15 @@ def cmd_calibrate(args):
         s["pairing"] = found.describe()
     c = res.calibration
     from stereorig.core.calibrate.calibration import verdict
+    from stereorig.core.calibrate.quality import coverage, sample_params
 
-    v = verdict(res)  # as the Calibrate step grades it (without its coverage, which needs the images)
+    # as the Calibrate step grades it, with the coverage of the pairs used (from their corners)
+    used = [p for p in obs.pairs if p.index not in opts.exclude]
+    v = verdict(res, coverage([sample_params(p.left, obs.board, obs.image_size) for p in used]))
     s["verdict"] = {"grade": v.grade, "reasons": list(v.reasons)}
-    verdict_line = f"verdict: {v.grade}" + (f" ({'; '.join(v.deciding)})" if v.deciding else "")
+    deciding = [r for r in v.deciding if r not in res.notes]  # the notes are printed above it
+    why = "; ".join(deciding) if deciding else ("see the note above" if v.deciding else "")
+    verdict_line = f"verdict: {v.grade}" + (f" ({why})" if why else "")
     cv_lines = []
     if not args.no_cross_validation:
         from stereorig.core.calibrate.crossval import board_distance_m, cross_validate
@@ -341,7 +346,7 @@ def _match_box(args):
     from stereorig.core.depth.matching import Matcher
     from stereorig.core.depth.reconstruction import roi_to_rectified
     from stereorig.core.io import load_calibration
-    from stereorig.core.io.images import read_image
+    from stereorig.core.io.images import SAME_IMAGES, read_image
     from stereorig.core.rectification import RectifyMaps
 
     calib, geom = load_calibration(args.calib)
@@ -349,6 +354,8 @@ def _match_box(args):
         raise StereorigError(f"{args.calib}: {calib.layout_problem()}")
     li, ri = read_image(args.left), read_image(args.right)
     _check_size(calib, li, args.left)
+    if li.shape == ri.shape and np.array_equal(li, ri):
+        raise StereorigError(f"{SAME_IMAGES}: {args.left} and {args.right} hold the same picture")
     x, y, w, h = args.roi
     W, H = calib.image_size
     if x < 0 or y < 0 or x + w > W or y + h > H:
@@ -401,11 +408,16 @@ def cmd_quality(args):
         raise StereorigError(
             "--distance is the true distance to the target in metres: give a positive number"
         )
+    from stereorig.core.depth.reconstruction import MIN_VALID_SHARE
+
     calib, geom, maps, raw, rect, disp, roi_r = _match_box(args)
     m = flat_wall_metrics(geom, disp, roi_r, args.distance)
-    # a box the matcher cannot measure (beyond its search range, the same image twice, views
-    # that do not match there) gets the reason, not figures: as on the Depth step
-    _checked_box(args, calib, geom, maps, raw, rect, disp, roi_r, "no depth quality for that box")
+    # a box the matcher cannot measure (beyond its search range, views that do not match there)
+    # gets the reason, not figures, as on the Depth step; a poor fill is a figure here, though
+    # (what the fill rate is for), so a box under the Depth step's valid share is not refused
+    low_fill = m.fill_rate_pct < 100 * MIN_VALID_SHARE
+    if not low_fill:
+        _checked_box(args, calib, geom, maps, raw, rect, disp, roi_r, "no depth quality for that box")
     lines = [
         f"fill rate {m.fill_rate_pct:.1f} %",
         f"plane-fit RMS {m.plane_fit_rms_mm:.2f} mm ({m.plane_fit_rms_pct:.3f} % of {m.distance_m:.3f} m)",
@@ -413,6 +425,11 @@ def cmd_quality(args):
     ]
     if not m.flat:
         lines.append("not one flat surface (subpixel RMS above 1 px): an edge or two objects in the box?")
+    if low_fill:
+        lines.append(
+            f"only {m.fill_rate_pct:.0f} % of the box has a disparity: the figures describe that part, "
+            "and the box is too sparse for the Depth step's distance"
+        )
     if m.z_accuracy_pct is not None:
         lines.append(f"Z accuracy {m.z_accuracy_pct:+.3f} % (median depth error against {args.distance} m)")
     _emit(args, m.as_dict(), "\n".join(lines))

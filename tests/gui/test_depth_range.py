@@ -39,7 +39,8 @@ def test_box_distance_matches_the_target(window, qtbot):
     from stereorig.gui.pages.depth_page import _along_ray
 
     b = page.last.box
-    assert _along_ray(b) == pytest.approx(b.uncertainty_m * b.distance_m / b.depth_m)
+    assert _along_ray(b) == pytest.approx(b.uncertainty_m * b.distance_m / b.point_rect_m[2])
+    assert _along_ray(b) >= b.uncertainty_m  # the distance is at least the depth
     assert label.textItem.toPlainText() == f"{b.distance_m:.3f} m ± {_along_ray(b) * 1000:.0f} mm"
     assert f"distance {b.distance_m:.3f} ± {_along_ray(b):.3f} m from the left camera" in page.readout.text()
     assert f"(depth {b.depth_m:.3f} m)" in page.readout.text()

@@ -54,7 +54,9 @@ class DepthJob:
     reads the box 10 times a second; building them for every frame cost ~7 ms of the ~45 ms a
     640x360 frame takes). A frame not measured carries the latest measurement made with the same
     box, points, matcher and calibration (``measured_index`` says which frame it was made on); a
-    change of any of them is measured on the next frame."""
+    change of any of them is measured on the next frame. The box is measured in box mode
+    (``set_box_mode(True)``, the default) and the points only in points mode, when
+    *measure_points* allows them."""
 
     def __init__(
         self,

@@ -234,12 +234,12 @@ def region_problem(
             return (
                 f"the box's disparity ({med:.1f} px) is at the top of the search range "
                 f"({lo:.0f}-{hi:.0f} px): the target is nearer than the matcher can see; "
-                "raise num_disparities"
+                "raise the disparities searched (num_disparities)"
             )
         if lo > 0 and med <= lo + 0.5:
             return (
                 f"the box's disparity ({med:.1f} px) is at the bottom of the search range ({lo:.0f}-{hi:.0f} "
-                "px): the target is farther than the matcher can see; lower min_disparity"
+                "px): the target is farther than the matcher can see; lower the min disparity (min_disparity)"
             )
     return ""
 
@@ -365,7 +365,7 @@ def box_match_problem(rect_left, rect_right, roi_rect, d: float, search_range, w
             return (
                 f"the box's best match is at {s_best} px, beyond the matcher's search range "
                 f"({lo:.0f}-{hi:.0f} px): the target is nearer than the matcher can see; "
-                "raise num_disparities"
+                "raise the disparities searched (num_disparities)"
             )
         return (
             f"the matcher's disparity in the box ({d:.1f} px) is not where the two views match best "

@@ -130,8 +130,8 @@ class CapturePage(Page):
         self.countdown.setMinimumHeight(QtGui.QFontMetrics(f).lineSpacing())
         tl.addRow(self.countdown)
         self.progress = QtWidgets.QProgressBar()  # pairs kept of the pairs asked for, once started
-        self.progress.setFormat("%v of %m pairs")
-        self.progress.hide()
+        self.progress.setValue(0)
+        self.progress.setFormat("no timed capture yet")  # not an empty box; shown from the start
         tl.addRow(self.progress)
         side.addWidget(tbox)
         self.coverage = CoverageBars()
@@ -404,7 +404,7 @@ class CapturePage(Page):
         self.plan.start()
         self.progress.setRange(0, self.count.value())
         self.progress.setValue(0)
-        self.progress.show()
+        self.progress.setFormat("%v of %m pairs")
         self._timer.start()
         self._update_buttons()
 

@@ -636,7 +636,8 @@ def _along_ray(b) -> float:
     """The box's ± for its distance along the ray: its ± is for the depth, and distance and
     depth differ by a fixed factor along one ray (the read-out had put the depth's ± beside the
     distance)."""
-    return b.uncertainty_m * (b.distance_m / b.depth_m if b.depth_m > 0 else 1.0)
+    z = float(b.point_rect_m[2])  # the σ is the rectified frame's z's; the distance is the same there
+    return b.uncertainty_m * (b.distance_m / z if z > 0 else 1.0)
 
 
 def _line_px(pixel_size: int | None, bold: bool = False, monospace: bool = False) -> int:

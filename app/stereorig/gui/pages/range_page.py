@@ -36,10 +36,10 @@ COLUMNS = [
 COLUMN_TIPS = {
     "measured m": "the box's depth along the left camera's axis, refined (what a tape from the rig to "
     "a wall facing it measures; the Depth step also gives the distance along the ray)",
-    "box error mm": "the box's distance, refined as the Depth step shows it, minus the real one",
-    "box error %": "the box's refined distance minus the real one, % of the real distance",
+    "box error mm": "the box's refined depth (the Depth step's '(depth …)') minus the real distance",
+    "box error %": "the box's refined depth minus the real distance, % of the real distance",
     "valid": "share of the box's pixels with a disparity",
-    "σ mm": "the ± of the measured distance (one σ): from the fit's residuals, the resampling floor "
+    "σ mm": "the ± of the measured depth (one σ): from the fit's residuals, the resampling floor "
     "and the calibration's own uncertainty",
     "frames": "frames averaged into the row",
     "fill %": "Depth Quality Tool: share of the box's pixels with a disparity",

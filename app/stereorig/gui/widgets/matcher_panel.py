@@ -31,7 +31,7 @@ LABELS = {
     "min_disparity": "Min disparity",
     "p1": "Smoothness P1",
     "p2": "Smoothness P2",
-    "disp12_max_diff": "Left-right max diff",
+    "disp12_max_diff": "Left-right max diff (OpenCV)",
     "pre_filter_cap": "Prefilter cap",
     "speckle_window_size": "Speckle window",
     "speckle_range": "Speckle range",
