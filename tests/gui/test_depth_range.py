@@ -610,3 +610,15 @@ def test_the_readout_and_hud_keep_their_lines_so_the_images_do_not_jump(window, 
     # the HUD's fields never break inside: "CPU" stays with its figure
     assert "CPU\u00a0" in page.hud.text() and "capture\u00a0" in page.hud.text()
     page.set_frozen(False)
+
+
+def test_an_empty_cloud_clears_the_3d_view(window, qtbot):
+    """A depth cut nearer than the whole scene leaves no points: the view showed the old 8606."""
+    page = _depth(window, qtbot)
+    qtbot.waitUntil(lambda: page.cloud.view is not None and page.cloud.points > 1000, timeout=10000)
+    page.set_frozen(True)  # no new cloud meanwhile
+    page.cloud.set_cloud(np.zeros((0, 3)), None)
+    assert page.cloud.points == 0 and not page.cloud.scatter.visible()
+    page.cloud.set_cloud(np.ones((5, 3)), None)
+    assert page.cloud.points == 5 and page.cloud.scatter.visible()
+    page.set_frozen(False)

@@ -56,8 +56,13 @@ class CloudView(QtWidgets.QWidget):
             self._lay.addWidget(self.host)
 
     def set_cloud(self, xyz: np.ndarray, rgb: np.ndarray | None):
-        if self.scatter is None or self.view is None or len(xyz) == 0:
+        if self.scatter is None or self.view is None:
             return
+        if len(xyz) == 0:  # nothing left (a depth cut nearer than the scene): no stale points
+            self.scatter.setVisible(False)
+            self.points = 0
+            return
+        self.scatter.setVisible(True)
         col = np.ones((len(xyz), 4), np.float32)
         if rgb is not None:
             col[:, :3] = rgb.astype(np.float32) / 255.0
