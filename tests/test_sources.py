@@ -171,6 +171,46 @@ def test_image_folders(tmp_path):
         src.read()
 
 
+def _video(path, frames, size):
+    w = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 5, size)
+    if not w.isOpened():
+        pytest.skip("this OpenCV build cannot write MJPG AVI")
+    for f in frames:
+        w.write(f)
+    w.release()
+
+
+def test_video_replays_are_paced_and_loop(tmp_path):
+    """A replayed video read all its 39 frames in 0.2 s and ended in an error banner; it now
+    comes at the Rig step's frame rate and starts again at its end (Loop)."""
+    import time
+
+    rig = SyntheticRig(width=160, height=120)
+    frames = [rig.read() for _ in range(3)]
+    _video(tmp_path / "l.avi", [f.left for f in frames], (160, 120))
+    _video(tmp_path / "r.avi", [f.right for f in frames], (160, 120))
+    _video(tmp_path / "sbs.avi", [np.hstack([f.left, f.right]) for f in frames], (320, 120))
+    spec = {"kind": "videos", "left_video": str(tmp_path / "l.avi"), "right_video": str(tmp_path / "r.avi")}
+    spec.update(width=160, height=120)
+    for src in (
+        open_source({**spec, "fps": 20.0, "loop": True}),
+        open_source(
+            {**spec, "kind": "sbsvideo", "sbs_video": str(tmp_path / "sbs.avi"), "fps": 20.0, "loop": True}
+        ),
+    ):
+        with src:
+            t = time.monotonic()
+            got = [src.read() for _ in range(7)]  # 3 frames, twice over, and one more
+            assert time.monotonic() - t >= 6 / 20 - 0.01  # at 20 a second, not as fast as read
+            assert src.fps == 20.0 and [g.index for g in got] == list(range(7))
+            assert np.abs(got[3].left.astype(int) - got[0].left).mean() < 1  # the first frame again
+    with open_source({**spec, "fps": 0.0, "loop": False}) as src:  # the command line's: as read, once
+        for _ in range(3):
+            src.read()
+        with pytest.raises(EndOfStream):
+            src.read()
+
+
 def test_video_pair_missing_file(tmp_path):
     with pytest.raises(SourceError, match="no video file"):
         VideoPairSource(tmp_path / "a.avi", tmp_path / "b.avi").open()

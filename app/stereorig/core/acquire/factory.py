@@ -150,10 +150,18 @@ def source_from_dict(spec: dict) -> FrameSource:
             loop=bool(spec.get("loop", True)),
             fps=float(spec["fps"]),
         )
+    # replays at the Rig step's frame rate, looping as its Loop box says (as image folders do)
     if kind == "videos":
-        return VideoPairSource(spec["left_video"], spec["right_video"])
+        return VideoPairSource(
+            spec["left_video"],
+            spec["right_video"],
+            fps=float(spec.get("fps", 0.0)),
+            loop=bool(spec.get("loop", True)),
+        )
     if kind == "sbsvideo":
-        return SideBySideSource(spec["sbs_video"])
+        return SideBySideSource(
+            spec["sbs_video"], fps=float(spec.get("fps", 0.0)), loop=bool(spec.get("loop", True))
+        )
     raise SourceError(f"unknown source type {kind}")
 
 

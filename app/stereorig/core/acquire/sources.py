@@ -294,7 +294,12 @@ class SideBySideSource(FrameSource):
     kind = "sbs"
 
     def __init__(
-        self, device: int | str, settings: CameraSettings | None = None, capture_factory=cv2.VideoCapture
+        self,
+        device: int | str,
+        settings: CameraSettings | None = None,
+        capture_factory=cv2.VideoCapture,
+        fps: float = 0.0,
+        loop: bool = False,
     ):
         self.device = device
         self.settings = settings
@@ -302,6 +307,8 @@ class SideBySideSource(FrameSource):
         self._cap = None
         self._index = 0
         self._size = (0, 0)
+        self._pace = _Pace(fps)  # a video file: its frames at this rate (0: as fast as read)
+        self.loop = loop  # a video file: start again at its end
 
     def open(self):
         self.close()
@@ -329,10 +336,16 @@ class SideBySideSource(FrameSource):
     def read(self):
         if self._cap is None:
             raise SourceError("the side-by-side source is not open")
+        video = isinstance(self.device, str)
+        if video:
+            self._pace.wait()
         ok, frame = self._cap.read()
+        if video and (not ok or frame is None) and self.loop:
+            self._cap.set(cv2.CAP_PROP_POS_FRAMES, 0)
+            ok, frame = self._cap.read()
         t = time.monotonic()
         if not ok or frame is None:
-            if isinstance(self.device, str):
+            if video:
                 raise EndOfStream("end of the side-by-side video")
             raise SourceError("the side-by-side camera stopped delivering frames; was it unplugged?")
         if frame.shape[1] % 2:
@@ -356,6 +369,12 @@ class SideBySideSource(FrameSource):
     @property
     def size(self):
         return self._size
+
+    @property
+    def fps(self):
+        if isinstance(self.device, str):
+            return self._pace.fps
+        return self.settings.fps if self.settings is not None else 0.0
 
     @property
     def name(self):
@@ -504,17 +523,43 @@ class ImageFolderSource(FrameSource):
         return f"images {self.left}" + (f" + {self.right}" if self.right else " (both cameras)")
 
 
+class _Pace:
+    """Frames of a file at a camera's rate: ``wait()`` before each read sleeps until the next
+    frame is due (a replay had read all 39 frames of a 5 fps video in 0.2 s and shown none)."""
+
+    def __init__(self, fps: float):
+        self.fps = max(0.0, float(fps))
+        self._next = 0.0
+
+    def wait(self):
+        if self.fps <= 0:
+            return
+        now = time.monotonic()
+        if self._next > now:
+            time.sleep(self._next - now)
+        self._next = max(now, self._next) + 1.0 / self.fps
+
+
 class VideoPairSource(FrameSource):
     """Replay two video files frame by frame."""
 
     kind = "videos"
 
-    def __init__(self, left: str | Path, right: str | Path, capture_factory=cv2.VideoCapture):
+    def __init__(
+        self,
+        left: str | Path,
+        right: str | Path,
+        capture_factory=cv2.VideoCapture,
+        fps: float = 0.0,
+        loop: bool = False,
+    ):
         self.paths = (Path(left), Path(right))
         self._factory = capture_factory
         self._caps = None
         self._index = 0
         self._size = (0, 0)
+        self._pace = _Pace(fps)  # the pairs at this rate (0: as fast as they are read)
+        self.loop = loop  # start again at the end of the shorter video
 
     def open(self):
         self.close()
@@ -536,8 +581,14 @@ class VideoPairSource(FrameSource):
     def read(self):
         if self._caps is None:
             raise SourceError("the videos are not open")
+        self._pace.wait()
         ok_l, left = self._caps[0].read()
         ok_r, right = self._caps[1].read()
+        if not (ok_l and ok_r) and self.loop:
+            for c in self._caps:
+                c.set(cv2.CAP_PROP_POS_FRAMES, 0)
+            ok_l, left = self._caps[0].read()
+            ok_r, right = self._caps[1].read()
         if not (ok_l and ok_r):
             raise EndOfStream("end of the videos")
         _check_pair(left, right, "videos")
@@ -562,6 +613,8 @@ class VideoPairSource(FrameSource):
 
     @property
     def fps(self):
+        if self._pace.fps > 0:
+            return self._pace.fps
         return float(self._caps[0].get(cv2.CAP_PROP_FPS)) if self._caps else 0.0
 
     @property

@@ -47,6 +47,9 @@ def _path_row(parent, label, folder: bool):
     return row, edit
 
 
+VIDEO_NOTE = "Replayed at the frame rate above, and from the start again at its end."
+
+
 class RigPage(Page):
     title = "Rig"
 
@@ -177,6 +180,7 @@ class RigPage(Page):
         r2, self.right_video = _path_row(self, "Right video", False)
         vl.addLayout(r1)
         vl.addLayout(r2)
+        vl.addWidget(QtWidgets.QLabel(VIDEO_NOTE))
         vl.addStretch(1)
         self.stack.addWidget(vw)
         # sbs video
@@ -184,6 +188,7 @@ class RigPage(Page):
         svl = QtWidgets.QVBoxLayout(sv)
         r1, self.sbs_video = _path_row(self, "Side-by-side video", False)
         svl.addLayout(r1)
+        svl.addWidget(QtWidgets.QLabel(VIDEO_NOTE))
         svl.addStretch(1)
         self.stack.addWidget(sv)
 
