@@ -69,6 +69,16 @@ def test_an_ideal_mount_reads_green_once_the_lenses_offset_is_known(stepped_wind
     # said, in grey, apart from the advice (it read red beside green gauges)
     assert "the lenses make by themselves" in page.gauges.notes.text()
     assert "the lenses make by themselves" not in page.gauges.advice.text()
-    w.rig.set_calibration(None)  # without a calibration: the raw offset, and the page says why
+    # a calibration of another image size: the raw offset, and the page says why
+    from dataclasses import replace
+
+    c = w.rig.calibration
+    other = replace(c, left=replace(c.left, size=(752, 480)), right=replace(c.right, size=(752, 480)))
+    w.rig.set_calibration(other)
     pull(w)
-    assert page._last_result.report.vertical_offset_px > 3
+    rep = page._last_result.report
+    assert rep.vertical_offset_px > 3 and rep.lens_offset_px == 0.0
+    assert "The calibration is for 752x480 images, these cameras deliver 640x480" in page.gauges.notes.text()
+    w.rig.set_calibration(None)  # without a calibration: the raw offset
+    pull(w)
+    assert page._last_result.report.vertical_offset_px > 3 and not page.gauges.notes.isVisible()

@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -340,6 +340,7 @@ class AlignAnalysis:
         pose = getattr(frame, "pose", None)
         with self._lock:
             lens = self._lens_dy if self._size == size else 0.0
+            other = self._size if self._size is not None and self._size != size else None
             seen = self._stills.get(pose) if pose is not None else None
         if seen is None:
             seen = (
@@ -347,6 +348,14 @@ class AlignAnalysis:
                 (edge_view(frame.left)[2], edge_view(frame.right)[2]),
             )
         r, poor = seen
+        extra = ()
+        if other is not None:  # it read "lower the right camera 4.0 px" as if the lenses' part were known
+            extra = (
+                f"The calibration is for {other[0]}x{other[1]} images, these cameras deliver "
+                f"{size[0]}x{size[1]}: the offset includes the lenses' own part, and the calibration "
+                "does not fit these cameras.",
+            )
+            r = replace(r, notes=r.notes + extra)
         if pose is None:
             return AlignResult(frame.index, r, poor, 0, self._check_health(frame))
         with self._lock:
@@ -370,4 +379,5 @@ class AlignAnalysis:
             r.brightness_right,
             lens_offset_px=lens,
         )
+        combined = replace(combined, notes=combined.notes + extra)
         return AlignResult(frame.index, combined, poor, len(valid), self._check_health(frame))
