@@ -519,3 +519,16 @@ def test_load_and_export_a_matlab_calibration(window, tmp_path):
     back = window.rig.calibration
     assert np.allclose(back.left.K, c.left.K) and np.allclose(back.T, c.T)
     assert "calibration: stereo.mat" in window.status_calib.text()
+
+
+def test_the_shortcut_list_names_every_shortcut_there_is(window):
+    """Help > Keyboard shortcuts had left out Ctrl+O, Space and Ctrl+F1: it is read from the
+    menus now, and the pages' Space is in it."""
+    from PySide6 import QtGui
+
+    listed = {k for k, _ in window.shortcuts()}
+    for menu_action in window.menuBar().actions():
+        for act in menu_action.menu().actions():
+            keys = act.shortcut().toString(QtGui.QKeySequence.NativeText)
+            assert not keys or keys in listed, act.text()
+    assert {"Ctrl+O", "Ctrl+F1", "Space", "F1", "Ctrl+1", "Ctrl+6"} <= listed, listed

@@ -5,6 +5,7 @@ results; nothing heavy runs on the GUI thread."""
 from __future__ import annotations
 
 import base64
+import html
 import logging
 
 from PySide6 import QtCore, QtGui, QtWidgets
@@ -276,12 +277,21 @@ class MainWindow(QtWidgets.QMainWindow):
         self._guide.show_step(STEPS[max(0, self.steps.currentRow())].key)
         return self._guide
 
+    PAGE_SHORTCUTS = (("Space", "Capture: take a pair now; Depth: freeze / go live"),)
+
+    def shortcuts(self) -> list[tuple[str, str]]:
+        """(keys, what) for every menu action that has a shortcut, and the steps' own keys: read
+        from the menus, so the list cannot leave one out (it had missed Ctrl+O, Space, Ctrl+F1)."""
+        out = []
+        for menu_action in self.menuBar().actions():
+            for act in menu_action.menu().actions():
+                keys = act.shortcut().toString(QtGui.QKeySequence.NativeText)
+                if keys:
+                    out.append((keys, act.text().replace("&", "").rstrip("…")))
+        return out + list(self.PAGE_SHORTCUTS)
+
     def show_shortcuts(self):
-        rows = "".join(f"<tr><td><b>{s.shortcut}</b></td><td>{s.title}</td></tr>" for s in STEPS)
-        rows += "<tr><td><b>F1</b></td><td>User guide, at this step</td></tr>"
-        rows += "<tr><td><b>Ctrl+L</b></td><td>Load calibration</td></tr>"
-        rows += "<tr><td><b>Ctrl+E</b></td><td>Export calibration</td></tr>"
-        rows += "<tr><td><b>F11</b></td><td>Full screen</td></tr><tr><td><b>Ctrl+Q</b></td><td>Quit</td></tr>"
+        rows = "".join(f"<tr><td><b>{k}</b></td><td>{html.escape(t)}</td></tr>" for k, t in self.shortcuts())
         QtWidgets.QMessageBox.information(self, "Keyboard shortcuts", f"<table cellpadding=4>{rows}</table>")
 
     def show_about(self):
