@@ -170,6 +170,11 @@ def test_range_check_auto_mode(window, qtbot, tmp_path):
     assert page.export_csv(str(tmp_path / "r.csv"))
     lines = (tmp_path / "r.csv").read_text().splitlines()
     assert len(lines) == 17 and lines[0].startswith("real_m,measured_m")
+    assert "16 rows written to" in page.banner.text.text()  # it said nothing before
+    # a path that cannot be written (its folder is a file): one message, no exception, rows kept
+    (tmp_path / "a-file").write_text("x")
+    assert not page.export_csv(str(tmp_path / "a-file" / "r.csv"))
+    assert "Could not write" in page.banner.text.text() and len(page.rows) == 16
     page.table.selectRow(0)
     page.delete_selected()
     assert len(page.rows) == 15

@@ -247,7 +247,13 @@ class RangePage(Page):
             )
         if not path:
             return False
-        atomic_write_text(path, rows_to_csv(self.rows))
+        try:
+            atomic_write_text(path, rows_to_csv(self.rows))
+        except OSError as e:  # a folder that is not there, no permission: said, nothing lost
+            self.banner.show_message(f"Could not write {path}: {e.strerror or e}", "error")
+            return False
+        n = len(self.rows)
+        self.banner.show_message(f"{n} row{'' if n == 1 else 's'} written to {path}", "info")
         return True
 
     # -- auto -------------------------------------------------------------------------------
