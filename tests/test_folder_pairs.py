@@ -154,3 +154,10 @@ def test_rectify_and_disparity_take_one_folder(capsys, shared, tmp_path, synthet
     im = d / "left0.png"
     assert main(["disparity", "--rectified", str(im), str(im), "-o", str(tmp_path / "y.pfm")]) == 2
     assert "same images" in capsys.readouterr().err and not (tmp_path / "y.pfm").exists()
+
+
+def test_an_empty_folder_field_asks_for_the_folders():
+    """Start with the folder fields empty said "no images found in ."."""
+    for left, right in (("", ""), ("", None), ("  ", "")):
+        with pytest.raises(SourceError, match="choose the image folders"):
+            ImageFolderSource(left, right).open()

@@ -397,3 +397,15 @@ def test_the_depth_job_builds_clouds_and_measures_only_at_the_rates_asked_for():
     job.set_cloud_rate(0)  # the 3D view hidden: no cloud at all
     clock[0] = 5.0
     assert job(frames[1]).result.cloud is None
+
+
+def test_a_calibration_of_another_size_is_refused_naming_both_sizes():
+    """The Depth step said only "another image size"; it names both, and what to do."""
+    from stereorig.core.errors import StereorigError
+
+    calib = SyntheticRig(width=640, height=480).true_calibration()
+    job = DepthJob(preset("fast"), PipelineOptions(make_cloud=False))
+    job.set_calibration(calib)
+    frame = SyntheticRig(width=320, height=240).read()
+    with pytest.raises(StereorigError, match="for 640x480 images and the source delivers 320x240"):
+        job(frame)

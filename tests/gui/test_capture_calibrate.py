@@ -276,6 +276,19 @@ def test_import_one_folder_holding_both_cameras_says_how_it_paired(window, qtbot
     assert len(window.rig.session.pairs) == 13
     msg = page.banner.message
     assert "imported 13 of 13 pairs" in msg and "left*/right*" in msg and "left01.jpg + right01.jpg" in msg
+    # the wrong board: none imported, said as an error, each reason once with its count (it read
+    # "imported 0 of 20" in blue, the same reason four times)
+    page.folder.setText(str(tmp_path / "session2"))
+    page.board.set_spec("checkerboard:7x5:25")
+    done.clear()
+    page.import_pairs(shared / "opencv-stereo-calib", done=done.append)
+    qtbot.waitUntil(lambda: bool(done), timeout=30000)
+    msg = page.banner.message
+    assert (
+        "imported 0 of 13 pairs" in msg and "#fce8e6" in page.banner.styleSheet()  # the error style
+    )
+    reasons = msg.split("skipped: ", 1)[1].split("; ")
+    assert len(reasons) == len(set(r.split(" (")[0] for r in reasons)) and "pairs, e.g." in msg, msg
 
 
 def test_cross_validation_tab_and_verdict_line(window, qtbot, board_rig_frames):

@@ -191,7 +191,12 @@ class DepthJob:
             raise StereorigError(self._refusal)
         pipe = self.pipeline()
         if (frame.left.shape[1], frame.left.shape[0]) != tuple(pipe.geometry.size):
-            raise StereorigError("the calibration is for another image size than the source delivers")
+            w, h = pipe.geometry.size
+            raise StereorigError(
+                f"the calibration is for {w}x{h} images and the source delivers "
+                f"{frame.left.shape[1]}x{frame.left.shape[0]}: load the calibration of these cameras "
+                "at this resolution, or set the source to it"
+            )
         with self._lock:
             cloud = None
             if self._cloud_hz is not None:

@@ -259,6 +259,8 @@ def pair_folder(folder: str | Path) -> FolderPairing:
 def resolve_pairs(left: str | Path, right: str | Path | None = None) -> list[tuple[Path, Path]]:
     """Pairs from two folders or globs, or from one folder holding both cameras (*right* None
     or empty)."""
+    if isinstance(left, str) and not left.strip():  # an empty field read "no images found in ."
+        raise SourceError("choose the image folders: the left and right ones, or one holding both cameras")
     if right in (None, ""):
         return pair_folder(left).pairs
     return image_pairs(left, right)

@@ -316,12 +316,20 @@ class CapturePage(Page):
             return (yield from rig.import_pairs(pairs))
 
         def finished(results):
-            bad = [f"{Path(p).name}: {r.reason}" for p, r in results if not r.accepted]
+            bad = [(Path(p).name, r.reason) for p, r in results if not r.accepted]
             self._show_session(self.session)
-            msg = f"imported {len(results) - len(bad)} of {len(results)} pairs" + (
-                f" ({rule})" if rule else ""
+            kept = len(results) - len(bad)
+            msg = f"imported {kept} of {len(results)} pairs" + (f" ({rule})" if rule else "")
+            # one line per reason, with how many pairs it stopped (one reason was repeated 4 times)
+            reasons: dict[str, list[str]] = {}
+            for name, why in bad:
+                reasons.setdefault(why, []).append(name)
+            said = "; ".join(
+                f"{why} ({len(names)} pair{'' if len(names) == 1 else 's'}, e.g. {names[0]})"
+                for why, names in reasons.items()
             )
-            self.banner.show_message(msg + (f"; skipped {'; '.join(bad[:4])}" if bad else ""), "info")
+            kind = "error" if kept == 0 and results else "warning" if bad else "info"
+            self.banner.show_message(msg + (f"; skipped: {said}" if bad else ""), kind)
             if done:
                 done(results)
 
