@@ -159,10 +159,15 @@ def test_delete_pair_keeps_images_aside(tmp_path):
 def test_import_pairs_from_folders(tmp_path, shared):
     d = shared / "opencv-stereo-calib"
     pairs = [(d / f"left0{i}.jpg", d / f"right0{i}.jpg") for i in (1, 2, 3)]
-    s = Session.create(tmp_path / "s", parse_board_spec("checkerboard:9x6:25"))
+    s = Session.create(
+        tmp_path / "s", parse_board_spec("checkerboard:9x6:25"), source="synthetic rig 640x480"
+    )
     results = run_job(s.import_pairs(pairs))
     assert [r.accepted for _, r in results] == [True, True, True]
-    assert len(Session.open(tmp_path / "s").pairs) == 3
+    again = Session.open(tmp_path / "s")
+    assert len(again.pairs) == 3
+    # the source is where the pairs came from (it said "synthetic rig 640x480" in the report)
+    assert again.source == f"imported from {d}"
 
 
 @pytest.mark.slow

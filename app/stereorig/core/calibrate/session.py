@@ -274,6 +274,7 @@ class Session:
         from stereorig.core.jobs import Progress
 
         results = []
+        had_pairs = bool(self.pairs)
         for k, (lp, rp) in enumerate(pairs):
             yield Progress("import", k / max(1, len(pairs)), f"importing {Path(lp).name}")
             try:
@@ -285,6 +286,13 @@ class Session:
                 results.append((lp, self._reject("the left and right images differ in size")))
                 continue
             results.append((lp, self.add_pair(li, ri, check_quality=False)))
+        if any(r.accepted for _, r in results):
+            # where the pairs came from, not the live source of the moment (the report said
+            # "synthetic rig 640x480" for OpenCV's photos)
+            came = f"imported from {Path(pairs[0][0]).parent}"
+            if came not in self.source:
+                self.source = f"{self.source}; {came}" if had_pairs and self.source else came
+                self.save()
         yield Progress("import", 1.0, "done")
         return results
 

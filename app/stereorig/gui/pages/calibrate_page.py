@@ -507,7 +507,10 @@ class CalibratePage(Page):
                 path,
                 self.result,
                 self.current_verdict,
-                source=src.name if src is not None else "",
+                # where the pairs came from (the session says: captured, or imported from a
+                # folder), else the source running now
+                source=(session.source if session is not None and session.source else "")
+                or (src.name if src is not None else ""),
                 excluded=tuple(self.excluded),
                 range_rows=self.rig.range_rows,
                 coverage=cov,
