@@ -627,3 +627,20 @@ def test_an_empty_cloud_clears_the_3d_view(window, qtbot):
     page.cloud.set_cloud(np.ones((5, 3)), None)
     assert page.cloud.points == 5 and page.cloud.scatter.visible()
     page.set_frozen(False)
+
+
+def test_a_range_row_whose_box_was_not_flat_is_marked(window, qtbot):
+    from dataclasses import replace
+
+    from stereorig.core.depth.rangecheck import RangeRow
+
+    window.steps.setCurrentRow(5)
+    page = window.page("range")
+    assert page.progress.format() == "no automatic run yet"  # not an empty box
+    good = RangeRow(2.0, 2.001, 0.8, 0.004, 3, subpixel_rms_px=0.05)
+    bad = replace(good, real_m=2.5, measured_m=3.72, subpixel_rms_px=5.9)  # across an edge: +49 %
+    page.add_rows([good, bad])
+    rows = {round(r.real_m, 1): i for i, r in enumerate(page.rows)}
+    marked = page.table.item(rows[2.5], 0)
+    assert "not on one flat surface" in marked.toolTip() and marked.background().color().name() == "#fce8e6"
+    assert page.table.item(rows[2.0], 0).toolTip() == ""

@@ -7,10 +7,11 @@ from __future__ import annotations
 import time
 from dataclasses import replace
 
-from PySide6 import QtWidgets
+from PySide6 import QtGui, QtWidgets
 
 from stereorig.core.depth.live import DepthJob
 from stereorig.core.depth.pipeline import PipelineOptions
+from stereorig.core.depth.quality import NOT_FLAT_SUBPIXEL_RMS_PX
 from stereorig.core.depth.rangecheck import RangeRecording, rows_to_csv, summarise, synthetic_range_check
 from stereorig.core.text import signed
 from stereorig.gui.jobs import start_job
@@ -83,6 +84,7 @@ class RangePage(Page):
         self.auto_button = QtWidgets.QPushButton("Auto: synthetic target 1.0–4.0 m")
         self.auto_button.clicked.connect(lambda: self.auto())
         self.progress = QtWidgets.QProgressBar()
+        self.progress.setFormat("no automatic run yet")  # not an empty box before the first run
         side.addWidget(self.auto_button)
         side.addWidget(self.progress)
         row = QtWidgets.QHBoxLayout()
@@ -223,8 +225,18 @@ class RangePage(Page):
                 "" if r.plane_fit_rms_mm is None else f"{r.plane_fit_rms_mm:.1f}",
                 "" if r.subpixel_rms_px is None else f"{r.subpixel_rms_px:.3f}",
             ]
+            # a row whose box was not on one flat surface (an edge, two objects) is marked: its
+            # distance is not the target's (a +49 % row went in unremarked)
+            suspect = r.subpixel_rms_px is not None and r.subpixel_rms_px > NOT_FLAT_SUBPIXEL_RMS_PX
             for j, v in enumerate(vals):
-                self.table.setItem(i, j, QtWidgets.QTableWidgetItem(v))
+                item = QtWidgets.QTableWidgetItem(v)
+                if suspect:
+                    item.setBackground(QtGui.QColor("#fce8e6"))
+                    item.setToolTip(
+                        f"subpixel RMS {r.subpixel_rms_px:.2f} px: the box was not on one flat surface "
+                        "(an edge or two objects in it); measure this distance again on the target"
+                    )
+                self.table.setItem(i, j, item)
         self.plot.set_rows(self.rows)
         s = summarise(self.rows)
         self.summary.setText(
@@ -293,6 +305,7 @@ class RangePage(Page):
                 self.rig.synthetic.set_target(None)
 
         self.auto_button.setEnabled(False)
+        self.progress.setFormat("%p%")
         self.progress.setValue(0)
         self.worker = start_job(
             job,
