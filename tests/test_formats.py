@@ -114,8 +114,8 @@ def test_calibration_values_are_checked(tmp_path, calib_result):
 
 
 def test_opencv_sample_intrinsics_file_is_refused_clearly(shared):
-    # OpenCV's intrinsics.yml has M1 D1 M2 D2 only: a clear message, not a crash
-    with pytest.raises(FormatError, match="no 'R' entry"):
+    # OpenCV's intrinsics.yml has M1 D1 M2 D2 only: a message that says so ("no 'R' entry" before)
+    with pytest.raises(FormatError, match="intrinsics only.*extrinsics"):
         load_calibration(shared / "opencv-stereo-calib" / "intrinsics.yml")
 
 
@@ -270,3 +270,12 @@ def test_an_imported_calibration_has_no_rms_not_minus_one(tmp_path):
     p = save_calibration(tmp_path / "imported.yaml", imported)  # stored as -1: not known
     assert np.isnan(load_calibration(p)[0].rms)
     assert describe_file(p)["rms"] is None
+
+
+def test_a_ros_camera_info_file_says_what_it_is(shared):
+    """Load calibration read stereorig's own ROS export as "the calibration has no 'M1' entry"."""
+    from stereorig.core.errors import FormatError
+    from stereorig.core.io import load_calibration
+
+    with pytest.raises(FormatError, match="ROS camera_info file.*import-ros"):
+        load_calibration(shared / "ros-camera-info" / "a" / "left.yaml")

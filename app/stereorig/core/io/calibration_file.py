@@ -308,6 +308,18 @@ def load_calibration(path: str | Path) -> tuple[StereoCalibration, RectifyGeomet
             f"{path} was written by a newer stereorig (format {vn.real():g}); this one reads up to "
             f"format {FISHEYE_FORMAT_VERSION}"
         )
+    # files that are calibrations of another kind: say which, and what to do (they read "the
+    # calibration has no 'M1' entry" even for the ROS files stereorig itself exports)
+    if fs.getNode("M1").empty() and not fs.getNode("camera_matrix").empty():
+        raise FormatError(
+            f"{path} is a ROS camera_info file (one camera); a stereo calibration needs both: "
+            "stereorig import-ros LEFT.yaml RIGHT.yaml -o calib.yaml converts the pair"
+        )
+    if not fs.getNode("M1").empty() and fs.getNode("R").empty() and fs.getNode("T").empty():
+        raise FormatError(
+            f"{path} holds the two cameras' intrinsics only (as OpenCV's intrinsics.yml); their "
+            "relative pose (R, T) is missing: it is in the matching extrinsics file"
+        )
     try:
         M1, M2 = _mat(fs, "M1", (3, 3), path), _mat(fs, "M2", (3, 3), path)
         _check_camera(M1, "M1", path)
