@@ -107,6 +107,12 @@ def test_a_camera_moved_during_capture_makes_the_halves_disagree():
     assert not cv.consistent
     assert "disagree" in cv.verdict and "capture again" in cv.verdict
     assert cv.ratio() > 3.0
+    # and the verdict says "redo" for it (the window showed "usable" beside "capture again")
+    from stereorig.core.calibrate.calibration import verdict
+
+    assert verdict(res).grade != "redo"
+    v = verdict(res, cross_validation=cv)
+    assert v.grade == "redo" and any("disagree" in r for r in v.deciding)
 
 
 def test_too_few_pairs_for_two_halves_get_a_sentence(board_rig_frames):

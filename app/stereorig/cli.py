@@ -155,14 +155,7 @@ def cmd_calibrate(args):
     from stereorig.core.calibrate.calibration import verdict
     from stereorig.core.calibrate.quality import coverage, sample_params
 
-    # as the Calibrate step grades it, with the coverage of the pairs used (from their corners)
-    used = [p for p in obs.pairs if p.index not in opts.exclude]
-    v = verdict(res, coverage([sample_params(p.left, obs.board, obs.image_size) for p in used]))
-    s["verdict"] = {"grade": v.grade, "reasons": list(v.reasons)}
-    deciding = [r for r in v.deciding if r not in res.notes]  # the notes are printed above it
-    why = "; ".join(deciding) if deciding else ("see the note above" if v.deciding else "")
-    verdict_line = f"verdict: {v.grade}" + (f" ({why})" if why else "")
-    cv_lines = []
+    cv_lines, cv = [], None
     if not args.no_cross_validation:
         from stereorig.core.calibrate.crossval import board_distance_m, cross_validate
 
@@ -184,6 +177,14 @@ def cmd_calibrate(args):
                 )
                 if np.isfinite(p)
             ]
+    # as the Calibrate step grades it, with the coverage of the pairs used (from their corners)
+    used = [p for p in obs.pairs if p.index not in opts.exclude]
+    v = verdict(res, coverage([sample_params(p.left, obs.board, obs.image_size) for p in used]), None, cv)
+    s["verdict"] = {"grade": v.grade, "reasons": list(v.reasons)}
+    # the notes and the cross-validation are printed above it
+    deciding = [r for r in v.deciding if r not in res.notes and not r.startswith("cross-validation: ")]
+    why = "; ".join(deciding) if deciding else ("see above" if v.deciding else "")
+    verdict_line = f"verdict: {v.grade}" + (f" ({why})" if why else "")
     text = "\n".join(
         [
             f"calibrated from {len(c.pairs_used)} of {len(pairs)} pairs; stereo RMS {c.rms:.4f} px"

@@ -544,9 +544,14 @@ class Verdict:
 
 
 def verdict(
-    result: CalibrationResult, coverage: dict | None = None, measured_baseline_mm: float | None = None
+    result: CalibrationResult,
+    coverage: dict | None = None,
+    measured_baseline_mm: float | None = None,
+    cross_validation=None,
 ) -> Verdict:
-    """Good / usable / redo, with the reasons a technician can act on."""
+    """Good / usable / redo, with the reasons a technician can act on. *cross_validation* (a
+    crossval.CrossValidation): halves that disagree make it "redo" (the window showed "Verdict:
+    usable" beside a red "the halves disagree… capture again")."""
     c = result.calibration
     levels, reasons = [], []
 
@@ -591,6 +596,9 @@ def verdict(
             f"baseline {c.baseline_mm:.1f} mm vs {measured_baseline_mm:.1f} mm measured "
             f"({100 * d:.1f} % apart" + (")" if lvl == 0 else "; check the square size)")
         )
+    if cross_validation is not None:
+        levels.append(0 if cross_validation.consistent else 2)
+        reasons.append(f"cross-validation: {cross_validation.verdict}")
     return Verdict(("good", "usable", "redo")[max(levels)], tuple(reasons), tuple(levels))
 
 

@@ -331,17 +331,16 @@ class CalibratePage(Page):
     def _show_verdict(self):
         session = self.rig.session
         cov = session.coverage() if session is not None and session.pairs else None
-        v = verdict(self.result, cov, self.measured.value() or None)
+        # the cross-validation of this result, once it is in, is one of the verdict's reasons
+        cv = self.crossval.cross_validation if self.cv_line.startswith("cross-validation: ") else None
+        v = verdict(self.result, cov, self.measured.value() or None, cv)
         # the reasons that decided the verdict in bold
         items = "".join(
             f"<li><b>{html.escape(r)}</b></li>" if r in v.deciding else f"<li>{html.escape(r)}</li>"
             for r in v.reasons
         )
-        if self.cv_line:
-            cv = self.crossval.cross_validation
-            bad = cv is not None and not cv.consistent
-            line = html.escape(self.cv_line)
-            items += f"<li><b style='color:#c5221f'>{line}</b></li>" if bad else f"<li>{line}</li>"
+        if self.cv_line and cv is None:  # it could not be run: why, as a plain line
+            items += f"<li>{html.escape(self.cv_line)}</li>"
         self.verdict.setText(
             f"<b style='color:{VERDICT_COLOUR[v.grade]}; font-size:16px'>Verdict: {v.grade}</b>"
             f"<ul style='margin-left:-20px'>{items}</ul>"
