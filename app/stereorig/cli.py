@@ -808,11 +808,6 @@ class _Parser(argparse.ArgumentParser):
 
 
 CALIB_HELP = "the calibration file (YAML or XML, as stereorig calibrate writes it)"
-_BOARD_SPEC_HELP = (
-    "checkerboard:COLSxROWS:SQUARE_MM, counting inner corners (where four squares meet), e.g. "
-    "checkerboard:9x6:25; or charuco:SQUARESXxSQUARESY:SQUARE_MM:MARKER_MM:DICT, e.g. "
-    "charuco:5x7:40:30:DICT_5X5_100"
-)
 
 
 def _add_box_args(p):
@@ -837,6 +832,8 @@ def _add_matcher_args(p, default="balanced"):
 
 def build_parser() -> argparse.ArgumentParser:
     from stereorig.core.acquire.factory import SOURCE_SPEC_HELP
+    from stereorig.core.acquire.sources import BACKENDS
+    from stereorig.core.calibrate.boards import BOARD_SPEC_HELP
     from stereorig.core.colour import COLOUR_MAPS
 
     ap = _Parser(prog="stereorig", description="Two USB webcams as a calibrated depth camera.")
@@ -853,7 +850,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("calibrate", cmd_calibrate, "calibrate a stereo rig from checkerboard image pairs")
     p.add_argument("--left", help="folder or glob of left images")
     p.add_argument("--right", help="folder or glob of right images (paired in sorted order)")
-    p.add_argument("--board", help=_BOARD_SPEC_HELP)
+    p.add_argument("--board", help=BOARD_SPEC_HELP)
     p.add_argument("--session", help="a capture session folder (uses its stored corners)")
     p.add_argument(
         "--model",
@@ -982,7 +979,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
 
     p = add("board", cmd_board, "write a printable calibration board at exact scale")
-    p.add_argument("spec", help=_BOARD_SPEC_HELP)
+    p.add_argument("spec", help=BOARD_SPEC_HELP)
     p.add_argument("-o", "--output", required=True, help=".pdf, .png or .svg")
     p.add_argument("--dpi", type=int, default=300, help="for .png (default 300)")
     p.add_argument("--paper", default="a4", choices=["a4", "letter", "a3"], help="for .pdf (default a4)")
@@ -1069,9 +1066,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
 
     p = add("cameras", cmd_cameras, "list the cameras the system reports")
-    p.add_argument(
-        "--backend", default="any", help="OpenCV capture backend: any, v4l2, dshow, msmf or ffmpeg"
-    )
+    p.add_argument("--backend", default="any", help=f"OpenCV capture backend: {', '.join(BACKENDS)}")
 
     desc = "open the desktop window (the default)"
     p = sub.add_parser("gui", help=desc, description=desc)

@@ -22,10 +22,12 @@ ARUCO_DICTS = {
     if name.startswith("DICT_") and isinstance(getattr(cv2.aruco, name), int)
 }
 
-_SPEC_HELP = (
-    "use checkerboard:COLSxROWS:SQUARE_MM (inner corners, e.g. checkerboard:9x6:25) or "
-    "charuco:SQUARESXxSQUARESY:SQUARE_MM:MARKER_MM:DICT (e.g. charuco:5x7:40:30:DICT_5X5_100)"
+BOARD_SPEC_HELP = (
+    "checkerboard:COLSxROWS:SQUARE_MM, counting inner corners (where four squares meet), e.g. "
+    "checkerboard:9x6:25; or charuco:SQUARESXxSQUARESY:SQUARE_MM:MARKER_MM:DICT, e.g. "
+    "charuco:5x7:40:30:DICT_5X5_100"
 )
+_SPEC_HELP = "use " + BOARD_SPEC_HELP
 
 
 @dataclass(frozen=True)
