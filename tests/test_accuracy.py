@@ -97,11 +97,29 @@ def own_calibration():
 def test_webcam_board_calibration_is_close_to_the_truth(own_calibration):
     rig, c = own_calibration
     t = rig.true_calibration()
-    # measured: focal lengths within 0.005 % (0.046 % before refine_corners), baseline 0.004 %
+    # measured: focal lengths within 0.0016 % (0.005 % with cornerSubPix alone, 0.046 % before
+    # refine_corners), baseline 0.002 %; stereo RMS 0.0095 px (0.028 px with cornerSubPix alone)
     for a, b in ((c.left, t.left), (c.right, t.right)):
-        assert a.fx == pytest.approx(b.fx, rel=3e-4)
-    assert c.baseline_mm == pytest.approx(t.baseline_mm, rel=2e-4)
-    assert 0.02 < c.rms < 0.5
+        assert a.fx == pytest.approx(b.fx, rel=1e-4)
+    assert c.baseline_mm == pytest.approx(t.baseline_mm, rel=1e-4)
+    assert 0.005 < c.rms < 0.5
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3, 4, 5])
+def test_focal_lengths_and_baseline_within_0_01_percent_on_other_seeds(seed):
+    """Issue 13's goal for the app's calibration from 24 webcam-grade board pairs (9x6, 30 mm):
+    focal lengths and baseline within 0.01 % of the true rig. Measured over seeds 0-11: focal
+    lengths within 0.0063 % (RMS 0.0033 %), baseline within 0.0079 % (RMS 0.0036 %); with
+    cornerSubPix alone (seeds 0-5) 0.020 % and 0.008 %."""
+    rig = SyntheticRig(board="checkerboard:9x6:30", board_period=1, seed=seed)
+    frames = [rig.read() for _ in range(24)]
+    spec = parse_board_spec("checkerboard:9x6:30")
+    obs = run_job(detect_pairs([(i, f"pair {i}", f.left, f.right) for i, f in enumerate(frames)], spec))
+    c, t = run_job(calibrate(obs)).calibration, rig.true_calibration()
+    assert len(c.pairs_used) >= 19
+    for a, b in ((c.left, t.left), (c.right, t.right)):
+        assert a.fx == pytest.approx(b.fx, rel=1e-4) and a.fy == pytest.approx(b.fy, rel=1e-4)
+    assert c.baseline_mm == pytest.approx(t.baseline_mm, rel=1e-4)
 
 
 def test_range_with_the_apps_own_calibration(own_calibration):
@@ -110,7 +128,8 @@ def test_range_with_the_apps_own_calibration(own_calibration):
     rows = run_job(synthetic_range_check(rig, calib, preset("fast"), box_px=small_box_px))
     s = summarise(rows)
     assert s["rows"] == 16
-    # measured: max 0.30 %, median 0.10 % (0.44 % and 0.21 % before refine_corners)
+    # measured: max 0.28 %, median 0.063 % (0.30 % and 0.10 % with cornerSubPix alone, 0.44 % and
+    # 0.21 % before refine_corners)
     assert s["max_rel_error_pct"] <= 0.4
     assert s["median_rel_error_pct"] <= 0.15
     assert s["within_3_sigma_pct"] == 100

@@ -67,8 +67,9 @@ def test_detect_synthetic_board_subpixel(board_rig_frames):
 
 def test_corner_refinement_beats_opencvs_sample_recipe(board_rig_frames):
     """Against the true corners of the webcam-grade rig: refine_corners (cornerSubPix on the
-    image smoothed by σ 1 px, window 0.45 x the spacing) against cornerSubPix with an 11x11
-    window on the raw image (what detect did before) on the same initial corners."""
+    image smoothed by σ 1 px, window 0.45 x the spacing, then the corner model fitted to the
+    raw pixels) against cornerSubPix with an 11x11 window on the raw image (OpenCV's sample
+    recipe) on the same initial corners."""
     from stereorig.core.colour import to_gray
 
     rig, frames = board_rig_frames
@@ -103,9 +104,10 @@ def test_corner_refinement_beats_opencvs_sample_recipe(board_rig_frames):
     def rms(e):
         return float(np.sqrt(np.mean(np.sum(np.concatenate(e) ** 2, axis=1))))
 
-    # measured: 0.026 px against 0.045 px (29 boards)
-    assert rms(ours) < 0.035
-    assert rms(ours) < 0.75 * rms(sample)
+    # measured: 0.011 px against 0.045 px (29 boards); 0.026 px with cornerSubPix alone (σ 1 px
+    # smoothing, 0.45 x spacing), before the corner model fit (cornerfit.py)
+    assert rms(ours) < 0.016
+    assert rms(ours) < 0.4 * rms(sample)
 
 
 def test_fast_detection_finds_board_and_reports_absence(board_rig_frames):

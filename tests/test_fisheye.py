@@ -105,13 +105,14 @@ def test_fisheye_calibration_of_the_wide_rig_is_within_0_05_percent(wide):
     c, t = result.calibration, rig.true_calibration()
     assert c.fisheye and c.options["model"] == "fisheye" and np.asarray(c.left.D).size == 4
     assert len(c.pairs_used) >= 20
-    # measured (seeds 0-5): focal lengths within 0.021 %, baseline within 0.018 %
+    # measured (seeds 0-5): focal lengths within 0.022 %, baseline within 0.009 %
     for a, b in ((c.left, t.left), (c.right, t.right)):
         assert a.fx == pytest.approx(b.fx, rel=5e-4)
         assert a.fy == pytest.approx(b.fy, rel=5e-4)
         assert a.cx == pytest.approx(b.cx, abs=0.5) and a.cy == pytest.approx(b.cy, abs=0.5)
     assert c.baseline_mm == pytest.approx(t.baseline_mm, rel=5e-4)
-    assert 0.02 < c.rms < 0.3 and result.epipolar_rms_px < 0.2
+    # measured (seeds 0-5): 0.009-0.020 px, with the corner model fit (cornerfit.py)
+    assert 0.005 < c.rms < 0.3 and result.epipolar_rms_px < 0.2
     # cv2.fisheye reports no standard deviations: they come from the covariance, and cover
     # the focal lengths' real error (measured 0.5 and 0.7 σ)
     for side, a, b in (("left", c.left, t.left), ("right", c.right, t.right)):
@@ -142,18 +143,19 @@ def test_pinhole_models_fit_the_boards_but_not_the_wide_lens_beyond_them(wide):
     centre = np.hypot(px[:, 0] - 320, px[:, 1] - 240) < 100
     err = ray_angle_error_deg(fe.calibration.left, t.left, px)
     pin_notes = {}
-    # measured: 0.006° at the centre, 0.036° at the edge
+    # measured: 0.002° at the centre, 0.062° at the edge (0.006° and 0.036° with cornerSubPix alone)
     assert err[centre].max() < 0.05 and err[edge].max() < 0.2
     for model in ("rational", "radial3"):
         res = run_job(calibrate(obs, CalibOptions(model=model)))
         pin, pin_notes[model] = res.calibration, res.notes
-        # the corners are fitted about as well as by the fisheye model (RMS 0.039 and 0.052 px
-        # against 0.039), but the rays at the image's edge are off by 1.2° (rational) and 15°
-        # (radial3), 30-400 times the fisheye model's error there
-        assert pin.rms < 1.5 * fe.calibration.rms
+        # the corners are fitted as well as by the fisheye model (rational: RMS 0.0195 px against
+        # 0.0196) or twice as badly (radial3: 0.041 px, a misfit cornerSubPix's corners hid: 0.052
+        # against 0.039), but the rays at the image's edge are off by 0.6° (rational) and 15°
+        # (radial3), 10-250 times the fisheye model's error there (0.062°)
+        assert pin.rms < (1.5 if model == "rational" else 3.0) * fe.calibration.rms
         e = ray_angle_error_deg(pin.left, t.left, px)
         assert e[centre].max() < 0.1
-        assert e[edge].max() > max(0.5, 10 * err[edge].max())
+        assert e[edge].max() > max(0.5, 5 * err[edge].max())
         # and the calibration says so: the model folds back at 74-83 % of the way to the corner,
         # and the fisheye model fits the same corners without folding
         assert any("calibrate with the fisheye model" in n for n in pin_notes[model])

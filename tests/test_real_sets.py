@@ -68,7 +68,8 @@ def test_calibration_is_at_least_as_good_as_plain_opencv(real_set):
     assert len(c.pairs_used) + len(res.observations.rejected) >= used
     assert all(r.reason for r in res.observations.rejected)
     assert len(c.pairs_used) == used  # measured: 13 of 13 and 20 of 20
-    # measured: opencv 0.194 px against plain 0.448 px; rig752 0.069 px against 0.248 px
+    # measured: opencv 0.172 px against plain 0.448 px; rig752 0.027 px against 0.248 px (with
+    # cornerSubPix alone, before the corner model fit: 0.194 and 0.069 px)
     assert c.rms <= rms + 1e-6, (name, c.rms, rms)
     # normal lenses: no "calibrate with the fisheye model" (a 130° lens gets it); the 752x480
     # rig's radial fit folds back at 78 % of the way to its corners, and is told so; OpenCV's
@@ -83,8 +84,9 @@ def test_stereo_distance_agrees_with_the_boards_pose(real_set):
     images = [(lp.rsplit("/", 1)[-1], read_image(lp), read_image(rp)) for lp, rp in pairs]
     checks = run_job(board_distance_check(res.calibration, images, spec))
     s = summarise_checks(checks)
-    # measured: opencv 13 of 13 compared, median 0.073 %, max 0.31 %, 100 % within 2 σ;
-    # rig752 18 of 20 (two refused with the reason), median 0.039 %, max 0.53 %, 94 % within 2 σ
+    # measured: opencv 13 of 13 compared, median 0.039 %, max 0.26 %, 100 % within 2 σ;
+    # rig752 19 of 20 (one refused with the reason), median 0.045 %, max 0.56 %, 89 % within 2 σ
+    # and 95 % within 3 σ
     assert s["compared"] >= len(pairs) - 2
     assert all(c.problem for c in checks if not np.isfinite(c.stereo_mm))
     assert s["median_difference_pct"] <= 0.15
@@ -115,9 +117,11 @@ def test_two_halves_of_a_real_capture_agree_within_their_predicted_sigma(real_se
     zb = board_distance_m(res)
     cv = run_job(cross_validate(res, working_distance_m=zb))
     i = cv.distances_m.index(zb)
-    # measured at the boards' distance: opencv halves 0.19 % apart (first/second 0.29 %) against a
-    # predicted 0.15 %; rig752 0.34 % (0.47 %) against 0.46 %. Distances far beyond a rig this
-    # small (the sets' square sizes are in units, not mm) get no figure.
+    # measured at the boards' distance: opencv halves 0.21 % apart (first/second 0.25 %) against a
+    # predicted 0.25 % (0.33 %); rig752 0.48 % (0.28 %) against 0.55 % (0.58 %). The predictions
+    # take in κ, the residuals' correlation within a board (4.2-4.6 and 12-17 on these sets):
+    # without it they were 0.12 % and 0.16 %, and rig752's halves "disagreed" at 3 x. Distances
+    # far beyond a rig this small (the sets' square sizes are in units, not mm) get no figure.
     assert cv.consistent, (name, cv.verdict)
     assert 0.02 < cv.predicted_sigma_pct[i] < 1.0
     assert cv.depth_difference_pct[i] < 3 * cv.predicted_sigma_pct[i]

@@ -100,8 +100,8 @@ def test_enough_when_the_target_and_the_coverage_are_met(synthetic_calibration):
     good = {"x": 0.8, "y": 0.7, "size": 0.65, "skew": 0.9}
     a = run_job(assess_samples(obs, 2.0, 0.5, good))
     assert a.enough and a.advice.startswith("enough: depth σ")
-    a = run_job(assess_samples(obs, 2.0, 0.01, good))  # a target no capture of this rig reaches
-    assert not a.enough and "above the target 0.01 %" in a.advice and "would help most" in a.advice
+    a = run_job(assess_samples(obs, 2.0, 0.001, good))  # a target no capture of this rig reaches
+    assert not a.enough and "above the target 0.001 %" in a.advice and "would help most" in a.advice
     a = run_job(assess_samples(obs, 2.0, 0.5, {**good, "skew": 0.2}))
     assert not a.enough and "coverage of skew is 20 %" in a.advice and "tilt the board" in a.advice
     with pytest.raises(CalibrationError, match="first estimate comes at 3"):

@@ -171,9 +171,14 @@ def cmd_calibrate(args):
                 "--working-distance" if args.working_distance else "median board distance of the pairs"
             )
             cv_lines = [f"cross-validation ({cv.halves[0]} + {cv.halves[1]} pairs): {cv.verdict}"] + [
-                f"  at {z:.3g} m: halves {d:.3f} % apart (first/second half {h:.3f} %), predicted σ {p:.3f} %"
-                for z, d, h, p in zip(
-                    cv.distances_m, cv.depth_difference_pct, cv.chronological_pct, cv.predicted_sigma_pct
+                f"  at {z:.3g} m: halves {d:.3f} % apart (predicted σ {p:.3f} %), first/second half "
+                f"{h:.3f} % (σ {q:.3f} %)"
+                for z, d, p, h, q in zip(
+                    cv.distances_m,
+                    cv.depth_difference_pct,
+                    cv.predicted_sigma_pct,
+                    cv.chronological_pct,
+                    cv.chronological_sigma_pct,
                 )
                 if np.isfinite(p)
             ]

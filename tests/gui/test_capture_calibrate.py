@@ -307,7 +307,8 @@ def test_cross_validation_tab_and_verdict_line(window, qtbot, board_rig_frames):
     assert cv.consistent and sum(cv.halves) == len(cal.result.calibration.pairs_used)
     assert "cross-validation: the halves agree" in cal.verdict.text()
     curves = [c for c in cal.crossval.plotItem.listDataItems() if c.name()]
-    assert len(curves) == 4 and all(np.isfinite(c.yData).all() for c in curves)
+    # each split's predicted σ, the disagreement line, the two splits' differences
+    assert len(curves) == 5 and all(np.isfinite(c.yData).all() for c in curves)
     # the working distance lives in the rig model: changing it re-runs the cross-validation there
     cal.working.setValue(1.5)
     assert window.rig.working_distance_m == 1.5

@@ -5,8 +5,9 @@ least-squares problem at the solution — every corner in both views as a functi
 cameras' intrinsics and distortion, the relative pose (R, T) and the board's pose per pair —
 from the lens model's analytic derivatives (cv2.projectPoints, cv2.fisheye.projectPoints; see
 ``core.lens``) and cv2.composeRT's, and takes
-Cov = σ² (JᵀJ)⁻¹ with σ² the residual variance (Gauss–Markov; as mrcal does). The parameters
-the options fixed are left out.
+Cov = κ σ² (JᵀJ)⁻¹ with σ² the residual variance (Gauss–Markov; as mrcal does) and κ ≥ 1 what
+the residuals' correlation within a board adds (see :func:`board_inflation`). The parameters the
+options fixed are left out.
 
 :func:`depth_sigma_pct` propagates that covariance to depth: fixed raw pixel pairs, seen at a
 distance through the calibration, triangulated through a calibration whose parameters move;
@@ -37,6 +38,7 @@ class CalibrationCovariance:
     n_dist: int
     sigma_px: float  # residual σ the covariance is scaled by
     dof: int
+    inflation: float = 1.0  # κ: the variance factor for residuals correlated within a board
 
     def std(self) -> np.ndarray:
         return np.sqrt(np.clip(np.diag(self.cov), 0, None))
@@ -162,15 +164,42 @@ class RigInformation:
     dof: int
     n_dist: int
     aspect: tuple  # (left fy/fx, right fy/fx) when the aspect ratio was fixed, else ()
+    inflation: float = 1.0  # κ (board_inflation); hypothetical poses are taken at it too
 
 
-def _schur(rows, n_rig, free, aspect, ni):
+def _reduced(rows, n_rig, free, aspect, ni):
+    """A pose's Jacobian rows over the rig parameters with the pose's own directions projected
+    out (J̃ = Jr − Jp (JpᵀJp)⁺ JpᵀJr): J̃ᵀJ̃ is the Schur complement, J̃ᵀr the pose's score."""
     J = rows.copy()
     for base, a in zip((0, ni), aspect):
         J[:, base] += a * J[:, base + 1]
     Jr, Jp = J[:, :n_rig] * free, J[:, n_rig:]
-    A, B, D = Jr.T @ Jr, Jr.T @ Jp, Jp.T @ Jp
-    return A - B @ np.linalg.pinv(D) @ B.T
+    return Jr - Jp @ (np.linalg.pinv(Jp.T @ Jp) @ (Jp.T @ Jr))
+
+
+def _schur(rows, n_rig, free, aspect, ni):
+    Jt = _reduced(rows, n_rig, free, aspect, ni)
+    return Jt.T @ Jt
+
+
+def board_inflation(info: np.ndarray, scores: list, free: np.ndarray, sigma2: float) -> float:
+    """κ = max(1, Σ_b s_bᵀ A⁻¹ s_b / (σ² P)): the boards' scores s_b = J̃_bᵀ r_b (their pull on
+    the P free rig parameters) against what independent corner noise of variance σ² gives
+    (E = σ² P). It is the trace form of the cluster-robust (sandwich) covariance with the boards
+    as clusters, A⁻¹ (Σ s_b s_bᵀ) A⁻¹, kept scalar because a capture has fewer boards than rig
+    parameters. Residuals that repeat within a board (a board that is not flat, a lens the model
+    misfits, a corner bias) make it large: measured 0.8–0.9 on the webcam-grade synthetic rig
+    (1 is used), 4.6 on OpenCV's 13 real pairs, 17 on the real 752x480 rig, whose halves then
+    disagreed at 3 x the uninflated σ."""
+    f = free.astype(bool)
+    if not scores or sigma2 <= 0 or not f.any():
+        return 1.0
+    A = info[np.ix_(f, f)]
+    scale = np.sqrt(np.clip(np.diag(A), 1e-300, None))
+    Ai = np.linalg.pinv(A / np.outer(scale, scale))
+    q = sum(float((s[f] / scale) @ Ai @ (s[f] / scale)) for s in scores)
+    k = q / (sigma2 * int(f.sum()))
+    return float(max(1.0, k)) if np.isfinite(k) else 1.0
 
 
 def rig_information(result) -> RigInformation:
@@ -187,14 +216,18 @@ def rig_information(result) -> RigInformation:
         aspect = (c.left.fy / c.left.fx, c.right.fy / c.right.fx)
         free[1] = free[ni + 1] = 0.0
     info = np.zeros((n_rig, n_rig))
-    ssr, n_res = 0.0, 0
+    ssr, n_res, scores = 0.0, 0, []
     for p, rv, tv in zip(result.used_pairs(), result.rvecs, result.tvecs):
         rows, pl, pr = _pose_rows(c, obj[p.ids], rv, tv, 0, ni, n_rig, n_rig + 6)
-        info += _schur(rows, n_rig, free, aspect, ni)
+        Jt = _reduced(rows, n_rig, free, aspect, ni)
+        info += Jt.T @ Jt
         r = np.concatenate([(p.left - pl).ravel(), (p.right - pr).ravel()])
+        scores.append(Jt.T @ r)
         ssr, n_res = ssr + float(r @ r), n_res + len(r)
     dof = max(1, n_res - int(free.sum()) - 6 * len(result.used_pairs()))
-    return RigInformation(info, free.astype(bool), ssr / dof, dof, n_dist, aspect)
+    sigma2 = ssr / dof
+    kappa = board_inflation(info, scores, free, sigma2)
+    return RigInformation(info, free.astype(bool), sigma2, dof, n_dist, aspect, kappa)
 
 
 def with_poses(result, information: RigInformation, poses) -> RigInformation:
@@ -227,16 +260,26 @@ def covariance_from(result, information: RigInformation) -> CalibrationCovarianc
         # that pinv would give; every σ derived from this is unknown
         cov = np.full(information.info.shape, np.nan)
         return CalibrationCovariance(
-            rig_theta(c), cov, information.n_dist, float(np.sqrt(information.sigma2)), information.dof
+            rig_theta(c),
+            cov,
+            information.n_dist,
+            float(np.sqrt(information.sigma2)),
+            information.dof,
+            information.inflation,
         )
-    cov_f = np.linalg.inv(Sn) / np.outer(scale, scale) * information.sigma2
+    cov_f = np.linalg.inv(Sn) / np.outer(scale, scale) * information.sigma2 * information.inflation
     cov = np.zeros(information.info.shape)
     cov[np.ix_(f, f)] = cov_f
     for base, a in zip((0, ni), information.aspect):
         cov[base + 1, :] = a * cov[base, :]
         cov[:, base + 1] = a * cov[:, base]
     return CalibrationCovariance(
-        rig_theta(c), cov, information.n_dist, float(np.sqrt(information.sigma2)), information.dof
+        rig_theta(c),
+        cov,
+        information.n_dist,
+        float(np.sqrt(information.sigma2)),
+        information.dof,
+        information.inflation,
     )
 
 

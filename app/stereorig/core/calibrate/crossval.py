@@ -23,8 +23,10 @@ import numpy as np
 from stereorig.core.calibrate.calibration import CalibOptions, CalibrationResult, _scaled, calibrate
 from stereorig.core.calibrate.covariance import (
     calibration_covariance,
+    covariance_from,
     depth_sigma_pct,
     project_both,
+    rig_information,
     triangulate_depth,
     view_rays,
 )
@@ -51,13 +53,19 @@ class CrossValidation:
     working_distance_m: float | None = None
     verdict: str = ""
     consistent: bool = True
+    chronological_sigma_pct: tuple[float, ...] = ()  # of the first/second difference, alike
 
     def ratio(self) -> float:
         """The largest measured/predicted ratio over the distances in range (either split)."""
+        chrono_sigma = self.chronological_sigma_pct or self.predicted_sigma_pct
         r = [
-            max(a, b) / p
-            for a, b, p in zip(self.depth_difference_pct, self.chronological_pct, self.predicted_sigma_pct)
-            if np.isfinite(p) and p > 0
+            m / p
+            for meas, pred in (
+                (self.depth_difference_pct, self.predicted_sigma_pct),
+                (self.chronological_pct, chrono_sigma),
+            )
+            for m, p in zip(meas, pred)
+            if np.isfinite(p) and p > 0 and np.isfinite(m)
         ]
         return float(max(r))
 
@@ -69,6 +77,7 @@ class CrossValidation:
             "depth_difference_pct": dict(zip(key, _nulls(self.depth_difference_pct))),
             "predicted_sigma_pct": dict(zip(key, _nulls(self.predicted_sigma_pct))),
             "chronological_difference_pct": dict(zip(key, _nulls(self.chronological_pct))),
+            "chronological_sigma_pct": dict(zip(key, _nulls(self.chronological_sigma_pct))),
             "full_calibration_sigma_pct": dict(zip(key, _nulls(self.full_sigma_pct))),
             "consistent": self.consistent,
             "verdict": self.verdict,
@@ -158,12 +167,23 @@ def compare_halves(result: CalibrationResult, results, working_distance_m=None) 
     calibs = [r.calibration for r in results]
     inter = tuple(depth_difference_pct(calibs[0], calibs[1], z) for z in zs)
     chrono = tuple(depth_difference_pct(calibs[2], calibs[3], z) for z in zs)
-    # the σ of the difference of two independent calibrations: √(σa² + σb²), from their covariances
-    cov_a, cov_b, cov = (calibration_covariance(r) for r in (results[0], results[1], result))
-    pred = tuple(
-        float(np.hypot(depth_sigma_pct(cov_a, calibs[0], z), depth_sigma_pct(cov_b, calibs[1], z)))
-        for z in zs
-    )
+    # the σ of the difference of two independent calibrations: √(σa² + σb²), from their
+    # covariances. A covariance takes in what its boards' residuals share (κ,
+    # covariance.board_inflation: a lens the model misfits, a board not quite flat), but within a
+    # split both halves are taken at the smaller κ of the two: a half whose boards disagree with
+    # each other more than the other's do is what the comparison looks for (a camera that moved
+    # during capture inflates the half it moved in), so its inflation cannot also excuse it
+    infos = [rig_information(r) for r in results]
+
+    def split_sigma(i, j):
+        k = min(infos[i].inflation, infos[j].inflation)
+        ca, cb = (covariance_from(results[n], replace(infos[n], inflation=k)) for n in (i, j))
+        return tuple(
+            float(np.hypot(depth_sigma_pct(ca, calibs[i], z), depth_sigma_pct(cb, calibs[j], z))) for z in zs
+        )
+
+    pred, pred_chrono = split_sigma(0, 1), split_sigma(2, 3)
+    cov = calibration_covariance(result)
     full_sigma = tuple(depth_sigma_pct(cov, full, z) for z in zs)
     # beyond the rig's range (a disparity of a pixel or two, or a σ of 10 % and more) the
     # linearised comparison means nothing: those distances get no figure
@@ -175,6 +195,7 @@ def compare_halves(result: CalibrationResult, results, working_distance_m=None) 
 
     in_range = [ok and p <= 2 * MAX_SIGMA_PCT for ok, p in zip(in_range, pred)]
     inter, chrono, pred, full_sigma = only(inter), only(chrono), only(pred), only(full_sigma)
+    pred_chrono = only(pred_chrono)
     if not any(in_range):
         if any(f_b / z >= MIN_DISPARITY_PX for z in zs):
             # the disparity is there, the σ is not: parameters the poses do not pin down
@@ -190,8 +211,8 @@ def compare_halves(result: CalibrationResult, results, working_distance_m=None) 
         )
     far = [
         (z, m, p, split)
-        for split, meas in (("interleaved", inter), ("first/second half", chrono))
-        for z, m, p, ok in zip(zs, meas, pred, in_range)
+        for split, meas, sigma in (("interleaved", inter, pred), ("first/second half", chrono, pred_chrono))
+        for z, m, p, ok in zip(zs, meas, sigma, in_range)
         if ok and m > FAR_RATIO * p and m > FAR_FLOOR_PCT
     ]
     if far:
@@ -226,4 +247,5 @@ def compare_halves(result: CalibrationResult, results, working_distance_m=None) 
         working_distance_m,
         verdict,
         not far,
+        pred_chrono,
     )

@@ -34,6 +34,15 @@ class CrossValidationPlot(pg.PlotWidget):
         inter = np.asarray(cv.depth_difference_pct, float)[ok]
         chrono = np.asarray(cv.chronological_pct, float)[ok]
         self.plot(z, pred, pen=pg.mkPen("#34a853", width=2), name="predicted σ of the difference")
+        if len(cv.chronological_sigma_pct) == len(ok):
+            # each split has its own prediction (a camera that moved widens the interleaved one)
+            pred_chrono = np.asarray(cv.chronological_sigma_pct, float)[ok]
+            self.plot(
+                z,
+                pred_chrono,
+                pen=pg.mkPen("#34a853", width=1, style=pg.QtCore.Qt.DotLine),
+                name="predicted σ, first against second half",
+            )
         self.plot(
             z,
             FAR_RATIO * pred,

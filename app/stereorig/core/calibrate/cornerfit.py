@@ -1,0 +1,157 @@
+"""Chessboard corners to a few thousandths of a pixel: a model of the corner fitted to the image.
+
+Near an inner corner a chessboard is two edges crossing: its image is
+
+    I(x) = a0 + ax·dx + ay·dy + b · E(d1) · E(d2)
+
+with dx, dy the offset from the corner (cx, cy), d1, d2 the signed distances to the two edges
+(directions θ1, θ2, free: perspective skews them), E(d) = erf(d / (s√2)) an edge blurred by a
+Gaussian of σ s (defocus, the pixel's area, compression), a0 + ax·dx + ay·dy the local mean
+and its slope (vignetting, uneven light) and b the contrast. The nine parameters of every
+corner of an image are fitted at once (Levenberg–Marquardt, numpy, batched over the corners)
+to the pixels of a disk around it: 0.6 x its distance to the neighbouring grid lines, at most 14
+px, so that no other edge enters it.
+
+Why: cv2.cornerSubPix solves for the point the gradients in its window are orthogonal to,
+resampling that window bilinearly around each estimate; that is a noisy use of the pixels
+(differentiated noise) and it pixel-locks (0.018 px off on noise-free renders). Fitting the
+intensities themselves is the maximum-likelihood estimate under Gaussian noise, with no
+resampling. Both the model and a blurred corner are symmetric about the corner, so the
+approximation of E(d1)·E(d2) for edges that do not cross at right angles moves no corner.
+Measured against the true corners of the webcam-grade rig (24 pairs, seed 0): 0.020 → 0.008 px
+per axis RMS after cornerSubPix; see README, *Corner refinement*."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.special import erf
+
+FIT_FRACTION = 0.6  # of the distance from a corner to its neighbouring grid lines
+FIT_MAX_RADIUS = 14.0  # px
+FIT_MIN_RADIUS = 3.0
+FIT_ITERATIONS = 8
+CONVERGED_PX = 1e-4  # every corner's last step below this: done
+MAX_SHIFT_PX = 1.5  # a fit that moves a corner further than this from its start is not used
+_SQRT2 = np.sqrt(2.0)
+_TWO_OVER_SQRTPI = 2.0 / np.sqrt(np.pi)
+
+
+def _grid_directions(c: np.ndarray, cols: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per corner, the vector to the next corner along its row and along its column (central
+    differences inside the grid, one-sided at its edges)."""
+    g = c.reshape(-1, cols, 2)
+    along_row, along_col = np.empty_like(g), np.empty_like(g)
+    if g.shape[1] > 1:
+        along_row[:, 1:-1] = (g[:, 2:] - g[:, :-2]) / 2
+        along_row[:, 0], along_row[:, -1] = g[:, 1] - g[:, 0], g[:, -1] - g[:, -2]
+    else:
+        along_row[:] = (1.0, 0.0)
+    if g.shape[0] > 1:
+        along_col[1:-1] = (g[2:] - g[:-2]) / 2
+        along_col[0], along_col[-1] = g[1] - g[0], g[-1] - g[-2]
+    else:
+        along_col[:] = (0.0, 1.0)
+    return along_row.reshape(-1, 2), along_col.reshape(-1, 2)
+
+
+def fit_radii(corners: np.ndarray, cols: int) -> np.ndarray:
+    """The radius of each corner's disk: FIT_FRACTION x its distance to the neighbouring grid
+    lines (the parallelogram's heights), within FIT_MIN_RADIUS..FIT_MAX_RADIUS."""
+    c = np.asarray(corners, np.float64).reshape(-1, 2)
+    u, v = _grid_directions(c, cols)
+    area = np.abs(u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0])
+    lu, lv = np.linalg.norm(u, axis=1), np.linalg.norm(v, axis=1)
+    heights = np.minimum(area / np.maximum(lu, 1e-9), area / np.maximum(lv, 1e-9))
+    return np.clip(FIT_FRACTION * heights, FIT_MIN_RADIUS, FIT_MAX_RADIUS)
+
+
+def fit_corner_model(gray: np.ndarray, corners: np.ndarray, cols: int) -> np.ndarray:
+    """The corners (N x 2, from cv2.cornerSubPix or as close) moved to the fitted model's
+    centre; a corner whose fit does not converge or moves more than MAX_SHIFT_PX keeps its
+    start."""
+    img = np.asarray(gray, np.float64)
+    start = np.asarray(corners, np.float64).reshape(-1, 2)
+    n = len(start)
+    if n == 0:
+        return start.copy()
+    radius = fit_radii(start, cols)
+    u, v = _grid_directions(start, cols)
+    R = int(np.ceil(radius.max()))
+    oy, ox = np.mgrid[-R : R + 1, -R : R + 1]
+    base = np.round(start).astype(int)
+    px = (base[:, 0:1] + ox.ravel()[None]).astype(np.float64)
+    py = (base[:, 1:2] + oy.ravel()[None]).astype(np.float64)
+    H, W = img.shape
+    inside = (px >= 0) & (px < W) & (py >= 0) & (py < H)
+    vals = img[np.clip(py, 0, H - 1).astype(int), np.clip(px, 0, W - 1).astype(int)]
+    w = (inside & (np.hypot(px - start[:, 0:1], py - start[:, 1:2]) <= radius[:, None])).astype(np.float64)
+
+    # p: cx cy θ1 θ2 s | a0 ax ay b
+    p = np.zeros((n, 9))
+    p[:, 0:2] = start
+    p[:, 2] = np.arctan2(u[:, 1], u[:, 0])
+    p[:, 3] = np.arctan2(v[:, 1], v[:, 0])
+    p[:, 4] = 1.0
+
+    def parts(p):
+        dx, dy = px - p[:, 0:1], py - p[:, 1:2]
+        s1, c1, s2, c2 = (f(p[:, k : k + 1]) for k in (2, 3) for f in (np.sin, np.cos))
+        d1, d2 = c1 * dy - s1 * dx, c2 * dy - s2 * dx
+        k = 1.0 / (p[:, 4:5] * _SQRT2)
+        return dx, dy, s1, c1, s2, c2, d1, d2, k, erf(d1 * k), erf(d2 * k)
+
+    def cost(p, q):
+        dx, dy, *_, e1, e2 = parts(p)
+        m = p[:, 5:6] + p[:, 6:7] * dx + p[:, 7:8] * dy + p[:, 8:9] * e1 * e2
+        return np.sum(w * (vals - m) ** 2, axis=1)
+
+    # the linear parameters for the start's geometry: a least-squares fit
+    dx, dy, *_, e1, e2 = parts(p)
+    A = np.stack([np.ones_like(dx), dx, dy, e1 * e2], -1) * w[..., None]
+    AtA = A.transpose(0, 2, 1) @ A + 1e-9 * np.eye(4)
+    p[:, 5:9] = np.linalg.solve(AtA, (A.transpose(0, 2, 1) @ (vals * w)[..., None]))[..., 0]
+    current = cost(p, None)
+    lam = np.full(n, 1e-3)
+    eye = np.eye(9)
+    for _ in range(FIT_ITERATIONS):
+        dx, dy, s1, c1, s2, c2, d1, d2, k, e1, e2 = parts(p)
+        ax, ay, b, s = p[:, 6:7], p[:, 7:8], p[:, 8:9], p[:, 4:5]
+        res = vals - (p[:, 5:6] + ax * dx + ay * dy + b * e1 * e2)
+        g1 = _TWO_OVER_SQRTPI * k * np.exp(-((d1 * k) ** 2))
+        g2 = _TWO_OVER_SQRTPI * k * np.exp(-((d2 * k) ** 2))
+        J = np.stack(
+            [
+                -ax + b * (g1 * s1 * e2 + e1 * g2 * s2),  # ∂/∂cx
+                -ay - b * (g1 * c1 * e2 + e1 * g2 * c2),  # ∂/∂cy
+                -b * g1 * (c1 * dx + s1 * dy) * e2,  # ∂/∂θ1
+                -b * e1 * g2 * (c2 * dx + s2 * dy),  # ∂/∂θ2
+                -b * (g1 * d1 * e2 + e1 * g2 * d2) / s,  # ∂/∂s
+                np.ones_like(dx),
+                dx,
+                dy,
+                e1 * e2,
+            ],
+            -1,
+        )
+        Jw = J * w[..., None]
+        JtJ = Jw.transpose(0, 2, 1) @ J
+        Jtr = (Jw.transpose(0, 2, 1) @ res[..., None])[..., 0]
+        diag = np.einsum("nii->ni", JtJ)
+        damped = JtJ + lam[:, None, None] * eye * diag[:, None, :] + 1e-12 * eye
+        try:
+            step = np.linalg.solve(damped, Jtr[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            break
+        trial = p + step
+        trial[:, 4] = np.clip(trial[:, 4], 0.3, 5.0)
+        new = cost(trial, None)
+        ok = np.isfinite(new) & (new < current)
+        p = np.where(ok[:, None], trial, p)
+        current = np.where(ok, new, current)
+        lam = np.where(ok, lam * 0.3, lam * 10.0)
+        if np.abs(step[:, :2]).max() < CONVERGED_PX:  # accepted or not, none would move further
+            break
+    out = p[:, 0:2].copy()
+    keep = ~np.all(np.isfinite(p), axis=1) | (np.hypot(*(out - start).T) > MAX_SHIFT_PX)
+    out[keep] = start[keep]
+    return out

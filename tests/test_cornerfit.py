@@ -1,0 +1,100 @@
+"""The corner model fit (core/calibrate/cornerfit.py) on boards whose corners are known exactly:
+an affine-skewed chessboard rendered at 8x supersampling and blurred, its corners at arbitrary
+fractions of a pixel."""
+
+import cv2
+import numpy as np
+import pytest
+
+from stereorig.core.calibrate.cornerfit import MAX_SHIFT_PX, fit_corner_model, fit_radii
+
+COLS, ROWS = 5, 4  # inner corners
+
+
+def render(offset, A, square=22.0, size=(200, 160), blur=1.0, ss=8, noise=0.0, seed=0):
+    """A chessboard x = offset + A @ (board coords in squares), as a camera would see it (the
+    pixel's area, a Gaussian blur of σ *blur* px), and its inner corners' true positions."""
+    w, h = size
+    ys, xs = np.mgrid[0 : h * ss, 0 : w * ss]
+    px = np.stack([(xs + 0.5) / ss - 0.5, (ys + 0.5) / ss - 0.5], -1) - offset
+    G = np.linalg.inv(A) / square  # d(board coordinates, in squares)/d(pixel)
+    uv = px @ G.T
+    # each square wave (-1)^floor(u) antialiased across its lines over a sample's footprint (a
+    # point-sampled edge would sit on the 1/ss px grid of the samples and bias every corner)
+    wave = []
+    for k in range(2):
+        grad = np.linalg.norm(G[k])
+        half = 0.5 / ss * (np.abs(G[k, 0]) + np.abs(G[k, 1])) / grad
+        line = np.floor(uv[..., k] + 0.5)
+        d = (uv[..., k] - line) / grad  # px to the nearest line
+        wave.append(np.where(line % 2 == 0, 1.0, -1.0) * np.clip(d / half, -1, 1))
+    inside = (uv[..., 0] > -1) & (uv[..., 0] < COLS) & (uv[..., 1] > -1) & (uv[..., 1] < ROWS)
+    img = np.where(inside, 125.0 - 85.0 * wave[0] * wave[1], 128.0)
+    img = cv2.GaussianBlur(img, (0, 0), blur * ss)  # the lens's blur, before the pixels integrate
+    img = img.reshape(h, ss, w, ss).mean(axis=(1, 3))
+    if noise:
+        img = img + np.random.default_rng(seed).normal(0, noise, img.shape)
+    g = np.mgrid[0:ROWS, 0:COLS][::-1].reshape(2, -1).T.astype(float)  # (col, row), row-major
+    truth = offset + (g * square) @ A.T
+    return img, truth
+
+
+@pytest.mark.parametrize("skew", [0.0, 0.35])
+def test_noise_free_corners_are_found_to_a_few_thousandths_of_a_pixel(skew):
+    rng = np.random.default_rng(1)
+    errs = []
+    for _ in range(4):
+        offset = np.array([40.0, 35.0]) + rng.uniform(0, 1, 2)  # any fraction of a pixel
+        A = (
+            np.array([[1.0, skew], [0.1, 0.9]])
+            @ cv2.Rodrigues(np.array([0, 0, rng.uniform(-0.3, 0.3)]))[0][:2, :2]
+        )
+        img, truth = render(offset, A)
+        start = truth + rng.uniform(-0.4, 0.4, truth.shape)  # as far off as cornerSubPix can be
+        errs.append(fit_corner_model(img, start, COLS) - truth)
+    e = np.concatenate(errs)
+    # measured: 0.0001 px RMS (skew 0), 0.0010 px (skew 0.35: the erf product is not the blurred
+    # image of edges that cross obliquely, but both are symmetric about the corner); cv2.cornerSubPix
+    # 0.013 and 0.012 px on the same images (pixel locking)
+    assert np.sqrt(np.mean(e**2)) < 0.003
+    assert np.abs(e).max() < 0.006
+
+
+def test_on_noisy_corners_the_fit_beats_cornersubpix():
+    rng = np.random.default_rng(2)
+    ours, subpix = [], []
+    crit = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 100, 1e-5)
+    for seed in range(6):
+        offset = np.array([40.0, 35.0]) + rng.uniform(0, 1, 2)
+        img, truth = render(offset, np.array([[1.0, 0.2], [0.0, 0.95]]), noise=3.0, seed=seed)
+        start = cv2.cornerSubPix(
+            img.astype(np.float32), truth.astype(np.float32).reshape(-1, 1, 2).copy(), (7, 7), (-1, -1), crit
+        ).reshape(-1, 2)
+        subpix.append(start - truth)
+        ours.append(fit_corner_model(img, start, COLS) - truth)
+
+    def rms(e):
+        return float(np.sqrt(np.mean(np.concatenate(e) ** 2)))
+
+    # measured: 0.0077 px against cornerSubPix's 0.026 px (σ 3 grey levels, contrast 170)
+    assert rms(ours) < 0.5 * rms(subpix)
+
+
+def test_a_corner_the_model_cannot_fit_keeps_its_start():
+    img, truth = render(np.array([40.3, 35.7]), np.eye(2))
+    img[:, 90:] = 128.0  # the board's right part gone: those corners have no edges to fit
+    start = truth + 0.2
+    out = fit_corner_model(img, start, COLS)
+    moved = np.hypot(*(out - start).T)
+    assert np.all(moved <= MAX_SHIFT_PX) and np.all(np.isfinite(out))
+    gone = truth[:, 0] > 90
+    assert np.allclose(out[gone], start[gone], atol=MAX_SHIFT_PX)
+    far = truth[:, 0] < 90 - 15  # their disks do not reach the blank part
+    assert np.sqrt(np.mean((out[far] - truth[far]) ** 2)) < 0.01
+
+
+def test_the_disk_stays_inside_the_corners_own_square():
+    img, truth = render(np.array([40.0, 35.0]), np.array([[1.0, 0.0], [0.0, 0.5]]))
+    r = fit_radii(truth, COLS)
+    # rows 11 px apart: the disk is 0.6 x 11 px, not 0.6 x the 22 px along the rows
+    assert np.allclose(r, 0.6 * 11.0, atol=0.05)
