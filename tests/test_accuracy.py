@@ -97,7 +97,7 @@ def own_calibration():
 def test_webcam_board_calibration_is_close_to_the_truth(own_calibration):
     rig, c = own_calibration
     t = rig.true_calibration()
-    # measured: focal lengths within 0.0016 % (0.005 % with cornerSubPix alone, 0.046 % before
+    # measured: focal lengths within 0.0023 % (0.005 % with cornerSubPix alone, 0.046 % before
     # refine_corners), baseline 0.002 %; stereo RMS 0.0095 px (0.028 px with cornerSubPix alone)
     for a, b in ((c.left, t.left), (c.right, t.right)):
         assert a.fx == pytest.approx(b.fx, rel=1e-4)
@@ -108,9 +108,9 @@ def test_webcam_board_calibration_is_close_to_the_truth(own_calibration):
 @pytest.mark.parametrize("seed", [1, 2, 3, 4, 5])
 def test_focal_lengths_and_baseline_within_0_01_percent_on_other_seeds(seed):
     """Issue 13's goal for the app's calibration from 24 webcam-grade board pairs (9x6, 30 mm):
-    focal lengths and baseline within 0.01 % of the true rig. Measured over seeds 0-11: focal
-    lengths within 0.0063 % (RMS 0.0033 %), baseline within 0.0079 % (RMS 0.0036 %); with
-    cornerSubPix alone (seeds 0-5) 0.020 % and 0.008 %."""
+    focal lengths and baseline within 0.01 % of the true rig. Measured over seeds 0-11: fx and fy
+    within 0.0070 % (RMS 0.0037 %), baseline within 0.0079 % (RMS 0.0036 %); with cornerSubPix
+    alone (seeds 0-5) fx within 0.020 % and baseline within 0.008 %."""
     rig = SyntheticRig(board="checkerboard:9x6:30", board_period=1, seed=seed)
     frames = [rig.read() for _ in range(24)]
     spec = parse_board_spec("checkerboard:9x6:30")

@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
-from stereorig.core.calibrate.cornerfit import MAX_SHIFT_PX, fit_corner_model, fit_radii
+from stereorig.core.calibrate.cornerfit import fit_corner_model, fit_radii
 
 COLS, ROWS = 5, 4  # inner corners
 
@@ -50,7 +50,7 @@ def test_noise_free_corners_are_found_to_a_few_thousandths_of_a_pixel(skew):
             @ cv2.Rodrigues(np.array([0, 0, rng.uniform(-0.3, 0.3)]))[0][:2, :2]
         )
         img, truth = render(offset, A)
-        start = truth + rng.uniform(-0.4, 0.4, truth.shape)  # as far off as cornerSubPix can be
+        start = truth + rng.uniform(-0.25, 0.25, truth.shape)  # further off than cornerSubPix leaves it
         errs.append(fit_corner_model(img, start, COLS) - truth)
     e = np.concatenate(errs)
     # measured: 0.0001 px RMS (skew 0), 0.0010 px (skew 0.35: the erf product is not the blurred
@@ -81,20 +81,20 @@ def test_on_noisy_corners_the_fit_beats_cornersubpix():
 
 
 def test_a_corner_the_model_cannot_fit_keeps_its_start():
-    img, truth = render(np.array([40.3, 35.7]), np.eye(2))
-    img[:, 90:] = 128.0  # the board's right part gone: those corners have no edges to fit
-    start = truth + 0.2
+    img, truth = render(np.array([40.3, 35.7]), np.eye(2), noise=2.0)
+    img[:, 90:] = 128.0 + np.random.default_rng(3).normal(0, 2.0, img[:, 90:].shape)
+    start = truth + 0.05  # as cornerSubPix would leave them
     out = fit_corner_model(img, start, COLS)
-    moved = np.hypot(*(out - start).T)
-    assert np.all(moved <= MAX_SHIFT_PX) and np.all(np.isfinite(out))
-    gone = truth[:, 0] > 90
-    assert np.allclose(out[gone], start[gone], atol=MAX_SHIFT_PX)
+    assert np.all(np.isfinite(out))
+    gone = truth[:, 0] > 90  # the board's right part is gone: no edges left to fit
+    assert np.array_equal(out[gone], start[gone])
     far = truth[:, 0] < 90 - 15  # their disks do not reach the blank part
-    assert np.sqrt(np.mean((out[far] - truth[far]) ** 2)) < 0.01
+    assert np.all(np.hypot(*(out[far] - start[far]).T) > 0)
+    assert np.sqrt(np.mean((out[far] - truth[far]) ** 2)) < 0.02
 
 
 def test_the_disk_stays_inside_the_corners_own_square():
-    img, truth = render(np.array([40.0, 35.0]), np.array([[1.0, 0.0], [0.0, 0.5]]))
-    r = fit_radii(truth, COLS)
-    # rows 11 px apart: the disk is 0.6 x 11 px, not 0.6 x the 22 px along the rows
-    assert np.allclose(r, 0.6 * 11.0, atol=0.05)
+    g = np.mgrid[0:ROWS, 0:COLS][::-1].reshape(2, -1).T.astype(float)
+    corners = np.array([40.0, 35.0]) + g * (22.0, 11.0)  # rows 11 px apart
+    # 0.6 x the 11 px to the next row's line, not 0.6 x the 22 px along the rows
+    assert np.allclose(fit_radii(corners, COLS), 0.6 * 11.0, atol=0.05)

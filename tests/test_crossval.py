@@ -94,16 +94,45 @@ def test_two_halves_of_a_good_capture_agree(synthetic_calibration):
     assert all(v is not None and v > 0 for v in d["predicted_sigma_pct"].values())
 
 
-def test_a_camera_moved_during_capture_makes_the_halves_disagree():
-    """The right camera turned by 0.05° half-way through: the RMS stays 'good' (0.11 px) but
-    the halves' depths disagree by 13-92 × their predicted σ (seeds 0-5; the first/second
-    split, each half at the smaller κ of the two: the interleaved halves both hold the move, and
-    their κ of 25-35 widens their σ)."""
+@pytest.fixture(scope="module")
+def moved_capture():
+    """24 pairs of the webcam rig, the right camera turned by 0.05° after the first 12."""
     rig = SyntheticRig(board=SPEC, board_period=1, seed=1)
     frames = [rig.read() for _ in range(12)]
     rig.set_misalignment(toe_in_deg=0.05)
     frames += [rig.read() for _ in range(12)]
-    res = _calibrate(frames)
+    return _calibrate(frames)
+
+
+def test_kappa_is_one_for_independent_corner_noise_and_large_for_a_moved_camera(
+    synthetic_calibration, moved_capture
+):
+    import cv2
+
+    from stereorig.core.calibrate.covariance import rig_information
+
+    _, _, still = synthetic_calibration
+    # measured: 1.00-1.26 on seeds 0-5 (an estimate from 20-23 boards; under 1 is taken as 1)
+    assert 1.0 <= rig_information(still).inflation < 1.6
+    kappa = rig_information(moved_capture).inflation
+    assert kappa > 10  # measured 25-35 on seeds 0-5
+    # and the intrinsics' standard deviations are OpenCV's widened by √κ
+    res = moved_capture
+    used = res.used_pairs()
+    obj = res.observations.board.object_points().astype(np.float32)
+    objp = [obj[p.ids].reshape(-1, 1, 3) for p in used]
+    ipl = [p.left.astype(np.float32).reshape(-1, 1, 2) for p in used]
+    size = tuple(int(v) for v in res.observations.image_size)
+    _, _, _, _, _, std, _, _ = cv2.calibrateCameraExtended(objp, ipl, size, np.eye(3), None)
+    assert res.calibration.std["left.fx"] == pytest.approx(float(std[0, 0]) * np.sqrt(kappa), rel=1e-3)
+
+
+def test_a_camera_moved_during_capture_makes_the_halves_disagree(moved_capture):
+    """The right camera turned by 0.05° half-way through: the RMS stays 'good' (0.11 px) but
+    the halves' depths disagree by 13-92 × their predicted σ (seeds 0-5; the first/second
+    split, each half at the smaller κ of the two: the interleaved halves both hold the move, and
+    their κ of 25-35 widens their σ)."""
+    res = moved_capture
     assert res.calibration.rms < 0.5  # what the RMS alone would call good
     cv = run_job(cross_validate(res))
     assert not cv.consistent

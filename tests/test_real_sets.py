@@ -117,10 +117,10 @@ def test_two_halves_of_a_real_capture_agree_within_their_predicted_sigma(real_se
     zb = board_distance_m(res)
     cv = run_job(cross_validate(res, working_distance_m=zb))
     i = cv.distances_m.index(zb)
-    # measured at the boards' distance: opencv halves 0.21 % apart (first/second 0.25 %) against a
-    # predicted 0.25 % (0.33 %); rig752 0.48 % (0.28 %) against 0.55 % (0.58 %). The predictions
-    # take in κ, the residuals' correlation within a board (4.2-4.6 and 12-17 on these sets):
-    # without it they were 0.12 % and 0.16 %, and rig752's halves "disagreed" at 3 x. Distances
+    # measured at the boards' distance: opencv halves 0.21 % apart against a predicted 0.31 %;
+    # rig752 0.48 % against 0.66 %. The predictions take in κ, the residuals' correlation within a
+    # board (5.4-7.7 and 11-24 on these sets' halves): without it they were 0.12 % and 0.16 %,
+    # and rig752's halves "disagreed" at 3 x. Distances
     # far beyond a rig this small (the sets' square sizes are in units, not mm) get no figure.
     assert cv.consistent, (name, cv.verdict)
     assert 0.02 < cv.predicted_sigma_pct[i] < 1.0

@@ -23,3 +23,14 @@ def test_the_title_is_the_measurement_and_the_cause_stays_in_the_verdict(qtbot):
                             "the halves agree: 0.30 % apart at 2 m (predicted σ 0.50 %)", True)  # fmt: skip
     plot.set_cross_validation(short)
     assert "0.30 % apart at 2 m" in plot.plotItem.titleLabel.text
+
+
+def test_small_percentages_are_not_rescaled(qtbot):
+    plot = CrossValidationPlot()
+    qtbot.addWidget(plot)
+    z = (1.0, 2.0, 3.0, 4.0)
+    cv = CrossValidation((10, 10), z, (0.03,) * 4, (0.1,) * 4, (0.04,) * 4, (0.1,) * 4, None,
+                         "the halves agree: 0.03 % apart at 2 m (predicted σ 0.10 %)", True)  # fmt: skip
+    plot.set_cross_validation(cv)
+    # the axis reads 0.03, not "30 (x0.001)"
+    assert plot.getAxis("left").autoSIPrefixScale == 1.0

@@ -404,11 +404,22 @@ def calibrate(obs: Observations, options: CalibOptions | None = None, criteria=_
         rvecs,
         tvecs,
     )
+    from stereorig.core.calibrate.covariance import intrinsic_std, rig_information
+
     if options.fisheye:
         # cv2.fisheye reports no standard deviations: the covariance of the same problem gives them
-        from stereorig.core.calibrate.covariance import intrinsic_std
-
+        # (κ included)
         result = replace(result, calibration=replace(calib, std={**intrinsic_std(result), **s.std}))
+    else:
+        # OpenCV's intrinsic standard deviations assume independent corner errors; residuals that
+        # repeat within a board (κ, covariance.board_inflation: 5.9 and 21 on the real sets, 1.0-1.3
+        # on the synthetic rig) widen them by √κ. The relative pose's come from the spread of the
+        # pairs' own poses, which already shows them.
+        kappa = rig_information(result).inflation
+        if kappa > 1.0:
+            k = float(np.sqrt(kappa))
+            std = {n: v * k if n.startswith(("left.", "right.")) else v for n, v in calib.std.items()}
+            result = replace(result, calibration=replace(calib, std=std))
     return result
 
 

@@ -29,9 +29,14 @@ from scipy.special import erf
 FIT_FRACTION = 0.6  # of the distance from a corner to its neighbouring grid lines
 FIT_MAX_RADIUS = 14.0  # px
 FIT_MIN_RADIUS = 3.0
-FIT_ITERATIONS = 8
+FIT_ITERATIONS = 12
 CONVERGED_PX = 1e-4  # every corner's last step below this: done
-MAX_SHIFT_PX = 1.5  # a fit that moves a corner further than this from its start is not used
+# a fit is not used (the corner keeps its start) when it moves the corner further than this from
+# cornerSubPix's (0.02-0.05 px is usual), when it still moves by more than UNCONVERGED_PX at the
+# end, or when its contrast b is under MIN_CONTRAST_TO_NOISE x its residual σ (no edges to fit)
+MAX_SHIFT_PX = 0.5
+UNCONVERGED_PX = 0.01
+MIN_CONTRAST_TO_NOISE = 2.0
 _SQRT2 = np.sqrt(2.0)
 _TWO_OVER_SQRTPI = 2.0 / np.sqrt(np.pi)
 
@@ -67,8 +72,7 @@ def fit_radii(corners: np.ndarray, cols: int) -> np.ndarray:
 
 def fit_corner_model(gray: np.ndarray, corners: np.ndarray, cols: int) -> np.ndarray:
     """The corners (N x 2, from cv2.cornerSubPix or as close) moved to the fitted model's
-    centre; a corner whose fit does not converge or moves more than MAX_SHIFT_PX keeps its
-    start."""
+    centre; a corner whose fit fails (see MAX_SHIFT_PX) keeps its start."""
     img = np.asarray(gray, np.float64)
     start = np.asarray(corners, np.float64).reshape(-1, 2)
     n = len(start)
@@ -100,23 +104,26 @@ def fit_corner_model(gray: np.ndarray, corners: np.ndarray, cols: int) -> np.nda
         k = 1.0 / (p[:, 4:5] * _SQRT2)
         return dx, dy, s1, c1, s2, c2, d1, d2, k, erf(d1 * k), erf(d2 * k)
 
-    def cost(p, q):
+    def residual(p, dx, dy, e1, e2):
+        return vals - (p[:, 5:6] + p[:, 6:7] * dx + p[:, 7:8] * dy + p[:, 8:9] * e1 * e2)
+
+    def cost(p):
         dx, dy, *_, e1, e2 = parts(p)
-        m = p[:, 5:6] + p[:, 6:7] * dx + p[:, 7:8] * dy + p[:, 8:9] * e1 * e2
-        return np.sum(w * (vals - m) ** 2, axis=1)
+        return np.sum(w * residual(p, dx, dy, e1, e2) ** 2, axis=1)
 
     # the linear parameters for the start's geometry: a least-squares fit
     dx, dy, *_, e1, e2 = parts(p)
     A = np.stack([np.ones_like(dx), dx, dy, e1 * e2], -1) * w[..., None]
     AtA = A.transpose(0, 2, 1) @ A + 1e-9 * np.eye(4)
     p[:, 5:9] = np.linalg.solve(AtA, (A.transpose(0, 2, 1) @ (vals * w)[..., None]))[..., 0]
-    current = cost(p, None)
+    current = cost(p)
     lam = np.full(n, 1e-3)
     eye = np.eye(9)
+    moving = np.full(n, np.inf)  # each corner's last proposed move, px
     for _ in range(FIT_ITERATIONS):
         dx, dy, s1, c1, s2, c2, d1, d2, k, e1, e2 = parts(p)
         ax, ay, b, s = p[:, 6:7], p[:, 7:8], p[:, 8:9], p[:, 4:5]
-        res = vals - (p[:, 5:6] + ax * dx + ay * dy + b * e1 * e2)
+        res = residual(p, dx, dy, e1, e2)
         g1 = _TWO_OVER_SQRTPI * k * np.exp(-((d1 * k) ** 2))
         g2 = _TWO_OVER_SQRTPI * k * np.exp(-((d2 * k) ** 2))
         J = np.stack(
@@ -137,6 +144,9 @@ def fit_corner_model(gray: np.ndarray, corners: np.ndarray, cols: int) -> np.nda
         JtJ = Jw.transpose(0, 2, 1) @ J
         Jtr = (Jw.transpose(0, 2, 1) @ res[..., None])[..., 0]
         diag = np.einsum("nii->ni", JtJ)
+        # Marquardt's scaling, with a floor: a corner without contrast has no curvature along
+        # its position and would otherwise take undamped steps into the noise
+        diag = np.maximum(diag, 1e-6 * diag.max(axis=1, keepdims=True))
         damped = JtJ + lam[:, None, None] * eye * diag[:, None, :] + 1e-12 * eye
         try:
             step = np.linalg.solve(damped, Jtr[..., None])[..., 0]
@@ -144,14 +154,22 @@ def fit_corner_model(gray: np.ndarray, corners: np.ndarray, cols: int) -> np.nda
             break
         trial = p + step
         trial[:, 4] = np.clip(trial[:, 4], 0.3, 5.0)
-        new = cost(trial, None)
+        new = cost(trial)
         ok = np.isfinite(new) & (new < current)
         p = np.where(ok[:, None], trial, p)
         current = np.where(ok, new, current)
         lam = np.where(ok, lam * 0.3, lam * 10.0)
-        if np.abs(step[:, :2]).max() < CONVERGED_PX:  # accepted or not, none would move further
+        moving = np.hypot(step[:, 0], step[:, 1])
+        if moving.max() < CONVERGED_PX:  # accepted or not, no corner would move further
             break
     out = p[:, 0:2].copy()
-    keep = ~np.all(np.isfinite(p), axis=1) | (np.hypot(*(out - start).T) > MAX_SHIFT_PX)
-    out[keep] = start[keep]
+    noise = np.sqrt(current / np.maximum(w.sum(axis=1), 1.0))
+    floor = 1e-3 * (np.abs(p[:, 5]) + 1.0)  # a noise-free image still has rounding
+    failed = (
+        ~np.all(np.isfinite(p), axis=1)
+        | (np.hypot(*(out - start).T) > MAX_SHIFT_PX)
+        | ~(moving < UNCONVERGED_PX)
+        | (np.abs(p[:, 8]) < MIN_CONTRAST_TO_NOISE * np.maximum(noise, floor))
+    )
+    out[failed] = start[failed]
     return out

@@ -182,15 +182,16 @@ def _schur(rows, n_rig, free, aspect, ni):
     return Jt.T @ Jt
 
 
-def board_inflation(info: np.ndarray, scores: list, free: np.ndarray, sigma2: float) -> float:
-    """κ = max(1, Σ_b s_bᵀ A⁻¹ s_b / (σ² P)): the boards' scores s_b = J̃_bᵀ r_b (their pull on
-    the P free rig parameters) against what independent corner noise of variance σ² gives
-    (E = σ² P). It is the trace form of the cluster-robust (sandwich) covariance with the boards
-    as clusters, A⁻¹ (Σ s_b s_bᵀ) A⁻¹, kept scalar because a capture has fewer boards than rig
-    parameters. Residuals that repeat within a board (a board that is not flat, a lens the model
-    misfits, a corner bias) make it large: measured 0.8–0.9 on the webcam-grade synthetic rig
-    (1 is used), 4.6 on OpenCV's 13 real pairs, 17 on the real 752x480 rig, whose halves then
-    disagreed at 3 x the uninflated σ."""
+def board_inflation(info: np.ndarray, scores: list, infos: list, free: np.ndarray, sigma2: float) -> float:
+    """κ = max(1, Σ_b s_bᵀ A⁻¹ s_b / (σ² (P − Σ_b tr((A⁻¹A_b)²)))): the boards' scores
+    s_b = J̃_bᵀ r_b (their pull on the P free rig parameters, A_b = J̃_bᵀJ̃_b their information,
+    A = Σ A_b) against what independent corner noise of variance σ² gives. That expectation is
+    not σ²P: at the solution the scores sum to zero, which takes each board's leverage
+    tr((A⁻¹A_b)²) off (0.2 of P on the real sets, 0.3-0.4 on their halves). It is the trace form
+    of the cluster-robust (sandwich) covariance with the boards as clusters, A⁻¹ (Σ s_b s_bᵀ) A⁻¹,
+    kept scalar because a capture has fewer boards than rig parameters. Residuals that repeat
+    within a board (a board that is not flat, a lens the model misfits, a corner bias, a camera
+    that moved) make it large; see README, *Confidence*, for the figures."""
     f = free.astype(bool)
     if not scores or sigma2 <= 0 or not f.any():
         return 1.0
@@ -198,7 +199,12 @@ def board_inflation(info: np.ndarray, scores: list, free: np.ndarray, sigma2: fl
     scale = np.sqrt(np.clip(np.diag(A), 1e-300, None))
     Ai = np.linalg.pinv(A / np.outer(scale, scale))
     q = sum(float((s[f] / scale) @ Ai @ (s[f] / scale)) for s in scores)
-    k = q / (sigma2 * int(f.sum()))
+    lever = 0.0
+    for Ab in infos:
+        M = Ai @ (Ab[np.ix_(f, f)] / np.outer(scale, scale))
+        lever += float(np.sum(M * M.T))  # tr(M²)
+    expected = sigma2 * (int(f.sum()) - lever)
+    k = q / expected if expected > 0 else float("nan")
     return float(max(1.0, k)) if np.isfinite(k) else 1.0
 
 
@@ -216,17 +222,18 @@ def rig_information(result) -> RigInformation:
         aspect = (c.left.fy / c.left.fx, c.right.fy / c.right.fx)
         free[1] = free[ni + 1] = 0.0
     info = np.zeros((n_rig, n_rig))
-    ssr, n_res, scores = 0.0, 0, []
+    ssr, n_res, scores, infos = 0.0, 0, [], []
     for p, rv, tv in zip(result.used_pairs(), result.rvecs, result.tvecs):
         rows, pl, pr = _pose_rows(c, obj[p.ids], rv, tv, 0, ni, n_rig, n_rig + 6)
         Jt = _reduced(rows, n_rig, free, aspect, ni)
-        info += Jt.T @ Jt
+        infos.append(Jt.T @ Jt)
+        info += infos[-1]
         r = np.concatenate([(p.left - pl).ravel(), (p.right - pr).ravel()])
         scores.append(Jt.T @ r)
         ssr, n_res = ssr + float(r @ r), n_res + len(r)
     dof = max(1, n_res - int(free.sum()) - 6 * len(result.used_pairs()))
     sigma2 = ssr / dof
-    kappa = board_inflation(info, scores, free, sigma2)
+    kappa = board_inflation(info, scores, infos, free, sigma2)
     return RigInformation(info, free.astype(bool), sigma2, dof, n_dist, aspect, kappa)
 
 
@@ -248,7 +255,6 @@ def with_poses(result, information: RigInformation, poses) -> RigInformation:
 
 
 def covariance_from(result, information: RigInformation) -> CalibrationCovariance:
-    c = result.calibration
     ni = N_INTR + information.n_dist
     f = information.free
     S = information.info[np.ix_(f, f)]
@@ -259,22 +265,16 @@ def covariance_from(result, information: RigInformation) -> CalibrationCovarianc
         # a free parameter the poses do not determine: its variance is unbounded, not the 0
         # that pinv would give; every σ derived from this is unknown
         cov = np.full(information.info.shape, np.nan)
-        return CalibrationCovariance(
-            rig_theta(c),
-            cov,
-            information.n_dist,
-            float(np.sqrt(information.sigma2)),
-            information.dof,
-            information.inflation,
+    else:
+        cov = np.zeros(information.info.shape)
+        cov[np.ix_(f, f)] = (
+            np.linalg.inv(Sn) / np.outer(scale, scale) * information.sigma2 * information.inflation
         )
-    cov_f = np.linalg.inv(Sn) / np.outer(scale, scale) * information.sigma2 * information.inflation
-    cov = np.zeros(information.info.shape)
-    cov[np.ix_(f, f)] = cov_f
-    for base, a in zip((0, ni), information.aspect):
-        cov[base + 1, :] = a * cov[base, :]
-        cov[:, base + 1] = a * cov[:, base]
+        for base, a in zip((0, ni), information.aspect):
+            cov[base + 1, :] = a * cov[base, :]
+            cov[:, base + 1] = a * cov[:, base]
     return CalibrationCovariance(
-        rig_theta(c),
+        rig_theta(result.calibration),
         cov,
         information.n_dist,
         float(np.sqrt(information.sigma2)),

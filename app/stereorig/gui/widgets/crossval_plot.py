@@ -14,6 +14,8 @@ class CrossValidationPlot(pg.PlotWidget):
         super().__init__(parent=parent, background="w")
         self.setLabel("bottom", "distance", units="m")
         self.setLabel("left", "depth difference between the halves (% of distance)")
+        # percentages as they are: pyqtgraph would otherwise scale 0.03 % to "30 (x0.001)"
+        self.getAxis("left").enableAutoSIPrefix(False)
         self.showGrid(x=True, y=True, alpha=0.3)
         self.addLegend(offset=(10, 10))
         self.cross_validation = None
