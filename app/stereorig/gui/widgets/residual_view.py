@@ -23,9 +23,23 @@ def draw_residuals(
     return out
 
 
-class ResidualView(QtWidgets.QWidget):
-    GAIN = 50.0
+GAINS = (10, 20, 50, 100, 200, 500, 1000, 2000, 5000)
+ARROW_PX = 12.0  # the typical error vector's drawn length
 
+
+def vector_gain(residuals: np.ndarray) -> float:
+    """The magnification that draws the pair's 90th-percentile error as ~ARROW_PX: the
+    nearest of GAINS below it (a real rig's 0.2 px RMS at x20, the synthetic rig's 0.01 px at
+    x500, instead of one fixed x50 that drew those as 0.5 px arrows)."""
+    r = np.hypot(*np.asarray(residuals, float).reshape(-1, 2).T)
+    r = r[np.isfinite(r)]
+    if not len(r) or np.percentile(r, 90) <= 0:
+        return float(GAINS[0])
+    want = ARROW_PX / float(np.percentile(r, 90))
+    return float(max([g for g in GAINS if g <= want], default=GAINS[0]))
+
+
+class ResidualView(QtWidgets.QWidget):
     def __init__(self, parent=None):
         super().__init__(parent)
         lay = QtWidgets.QHBoxLayout(self)
@@ -61,5 +75,6 @@ class ResidualView(QtWidgets.QWidget):
             )
 
     def show_pair(self, title: str, image: np.ndarray, corners: np.ndarray, residuals: np.ndarray):
-        self.image.set_title(f"{title}: error vectors x{self.GAIN:.0f}")
-        self.image.set_image(draw_residuals(image, corners, residuals, self.GAIN))
+        gain = vector_gain(residuals)
+        self.image.set_title(f"{title}: error vectors x{gain:.0f}")
+        self.image.set_image(draw_residuals(image, corners, residuals, gain))
