@@ -62,8 +62,10 @@ def _grid_directions(c: np.ndarray, cols: int) -> tuple[np.ndarray, np.ndarray]:
 def fit_radii(corners: np.ndarray, cols: int) -> np.ndarray:
     """The radius of each corner's disk: FIT_FRACTION x its distance to the neighbouring grid
     lines (the parallelogram's heights), within FIT_MIN_RADIUS..FIT_MAX_RADIUS."""
-    c = np.asarray(corners, np.float64).reshape(-1, 2)
-    u, v = _grid_directions(c, cols)
+    return _radii(*_grid_directions(np.asarray(corners, np.float64).reshape(-1, 2), cols))
+
+
+def _radii(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     area = np.abs(u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0])
     lu, lv = np.linalg.norm(u, axis=1), np.linalg.norm(v, axis=1)
     heights = np.minimum(area / np.maximum(lu, 1e-9), area / np.maximum(lv, 1e-9))
@@ -78,8 +80,8 @@ def fit_corner_model(gray: np.ndarray, corners: np.ndarray, cols: int) -> np.nda
     n = len(start)
     if n == 0:
         return start.copy()
-    radius = fit_radii(start, cols)
     u, v = _grid_directions(start, cols)
+    radius = _radii(u, v)
     R = int(np.ceil(radius.max()))
     oy, ox = np.mgrid[-R : R + 1, -R : R + 1]
     base = np.round(start).astype(int)

@@ -33,10 +33,10 @@ def vector_gain(residuals: np.ndarray) -> float:
     x500, instead of one fixed x50 that drew those as 0.5 px arrows)."""
     r = np.hypot(*np.asarray(residuals, float).reshape(-1, 2).T)
     r = r[np.isfinite(r)]
-    if not len(r) or np.percentile(r, 90) <= 0:
+    p90 = float(np.percentile(r, 90)) if len(r) else 0.0
+    if p90 <= 0:
         return float(GAINS[0])
-    want = ARROW_PX / float(np.percentile(r, 90))
-    return float(max([g for g in GAINS if g <= want], default=GAINS[0]))
+    return float(max([g for g in GAINS if g <= ARROW_PX / p90], default=GAINS[0]))
 
 
 class ResidualView(QtWidgets.QWidget):
