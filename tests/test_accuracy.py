@@ -10,9 +10,9 @@ from stereorig.core.calibrate.boards import parse_board_spec
 from stereorig.core.calibrate.calibration import calibrate, detect_pairs
 from stereorig.core.colour import to_gray
 from stereorig.core.depth.matching import preset
+from stereorig.core.depth.measure import measure_region, roi_to_rectified
 from stereorig.core.depth.pipeline import DepthPipeline, PipelineOptions
 from stereorig.core.depth.rangecheck import small_box_px, summarise, synthetic_range_check
-from stereorig.core.depth.reconstruction import measure_region, roi_to_rectified
 from stereorig.core.jobs import run_job
 
 SEEDS = (0, 1, 2, 3)
@@ -220,7 +220,7 @@ def test_a_moving_board_is_blurred_skewed_and_refused_by_capture(tmp_path):
 
 
 def test_a_box_that_cannot_be_measured_gets_a_reason_not_a_number():
-    from stereorig.core.depth.reconstruction import measure_box
+    from stereorig.core.depth.measure import measure_box
 
     rig = SyntheticRig(seed=0)
     calib = rig.true_calibration()

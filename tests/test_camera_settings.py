@@ -6,8 +6,8 @@ import cv2
 import numpy as np
 import pytest
 
-from stereorig.core.acquire import sources
-from stereorig.core.acquire.sources import CameraInfo, CameraSettings, UsbStereoSource
+from stereorig.core.acquire import cameras
+from stereorig.core.acquire.cameras import CameraInfo, CameraSettings, UsbStereoSource
 from stereorig.core.acquire.synthetic import SyntheticRig
 from stereorig.core.camera_settings import clean, compare_settings, describe, from_capture
 from stereorig.core.io import load_calibration, save_calibration
@@ -53,7 +53,7 @@ def test_what_a_driver_reports_and_what_it_does_not():
 
 def test_usb_cameras_report_their_names_and_settings(monkeypatch):
     monkeypatch.setattr(
-        sources,
+        cameras,
         "list_cameras",
         lambda backend="any": [CameraInfo(2, "Left cam", "v4l2"), CameraInfo(5, "Right cam", "v4l2")],
     )

@@ -8,7 +8,7 @@ import pytest
 
 from stereorig.cli import main
 from stereorig.core.acquire.factory import open_source
-from stereorig.core.acquire.sources import ImageFolderSource
+from stereorig.core.acquire.replay import ImageFolderSource
 from stereorig.core.errors import SourceError
 from stereorig.core.io.images import pair_folder
 

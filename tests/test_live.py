@@ -171,7 +171,7 @@ def test_align_gauges_over_stills_are_the_median_of_the_pairs(shared):
     the median over the pairs seen, not a value that jumps from pair to pair."""
     import numpy as np
 
-    from stereorig.core.acquire.sources import ImageFolderSource
+    from stereorig.core.acquire.replay import ImageFolderSource
     from stereorig.core.calibrate.alignment import AlignAnalysis, analyse
 
     src = ImageFolderSource(str(shared / "rig-752x480-11x8"), None)

@@ -198,7 +198,7 @@ def test_below_scale_1_the_live_loop_rectifies_straight_to_the_matched_size_and_
 
 
 def test_a_cloud_coloured_from_a_reduced_view_takes_each_point_from_the_pixel_that_holds_it():
-    from stereorig.core.depth.reconstruction import make_cloud
+    from stereorig.core.depth.pointcloud import make_cloud
 
     src = SyntheticRig(width=320, height=240, paced=False)
     src.open()

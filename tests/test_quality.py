@@ -5,9 +5,9 @@ import pytest
 
 from stereorig.core.acquire.synthetic import SyntheticRig
 from stereorig.core.depth.matching import preset
+from stereorig.core.depth.measure import roi_to_rectified
 from stereorig.core.depth.pipeline import DepthPipeline, PipelineOptions
 from stereorig.core.depth.quality import QualityError, flat_wall_metrics
-from stereorig.core.depth.reconstruction import roi_to_rectified
 from stereorig.core.rectification import stereo_rectify
 
 

@@ -3,15 +3,10 @@ import pytest
 
 from stereorig.core.acquire.synthetic import SyntheticRig
 from stereorig.core.depth.matching import preset
+from stereorig.core.depth.measure import depth_uncertainty, point_distance, roi_to_rectified
 from stereorig.core.depth.pipeline import DepthPipeline
+from stereorig.core.depth.pointcloud import depth_from_disparity, make_cloud
 from stereorig.core.depth.rangecheck import summarise, synthetic_range_check
-from stereorig.core.depth.reconstruction import (
-    depth_from_disparity,
-    depth_uncertainty,
-    make_cloud,
-    point_distance,
-    roi_to_rectified,
-)
 from stereorig.core.jobs import run_job
 from stereorig.core.rectification import epipolar_errors, rectify_points
 
@@ -98,3 +93,12 @@ def test_epipolar_error_of_true_calibration_is_zero():
     pr, _ = cv2.projectPoints(pts, cv2.Rodrigues(calib.R)[0], calib.T, calib.right.K, calib.right.D)
     (e,) = epipolar_errors(calib, g, [(pl.reshape(-1, 2), pr.reshape(-1, 2))])
     assert np.abs(e).max() < 1e-3
+
+
+def test_the_reconstruction_module_still_offers_every_name():
+    """depth.reconstruction re-exports pointcloud, measure and planefit (issue 24)."""
+    from stereorig.core.depth import measure, planefit, pointcloud, reconstruction
+
+    for name in reconstruction.__all__:
+        home = next(m for m in (pointcloud, measure, planefit) if name in vars(m))
+        assert getattr(reconstruction, name) is getattr(home, name), name

@@ -7,15 +7,15 @@ import time
 import pytest
 
 from stereorig.core.acquire.factory import open_source, source_from_dict
-from stereorig.core.acquire.sources import FrameSource, StereoFrame
+from stereorig.core.acquire.frames import FrameSource, StereoFrame
 from stereorig.core.acquire.synthetic import SyntheticRig
 from stereorig.core.calibrate.boards import parse_board_spec
 from stereorig.core.calibrate.session import Session
 from stereorig.core.depth.live import DepthJob
 from stereorig.core.depth.matching import preset
+from stereorig.core.depth.measure import roi_to_rectified
 from stereorig.core.depth.pipeline import PipelineOptions
 from stereorig.core.depth.rangecheck import RangeRecording, RangeRow
-from stereorig.core.depth.reconstruction import roi_to_rectified
 from stereorig.core.errors import SessionError, SourceError
 from stereorig.core.rig import Rig
 

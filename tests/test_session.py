@@ -210,7 +210,7 @@ def test_killed_capture_loses_no_reported_pair(tmp_path):
 def test_capture_from_a_camera_that_stops_delivering_keeps_what_it_saved(tmp_path):
     import threading
 
-    from stereorig.core.acquire.sources import FrameSource
+    from stereorig.core.acquire.frames import FrameSource
     from stereorig.core.errors import SourceError as SE
 
     rig = SyntheticRig(board=SPEC, board_period=1, seed=6)

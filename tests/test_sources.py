@@ -4,16 +4,10 @@ import cv2
 import numpy as np
 import pytest
 
+from stereorig.core.acquire.cameras import CameraSettings, SideBySideSource, UsbStereoSource, list_cameras
 from stereorig.core.acquire.factory import open_source
-from stereorig.core.acquire.sources import (
-    CameraSettings,
-    EndOfStream,
-    ImageFolderSource,
-    SideBySideSource,
-    UsbStereoSource,
-    VideoPairSource,
-    list_cameras,
-)
+from stereorig.core.acquire.frames import EndOfStream
+from stereorig.core.acquire.replay import ImageFolderSource, VideoPairSource
 from stereorig.core.acquire.synthetic import SyntheticRig
 from stereorig.core.errors import SourceError
 from stereorig.core.io.images import image_pairs
@@ -242,3 +236,12 @@ def test_one_camera_slower_than_the_other_shows_as_skew():
     with src:
         skews = [src.read().skew_s for _ in range(3)]
     assert min(skews) >= 0.025  # reported, so the Rig step can show it
+
+
+def test_the_sources_module_still_offers_every_source():
+    """acquire.sources re-exports the frames, cameras and replay modules (issue 24)."""
+    from stereorig.core.acquire import cameras, frames, replay, sources
+
+    for name in set(sources.__all__) - {"SourceError"}:
+        home = next(m for m in (frames, cameras, replay) if name in vars(m))
+        assert getattr(sources, name) is getattr(home, name), name

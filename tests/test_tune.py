@@ -8,7 +8,7 @@ import pytest
 
 from stereorig.core.acquire.synthetic import SyntheticRig
 from stereorig.core.depth.matching import preset
-from stereorig.core.depth.reconstruction import roi_to_rectified
+from stereorig.core.depth.measure import roi_to_rectified
 from stereorig.core.depth.tune import GRID, TuneError, evaluate, tune_matcher
 from stereorig.core.jobs import run_job
 from stereorig.core.rectification import RectifyMaps

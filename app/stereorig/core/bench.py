@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 
-from stereorig.core.acquire.sources import FrameSource
+from stereorig.core.acquire.frames import FrameSource
 from stereorig.core.depth.matching import Matcher, MatcherParams
 from stereorig.core.depth.pipeline import STAGES, DepthPipeline, PipelineOptions
 

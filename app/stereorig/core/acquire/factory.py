@@ -5,16 +5,15 @@ from __future__ import annotations
 
 import re
 
-from stereorig.core.acquire.sources import (
+from stereorig.core.acquire.cameras import (
     BACKENDS,
     CameraSettings,
-    FrameSource,
-    ImageFolderSource,
     SideBySideSource,
     UsbStereoSource,
-    VideoPairSource,
     default_backend,
 )
+from stereorig.core.acquire.frames import FrameSource
+from stereorig.core.acquire.replay import ImageFolderSource, VideoPairSource
 from stereorig.core.acquire.synthetic import RigConfig, SyntheticRig
 from stereorig.core.errors import SourceError
 

@@ -13,7 +13,7 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from stereorig.core.acquire.sources import EndOfStream, FrameSource
+from stereorig.core.acquire.frames import EndOfStream, FrameSource
 from stereorig.core.errors import StereorigError
 
 

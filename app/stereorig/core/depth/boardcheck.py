@@ -15,8 +15,8 @@ import numpy as np
 from stereorig.core import lens
 from stereorig.core.calibrate.boards import BoardSpec, detect
 from stereorig.core.depth.matching import MatcherParams, preset
+from stereorig.core.depth.measure import calibration_depth_sigma, measure_box, roi_to_rectified
 from stereorig.core.depth.pipeline import DepthPipeline, PipelineOptions
-from stereorig.core.depth.reconstruction import calibration_depth_sigma, measure_box, roi_to_rectified
 from stereorig.core.jobs import Progress
 
 

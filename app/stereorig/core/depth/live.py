@@ -14,13 +14,13 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from stereorig.core.depth.matching import MatcherParams
-from stereorig.core.depth.pipeline import DepthPipeline, DepthResult, PipelineOptions
-from stereorig.core.depth.quality import wall_metrics_or_none
-from stereorig.core.depth.reconstruction import (
+from stereorig.core.depth.measure import (
     calibration_depth_sigma,
     measure_box,
     point_3d,
 )
+from stereorig.core.depth.pipeline import DepthPipeline, DepthResult, PipelineOptions
+from stereorig.core.depth.quality import wall_metrics_or_none
 from stereorig.core.errors import StereorigError
 
 NO_CALIBRATION = "no calibration: calibrate on the Calibrate step or load one (File menu)"

@@ -12,7 +12,8 @@ import numpy as np
 
 from stereorig.core.colour import colourise
 from stereorig.core.depth.matching import Matcher, MatcherParams
-from stereorig.core.depth.reconstruction import PointCloud, RawViews, depth_from_disparity, make_cloud
+from stereorig.core.depth.measure import RawViews
+from stereorig.core.depth.pointcloud import PointCloud, depth_from_disparity, make_cloud
 from stereorig.core.model import StereoCalibration
 from stereorig.core.rectification import RectifyMaps
 

@@ -10,9 +10,9 @@ import numpy as np
 
 from stereorig.core.colour import to_gray
 from stereorig.core.depth.matching import MatcherParams
+from stereorig.core.depth.measure import calibration_depth_sigma, measure_region, roi_to_rectified
 from stereorig.core.depth.pipeline import DepthPipeline, PipelineOptions
 from stereorig.core.depth.quality import wall_metrics_or_none, z_accuracy_pct
-from stereorig.core.depth.reconstruction import calibration_depth_sigma, measure_region, roi_to_rectified
 from stereorig.core.jobs import Progress
 
 

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from stereorig.core.atomic import atomic_write_image
 from stereorig.core.colour import colourise
-from stereorig.core.depth.reconstruction import depth_from_disparity, make_cloud
+from stereorig.core.depth.pointcloud import depth_from_disparity, make_cloud
 from stereorig.core.io import write_depth_png, write_pcd, write_pfm, write_ply
 
 

@@ -7,7 +7,7 @@ import cv2
 import numpy as np
 from PySide6 import QtCore, QtGui, QtWidgets
 
-from stereorig.core.acquire.sources import CameraInfo, CameraSettings, list_cameras, open_capture
+from stereorig.core.acquire.cameras import CameraInfo, CameraSettings, list_cameras, open_capture
 from stereorig.gui.jobs import start_job
 
 

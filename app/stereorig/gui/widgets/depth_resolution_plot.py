@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pyqtgraph as pg
 
-from stereorig.core.depth.reconstruction import depth_uncertainty
+from stereorig.core.depth.measure import depth_uncertainty
 
 
 class DepthResolutionPlot(pg.PlotWidget):
