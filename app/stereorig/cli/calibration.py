@@ -1,0 +1,376 @@
+"""Calibration commands: calibrate from board pairs, re-estimate or correct a calibration, check its
+health, print a board, and read or import calibration files."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from stereorig.cli.common import CALIB_HELP, _emit, _pairs_or_files, _progress, add_command
+from stereorig.core.errors import CalibrationError, StereorigError
+
+
+def cmd_calibrate(args):
+    from stereorig.core.calibrate.boards import parse_board_spec
+    from stereorig.core.calibrate.calibration import CalibOptions, calibrate, detect_pairs
+    from stereorig.core.io import save_calibration, save_ros
+    from stereorig.core.io.images import image_pairs, pair_folder
+    from stereorig.core.jobs import run_job
+
+    if args.working_distance is not None and not (0 < args.working_distance < 1000):
+        raise StereorigError("--working-distance must be a distance in metres above 0")
+    prog = _progress(args)
+    if args.session:
+        from stereorig.core.calibrate.session import Session
+
+        session = Session.open(args.session)
+        obs = session.observations()  # the stored corners: no re-detection
+        pairs = [(session.path(p.left), session.path(p.right)) for p in session.pairs]
+        if args.swap:
+            obs, pairs = obs.swapped(), [(rp, lp) for lp, rp in pairs]
+    else:
+        if not ((args.left and args.right) or args.pairs) or not args.board:
+            raise StereorigError("give --left and --right (or --pairs DIR) and --board, or --session DIR")
+        spec = parse_board_spec(args.board)
+        if args.pairs:  # one folder holding both cameras' images
+            found = pair_folder(args.pairs)
+            if not args.quiet:
+                print(f"stereorig: {args.pairs}: {found.describe()}", file=sys.stderr)
+            pairs = found.pairs
+        else:
+            pairs = image_pairs(args.left, args.right)
+        if args.swap:  # the cameras were plugged the other way round: exchange the sides
+            pairs = [(rp, lp) for lp, rp in pairs]
+        items = [(i, f"pair {i} ({lp.name}, {rp.name})", lp, rp) for i, (lp, rp) in enumerate(pairs)]
+        obs = run_job(detect_pairs(items, spec), prog)
+    opts = CalibOptions(
+        model=args.model,
+        tangential=not args.no_tangential,
+        fix_principal_point=args.fix_principal_point,
+        fix_aspect_ratio=args.fix_aspect_ratio,
+        alpha=args.alpha,
+        exclude=frozenset(args.exclude or ()),
+    )
+    res = run_job(calibrate(obs, opts), prog)
+    save_calibration(args.output, res.calibration, res.rectification)
+    if args.ros_dir:
+        save_ros(args.ros_dir, res.calibration, res.rectification)
+    if args.matlab:
+        from stereorig.core.io import save_matlab
+
+        save_matlab(args.matlab, res.calibration)
+    s = res.summary()
+    s["output"] = str(args.output)
+    s["files"] = {str(i): (str(lp), str(rp)) for i, (lp, rp) in enumerate(pairs)}
+    if getattr(args, "pairs", None):
+        s["pairing"] = found.describe()
+    c = res.calibration
+    from stereorig.core.calibrate.calibration import verdict
+    from stereorig.core.calibrate.quality import coverage, sample_params
+
+    cv_lines, cv = [], None
+    if not args.no_cross_validation:
+        from stereorig.core.calibrate.crossval import board_distance_m, cross_validate
+
+        zw = args.working_distance or board_distance_m(res)
+        try:
+            cv = run_job(cross_validate(res, opts, zw), prog)
+        except CalibrationError as e:  # too few pairs, a half that fails: say so, keep the calibration
+            s["cross_validation"] = {"problem": str(e)}
+            cv_lines = [str(e)]
+        else:
+            s["cross_validation"] = cv.as_dict()
+            s["cross_validation"]["working_distance_source"] = (
+                "--working-distance" if args.working_distance else "median board distance of the pairs"
+            )
+            cv_lines = [f"cross-validation ({cv.halves[0]} + {cv.halves[1]} pairs): {cv.verdict}"] + [
+                f"  at {z:.3g} m: halves {d:.3f} % apart (predicted σ {p:.3f} %), first/second half "
+                f"{h:.3f} % (σ {q:.3f} %)"
+                for z, d, p, h, q in zip(
+                    cv.distances_m,
+                    cv.depth_difference_pct,
+                    cv.predicted_sigma_pct,
+                    cv.chronological_pct,
+                    cv.chronological_sigma_pct,
+                )
+                if np.isfinite(p)
+            ]
+    # as the Calibrate step grades it, with the coverage of the pairs used (from their corners)
+    used = [p for p in obs.pairs if p.index not in opts.exclude]
+    v = verdict(res, coverage([sample_params(p.left, obs.board, obs.image_size) for p in used]), None, cv)
+    s["verdict"] = {"grade": v.grade, "reasons": list(v.reasons)}
+    # the notes and the cross-validation are printed above it
+    deciding = [r for r in v.deciding if r not in res.notes and not r.startswith("cross-validation: ")]
+    why = "; ".join(deciding) if deciding else ("see above" if v.deciding else "")
+    verdict_line = f"verdict: {v.grade}" + (f" ({why})" if why else "")
+    text = "\n".join(
+        [
+            f"calibrated from {len(c.pairs_used)} of {len(pairs)} pairs; stereo RMS {c.rms:.4f} px"
+            + (" (fisheye lens model)" if c.fisheye else ""),
+            f"baseline {c.baseline_mm:.3f} (units of the square size, mm)",
+            f"epipolar error {res.epipolar_rms_px:.3f} px RMS, {res.epipolar_max_px:.3f} px max",
+            f"left  fx {c.left.fx:.2f} fy {c.left.fy:.2f} cx {c.left.cx:.2f} cy {c.left.cy:.2f}",
+            f"right fx {c.right.fx:.2f} fy {c.right.fy:.2f} cx {c.right.cx:.2f} cy {c.right.cy:.2f}",
+            *[f"rejected {r.name}: {r.reason}" for r in obs.rejected],
+            *res.notes,
+            *cv_lines,
+            verdict_line,
+            f"written {args.output}",
+        ]
+    )
+    _emit(args, s, text)
+
+
+def cmd_reestimate(args):
+    from dataclasses import replace
+
+    from stereorig.core.calibrate.reestimate import reestimate_rotation
+    from stereorig.core.io import load_calibration, save_calibration
+    from stereorig.core.io.calibration_file import next_version_path
+    from stereorig.core.io.images import read_image
+    from stereorig.core.jobs import run_job
+
+    calib, _ = load_calibration(args.calib)
+    pairs = [(read_image(lp), read_image(rp)) for lp, rp in _pairs_or_files(args.left, args.right)]
+    est = run_job(reestimate_rotation(calib, pairs), _progress(args))
+    out = Path(args.output) if args.output else next_version_path(args.calib)
+    if out.resolve() == Path(args.calib).resolve():
+        raise StereorigError(f"{out} is the calibration read: give another --output (the old one is kept)")
+    new = replace(est.calibration, options={**est.calibration.options, "derived_from": Path(args.calib).name})
+    save_calibration(out, new)
+    d = est.as_dict()
+    d["output"] = str(out)
+    _emit(
+        args,
+        d,
+        f"rotation change found: pitch {est.pitch_deg:+.3f}°, roll {est.roll_deg:+.3f}° "
+        f"(yaw is not seen by matches: correct it with range-check rows)\n"
+        f"vertical mismatch over {est.matches} matches: {est.before_px:.3f} px before, "
+        f"{est.after_px:.3f} px after (median |dy|)\nwritten {out} ({args.calib} is kept)",
+    )
+
+
+def cmd_correct(args):
+    from stereorig.core.depth.correction import corrected_calibration, fit_correction
+    from stereorig.core.depth.rangecheck import rows_from_csv
+    from stereorig.core.io import load_calibration, save_calibration
+    from stereorig.core.io.calibration_file import read_text
+
+    calib, geom = load_calibration(args.calib)
+    rows = rows_from_csv(read_text(args.rows, "range-check CSV"))
+    corr = fit_correction(rows, geom.focal_px, geom.baseline_mm)
+    d = corr.as_dict()
+    lines = [
+        f"baseline x{corr.baseline_scale:.5f}, yaw {corr.yaw_deg:+.4f}° "
+        f"(disparity offset {corr.disparity_offset_px:+.3f} px)",
+        *(
+            f"  {z:.2f} m: {b:+.3f} % before, {a:+.3f} % after, {h:+.3f} % held back"
+            for z, b, a, h in zip(corr.real_m, corr.before_pct, corr.after_pct, corr.held_out_pct)
+        ),
+        corr.verdict,
+    ]
+    if args.output and not corr.worth_saving and not args.force:
+        raise StereorigError(f"not written: {corr.verdict} (give --force to write it anyway)")
+    if args.output:
+        from dataclasses import replace
+
+        out = Path(args.output)
+        if out.resolve() == Path(args.calib).resolve():
+            raise StereorigError(
+                f"{out} is the calibration read: give another --output (the old one is kept)"
+            )
+        new = corrected_calibration(calib, corr)
+        save_calibration(out, replace(new, options={**new.options, "derived_from": Path(args.calib).name}))
+        d["output"] = str(out)
+        lines.append(f"written {out} ({args.calib} is kept)")
+    else:
+        lines.append("(give -o OUT.yaml to write the corrected calibration)")
+    _emit(args, d, "\n".join(lines))
+
+
+def cmd_health(args):
+    from stereorig.core.calibrate.health import append_history, check_health
+    from stereorig.core.io import load_calibration
+    from stereorig.core.io.images import read_image, refuse_same_images
+
+    calib, _ = load_calibration(args.calib)
+    refuse_same_images([args.left], [args.right])
+    li, ri = read_image(args.left), read_image(args.right)
+    r = check_health(calib, li, ri)
+    out = r.as_dict()
+    if not args.no_history:
+        out["history"] = len(append_history(args.calib, r))
+    _emit(
+        args,
+        out,
+        f"{r.verdict}\nvertical error {r.vertical_error_px:+.3f} px over {r.matches} feature matches; "
+        f"implied change: roll {r.roll_deg:+.3f}°, pitch {r.pitch_deg:+.3f}° (yaw needs a known distance)",
+    )
+
+
+def cmd_board(args):
+    from stereorig.core.calibrate.boards import parse_board_spec, render_board
+
+    spec = parse_board_spec(args.spec)
+    p = render_board(spec, args.output, dpi=args.dpi, paper=args.paper)
+    _emit(
+        args,
+        {"output": str(p), "board": spec.to_spec(), "size_mm": list(spec.size_mm)},
+        f"written {p} ({spec.describe()}, print at 100 %)",
+    )
+
+
+def cmd_info(args):
+    """Read any file stereorig reads and say what it is (the same readers the GUI uses)."""
+    from stereorig.core.describe import describe_file
+
+    info = describe_file(args.path)
+    _emit(args, info, "\n".join(f"{k}: {_readable(v)}" for k, v in info.items()))
+
+
+def _readable(v):
+    """A value for a person to read: floats to 6 significant digits (the JSON keeps them all;
+    "rms: 0.06862943520991034" said more than anyone measured)."""
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(str(_readable(x)) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{k}: {_readable(x)}" for k, x in v.items()) + "}"
+    return v
+
+
+def cmd_import_ros(args):
+    from stereorig.core.io import load_ros, save_calibration
+
+    calib, notes = load_ros(args.left, args.right)
+    save_calibration(args.output, calib)
+    for n in notes:
+        print(f"stereorig: note: {n}", file=sys.stderr)
+    _emit(
+        args,
+        {"output": str(args.output), "baseline_mm": calib.baseline_mm, "notes": notes},
+        f"written {args.output} (baseline {calib.baseline_mm:.2f} mm)",
+    )
+
+
+def cmd_import_matlab(args):
+    from stereorig.core.io import load_matlab, save_calibration
+
+    calib = load_matlab(args.mat)
+    save_calibration(args.output, calib)
+    _emit(
+        args,
+        {"output": str(args.output), "baseline_mm": calib.baseline_mm, "size": list(calib.image_size)},
+        f"written {args.output} (baseline {calib.baseline_mm:.2f} mm, %dx%d)" % calib.image_size,
+    )
+
+
+# -- parser ----------------------------------------------------------------------------------
+def register(sub):
+    """Add this module's commands to the subparsers *sub*."""
+    from stereorig.core.calibrate.boards import BOARD_SPEC_HELP
+
+    p = add_command(sub, "calibrate", cmd_calibrate, "calibrate a stereo rig from checkerboard image pairs")
+    p.add_argument("--left", help="folder or glob of left images")
+    p.add_argument("--right", help="folder or glob of right images (paired in sorted order)")
+    p.add_argument("--board", help=BOARD_SPEC_HELP)
+    p.add_argument("--session", help="a capture session folder (uses its stored corners)")
+    p.add_argument(
+        "--model",
+        default="radial3",
+        choices=["radial2", "radial3", "rational", "fisheye"],
+        help="lens model: radial2/radial3/rational (OpenCV's pinhole distortion) or fisheye "
+        "(Kannala–Brandt, for 100-180 degree lenses)",
+    )
+    p.add_argument("--no-tangential", action="store_true", help="no tangential distortion (p1 = p2 = 0)")
+    p.add_argument(
+        "--fix-principal-point", action="store_true", help="keep the principal point at the image centre"
+    )
+    p.add_argument("--fix-aspect-ratio", action="store_true", help="fx = fy")
+    p.add_argument(
+        "--alpha", type=float, default=0.0, help="rectification: 0 valid pixels only .. 1 all pixels"
+    )
+    p.add_argument("--exclude", type=int, nargs="*", help="pair numbers (0-based, sorted order) to leave out")
+    p.add_argument(
+        "--swap", action="store_true", help="exchange left and right (cameras plugged the other way round)"
+    )
+    p.add_argument(
+        "--pairs",
+        metavar="DIR",
+        help="one folder holding both cameras (left*/right*, *_L/*_R, im0/im1, left/+right/)",
+    )
+    p.add_argument("--ros-dir", help="also write ROS left.yaml/right.yaml here")
+    p.add_argument("--matlab", metavar="OUT.mat", help="also write MATLAB's stereoParameters struct")
+    p.add_argument(
+        "--working-distance",
+        type=float,
+        metavar="M",
+        help="distance (m) you will measure at, for the cross-validation (default: the boards' median)",
+    )
+    p.add_argument(
+        "--no-cross-validation", action="store_true", help="skip calibrating two halves to cross-check"
+    )
+    p.add_argument("-o", "--output", required=True, help="the calibration file to write (.yaml or .xml)")
+
+    p = add_command(
+        sub, "health", cmd_health, "does the calibration still fit the rig? (vertical mismatch of features)"
+    )
+    p.add_argument("--calib", required=True, help=CALIB_HELP)
+    p.add_argument("left", help="raw left image of a textured scene")
+    p.add_argument("right", help="raw right image")
+    p.add_argument(
+        "--no-history", action="store_true", help="do not add the check to CALIB.health.json beside it"
+    )
+
+    p = add_command(
+        sub,
+        "reestimate",
+        cmd_reestimate,
+        "re-estimate the cameras' relative rotation (pitch, roll) from a textured scene, no board",
+    )
+    p.add_argument("--calib", required=True, help=CALIB_HELP)
+    p.add_argument("left", help="left image, folder or glob; alone: one folder holding both cameras")
+    p.add_argument("right", nargs="?", help="right image, folder or glob")
+    p.add_argument(
+        "-o", "--output", help="the new calibration (default: CALIB.v2.yaml beside it; the old one is kept)"
+    )
+
+    p = add_command(
+        sub,
+        "correct",
+        cmd_correct,
+        "fit a baseline scale and a yaw to tape-measured range-check rows, checked on rows held back",
+    )
+    p.add_argument("--calib", required=True, help=CALIB_HELP)
+    p.add_argument("--rows", required=True, help="range-check CSV (real_m, measured_m, uncertainty_m)")
+    p.add_argument("-o", "--output", help="write the corrected calibration here (the old one is kept)")
+    p.add_argument(
+        "--force", action="store_true", help="write it even when the rows held back say it does not hold"
+    )
+
+    p = add_command(sub, "board", cmd_board, "write a printable calibration board at exact scale")
+    p.add_argument("spec", help=BOARD_SPEC_HELP)
+    p.add_argument("-o", "--output", required=True, help=".pdf, .png or .svg")
+    p.add_argument("--dpi", type=int, default=300, help="for .png (default 300)")
+    p.add_argument("--paper", default="a4", choices=["a4", "letter", "a3"], help="for .pdf (default a4)")
+
+    p = add_command(
+        sub, "info", cmd_info, "say what a calibration, camera_info, session, PFM, PLY, PCD or image holds"
+    )
+    p.add_argument("path", help="the file (or session folder)")
+
+    p = add_command(
+        sub, "import-ros", cmd_import_ros, "convert ROS left.yaml/right.yaml into a stereorig calibration"
+    )
+    p.add_argument("left", help="the left camera's camera_info YAML")
+    p.add_argument("right", help="the right camera's camera_info YAML")
+    p.add_argument("-o", "--output", required=True, help="the calibration file to write")
+
+    p = add_command(
+        sub, "import-matlab", cmd_import_matlab, "convert MATLAB's toStruct(stereoParameters) .mat"
+    )
+    p.add_argument("mat", help="the .mat file")
+    p.add_argument("-o", "--output", required=True, help="the calibration file to write")
