@@ -7,8 +7,8 @@ import pytest
 from plyfile import PlyData
 from PySide6 import QtCore, QtWidgets
 
+from stereorig.core.depth.measure import roi_to_rectified
 from stereorig.core.depth.rangecheck import RangeRow
-from stereorig.core.depth.reconstruction import roi_to_rectified
 from stereorig.core.io import read_pfm
 from stereorig.core.rectification import rectify_points
 
@@ -36,7 +36,7 @@ def test_box_distance_matches_the_target(window, qtbot):
     assert label.isVisible() and label.textItem.toPlainText().startswith("2.0")
     # the distance goes with its own ±: the depth's, scaled by distance / depth along the ray (it
     # had the depth's ± beside the distance); the read-out says which figure is which
-    from stereorig.gui.pages.depth_page import _along_ray
+    from stereorig.core.depth.display import distance_sigma_m as _along_ray
 
     b = page.last.box
     assert _along_ray(b) == pytest.approx(b.uncertainty_m * b.distance_m / b.point_rect_m[2])
@@ -135,7 +135,7 @@ def test_save_scene_and_record(window, qtbot, tmp_path):
     page.start_recording(str(tmp_path / "rec"))
     qtbot.waitUntil(lambda: page.recorder.written >= 5, timeout=20000)
     n = page.stop_recording()
-    from stereorig.core.acquire.sources import ImageFolderSource
+    from stereorig.core.acquire.replay import ImageFolderSource
 
     src = ImageFolderSource(tmp_path / "rec" / "left", tmp_path / "rec" / "right").open()
     assert len(src) == n >= 5
@@ -586,7 +586,7 @@ def test_matched_at_half_scale_the_views_cover_the_full_grid_and_nothing_full_si
 
 def test_range_table_figures_say_which_error_is_which_and_have_no_negative_zero():
     from stereorig.core.text import signed as _signed
-    from stereorig.gui.pages.range_page import COLUMN_TIPS, COLUMNS
+    from stereorig.gui.widgets.range_table import COLUMN_TIPS, COLUMNS
 
     # the box's refined error and the Depth Quality Tool's per-pixel one read as contradictory
     # ("error % -0.000" beside "Z acc. % -0.53") without saying which is which

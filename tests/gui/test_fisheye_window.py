@@ -7,7 +7,7 @@ from tests.gui.conftest import pull
 
 from stereorig.core.calibrate.boards import parse_board_spec
 from stereorig.core.calibrate.calibration import detect_pairs
-from stereorig.core.depth.reconstruction import roi_to_rectified
+from stereorig.core.depth.measure import roi_to_rectified
 from stereorig.core.jobs import run_job
 
 

@@ -6,7 +6,7 @@ import threading
 import pytest
 from tests.gui.conftest import pull
 
-from stereorig.core.depth.reconstruction import roi_to_rectified
+from stereorig.core.depth.measure import roi_to_rectified
 
 
 def test_no_live_threads_run_in_stepping_mode(stepped_window):

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from PySide6 import QtCore, QtWidgets
 
-from stereorig.core.acquire.sources import FrameSource, StereoFrame
+from stereorig.core.acquire.frames import FrameSource, StereoFrame
 from stereorig.core.errors import SourceError
 from stereorig.gui.pages.rig_page import KINDS
 from stereorig.gui.steps import STEPS

@@ -52,6 +52,24 @@ PARAM_HELP = {
     "scale": "match at this fraction of the resolution (0.5 doubles the speed at 1280x720)",
 }
 
+# The limits of each parameter a control offers: minimum, maximum, step (the GUI's matcher panel
+# reads them here, so that they are declared once). The block size's depend on the algorithm.
+BLOCK_SIZE_LIMITS = {"sgbm": (1, 11), "bm": (5, 255)}  # odd sizes only
+PARAM_RANGES = {
+    "min_disparity": (-128, 256, 1),
+    "num_disparities": (16, 512, 16),
+    "block_size": (1, 255, 2),  # the union of BLOCK_SIZE_LIMITS
+    "p1": (0, 100000, 10),
+    "p2": (0, 400000, 10),
+    "disp12_max_diff": (-1, 64, 1),
+    "pre_filter_cap": (1, 63, 1),
+    "uniqueness_ratio": (0, 100, 1),
+    "speckle_window_size": (0, 1000, 10),
+    "speckle_range": (0, 64, 1),
+    "lr_tolerance": (0.0, 16.0, 0.1),
+    "scale": (0.1, 1.0, 0.1),
+}
+
 
 @dataclass(frozen=True)
 class MatcherParams:

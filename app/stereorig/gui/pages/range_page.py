@@ -7,50 +7,19 @@ from __future__ import annotations
 import time
 from dataclasses import replace
 
-from PySide6 import QtGui, QtWidgets
+from PySide6 import QtWidgets
 
 from stereorig.core.depth.live import DepthJob
 from stereorig.core.depth.pipeline import PipelineOptions
-from stereorig.core.depth.quality import NOT_FLAT_SUBPIXEL_RMS_PX
 from stereorig.core.depth.rangecheck import RangeRecording, rows_to_csv, summarise, synthetic_range_check
-from stereorig.core.text import signed
 from stereorig.gui.jobs import start_job
 from stereorig.gui.pages.page import Page
 from stereorig.gui.widgets.banner import Banner
 from stereorig.gui.widgets.disparity_view import DisparityView
+from stereorig.gui.widgets.range_dialogs import CorrectionDialog, ReplaceOrAddDialog
 from stereorig.gui.widgets.range_plot import RangePlot
+from stereorig.gui.widgets.range_table import RangeTable
 from stereorig.gui.widgets.side_panel import SidePanel
-
-COLUMNS = [
-    "real m",
-    "measured m",
-    "box error mm",
-    "box error %",
-    "valid",
-    "σ mm",
-    "frames",
-    "fill %",
-    "pixel Z acc. %",
-    "plane RMS mm",
-    "subpx RMS px",
-]
-COLUMN_TIPS = {
-    "measured m": "the box's depth along the left camera's axis, refined (what a tape from the rig to "
-    "a wall facing it measures; the Depth step also gives the distance along the ray)",
-    "box error mm": "the box's refined depth (the Depth step's '(depth …)') minus the real distance",
-    "box error %": "the box's refined depth minus the real distance, % of the real distance",
-    "valid": "share of the box's pixels with a disparity",
-    "σ mm": "the ± of the measured depth (one σ): from the fit's residuals, the resampling floor "
-    "and the calibration's own uncertainty",
-    "frames": "frames averaged into the row",
-    "fill %": "Depth Quality Tool: share of the box's pixels with a disparity",
-    "pixel Z acc. %": "Depth Quality Tool: median signed depth error of the box's pixels as the "
-    "matcher gives them (unrefined, in 1/16 px steps), % of the real distance: larger than the box "
-    "error, which the refinement removes",
-    "plane RMS mm": "Depth Quality Tool: RMS distance of the box's points to their best plane "
-    "(0.5 % dropped at each end)",
-    "subpx RMS px": "Depth Quality Tool: the same residuals in disparity, f·B/Z − f·B/Z_plane",
-}
 
 
 class RangePage(Page):
@@ -117,14 +86,7 @@ class RangePage(Page):
         self.plot = RangePlot()
         top.addWidget(self.plot, 1)
         main.addLayout(top, 3)
-        self.table = QtWidgets.QTableWidget(0, len(COLUMNS))
-        self.table.setHorizontalHeaderLabels(COLUMNS)
-        for j, name in enumerate(COLUMNS):
-            if name in COLUMN_TIPS:
-                self.table.horizontalHeaderItem(j).setToolTip(COLUMN_TIPS[name])
-        self.table.horizontalHeader().setSectionResizeMode(QtWidgets.QHeaderView.ResizeToContents)
-        self.table.setSelectionBehavior(QtWidgets.QAbstractItemView.SelectRows)
-        self.table.setEditTriggers(QtWidgets.QAbstractItemView.NoEditTriggers)
+        self.table = RangeTable()
         main.addWidget(self.table, 2)
         self.live = QtWidgets.QLabel("")
         main.addWidget(self.live)
@@ -210,33 +172,7 @@ class RangePage(Page):
             )
 
     def _refresh_rows(self):
-        self.table.setRowCount(len(self.rows))
-        for i, r in enumerate(self.rows):
-            vals = [
-                f"{r.real_m:.3f}",
-                f"{r.measured_m:.4f}",
-                signed(1000 * r.abs_error_m, 1),
-                signed(100 * r.rel_error, 3),
-                f"{r.valid_fraction:.2f}",
-                f"{1000 * r.uncertainty_m:.2f}",
-                str(r.frames),
-                "" if r.fill_rate_pct is None else f"{r.fill_rate_pct:.0f}",
-                "" if r.z_accuracy_pct is None else signed(r.z_accuracy_pct, 2),
-                "" if r.plane_fit_rms_mm is None else f"{r.plane_fit_rms_mm:.1f}",
-                "" if r.subpixel_rms_px is None else f"{r.subpixel_rms_px:.3f}",
-            ]
-            # a row whose box was not on one flat surface (an edge, two objects) is marked: its
-            # distance is not the target's (a +49 % row went in unremarked)
-            suspect = r.subpixel_rms_px is not None and r.subpixel_rms_px > NOT_FLAT_SUBPIXEL_RMS_PX
-            for j, v in enumerate(vals):
-                item = QtWidgets.QTableWidgetItem(v)
-                if suspect:
-                    item.setBackground(QtGui.QColor("#fce8e6"))
-                    item.setToolTip(
-                        f"subpixel RMS {r.subpixel_rms_px:.2f} px: the box was not on one flat surface "
-                        "(an edge or two objects in it); measure this distance again on the target"
-                    )
-                self.table.setItem(i, j, item)
+        self.table.set_rows(self.rows)
         self.plot.set_rows(self.rows)
         s = summarise(self.rows)
         self.summary.setText(
@@ -248,7 +184,7 @@ class RangePage(Page):
         )
 
     def delete_selected(self):
-        self.rig.delete_range_rows({i.row() for i in self.table.selectedIndexes()})
+        self.rig.delete_range_rows(self.table.selected_rows())
 
     def export_csv(self, path: str | None = None) -> bool:
         from stereorig.core.atomic import atomic_write_text
@@ -287,7 +223,9 @@ class RangePage(Page):
             )
             return None
         if self.rows:
-            answer = self._ask_replace_or_add()
+            # a second run: "replace" the table, "add" to it (rows at distances measured again
+            # are replaced, the others kept), or None (cancelled)
+            answer = ReplaceOrAddDialog(rows=len(self.rows), parent=self).ask()
             if answer is None:
                 return None
             if answer == "replace":
@@ -342,24 +280,7 @@ class RangePage(Page):
         except CorrectionError as e:
             self.banner.show_message(str(e), "error")
             return None
-        box = QtWidgets.QMessageBox(self)
-        box.setWindowTitle("Correction from the range check")
-        box.setIcon(QtWidgets.QMessageBox.Question if corr.worth_saving else QtWidgets.QMessageBox.Warning)
-        box.setText(corr.verdict[0].upper() + corr.verdict[1:] + ".")
-        lines = [
-            f"Baseline ×{corr.baseline_scale:.5f}, yaw {corr.yaw_deg:+.4f}° "
-            f"(every disparity {corr.disparity_offset_px:+.3f} px)."
-        ] + [
-            f"{z:.2f} m: {b:+.3f} % before, {a:+.3f} % after, {h:+.3f} % held back"
-            for z, b, a, h in zip(corr.real_m, corr.before_pct, corr.after_pct, corr.held_out_pct)
-        ]
-        box.setInformativeText("\n".join(lines))
-        save = box.addButton("Save the corrected calibration", QtWidgets.QMessageBox.AcceptRole)
-        save.setEnabled(corr.worth_saving)
-        box.addButton(QtWidgets.QMessageBox.Cancel)
-        box.setDefaultButton(save if corr.worth_saving else box.button(QtWidgets.QMessageBox.Cancel))
-        box.exec()
-        if box.clickedButton() is not save:
+        if not CorrectionDialog(corr=corr, parent=self).ask():
             return corr
         rig, new, old_path = self.rig, corrected_calibration(calib, corr), self.rig.calibration_path
 
@@ -383,24 +304,6 @@ class RangePage(Page):
 
         start_job(job, owner=self, done=saved, failed=lambda m: self.banner.show_message(m, "error"))
         return corr
-
-    def _ask_replace_or_add(self) -> str | None:
-        """A second run: "replace" the table, "add" to it (rows at distances measured again are
-        replaced, the others kept), or None (cancelled)."""
-        box = QtWidgets.QMessageBox(self)
-        box.setWindowTitle("Range check")
-        box.setIcon(QtWidgets.QMessageBox.Question)
-        box.setText(f"The table holds {len(self.rows)} row(s). What should the new run do with them?")
-        box.setInformativeText(
-            "Add: rows at distances measured again are replaced by the new ones, the others are kept."
-        )
-        replace_btn = box.addButton("Replace the table", QtWidgets.QMessageBox.DestructiveRole)
-        add_btn = box.addButton("Add to the table", QtWidgets.QMessageBox.AcceptRole)
-        box.addButton(QtWidgets.QMessageBox.Cancel)
-        box.setDefaultButton(add_btn)
-        box.exec()
-        clicked = box.clickedButton()
-        return "replace" if clicked is replace_btn else "add" if clicked is add_btn else None
 
     def _auto_progress(self, p):
         """Per target: the bar, and the live view shows the target where the run has put it."""

@@ -1,5 +1,7 @@
 """MatcherPanel: SGBM/BM presets and every parameter as a labelled control with a tooltip;
-changes apply live (debounced); parameter sets save to and load from a file."""
+changes apply live (debounced) to the rig's matcher, and the panel follows the rig's matcher
+whoever changes it; parameter sets save to and load from a file. The controls' limits are the
+core's (matching.PARAM_RANGES; the block size's per algorithm, BLOCK_SIZE_LIMITS)."""
 
 from __future__ import annotations
 
@@ -7,22 +9,16 @@ from dataclasses import fields
 
 from PySide6 import QtCore, QtWidgets
 
-from stereorig.core.depth.matching import PARAM_HELP, SGBM_MODES, MatcherParams, preset, presets
+from stereorig.core.depth.matching import (
+    BLOCK_SIZE_LIMITS,
+    PARAM_HELP,
+    PARAM_RANGES,
+    SGBM_MODES,
+    MatcherParams,
+    preset,
+    presets,
+)
 from stereorig.core.errors import StereorigError
-
-RANGES = {  # minimum, maximum, step of each integer parameter's control
-    "min_disparity": (-128, 256, 1),
-    "num_disparities": (16, 512, 16),
-    "block_size": (1, 255, 2),
-    "p1": (0, 100000, 10),
-    "p2": (0, 400000, 10),
-    "disp12_max_diff": (-1, 64, 1),
-    "pre_filter_cap": (1, 63, 1),
-    "uniqueness_ratio": (0, 100, 1),
-    "speckle_window_size": (0, 1000, 10),
-    "speckle_range": (0, 64, 1),
-}
-
 
 # the names a technician reads (the settings files and the command line keep OpenCV's)
 LABELS = {
@@ -46,10 +42,14 @@ LABELS = {
 
 
 class MatcherPanel(QtWidgets.QGroupBox):
+    """Edits set ``rig.set_matcher``; the rig's ``matcherChanged`` (through *bridge*) sets the
+    controls. ``paramsChanged`` follows each edit the panel applied."""
+
     paramsChanged = QtCore.Signal(object)  # MatcherParams
 
-    def __init__(self, parent=None):
+    def __init__(self, *, rig, bridge, parent=None):
         super().__init__("Matcher", parent)
+        self.rig = rig
         form = QtWidgets.QFormLayout(self)
         self.preset = QtWidgets.QComboBox()
         self.preset.addItems(list(presets()))
@@ -62,25 +62,22 @@ class MatcherPanel(QtWidgets.QGroupBox):
             if name == "algorithm":
                 w = QtWidgets.QComboBox()
                 w.addItems(["sgbm", "bm"])
+                w.currentTextChanged.connect(self._block_size_limits)
                 w.currentTextChanged.connect(self._changed)
             elif name == "mode":
                 w = QtWidgets.QComboBox()
                 w.addItems(list(SGBM_MODES))
                 w.currentTextChanged.connect(self._changed)
-            elif name in RANGES:
-                lo, hi, step = RANGES[name]
+            elif name in ("lr_tolerance", "scale"):
+                lo, hi, step = PARAM_RANGES[name]
+                w = QtWidgets.QDoubleSpinBox(minimum=lo, maximum=hi, singleStep=step, decimals=2)
+                w.setKeyboardTracking(False)
+                w.valueChanged.connect(self._changed)
+            elif name in PARAM_RANGES:
+                lo, hi, step = PARAM_RANGES[name]
                 w = QtWidgets.QSpinBox(minimum=lo, maximum=hi, singleStep=step)
                 if name in ("p1", "p2") and lo == 0:  # 0: OpenCV's usual 8 (32) x block size²
                     w.setSpecialValueText("auto")
-                w.setKeyboardTracking(False)
-                w.valueChanged.connect(self._changed)
-            elif name in ("lr_tolerance", "scale"):
-                w = QtWidgets.QDoubleSpinBox(
-                    minimum=0.1 if name == "scale" else 0.0,
-                    maximum=1.0 if name == "scale" else 16,
-                    singleStep=0.1,
-                    decimals=2,
-                )
                 w.setKeyboardTracking(False)
                 w.valueChanged.connect(self._changed)
             else:
@@ -105,7 +102,24 @@ class MatcherPanel(QtWidgets.QGroupBox):
         self._timer = QtCore.QTimer(self, singleShot=True, interval=150)
         self._timer.timeout.connect(self._emit)
         self._loading = False
-        self.set_params(preset("fast"))
+        self._block_size_limits()
+        self.set_params(rig.matcher)
+        bridge.connect("matcherChanged", self._follow, owner=self)
+
+    def _block_size_limits(self, *_):
+        """The block size offers what the algorithm takes (SGBM at most 11, BM 5 and up)."""
+        box, algorithm = self.controls.get("block_size"), self.controls.get("algorithm")
+        if box is not None and algorithm is not None:  # (not while the controls are being made)
+            box.setRange(*BLOCK_SIZE_LIMITS[algorithm.currentText()])
+
+    def _follow(self, params: MatcherParams):
+        """The rig's matcher changed (here, on another step, by Tune or a loaded file)."""
+        try:
+            same = self.params() == params
+        except StereorigError:  # the controls hold a combination being edited, not valid yet
+            same = False
+        if not same:
+            self.set_params(params)
 
     def set_params(self, p: MatcherParams, emit: bool = False):
         self._loading = True
@@ -148,6 +162,7 @@ class MatcherPanel(QtWidgets.QGroupBox):
             self.error.setText(str(e))
             return
         self.error.setText("")
+        self.rig.set_matcher(p)
         self.paramsChanged.emit(p)
 
     def _save(self):

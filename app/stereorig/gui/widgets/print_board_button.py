@@ -1,0 +1,31 @@
+"""PrintBoardButton: "Print board…": writes the board being edited as a PDF, PNG or SVG to print
+at 100 % (with a 100 mm bar to check the scale)."""
+
+from __future__ import annotations
+
+from PySide6 import QtWidgets
+
+from stereorig.core.errors import StereorigError
+
+
+class PrintBoardButton(QtWidgets.QPushButton):
+    """*board*: the BoardEditor; *banner*: where the file written (or the problem) is said."""
+
+    def __init__(self, *, board, banner, parent=None):
+        super().__init__("Print board…", parent)
+        self.board, self.banner = board, banner
+        self.clicked.connect(self._print_board)
+
+    def _print_board(self):
+        from stereorig.core.calibrate.boards import render_board
+
+        path, _ = QtWidgets.QFileDialog.getSaveFileName(
+            self, "Print board", "board.pdf", "PDF (*.pdf);;PNG (*.png);;SVG (*.svg)"
+        )
+        if not path:
+            return
+        try:
+            render_board(self.board.spec(), path)
+            self.banner.show_message(f"Written {path}: print at 100 % and check the 100 mm bar.", "info")
+        except StereorigError as e:
+            self.banner.show_message(str(e), "error")
