@@ -1,8 +1,18 @@
 #!/usr/bin/env bash
 # The README's test command: installs what is missing (system packages for Qt under Xvfb,
-# a venv with the test extras), then runs the whole test suite under Xvfb.
+# a venv with the test extras), then runs the tests under Xvfb.
+#   scripts/test.sh            the fast default suite (every module's behaviour, a few minutes)
+#   scripts/test.sh --full     everything, the slow tests too (what CI runs)
+# Any other arguments go to pytest (e.g. scripts/test.sh tests/test_rig.py -x).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+
+MARK=(-m "not slow")
+ARGS=()
+for a in "$@"; do
+  if [ "$a" = "--full" ]; then MARK=(); else ARGS+=("$a"); fi
+done
+set -- ${ARGS[@]+"${ARGS[@]}"}
 
 SYS_PKGS=(xvfb xauth libgl1-mesa-dri libegl1 libxkbcommon-x11-0 libxcb-cursor0 libxcb-icccm4
   libxcb-image0 libxcb-keysyms1 libxcb-randr0 libxcb-render-util0 libxcb-shape0 libxcb-xinerama0
@@ -28,7 +38,7 @@ PY=${PYTHON:-python3}
 export PATH="$PWD/.venv/bin:$PATH"  # the installed stereorig entry point
 export QT_QPA_PLATFORM=${QT_QPA_PLATFORM:-xcb}
 if command -v xvfb-run >/dev/null 2>&1 && [ -z "${DISPLAY:-}" ]; then
-  exec xvfb-run -a -s "-screen 0 1920x1080x24 +extension GLX" .venv/bin/python -m pytest "$@"
+  exec xvfb-run -a -s "-screen 0 1920x1080x24 +extension GLX" .venv/bin/python -m pytest ${MARK[@]+"${MARK[@]}"} "$@"
 else
-  exec .venv/bin/python -m pytest "$@"
+  exec .venv/bin/python -m pytest ${MARK[@]+"${MARK[@]}"} "$@"
 fi

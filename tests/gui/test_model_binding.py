@@ -1,6 +1,7 @@
 """Pages are views of the one rig model: a change made anywhere (a page, the menu, a loaded
 file) shows on every page. Each test is a bug the pages once had while they owned the state."""
 
+import numpy as np
 import pytest
 from PySide6 import QtWidgets
 
@@ -61,8 +62,11 @@ def test_exclusions_belong_to_their_session(window, qtbot, monkeypatch, sessions
     cal.exclude_selected()
     qtbot.waitUntil(lambda: cal.worker is None and 8 not in cal.result.calibration.pairs_used, timeout=60000)
     assert cal.restore_button.isEnabled()
-    _menu_open(window, monkeypatch, b)  # another session: none of a's exclusions
-    assert not cal.restore_button.isEnabled() and "previous session" in cal.status.text()
+    _menu_open(window, monkeypatch, b)  # another session: none of a's exclusions, nor a's result
+    assert not cal.restore_button.isEnabled() and "6 pairs" in cal.status.text()
+    # bug: the previous session's chart and "Verdict: usable" stayed beside b's pairs
+    assert window.rig.outcome is None and cal.result is None and cal.verdict.text() == ""
+    assert cal.chart.indices == [] and not cal.export_button.isEnabled()
     cal = _calibrate(window, qtbot)
     assert len(cal.result.calibration.pairs_used) == 6
     _menu_open(window, monkeypatch, a)  # back to a: its exclusion is still its own
@@ -140,6 +144,15 @@ def test_swapped_cameras_are_named_and_one_click_recalibrates_them(
     c = cal.result.calibration
     assert float(c.T.ravel()[0]) < 0 and c.baseline_mm == pytest.approx(80, rel=5e-3)
     qtbot.waitUntil(lambda: "Exchange the cameras" in cal.banner.message, timeout=5000)
+    # bug: the swap was forgotten: the file had no word of it and the residual view drew the
+    # corners on the other camera's image, ~70 px off the board
+    assert c.options["swapped"] is True and "exchanged" in cal.verdict.text()
+    first = c.pairs_used[0]
+    qtbot.waitUntil(lambda: first in cal.tabs._images, timeout=10000)
+    rec = next(p for p in s.pairs if p.index == first)
+    from stereorig.core.io.images import read_image
+
+    assert np.array_equal(cal.tabs._images[first][0], read_image(s.path(rec.right)))
 
 
 def test_new_session_starts_an_empty_one_at_once(window, sessions):
@@ -150,3 +163,25 @@ def test_new_session_starts_an_empty_one_at_once(window, sessions):
     s = window.rig.session
     assert s.folder != a and s.pairs == [] and cap.folder.text() == str(s.folder)
     assert not s.folder.exists()  # written when its first pair is kept
+
+
+def test_the_rigs_own_settings_are_saved_from_the_rig_not_from_pages(stepped_window, qtbot):
+    """The matcher was saved in the Depth page's settings, the working distance in Calibrate's
+    and the accuracy target nowhere."""
+    from stereorig.core.rig import Rig
+    from stereorig.gui.window import MainWindow
+
+    w = stepped_window
+    w.rig.set_working_distance(3.5)
+    w.rig.set_accuracy_target(0.25)
+    w.rig.set_matcher(type(w.rig.matcher).from_dict({**w.rig.matcher.to_dict(), "num_disparities": 96}))
+    s = w.collect_settings()
+    assert s["rig"] == w.rig.settings()
+    assert "matcher" not in s["pages"]["depth"] and "working_distance_m" not in s["pages"]["calibrate"]
+    w2 = MainWindow(settings=s, warnings=[], autostart=False, rig=Rig(sync=True))
+    qtbot.addWidget(w2)
+    r = w2.rig
+    assert (r.working_distance_m, r.accuracy_target_pct, r.matcher.num_disparities) == (3.5, 0.25, 96)
+    qtbot.waitUntil(lambda: w2.page("calibrate").working.value() == 3.5, timeout=5000)
+    assert w2.page("capture").samples.target.value() == pytest.approx(0.25)
+    w2.close()

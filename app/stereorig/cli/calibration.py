@@ -9,27 +9,35 @@ from pathlib import Path
 import numpy as np
 
 from stereorig.cli.common import CALIB_HELP, _emit, _pairs_or_files, _progress, add_command
-from stereorig.core.errors import CalibrationError, StereorigError
+from stereorig.core.errors import StereorigError
 
 
 def cmd_calibrate(args):
+    """The Calibrate step's workflow headless (core/calibrate/workflow.py): detect or read the
+    corners, solve, cross-validate, judge; write the file, the exports and the report."""
     from stereorig.core.calibrate.boards import parse_board_spec
-    from stereorig.core.calibrate.calibration import CalibOptions, calibrate, detect_pairs
+    from stereorig.core.calibrate.calibration import CalibOptions, detect_pairs
+    from stereorig.core.calibrate.workflow import folder_reading, run_calibration, session_reading
     from stereorig.core.io import save_calibration, save_ros
     from stereorig.core.io.images import image_pairs, pair_folder
     from stereorig.core.jobs import run_job
+    from stereorig.core.rig import WORKING_DISTANCE_RANGE_M
 
-    if args.working_distance is not None and not (0 < args.working_distance < 1000):
-        raise StereorigError("--working-distance must be a distance in metres above 0")
+    lo, hi = WORKING_DISTANCE_RANGE_M
+    if args.working_distance is not None and not (lo <= args.working_distance <= hi):
+        raise StereorigError(f"--working-distance must be a distance in metres, {lo:g}-{hi:g}")
     prog = _progress(args)
+    exclude = frozenset(args.exclude or ())
+    found, source, session_folder = None, "", ""
     if args.session:
         from stereorig.core.calibrate.session import Session
 
         session = Session.open(args.session)
         obs = session.observations()  # the stored corners: no re-detection
-        pairs = [(session.path(p.left), session.path(p.right)) for p in session.pairs]
         if args.swap:
-            obs, pairs = obs.swapped(), [(rp, lp) for lp, rp in pairs]
+            obs = obs.swapped()
+        reading = session_reading(session, args.swap, exclude)
+        source, session_folder = session.source or str(session.folder), session.folder
     else:
         if not ((args.left and args.right) or args.pairs) or not args.board:
             raise StereorigError("give --left and --right (or --pairs DIR) and --board, or --session DIR")
@@ -38,77 +46,82 @@ def cmd_calibrate(args):
             found = pair_folder(args.pairs)
             if not args.quiet:
                 print(f"stereorig: {args.pairs}: {found.describe()}", file=sys.stderr)
-            pairs = found.pairs
+            given = found.pairs
         else:
-            pairs = image_pairs(args.left, args.right)
-        if args.swap:  # the cameras were plugged the other way round: exchange the sides
-            pairs = [(rp, lp) for lp, rp in pairs]
+            given = image_pairs(args.left, args.right)
+        # --swap: the cameras were plugged the other way round; the reading exchanges the sides
+        reading = folder_reading(given, args.swap, exclude)
+        pairs = [reading.image_paths(i) for i in range(len(given))]
         items = [(i, f"pair {i} ({lp.name}, {rp.name})", lp, rp) for i, (lp, rp) in enumerate(pairs)]
         obs = run_job(detect_pairs(items, spec), prog)
+        source = f"image pairs ({reading.describe()})"
     opts = CalibOptions(
         model=args.model,
         tangential=not args.no_tangential,
         fix_principal_point=args.fix_principal_point,
         fix_aspect_ratio=args.fix_aspect_ratio,
         alpha=args.alpha,
-        exclude=frozenset(args.exclude or ()),
+        exclude=exclude,
     )
-    res = run_job(calibrate(obs, opts), prog)
-    save_calibration(args.output, res.calibration, res.rectification)
+    out = run_job(
+        run_calibration(
+            obs, opts, reading=reading, source=source, session_folder=session_folder,
+            working_distance_m=args.working_distance, cross_validate=not args.no_cross_validation,
+        ),
+        prog,
+    )  # fmt: skip
+    res, c = out.result, out.calibration
+    save_calibration(args.output, c, out.rectification)
     if args.ros_dir:
-        save_ros(args.ros_dir, res.calibration, res.rectification)
+        save_ros(args.ros_dir, c, out.rectification)
     if args.matlab:
         from stereorig.core.io import save_matlab
 
-        save_matlab(args.matlab, res.calibration)
-    s = res.summary()
+        save_matlab(args.matlab, c)
+    s = out.summary()
     s["output"] = str(args.output)
-    s["files"] = {str(i): (str(lp), str(rp)) for i, (lp, rp) in enumerate(pairs)}
-    if getattr(args, "pairs", None):
+    if found is not None:
         s["pairing"] = found.describe()
-    c = res.calibration
-    from stereorig.core.calibrate.calibration import verdict
-    from stereorig.core.calibrate.quality import coverage, sample_params
-
-    cv_lines, cv = [], None
-    if not args.no_cross_validation:
-        from stereorig.core.calibrate.crossval import board_distance_m, cross_validate
-
-        zw = args.working_distance or board_distance_m(res)
-        try:
-            cv = run_job(cross_validate(res, opts, zw), prog)
-        except CalibrationError as e:  # too few pairs, a half that fails: say so, keep the calibration
-            s["cross_validation"] = {"problem": str(e)}
-            cv_lines = [str(e)]
-        else:
-            s["cross_validation"] = cv.as_dict()
-            s["cross_validation"]["working_distance_source"] = (
-                "--working-distance" if args.working_distance else "median board distance of the pairs"
+    if out.cross_validation is not None and args.working_distance:
+        s["cross_validation"]["working_distance_source"] = "--working-distance"
+    cv_lines = [out.cross_validation_problem] if out.cross_validation_problem else []
+    cv = out.cross_validation
+    if cv is not None:
+        cv_lines = [f"cross-validation ({cv.halves[0]} + {cv.halves[1]} pairs): {cv.verdict}"] + [
+            f"  at {z:.3g} m: halves {d:.3f} % apart (predicted σ {p:.3f} %), first/second half "
+            f"{h:.3f} % (σ {q:.3f} %)"
+            for z, d, p, h, q in zip(
+                cv.distances_m,
+                cv.depth_difference_pct,
+                cv.predicted_sigma_pct,
+                cv.chronological_pct,
+                cv.chronological_sigma_pct,
             )
-            cv_lines = [f"cross-validation ({cv.halves[0]} + {cv.halves[1]} pairs): {cv.verdict}"] + [
-                f"  at {z:.3g} m: halves {d:.3f} % apart (predicted σ {p:.3f} %), first/second half "
-                f"{h:.3f} % (σ {q:.3f} %)"
-                for z, d, p, h, q in zip(
-                    cv.distances_m,
-                    cv.depth_difference_pct,
-                    cv.predicted_sigma_pct,
-                    cv.chronological_pct,
-                    cv.chronological_sigma_pct,
-                )
-                if np.isfinite(p)
-            ]
-    # as the Calibrate step grades it, with the coverage of the pairs used (from their corners)
-    used = [p for p in obs.pairs if p.index not in opts.exclude]
-    v = verdict(res, coverage([sample_params(p.left, obs.board, obs.image_size) for p in used]), None, cv)
-    s["verdict"] = {"grade": v.grade, "reasons": list(v.reasons)}
+            if np.isfinite(p)
+        ]
+    v = out.verdict
     # the notes and the cross-validation are printed above it
-    deciding = [r for r in v.deciding if r not in res.notes and not r.startswith("cross-validation: ")]
+    deciding = [
+        r
+        for r in v.deciding
+        if r not in res.notes and not r.startswith("cross-validation") and r != out.cross_validation_problem
+    ]
     why = "; ".join(deciding) if deciding else ("see above" if v.deciding else "")
-    verdict_line = f"verdict: {v.grade}" + (f" ({why})" if why else "")
+    written = [f"written {args.output}"]
+    if args.report:
+        from stereorig.core.calibrate.report import write_outcome_report
+
+        report = Path(args.report)
+        if report.suffix.lower() != ".pdf":
+            report = report.with_suffix(".pdf")
+        write_outcome_report(report, out)
+        s["report"] = str(report)
+        written.append(f"written {report} (the calibration report)")
     text = "\n".join(
         [
-            f"calibrated from {len(c.pairs_used)} of {len(pairs)} pairs; stereo RMS {c.rms:.4f} px"
-            + (" (fisheye lens model)" if c.fisheye else ""),
+            f"calibrated from {len(c.pairs_used)} of {len(obs.pairs) + len(obs.rejected)} pairs; "
+            f"stereo RMS {c.rms:.4f} px" + (" (fisheye lens model)" if c.fisheye else ""),
+            *([f"pairs read with {reading.describe()}"] if reading.swapped else []),
             f"baseline {c.baseline_mm:.3f} (units of the square size, mm)",
             f"epipolar error {res.epipolar_rms_px:.3f} px RMS, {res.epipolar_max_px:.3f} px max",
             f"left  fx {c.left.fx:.2f} fy {c.left.fy:.2f} cx {c.left.cx:.2f} cy {c.left.cy:.2f}",
@@ -116,8 +129,8 @@ def cmd_calibrate(args):
             *[f"rejected {r.name}: {r.reason}" for r in obs.rejected],
             *res.notes,
             *cv_lines,
-            verdict_line,
-            f"written {args.output}",
+            f"verdict: {v.grade}" + (f" ({why})" if why else ""),
+            *written,
         ]
     )
     _emit(args, s, text)
@@ -312,6 +325,9 @@ def register(sub):
     )
     p.add_argument(
         "--no-cross-validation", action="store_true", help="skip calibrating two halves to cross-check"
+    )
+    p.add_argument(
+        "--report", metavar="REPORT.pdf", help="also write the calibration report (the window's Save report…)"
     )
     p.add_argument("-o", "--output", required=True, help="the calibration file to write (.yaml or .xml)")
 

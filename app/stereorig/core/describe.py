@@ -44,8 +44,10 @@ def describe_file(path: str | Path) -> dict:
                 "distortion_model": d["model"],
                 "tx": float(d["P"][0, 3]),
             }
+        from stereorig.core.calibrate.workflow import reading_of
+
         c, g = load_calibration(path)
-        return {
+        out = {
             "type": "stereo calibration",
             "size": list(c.image_size),
             "rms": c.rms if math.isfinite(c.rms) else None,  # an imported calibration has none
@@ -55,6 +57,9 @@ def describe_file(path: str | Path) -> dict:
             "fx_right": c.right.fx,
             "epipolar_rectified_focal_px": g.focal_px,
         }
+        if reading_of(c):  # which folder holds which camera, and a swap
+            out["pairs_read"] = reading_of(c)
+        return out
     if ext == ".pfm":
         a = read_pfm(path)
         fin = np.isfinite(a)

@@ -141,3 +141,19 @@ class StereoCalibration:
 
         rvec, _ = cv2.Rodrigues(np.asarray(self.R, float))
         return tuple(float(math.degrees(v)) for v in rvec.ravel())
+
+
+def same_calibration(a, b) -> bool:
+    """The same cameras and pose: the same object, or one read back from its file (a version
+    with other notes in its options is the same rig)."""
+    if a is b:
+        return True
+    if a is None or b is None or tuple(a.image_size) != tuple(b.image_size) or a.left.model != b.left.model:
+        return False
+    pairs = ((a.left.K, b.left.K), (a.right.K, b.right.K), (a.left.D, b.left.D), (a.right.D, b.right.D))
+    pairs += ((a.R, b.R), (a.T, b.T))
+    for x, y in pairs:
+        x, y = np.asarray(x, float), np.asarray(y, float)
+        if x.size != y.size or not np.allclose(x.ravel(), y.ravel(), rtol=1e-9, atol=1e-12):
+            return False
+    return True

@@ -288,3 +288,16 @@ def draw_lines(image: np.ndarray, spacing: int = 32, colour=(0, 255, 0)) -> np.n
     for y in range(spacing // 2, out.shape[0], spacing):
         cv2.line(out, (0, y), (out.shape[1] - 1, y), colour, 1)
     return out
+
+
+def rectification_check(calib, geom, left: np.ndarray, right: np.ndarray, spacing: int = 24) -> np.ndarray:
+    """The pair rectified side by side with guide lines and each valid region in magenta: what
+    the Calibrate step and the report show to check the rectification by eye."""
+    rl, rr = RectifyMaps(calib, geom).rectify(left, right)
+    x, y, w, h = geom.valid_roi
+    both = []
+    for im in (rl, rr):
+        im = draw_lines(im, spacing)
+        cv2.rectangle(im, (x, y), (x + w - 1, y + h - 1), (255, 0, 255), 1)
+        both.append(im)
+    return np.hstack(both)

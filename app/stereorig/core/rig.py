@@ -13,6 +13,9 @@ signal                 argument                    emitted when
 ``sourceFailed``       message (str)               the source reported an error or stalled
 ``sourceRecovered``    –                           frames flow again after a stall
 ``calibrationChanged`` StereoCalibration or None   a calibration was solved, loaded or cleared
+``outcomeChanged``     CalibrationOutcome or None  a calibration run's outcome became current, was
+                                                   re-judged, or no longer belongs (another session,
+                                                   a calibration loaded from a file)
 ``sessionChanged``     Session or None             another session was opened or started
 ``pairsChanged``       Session                     pairs were kept, deleted, imported or excluded
 ``matcherChanged``     MatcherParams               the matcher parameters changed
@@ -47,12 +50,17 @@ from stereorig.core.calibrate.session import AddResult, Session
 from stereorig.core.depth.matching import MatcherParams, preset
 from stereorig.core.depth.rangecheck import RangeRow
 from stereorig.core.errors import SessionError
+from stereorig.core.model import same_calibration
 
 MISALIGNMENT_KEYS = ("roll_deg", "pitch_deg", "toe_in_deg", "vertical_offset_mm")
 SAME_DISTANCE_M = 5e-4  # range rows closer than this are the same tape distance
 TRUE_CALIBRATION = "true calibration of the synthetic rig"
+# the settings the rig owns, with their valid ranges, declared once: the widgets' spin boxes,
+# the command line and the settings file read them from here
 DEFAULT_WORKING_DISTANCE_M = 2.0
+WORKING_DISTANCE_RANGE_M = (0.05, 100.0)  # where the technician will measure
 DEFAULT_ACCURACY_TARGET_PCT = 0.5
+ACCURACY_TARGET_RANGE_PCT = (0.001, 50.0)  # the depth σ the capture aims at, % of the distance
 
 
 class RigEvents(SignalGroup):
@@ -62,6 +70,7 @@ class RigEvents(SignalGroup):
     sourceFailed = Signal(str)
     sourceRecovered = Signal()
     calibrationChanged = Signal(object)
+    outcomeChanged = Signal(object)
     sessionChanged = Signal(object)
     pairsChanged = Signal(object)
     matcherChanged = Signal(object)
@@ -92,6 +101,7 @@ class Rig:
         self.geometry = None  # RectifyGeometry of the current calibration
         self.calibration_path: Path | None = None
         self.calibration_origin = ""  # in words: a file name, "solved in this session", ...
+        self.outcome = None  # CalibrationOutcome of the last calibration run (workflow.py)
         self.session: Session | None = None
         self.matcher: MatcherParams = preset("fast")
         self.misalignment: dict = dict.fromkeys(MISALIGNMENT_KEYS, 0.0)
@@ -285,12 +295,26 @@ class Rig:
         return max(rates) if rates else 0.0
 
     # -- calibration -----------------------------------------------------------------------
-    def set_calibration(self, calib, geometry=None, path: str | Path | None = None, origin: str = ""):
+    def set_calibration(
+        self,
+        calib,
+        geometry=None,
+        path: str | Path | None = None,
+        origin: str = "",
+        keep_outcome: bool = False,
+    ):
         """Make *calib* (or None) the current calibration; the rectification is computed from
         its alpha when not given. *origin* says where it came from in words (the file's name
-        when *path* is given)."""
+        when *path* is given). The current outcome stays only if it is *calib*'s own (its export
+        read back included), or *keep_outcome* (a version derived from it)."""
         from stereorig.core.rectification import stereo_rectify
 
+        if (
+            self.outcome is not None
+            and not keep_outcome
+            and not same_calibration(calib, self.outcome.calibration)
+        ):
+            self._clear_outcome()
         self.calibration = calib
         self.calibration_path = Path(path) if path else None
         self.calibration_origin = (
@@ -314,6 +338,44 @@ class Rig:
             calib, geom = load_calibration(path)
         self.set_calibration(calib, geom, path)
         return calib
+
+    def set_outcome(self, outcome):
+        """Make a calibration run's outcome (workflow.CalibrationOutcome) current, and its
+        calibration with the rectification it carries. An outcome of the current calibration
+        (re-judged at another working distance, against a ruler) replaces it without a new
+        calibrationChanged."""
+        self.outcome = outcome
+        if outcome.calibration is not self.calibration:
+            self.set_calibration(outcome.calibration, outcome.rectification, origin="solved in this session")
+            self.outcome = outcome
+        self.events.outcomeChanged.emit(outcome)
+
+    def _clear_outcome(self):
+        if self.outcome is not None:
+            self.outcome = None
+            self.events.outcomeChanged.emit(None)
+
+    def calibration_problem(self) -> str:
+        """Why the current calibration does not belong to the rig running (one sentence), or ""
+        when it fits or either is unknown: another image size, or other cameras by name."""
+        c, src = self.calibration, self.source
+        if c is None or src is None:
+            return ""
+        f = self.latest()
+        try:
+            size = (f.left.shape[1], f.left.shape[0]) if f is not None else tuple(src.size)
+        except Exception:
+            size = None
+        if size and tuple(c.image_size) != tuple(size):
+            w, h = c.image_size
+            return (
+                f"the calibration is of {w}x{h} images and the rig gives {size[0]}x{size[1]}: it belongs "
+                "to another rig or resolution (calibrate this one, or load its calibration)"
+            )
+        names = [m for m in self.settings_mismatch() if m.startswith(("left camera is", "right camera is"))]
+        if names:
+            return f"the calibration was made with other cameras ({names[0]}): calibrate this rig"
+        return ""
 
     def note_calibration_saved(self, path: str | Path):
         """The current calibration was written to *path* (an export): it is now its file, and
@@ -344,6 +406,11 @@ class Rig:
 
         if self.calibration_path is None or not isinstance(report, HealthReport):
             return None
+        made_with = getattr(report, "calibration", None)
+        if made_with is not None and not same_calibration(made_with, self.calibration):
+            return None  # checked against the calibration before this one: not this one's history
+        if self.calibration_problem():
+            return None  # a calibration of another rig: never recorded as a health check
         history = append_history(self.calibration_path, report)
         self.events.healthRecorded.emit(history)
         return history
@@ -361,9 +428,9 @@ class Rig:
             origin = f"{Path(saved_path).name} ({what}" + (
                 f" from {Path(old_path).name})" if old_path else ")"
             )
-            self.set_calibration(calib, path=saved_path, origin=origin)
+            self.set_calibration(calib, path=saved_path, origin=origin, keep_outcome=True)
         else:
-            self.set_calibration(calib, origin=f"{what}, not saved yet: export it")
+            self.set_calibration(calib, origin=f"{what}, not saved yet: export it", keep_outcome=True)
 
     def save_version(self, calib, what: str) -> Path | None:
         """Save *calib* as the next version of the current calibration's file (when it has one;
@@ -378,6 +445,13 @@ class Rig:
     # -- session ---------------------------------------------------------------------------
     def set_session(self, session: Session | None):
         self.session = session
+        o = self.outcome
+        if (
+            o is not None
+            and o.session_folder
+            and (session is None or not _same_folder(Path(o.session_folder), session.folder))
+        ):
+            self._clear_outcome()  # its pairs are another session's: its verdict is not this one's
         self.events.sessionChanged.emit(session)
 
     def open_session(self, folder: str | Path) -> Session:
@@ -490,8 +564,9 @@ class Rig:
         """The distance the rig will measure at (m): what cross-validation and the capture's
         "enough samples" judge the calibration at."""
         metres = float(metres)
-        if not 0.05 <= metres <= 100:
-            raise ValueError(f"a working distance of {metres} m is outside 0.05-100 m")
+        lo, hi = WORKING_DISTANCE_RANGE_M
+        if not lo <= metres <= hi:
+            raise ValueError(f"a working distance of {metres:g} m is outside {lo:g}-{hi:g} m")
         if metres != self.working_distance_m:
             self.working_distance_m = metres
             self.events.workingDistanceChanged.emit(metres)
@@ -499,11 +574,45 @@ class Rig:
     def set_accuracy_target(self, percent: float):
         """The depth σ (% of the distance) the capture aims at, at the working distance."""
         percent = float(percent)
-        if not 0.001 <= percent <= 50:
-            raise ValueError(f"a depth accuracy target of {percent} % is outside 0.001-50 %")
+        lo, hi = ACCURACY_TARGET_RANGE_PCT
+        if not lo <= percent <= hi:
+            raise ValueError(f"a depth accuracy target of {percent:g} % is outside {lo:g}-{hi:g} %")
         if percent != self.accuracy_target_pct:
             self.accuracy_target_pct = percent
             self.events.accuracyTargetChanged.emit(percent)
+
+    # -- settings the rig owns ---------------------------------------------------------------
+    def settings(self) -> dict:
+        """The rig's own settings as JSON values (the window's settings file keeps them): the
+        matcher, the working distance and the accuracy target."""
+        return {
+            "matcher": self.matcher.to_dict(),
+            "working_distance_m": self.working_distance_m,
+            "accuracy_target_pct": self.accuracy_target_pct,
+        }
+
+    def restore_settings(self, s: dict) -> list[str]:
+        """Apply saved settings; a value that is missing keeps the current one, a bad one is
+        skipped with a sentence (returned), never an exception."""
+        problems = []
+        if not isinstance(s, dict):
+            return problems
+        if isinstance(s.get("matcher"), dict):
+            try:
+                self.set_matcher(MatcherParams.from_dict(s["matcher"]))
+            except (ValueError, TypeError, KeyError) as e:
+                problems.append(f"saved matcher settings ignored: {e}")
+        for key, setter in (
+            ("working_distance_m", self.set_working_distance),
+            ("accuracy_target_pct", self.set_accuracy_target),
+        ):
+            v = s.get(key)
+            if isinstance(v, (int, float)) and not isinstance(v, bool):
+                try:
+                    setter(v)
+                except ValueError as e:
+                    problems.append(f"saved setting ignored: {e}")
+        return problems
 
     # -- range check -----------------------------------------------------------------------
     def add_range_rows(self, rows) -> tuple[int, int]:

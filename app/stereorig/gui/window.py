@@ -319,6 +319,14 @@ class MainWindow(QtWidgets.QMainWindow):
             for key, page in self.pages.items():
                 if key != "rig":
                     page.restore(s.get("pages", {}).get(key, {}))
+            # the rig's own settings (files written before they had a key: from the pages)
+            pages = s.get("pages", {}) if isinstance(s.get("pages"), dict) else {}
+            old = {
+                "matcher": (pages.get("depth") or {}).get("matcher"),
+                "working_distance_m": (pages.get("calibrate") or {}).get("working_distance_m"),
+            }
+            for problem in self.rig.restore_settings(s.get("rig") if isinstance(s.get("rig"), dict) else old):
+                log.warning("%s", problem)
         except (ValueError, TypeError, AttributeError) as e:  # a bad value in the file: ignore it
             log.warning("settings ignored: %s", e)
 
@@ -330,6 +338,7 @@ class MainWindow(QtWidgets.QMainWindow):
         }
         out["last_source"] = self.pages["rig"].settings()
         out["pages"] = {k: p.settings() for k, p in self.pages.items() if k != "rig"}
+        out["rig"] = self.rig.settings()
         return out
 
     def closeEvent(self, event):

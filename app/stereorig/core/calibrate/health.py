@@ -13,7 +13,7 @@ import json
 import math
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import cv2
@@ -41,6 +41,8 @@ class HealthReport:
     roll_deg: float
     pitch_deg: float
     verdict: str
+    # the calibration checked (not stored): a reading is only ever recorded as its history
+    calibration: object = field(default=None, compare=False, repr=False)
 
     def as_dict(self) -> dict:
         return {
@@ -182,7 +184,7 @@ def check_health(
         verdict = f"the calibration fits loosely: {signed(v, 2)} px (good up to {FITS_PX} px); watch it"
     else:
         verdict = f"the rig has moved: {signed(v, 2)} px — recalibrate or re-estimate the rotation"
-    return HealthReport(v, int(inl.sum()), roll, pitch, verdict)
+    return HealthReport(v, int(inl.sum()), roll, pitch, verdict, calib)
 
 
 class HealthMonitor:

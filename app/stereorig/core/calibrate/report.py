@@ -182,11 +182,13 @@ def write_report_pdf(
     excluded: tuple = (),
     range_rows=(),
     coverage: dict | None = None,
+    reading: str = "",
 ) -> Path:
     """Write the report (see the module docstring) atomically. *result* is a CalibrationResult,
     *verdict* its Verdict, *source* the rig's description, *excluded* the pair indices the
     technician left out, *range_rows* RangeRow-like rows (real_m, measured_m, rel_error,
-    uncertainty_m, frames)."""
+    uncertainty_m, frames), *reading* how the pairs were read (which folder is which camera, a
+    swap)."""
     from reportlab.lib.pagesizes import A4
     from reportlab.lib.units import mm
     from reportlab.pdfgen import canvas
@@ -205,6 +207,8 @@ def write_report_pdf(
     pg.text("Rig", 11, True, dy=16)
     w, h = c.image_size
     pg.wrapped(f"source: {source or '—'}")
+    if reading:
+        pg.wrapped(f"pairs read: {reading}")
     pg.text(
         f"image size: {w} x {h} px   lens model: "
         + (
@@ -287,3 +291,18 @@ def write_report_pdf(
     cv.showPage()
     cv.save()
     return atomic_write_bytes(path, buf.getvalue())
+
+
+def write_outcome_report(path, outcome, range_rows=()) -> Path:
+    """The report of a calibration run (workflow.CalibrationOutcome): what the Calibrate step's
+    *Save report…* and ``stereorig calibrate --report`` both write."""
+    return write_report_pdf(
+        path,
+        outcome.result,
+        outcome.verdict,
+        source=outcome.source,
+        excluded=tuple(outcome.reading.excluded),
+        range_rows=range_rows,
+        coverage=outcome.coverage,
+        reading=outcome.reading.describe(),
+    )

@@ -1,91 +1,51 @@
 """Calibrate step (the review the thesis did in MATLAB's Stereo Camera Calibrator): options,
-calibration in a worker with progress and Cancel, per-pair error chart with exclusion and
-recalibration from the stored corners, residuals, extrinsics in 3D, parameters with standard
-deviations and fields of view, rectification check, depth resolution, a verdict, export."""
+the calibration workflow (solve, cross-validation, verdict: core/calibrate/workflow.py) in a
+worker with progress and Cancel, per-pair error chart with exclusion and recalibration from the
+stored corners, residuals, extrinsics in 3D, parameters with standard deviations and fields of
+view, rectification check, depth resolution, the verdict, export. Everything shown is the rig's
+current outcome (``rig.outcome``): the page keeps no result of its own."""
 
 from __future__ import annotations
 
 import html
 from pathlib import Path
 
-import numpy as np
 from PySide6 import QtCore, QtWidgets
 
-from stereorig.core.calibrate.calibration import CalibOptions, calibrate, verdict
+from stereorig.core.calibrate.workflow import at_working_distance, run_calibration, session_reading
 from stereorig.core.errors import RigLayoutError, StereorigError
-from stereorig.core.rectification import RectifyMaps, draw_lines
 from stereorig.gui.export import export_with_dialog
 from stereorig.gui.jobs import start_job
 from stereorig.gui.pages.page import Page
 from stereorig.gui.widgets.banner import Banner
-from stereorig.gui.widgets.crossval_plot import CrossValidationPlot
-from stereorig.gui.widgets.depth_resolution_plot import DepthResolutionPlot
-from stereorig.gui.widgets.error_chart import ErrorChart
-from stereorig.gui.widgets.extrinsics_view import ExtrinsicsView
-from stereorig.gui.widgets.image_pane import ImagePane
-from stereorig.gui.widgets.parameter_table import ParameterTable
-from stereorig.gui.widgets.residual_view import ResidualView
+from stereorig.gui.widgets.calib_options import CalibOptionsPanel
+from stereorig.gui.widgets.calibration_results import CalibrationResults, pair_view
 from stereorig.gui.widgets.side_panel import SidePanel
 
-MODELS = [
-    ("radial2", "2 radial coefficients"),
-    ("radial3", "3 radial coefficients"),
-    ("rational", "rational model"),
-    ("fisheye", "fisheye (wide angle, Kannala–Brandt)"),
-]
 VERDICT_COLOUR = {"good": "#188038", "usable": "#b06000", "redo": "#c5221f"}
+IDLE = "Capture or import pairs, then press Calibrate."
 
 
 class CalibratePage(Page):
     title = "Calibrate"
-    calibrated = QtCore.Signal(object)  # CalibrationResult
+    calibrated = QtCore.Signal(object)  # CalibrationOutcome, once shown
 
     def __init__(self, *, rig, bridge, parent=None):
         super().__init__(rig=rig, bridge=bridge, parent=parent)
-        self.result = None
-        self.worker = None
-        self._images: dict = {}  # pair index -> (left, right) images of the result's session
-        self._rect: dict = {}  # pair index -> rectified pair with lines (drawn once computed)
+        self.worker = self.cv_worker = None
+        self._obs = None  # the observations of the last run (a swap or an exclusion reuses them)
         outer = QtWidgets.QHBoxLayout(self)
         self.side = SidePanel()
         side = self.side.column
         outer.addWidget(self.side, 0)
-        box = QtWidgets.QGroupBox("Options")
-        form = QtWidgets.QFormLayout(box)
-        self.model = QtWidgets.QComboBox()
-        for key, text in MODELS:
-            self.model.addItem(text, key)
-        self.model.setCurrentIndex(1)
-        self.tangential = QtWidgets.QCheckBox("Tangential distortion", checked=True)
-        self.fix_pp = QtWidgets.QCheckBox("Fix principal point at the centre")
-        self.fix_aspect = QtWidgets.QCheckBox("Fix aspect ratio (square pixels)")
-        self.alpha = QtWidgets.QDoubleSpinBox(minimum=0, maximum=1, value=0, singleStep=0.1, decimals=2)
-        self.alpha.setToolTip("Rectification: 0 keeps valid pixels only, 1 keeps every source pixel")
-        self.measured = QtWidgets.QDoubleSpinBox(minimum=0, maximum=5000, value=0, decimals=1, suffix=" mm")
-        self.measured.setSpecialValueText("not measured")
-        self.measured.setToolTip("The baseline you measured with a ruler, to check the calibration against")
-        self.model.setToolTip(
-            "Radial and rational: OpenCV's pinhole distortion, for lenses up to ~100°. Fisheye: "
-            "the Kannala–Brandt model (cv2.fisheye, ROS 'equidistant') for 100-180° webcams"
-        )
-        self.model.currentIndexChanged.connect(self._model_changed)
-        form.addRow("Lens model", self.model)
-        form.addRow(self.tangential)
-        form.addRow(self.fix_pp)
-        form.addRow(self.fix_aspect)
-        form.addRow("Rectification alpha", self.alpha)
-        form.addRow("Ruler baseline", self.measured)
-        self.working = QtWidgets.QDoubleSpinBox(
-            minimum=0.1, maximum=50, value=rig.working_distance_m, decimals=2, singleStep=0.1, suffix=" m"
-        )
-        self.working.setKeyboardTracking(False)  # one change when the typing is done, not per key
-        self.working.setToolTip(
-            "The distance you will measure at: the cross-validation reports how well the "
-            "calibration holds there"
-        )
-        self.working.valueChanged.connect(self._working_changed)
-        form.addRow("Working distance", self.working)
-        side.addWidget(box)
+        self.opts = CalibOptionsPanel(rig=rig, bridge=bridge)
+        self.opts.failed.connect(lambda m: self.banner.show_message(m, "error"))
+        self.opts.measuredChanged.connect(self._measured_changed)
+        # the panel's controls, where tests and the screenshots reach them
+        o = self.opts
+        self.model, self.alpha, self.measured, self.working = o.model, o.alpha, o.measured, o.working
+        self.tangential, self.fix_pp, self.fix_aspect = o.tangential, o.fix_pp, o.fix_aspect
+        side.addWidget(self.opts)
         row = QtWidgets.QHBoxLayout()
         self.calibrate_button = QtWidgets.QPushButton("Calibrate")
         self.calibrate_button.clicked.connect(lambda: self.start())
@@ -97,10 +57,9 @@ class CalibratePage(Page):
         self.progress = QtWidgets.QProgressBar()
         self.progress.setRange(0, 1000)
         side.addWidget(self.progress)
-        self.status = QtWidgets.QLabel("Capture or import pairs, then press Calibrate.")
+        self.status = QtWidgets.QLabel(IDLE)
         self.status.setWordWrap(True)
         side.addWidget(self.status)
-        row = QtWidgets.QHBoxLayout()
         self.exclude_button = QtWidgets.QPushButton("Exclude selected and recalibrate", enabled=False)
         self.exclude_button.clicked.connect(self.exclude_selected)
         self.restore_button = QtWidgets.QPushButton("Bring back excluded", enabled=False)
@@ -125,93 +84,74 @@ class CalibratePage(Page):
         self.banner = Banner()
         self.banner.actionClicked.connect(self._banner_action)
         main.addWidget(self.banner)
-        self.tabs = QtWidgets.QTabWidget()
+        self.tabs = CalibrationResults()
+        self.tabs.chart.selectionChanged.connect(lambda sel: self.exclude_button.setEnabled(bool(sel)))
+        self.tabs.shown.connect(self.calibrated.emit)
         main.addWidget(self.tabs, 1)
-        self.chart = ErrorChart()
-        self.chart.pairClicked.connect(self.show_pair)
-        self.chart.selectionChanged.connect(lambda sel: self.exclude_button.setEnabled(bool(sel)))
-        self.residuals = ResidualView()
-        errors_tab = QtWidgets.QWidget()
-        el = QtWidgets.QVBoxLayout(errors_tab)
-        el.addWidget(self.chart, 2)
-        el.addWidget(self.residuals, 3)
-        self.tabs.addTab(errors_tab, "Errors and residuals")
-        self.extrinsics = ExtrinsicsView()
-        self.tabs.addTab(self.extrinsics, "Extrinsics")
-        self.params = ParameterTable()
-        self.tabs.addTab(self.params, "Parameters")
-        rect_tab = QtWidgets.QWidget()
-        rl = QtWidgets.QVBoxLayout(rect_tab)
-        self.rect_label = QtWidgets.QLabel("")
-        self.rect_view = ImagePane("rectified pair")
-        rl.addWidget(self.rect_label)
-        rl.addWidget(self.rect_view, 1)
-        self.tabs.addTab(rect_tab, "Rectification")
-        self.depth_plot = DepthResolutionPlot()
-        self.tabs.addTab(self.depth_plot, "Depth resolution")
-        self.crossval = CrossValidationPlot()
-        self.tabs.addTab(self.crossval, "Cross-validation")
-        self.cv_worker = None
-        self.cv_line = ""  # the cross-validation's verdict line (in the verdict list once known)
-        self._halves, self._halves_for = None, None  # the halves' calibrations, per result
-        self.result_options = None  # the options the shown result was solved with
+        t = self.tabs  # the tabs' parts, where tests and the screenshots reach them
+        self.chart, self.residuals, self.extrinsics = t.chart, t.residuals, t.extrinsics
+        self.crossval, self.params, self.rect_view, self.depth_plot = (
+            t.crossval,
+            t.params,
+            t.rect_view,
+            t.depth_plot,
+        )
+        bridge.connect("outcomeChanged", self._outcome_changed, owner=self)
         bridge.connect("workingDistanceChanged", self._working_distance_changed, owner=self)
         bridge.connect("sessionChanged", self._session_changed, owner=self)
-        bridge.connect("pairsChanged", lambda s: self._update_exclusion_buttons(), owner=self)
+        bridge.connect("pairsChanged", lambda s: self._update_buttons(), owner=self)
+
+    # -- what the rig holds ------------------------------------------------------------------
+    @property
+    def outcome(self):
+        """The rig's current calibration outcome (workflow.CalibrationOutcome) or None."""
+        return self.rig.outcome
+
+    @property
+    def result(self):
+        o = self.rig.outcome
+        return o.result if o is not None else None
+
+    @property
+    def current_verdict(self):
+        o = self.rig.outcome
+        return o.verdict if o is not None else None
 
     @property
     def excluded(self) -> frozenset:
         """The pairs left out: the current session's (each session keeps its own)."""
         return self.rig.excluded
 
+    def options(self):
+        return self.opts.options(self.excluded)
+
     def _session_changed(self, s):
-        self._update_exclusion_buttons()
-        if s is not None and self.result is not None and self.worker is None:
+        self._update_buttons()
+        if self.worker is None and self.outcome is None:
             self.status.setText(
-                f"Session {s.folder.name}: {len(s.pairs)} pairs"
+                IDLE
+                if s is None or not s.pairs
+                else f"Session {s.folder.name}: {len(s.pairs)} pairs"
                 + (f", {len(s.excluded)} excluded" if s.excluded else "")
-                + ". Press Calibrate to solve it (the result shown is the previous session's)."
+                + ". Press Calibrate to solve it."
             )
 
-    def _update_exclusion_buttons(self):
-        self.restore_button.setEnabled(bool(self.excluded) and self.worker is None)
+    def _update_buttons(self):
+        idle, have = self.worker is None, self.outcome is not None
+        self.restore_button.setEnabled(bool(self.excluded) and idle)
+        for b in (self.export_button, self.report_button):
+            b.setEnabled(have)
+        if not have:
+            self.exclude_button.setEnabled(False)
 
-    def _model_changed(self, *_):
-        """The fisheye model has no tangential terms and estimates fx and fy apart."""
-        fisheye = self.model.currentData() == "fisheye"
-        for box in (self.tangential, self.fix_aspect):
-            box.setEnabled(not fisheye)
-            box.setToolTip("not part of the fisheye model" if fisheye else "")
-
-    def _working_changed(self, value: float):
-        try:
-            self.rig.set_working_distance(value)
-        except ValueError as e:
-            self.banner.show_message(str(e), "error")
-
-    def _working_distance_changed(self, metres: float):
-        if abs(self.working.value() - metres) > 1e-9:
-            self.working.setValue(metres)
-        if self.result is not None and self.worker is None:
-            self.start_cross_validation()
-
-    # -- calibration ------------------------------------------------------------------------
-    def options(self) -> CalibOptions:
-        return CalibOptions(
-            model=self.model.currentData(),
-            tangential=self.tangential.isChecked(),
-            fix_principal_point=self.fix_pp.isChecked(),
-            fix_aspect_ratio=self.fix_aspect.isEnabled() and self.fix_aspect.isChecked(),
-            alpha=self.alpha.value(),
-            exclude=frozenset(self.excluded),
-        )
-
-    def start(self, observations=None):
-        """Calibrate in a worker thread; the window stays responsive. Returns the worker."""
+    # -- running the workflow ---------------------------------------------------------------
+    def start(self, observations=None, swapped: bool = False):
+        """Run the calibration workflow in a worker; the window stays responsive. Returns the
+        worker. *swapped*: *observations* are the session's with left and right exchanged."""
         if self.worker is not None:
             return None
         self._stop_cross_validation()
-        session = self.rig.session
+        rig, session = self.rig, self.rig.session
         try:
             obs = observations or (session.observations() if session is not None else None)
             if obs is None:
@@ -220,13 +160,21 @@ class CalibratePage(Page):
         except StereorigError as e:
             self.banner.show_message(str(e), "error")
             return None
-        self._obs = obs
+        self._obs, self._swapped = obs, swapped
+        reading = session_reading(session, swapped, opts.exclude) if session is not None else None
+        src = (session.source if session is not None and session.source else "") or (
+            rig.source.name if rig.source is not None else ""
+        )
 
         def job():
-            res = yield from calibrate(obs, opts)
+            out = yield from run_calibration(
+                obs, opts, reading=reading, source=src,
+                session_folder=session.folder if session is not None else "",
+                working_distance_m=rig.working_distance_m, measured_baseline_mm=self.opts.measured_mm(),
+            )  # fmt: skip
             # what the result views need, prepared here so the GUI thread only draws it
-            first = res.calibration.pairs_used[0] if res.calibration.pairs_used else None
-            return res, res.residuals(), _pair_view(session, res, first), opts
+            first = out.calibration.pairs_used[0] if out.calibration.pairs_used else None
+            return out, out.result.residuals(), pair_view(out, first)
 
         self.calibrate_button.setEnabled(False)
         self.cancel_button.setEnabled(True)
@@ -234,15 +182,9 @@ class CalibratePage(Page):
         self.banner.hide()
         self.progress.setValue(0)
         self.worker = start_job(
-            job,
-            owner=self,
-            done=self._done,
-            failed=self._failed,
-            exception=self._offer_swap,
-            progress=self._progress,
-            cancelled=lambda: self.status.setText("Calibration cancelled."),
-            finished=self._finished,
-        )
+            job, owner=self, done=self._done, failed=self._failed, exception=self._offer_swap,
+            progress=self._progress, cancelled=self._cancelled, finished=self._finished,
+        )  # fmt: skip
         return self.worker
 
     def cancel(self):
@@ -253,15 +195,26 @@ class CalibratePage(Page):
         self.progress.setValue(int(1000 * p.fraction))
         self.status.setText(p.message)
 
+    def _cancelled(self):
+        self.progress.setValue(0)
+        self.status.setText("Calibration cancelled." + self._still_in_use())
+
     def _finished(self):
         self.worker = None
         self.calibrate_button.setEnabled(True)
         self.cancel_button.setEnabled(False)
-        self._update_exclusion_buttons()
+        self._update_buttons()
+
+    def _still_in_use(self) -> str:
+        o = self.outcome
+        if o is None:
+            return ""
+        return f" The calibration shown ({len(o.calibration.pairs_used)} pairs) is still the one in use."
 
     def _failed(self, msg: str):
         self.banner.show_message(msg, "error")
-        self.status.setText("Calibration failed.")
+        self.progress.setValue(0)
+        self.status.setText("Calibration failed." + self._still_in_use())
 
     SWAP = "Swap left and right and recalibrate"
 
@@ -275,133 +228,105 @@ class CalibratePage(Page):
 
     def swap_and_recalibrate(self):
         """Calibrate again with every pair's left and right exchanged (cameras plugged the other
-        way round). Live depth needs the cameras exchanged too (Rig step: Swap left/right)."""
-        if getattr(self, "_obs", None) is None:
+        way round); the outcome, the file and the report say so. Live depth needs the cameras
+        exchanged too (Rig step: Swap left/right)."""
+        if self._obs is None:
             return None
-        w = self.start(self._obs.swapped())
+        w = self.start(self._obs.swapped(), swapped=not getattr(self, "_swapped", False))
         if w is not None:
             w.returned.connect(
                 lambda _: self.banner.show_message(
-                    "Calibrated with left and right exchanged. Exchange the cameras on the Rig step "
-                    "too (Swap left/right), so that live depth sees them the same way.",
+                    "Calibrated with left and right exchanged (the file and the report say so). Exchange "
+                    "the cameras on the Rig step too (Swap left/right), so that live depth sees them the "
+                    "same way.",
                     "warning",
                 )
             )
         return w
 
     def _done(self, out):
-        """Show a result in small steps, each its own event, so the window never freezes."""
-        res, residuals, first_view, opts = out
-        self.result, self.result_options = res, opts
-        self._residuals = residuals
-        self._images, self._rect = {}, {}
-        self._store_view(first_view)
-        c = res.calibration
+        outcome, residuals, first_view = out
+        self._prepared = (outcome, residuals, first_view)
+        self.rig.set_outcome(outcome)  # outcomeChanged draws it
+
+    # -- drawing the outcome ------------------------------------------------------------------
+    def _outcome_changed(self, outcome):
+        self._update_buttons()
+        if outcome is None:  # another session, a calibration loaded from a file: nothing stale stays
+            self._stop_cross_validation()
+            self.tabs.clear()
+            self.verdict.setText("")
+            self.progress.setValue(0)
+            self._session_changed(self.rig.session)
+            return
+        self._show_verdict(outcome)
+        if self.tabs.outcome is not None and self.tabs.outcome.result is outcome.result:
+            self.tabs.judge(outcome)  # the same solve, judged again
+            return
+        prepared, self._prepared = getattr(self, "_prepared", None), None
+        residuals, first = prepared[1:] if prepared is not None and prepared[0] is outcome else (None, None)
+        res, c = outcome.result, outcome.calibration
         self.status.setText(
             f"Stereo RMS {c.rms:.4f} px from {len(c.pairs_used)} pairs "
             f"(left {res.left_rms:.3f}, right {res.right_rms:.3f} px alone); "
             f"epipolar error {res.epipolar_rms_px:.3f} px."
         )
-        self.chart.selected = set()
         self.exclude_button.setEnabled(False)
-        steps = [
-            lambda: self.chart.set_errors(c.pairs_used, c.per_view_errors, c.rms),
-            lambda: self.residuals.show_all(residuals),
-            lambda: self.show_pair(c.pairs_used[0]) if c.pairs_used else None,
-            lambda: self.extrinsics.set_result(c, res.board_corners_3d(), res.rvecs, res.tvecs),
-            lambda: self.params.set_calibration(c),
-            lambda: self.depth_plot.set_rig(res.rectification.focal_px, res.rectification.baseline_mm),
-            self._show_verdict,
-            lambda: self.rig.set_calibration(c, res.rectification),
-            lambda: self.calibrated.emit(res),
-            self.start_cross_validation,
-        ]
-        self._update_exclusion_buttons()
-        for b in (self.export_button, self.report_button):
-            b.setEnabled(True)
-        self._run_steps(steps, res)
+        self.tabs.show_outcome(outcome, residuals, first)
 
-    def _run_steps(self, steps, res):
-        if not steps or self.result is not res:
-            return
-        steps[0]()
-        # a short pause between steps lets the event loop paint and handle input
-        QtCore.QTimer.singleShot(15, self, lambda: self._run_steps(steps[1:], res))
-
-    def _show_verdict(self):
-        session = self.rig.session
-        cov = session.coverage() if session is not None and session.pairs else None
-        # the cross-validation of this result, once it is in, is one of the verdict's reasons
-        cv = self.crossval.cross_validation if self.cv_line.startswith("cross-validation: ") else None
-        v = verdict(self.result, cov, self.measured.value() or None, cv)
-        # the reasons that decided the verdict in bold
-        items = "".join(
+    def _show_verdict(self, outcome):
+        v = outcome.verdict
+        items = "".join(  # the reasons that decided the verdict in bold
             f"<li><b>{html.escape(r)}</b></li>" if r in v.deciding else f"<li>{html.escape(r)}</li>"
             for r in v.reasons
         )
-        if self.cv_line and cv is None:  # it could not be run: why, as a plain line
-            items += f"<li>{html.escape(self.cv_line)}</li>"
+        if outcome.reading.swapped:
+            items += f"<li>pairs read with {html.escape(outcome.reading.describe())}</li>"
         self.verdict.setText(
             f"<b style='color:{VERDICT_COLOUR[v.grade]}; font-size:16px'>Verdict: {v.grade}</b>"
             f"<ul style='margin-left:-20px'>{items}</ul>"
         )
-        self.current_verdict = v
 
-    # -- cross-validation -------------------------------------------------------------------
+    # -- judging again -------------------------------------------------------------------------
     def _stop_cross_validation(self):
         if self.cv_worker is not None:
             self.cv_worker.quit()
             self.cv_worker = None
 
-    def start_cross_validation(self):
-        """Calibrate two halves of the result's pairs in a worker (once per result, with the
-        result's own options) and show how far apart their depths are at the working distance
-        (the Cross-validation tab and a verdict line). Returns the worker."""
-        from stereorig.core.calibrate.crossval import calibrate_halves, compare_halves
+    def _working_distance_changed(self, metres: float):
+        o = self.outcome
+        if o is not None and self.worker is None:
+            self.start_cross_validation(metres)
 
+    def start_cross_validation(self, metres: float | None = None):
+        """Judge the current outcome at the working distance again, from the halves it already
+        solved, in a worker. Returns the worker."""
         self._stop_cross_validation()
-        res, opts, zw = self.result, self.result_options, self.rig.working_distance_m
-        if res is None:
+        o, rig = self.outcome, self.rig
+        if o is None:
             return None
-        self.cv_line = ""
-        cached = self._halves if self._halves_for is res else None
-        self.crossval.show_message(
-            "Cross-validation: comparing the halves…"
-            if cached
-            else "Cross-validation: calibrating two halves of the pairs…"
-        )
+        metres = rig.working_distance_m if metres is None else metres
+        self.crossval.show_message("Cross-validation: comparing the halves…")
 
-        def job():
-            halves = cached if cached is not None else (yield from calibrate_halves(res, opts))
-            return halves, compare_halves(res, halves, zw)
-
-        def done(out):
-            halves, cv = out
-            if self.result is res:
-                self._halves, self._halves_for = halves, res
-                self.crossval.set_cross_validation(cv)
-                self.cv_line = f"cross-validation: {cv.verdict}"
-                self._show_verdict()
-
-        def failed(msg):
-            if self.result is res:
-                self.crossval.show_message(msg)
-                self.cv_line = msg
-                self._show_verdict()
+        def done(new):
+            if rig.outcome is o:
+                rig.set_outcome(new)
 
         def finished():
             if self.cv_worker is worker:
                 self.cv_worker = None
 
         worker = start_job(
-            job,
-            owner=self,
-            done=done,
-            failed=failed,
-            finished=finished,
-        )
+            lambda: at_working_distance(o, metres), owner=self, done=done, finished=finished,
+            failed=lambda m: self.crossval.show_message(m),
+        )  # fmt: skip
         self.cv_worker = worker
         return worker
+
+    def _measured_changed(self, mm: float):
+        o = self.outcome
+        if o is not None:
+            self.rig.set_outcome(o.with_measured_baseline(mm))
 
     def exclude_selected(self):
         """Leave the selected pairs out (the session remembers it) and calibrate again."""
@@ -413,7 +338,7 @@ class CalibratePage(Page):
         except StereorigError as e:
             self.banner.show_message(str(e), "error")
             return None
-        return self.start(self._obs)
+        return self.start(self._obs, getattr(self, "_swapped", False))
 
     def restore_excluded(self):
         try:
@@ -421,72 +346,34 @@ class CalibratePage(Page):
         except StereorigError as e:
             self.banner.show_message(str(e), "error")
             return None
-        return self.start(self._obs)
-
-    # -- views ------------------------------------------------------------------------------
-    def _store_view(self, view):
-        if view is None:
-            return
-        index, images, rectified = view
-        self._images[index] = images
-        self._rect[index] = rectified
+        return self.start(self._obs, getattr(self, "_swapped", False))
 
     def show_pair(self, index: int):
-        """Residuals and the rectification check of a pair; its images are read and rectified
-        in a worker the first time."""
-        if self.result is None or index not in self.result.calibration.pairs_used:
-            return
-        if index not in self._images:
-            res, session = self.result, self.rig.session
-
-            def loaded(view):
-                if self.result is res:
-                    self._store_view(view)
-                    self._draw_pair(index)
-
-            start_job(lambda: _pair_view(session, res, index), done=loaded, owner=self)
-            return
-        self._draw_pair(index)
-
-    def _draw_pair(self, index: int):
-        res = self.result
-        k = list(res.calibration.pairs_used).index(index)
-        pair = res.used_pairs()[k]
-        res_l, _ = self._residuals[k]
-        imgs = self._images.get(index)
-        if imgs is not None:
-            self.residuals.show_pair(f"pair {index}, left", imgs[0], pair.left, res_l)
-        self.rect_label.setText(
-            f"Epipolar error over all used pairs: {res.epipolar_rms_px:.3f} px RMS, "
-            f"{res.epipolar_max_px:.3f} px max; valid region {res.rectification.valid_roi}"
-        )
-        if self._rect.get(index) is not None:
-            self.rect_view.set_title(f"pair {index} rectified (valid region in magenta)")
-            self.rect_view.set_image(self._rect[index])
+        self.tabs.show_pair(index)
 
     # -- export -----------------------------------------------------------------------------
     def export(self, path: str | None = None) -> bool:
-        if self.result is None:
+        o = self.outcome
+        if o is None:
             return False
         try:
-            path = export_with_dialog(self, self.result.calibration, self.result.rectification, path)
+            path = export_with_dialog(self, o.calibration, o.rectification, path)
         except (StereorigError, OSError) as e:
             self.banner.show_message(f"Cannot export: {e}", "error")
             return False
         if path:
-            what = (
-                "MATLAB stereoParameters"
-                if str(path).lower().endswith(".mat")
-                else "ROS left/right.yaml beside it"
-            )
+            self.rig.note_calibration_saved(path)  # it is the calibration's file now
+            mat = str(path).lower().endswith(".mat")
+            what = "MATLAB stereoParameters" if mat else "ROS left/right.yaml beside it"
             self.banner.show_message(f"Written {path} ({what}).", "info")
         return bool(path)
 
     def save_report(self, path: str | None = None) -> bool:
-        """One PDF a technician can file or send: the rig, the board, pairs used and left out,
-        the verdict, the error chart, the residuals, the parameters with their standard
-        deviations, the rectification check, the σZ curve and the range-check table."""
-        if self.result is None:
+        """One PDF a technician can file or send (core/calibrate/report.py): the rig and how its
+        pairs were read, the board, pairs used and left out, the verdict, the figures, the
+        parameters, the σZ curve and the range-check table."""
+        o = self.outcome
+        if o is None:
             return False
         if not path:
             path, _ = QtWidgets.QFileDialog.getSaveFileName(
@@ -494,26 +381,12 @@ class CalibratePage(Page):
             )
         if not path:
             return False
-        from stereorig.core.calibrate.report import write_report_pdf
+        from stereorig.core.calibrate.report import write_outcome_report
 
         if Path(path).suffix.lower() != ".pdf":
             path = str(Path(path).with_suffix(".pdf"))
-        session = self.rig.session
-        cov = session.coverage() if session is not None and session.pairs else None
-        src = self.rig.source
         try:
-            write_report_pdf(
-                path,
-                self.result,
-                self.current_verdict,
-                # where the pairs came from (the session says: captured, or imported from a
-                # folder), else the source running now
-                source=(session.source if session is not None and session.source else "")
-                or (src.name if src is not None else ""),
-                excluded=tuple(self.excluded),
-                range_rows=self.rig.range_rows,
-                coverage=cov,
-            )
+            write_outcome_report(path, o, self.rig.range_rows)
         except OSError as e:
             self.banner.show_message(f"Could not write {path}: {e.strerror or e}", "error")
             return False
@@ -522,58 +395,8 @@ class CalibratePage(Page):
 
     # -- settings ---------------------------------------------------------------------------
     def settings(self) -> dict:
-        return {
-            "model": self.model.currentData(),
-            "tangential": self.tangential.isChecked(),
-            "fix_principal_point": self.fix_pp.isChecked(),
-            "fix_aspect_ratio": self.fix_aspect.isChecked(),
-            "alpha": self.alpha.value(),
-            "measured_baseline_mm": self.measured.value(),
-            "working_distance_m": self.working.value(),
-        }
+        return self.opts.settings()  # the working distance is the rig's (saved with it)
 
     def restore(self, s: dict):
-        if not isinstance(s, dict):
-            return
-        i = self.model.findData(s.get("model"))
-        if i >= 0:
-            self.model.setCurrentIndex(i)
-        for key, box in (
-            ("tangential", self.tangential),
-            ("fix_principal_point", self.fix_pp),
-            ("fix_aspect_ratio", self.fix_aspect),
-        ):
-            if isinstance(s.get(key), bool):
-                box.setChecked(s[key])
-        if isinstance(s.get("alpha"), (int, float)):
-            self.alpha.setValue(float(s["alpha"]))
-        if isinstance(s.get("measured_baseline_mm"), (int, float)):
-            self.measured.setValue(float(s["measured_baseline_mm"]))
-        if isinstance(s.get("working_distance_m"), (int, float)):
-            self.working.setValue(float(s["working_distance_m"]))
-
-
-def _pair_view(session, res, index):
-    """(index, (left, right) or None, rectified pair with lines and the valid region or None),
-    read and computed off the GUI thread; images that cannot be read give None."""
-    import cv2
-
-    from stereorig.core.io.images import read_image
-
-    if index is None:
-        return None
-    rec = next((p for p in session.pairs if p.index == index), None) if session is not None else None
-    if rec is None:
-        return index, None, None
-    try:
-        imgs = read_image(session.path(rec.left)), read_image(session.path(rec.right))
-    except StereorigError:
-        return index, None, None
-    rl, rr = RectifyMaps(res.calibration, res.rectification).rectify(*imgs)
-    x, y, w, h = res.rectification.valid_roi
-    both = []
-    for im in (rl, rr):
-        im = draw_lines(im, 24)
-        cv2.rectangle(im, (x, y), (x + w - 1, y + h - 1), (255, 0, 255), 1)
-        both.append(im)
-    return index, imgs, np.hstack(both)
+        if isinstance(s, dict):
+            self.opts.restore(s)

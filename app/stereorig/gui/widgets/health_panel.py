@@ -13,6 +13,7 @@ from PySide6 import QtCore, QtWidgets
 from stereorig.core.calibrate.health import FITS_PX, MOVED_PX, HealthReport
 from stereorig.core.calibrate.reestimate import reestimate_rotation
 from stereorig.core.io.calibration_file import save_next_version
+from stereorig.core.model import same_calibration
 from stereorig.core.text import signed
 from stereorig.gui.jobs import start_job
 
@@ -96,8 +97,8 @@ class HealthPanel(QtWidgets.QGroupBox):
     def show_reading(self, reading):
         """A HealthReport, the sentence why there is none, or None (no calibration of this size)."""
         self.reading = reading
-        if reading is None:
-            text, key = "needs a calibration of this image size", "none"
+        if reading is None:  # the calibration is not this rig's: say why, in one sentence
+            text, key = self.rig.calibration_problem() or "needs a calibration of this image size", "none"
         elif isinstance(reading, str):
             text, key = reading, "none"
         else:
@@ -108,7 +109,13 @@ class HealthPanel(QtWidgets.QGroupBox):
         self.line.setText(f"Rig health: {text}")
         self.line.setStyleSheet(f"color:{COLOURS[key]};" + ("font-weight:600;" if key != "none" else ""))
         calib = self.rig.calibration
-        if isinstance(reading, HealthReport) and calib is not None and self._recorded_for is not calib:
+        if (
+            isinstance(reading, HealthReport)
+            and calib is not None
+            and self._recorded_for is not calib
+            # a reading of the calibration before this one is never this one's first check
+            and same_calibration(reading.calibration, calib)
+        ):
             self._recorded_for = calib
             if self.rig.calibration_path is None and not self.compact:
                 self._say("Export the calibration to keep a history of its checks beside it.")

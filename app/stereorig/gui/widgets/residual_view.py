@@ -55,6 +55,12 @@ class ResidualView(QtWidgets.QWidget):
         lay.addWidget(self.image, 3)
         lay.addWidget(self.scatter, 2)
 
+    def clear(self):
+        """No result: no residuals and no image."""
+        self.scatter.clear()
+        self.image.clear_image()
+        self.image.set_title("select a pair in the error chart")
+
     def show_all(self, residuals):
         self.scatter.clear()
         if not residuals:

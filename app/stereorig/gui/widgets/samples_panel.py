@@ -11,6 +11,7 @@ from PySide6 import QtCore, QtWidgets
 from stereorig.core.calibrate.calibration import CalibOptions
 from stereorig.core.calibrate.samples import assess_samples
 from stereorig.core.errors import StereorigError
+from stereorig.core.rig import ACCURACY_TARGET_RANGE_PCT, WORKING_DISTANCE_RANGE_M
 from stereorig.gui.jobs import start_job
 from stereorig.gui.widgets.integer_axis import IntegerAxis
 
@@ -25,12 +26,13 @@ class SamplesPanel(QtWidgets.QGroupBox):
         self._for = None  # (session, working distance) the history belongs to
         lay = QtWidgets.QVBoxLayout(self)
         form = QtWidgets.QFormLayout()
+        (wlo, whi), (tlo, thi) = WORKING_DISTANCE_RANGE_M, ACCURACY_TARGET_RANGE_PCT
         self.working = QtWidgets.QDoubleSpinBox(
-            minimum=0.1, maximum=50, value=rig.working_distance_m, decimals=2, singleStep=0.1, suffix=" m"
+            minimum=wlo, maximum=whi, value=rig.working_distance_m, decimals=2, singleStep=0.1, suffix=" m"
         )
         self.working.setToolTip("The distance you will measure at (the Calibrate step's too)")
         self.target = QtWidgets.QDoubleSpinBox(
-            minimum=0.01, maximum=20, value=rig.accuracy_target_pct, decimals=2, singleStep=0.05, suffix=" %"
+            minimum=tlo, maximum=thi, value=rig.accuracy_target_pct, decimals=3, singleStep=0.05, suffix=" %"
         )
         self.target.setToolTip("The depth σ, in % of the distance, that the calibration should reach there")
         for box in (self.working, self.target):
