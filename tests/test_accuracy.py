@@ -32,6 +32,7 @@ def sweep_rows():
     return rows
 
 
+@pytest.mark.slow
 def test_range_with_the_true_calibration_is_near_the_noise_bound(sweep_rows):
     s = summarise(sweep_rows)
     assert s["rows"] == 16 * len(SEEDS)
@@ -41,6 +42,7 @@ def test_range_with_the_true_calibration_is_near_the_noise_bound(sweep_rows):
     assert s["error_over_bound_rms"] <= 1.5
 
 
+@pytest.mark.slow
 def test_the_bound_is_what_the_noise_allows(sweep_rows):
     # the bound shrinks with texture contrast and box size: at 4 m (12 px) it is several times
     # larger than at 1 m (36 px); no estimator beats it, so no row can sit far below it on
@@ -53,6 +55,7 @@ def test_the_bound_is_what_the_noise_allows(sweep_rows):
     assert 0.5 < np.sqrt(np.mean(ratio**2))
 
 
+@pytest.mark.slow
 def test_the_plus_minus_covers_the_error_of_averaged_rows(sweep_rows):
     s = summarise(sweep_rows)
     # measured: 100 % within 2 σ and within 3 σ
@@ -60,6 +63,7 @@ def test_the_plus_minus_covers_the_error_of_averaged_rows(sweep_rows):
     assert s["within_3_sigma_pct"] == 100
 
 
+@pytest.mark.slow
 def test_the_plus_minus_of_single_frames_is_neither_too_small_nor_too_large():
     """One frame per measurement, the true disparity at the box centre from the target plane:
     the error / σ behaves like a standard normal (median |z| 0.674) within a tolerance."""
@@ -94,6 +98,7 @@ def own_calibration():
     return rig, run_job(calibrate(obs)).calibration
 
 
+@pytest.mark.slow
 def test_webcam_board_calibration_is_close_to_the_truth(own_calibration):
     rig, c = own_calibration
     t = rig.true_calibration()
@@ -105,6 +110,7 @@ def test_webcam_board_calibration_is_close_to_the_truth(own_calibration):
     assert 0.005 < c.rms < 0.5
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", [1, 2, 3, 4, 5])
 def test_focal_lengths_and_baseline_within_0_01_percent_on_other_seeds(seed):
     """Issue 13's goal for the app's calibration from 24 webcam-grade board pairs (9x6, 30 mm):
@@ -122,6 +128,7 @@ def test_focal_lengths_and_baseline_within_0_01_percent_on_other_seeds(seed):
     assert c.baseline_mm == pytest.approx(t.baseline_mm, rel=1e-4)
 
 
+@pytest.mark.slow
 def test_range_with_the_apps_own_calibration(own_calibration):
     rig, calib = own_calibration
     rig.set_board(None)
@@ -179,6 +186,7 @@ def test_ideal_profile_is_the_clean_rig():
         SyntheticRig(profile="dslr")
 
 
+@pytest.mark.slow
 def test_a_moving_board_is_blurred_skewed_and_refused_by_capture(tmp_path):
     from stereorig.core.calibrate.boards import detect
     from stereorig.core.calibrate.quality import board_edge_sharpness

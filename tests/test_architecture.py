@@ -7,6 +7,8 @@ import sys
 import zipfile
 from pathlib import Path
 
+import pytest
+
 from conftest import ROOT
 
 CORE = ROOT / "app" / "stereorig" / "core"
@@ -112,6 +114,7 @@ def test_core_is_split_by_the_data_path_in_layers():
     assert wrong == []
 
 
+@pytest.mark.slow
 def test_wheel_contains_resources_and_finds_them_when_installed(tmp_path):
     wheel_dir = tmp_path / "wheel"
     r = subprocess.run(

@@ -227,6 +227,7 @@ def test_a_board_spec_with_too_few_corners_is_refused_with_the_reason(shared):
     assert found == 0 and refused >= 8, (found, refused)
 
 
+@pytest.mark.slow
 def test_the_synthetic_boards_are_not_taken_for_larger_ones():
     from stereorig.core.acquire.synthetic import SyntheticRig
 

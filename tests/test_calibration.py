@@ -133,6 +133,7 @@ def test_real_752x480_rig(shared):
     assert max(abs(a) for a in c.rotation_angles_deg()) < 0.5
 
 
+@pytest.mark.slow
 def test_charuco_board_calibrates_with_partial_views():
     from stereorig.core.acquire.synthetic import SyntheticRig
 

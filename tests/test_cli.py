@@ -113,6 +113,7 @@ def test_calibrate_json(capsys, synthetic_pairs, tmp_path):
     assert rc == 0 and "verdict: redo (4 pairs used (too few; good from 15)" in out, out
 
 
+@pytest.mark.slow
 def test_calibrate_user_errors(capsys, synthetic_pairs, tmp_path):
     d, _ = synthetic_pairs
     rc, out, err = run(
@@ -149,6 +150,7 @@ def test_calibrate_user_errors(capsys, synthetic_pairs, tmp_path):
     assert rc == 2 and "cannot read the board" in err
 
 
+@pytest.mark.slow
 def test_rectify(capsys, synthetic_pairs, calib_file, tmp_path):
     d, _ = synthetic_pairs
     j = run_json(
@@ -395,6 +397,7 @@ def test_board(capsys, tmp_path):
     assert rc == 2 and "DPI" in err
 
 
+@pytest.mark.slow
 def test_capture_then_calibrate_the_session(capsys, tmp_path):
     j = run_json(
         capsys,
@@ -490,6 +493,7 @@ def test_bench_refuses_zero_workers(capsys):
     assert "at least 1" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_rangecheck_csv(capsys, tmp_path):
     j = run_json(capsys, "rangecheck", "--frames", "1", "--csv", tmp_path / "r.csv", "-q")
     assert j["rows"] and j["max_rel_error_pct"] <= 0.5

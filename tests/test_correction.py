@@ -26,6 +26,7 @@ def rig():
     return SyntheticRig(seed=4)  # the webcam profile
 
 
+@pytest.mark.slow
 def test_a_wrong_baseline_and_yaw_are_corrected_on_rendered_targets(rig):
     true = rig.true_calibration()
     wrong = _off(true, 0.05, 1.01)  # 1 % on the baseline, 0.05° of yaw (0.54 px of disparity)

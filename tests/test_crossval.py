@@ -104,6 +104,7 @@ def moved_capture():
     return _calibrate(frames)
 
 
+@pytest.mark.slow
 def test_kappa_is_one_for_independent_corner_noise_and_large_for_a_moved_camera(
     synthetic_calibration, moved_capture
 ):
@@ -163,6 +164,7 @@ def test_cancelling_stops_between_the_halves(synthetic_calibration):
         next(job)
 
 
+@pytest.mark.slow
 def test_calibrate_json_carries_the_cross_validation(tmp_path, capsys, board_rig_frames):
     import cv2
 

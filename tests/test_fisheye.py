@@ -100,6 +100,7 @@ def test_lens_projection_round_trips_and_its_jacobian_is_the_derivative():
     np.testing.assert_allclose(lens.project(pin, pts, rv, tv), ref.reshape(-1, 2))
 
 
+@pytest.mark.slow
 def test_fisheye_calibration_of_the_wide_rig_is_within_0_05_percent(wide):
     rig, obs, result = wide
     c, t = result.calibration, rig.true_calibration()
@@ -185,6 +186,7 @@ def test_fisheye_rectification_aligns_rows_and_keeps_most_of_the_view(wide):
     assert g1.focal_px < 0.8 * g.focal_px and g1.valid_roi[2] * g1.valid_roi[3] < w * h
 
 
+@pytest.mark.slow
 def test_range_with_the_fisheye_calibration_is_within_1_percent(wide):
     rig, _, result = wide
     rig.set_board(None)
@@ -246,6 +248,7 @@ def test_broken_fisheye_files_get_one_clear_message(tmp_path, wide):
     assert not CalibOptions(model="fisheye", fix_principal_point=True).joint
 
 
+@pytest.mark.slow
 def test_calibrate_fisheye_from_the_command_line(capsys, tmp_path, wide_frames):
     import json
 

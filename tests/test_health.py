@@ -25,6 +25,7 @@ def test_the_true_calibration_fits(rig):
     assert "still fits" in r.verdict
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("pitch", [0.25, -0.25])
 def test_a_pitched_camera_reads_f_tan_pitch(pitch):
     rig = SyntheticRig(seed=0)
@@ -110,6 +111,7 @@ def test_the_align_gauges_carry_the_health_check_once_a_period():
     assert abs(job(rig.read()).health.vertical_error_px) < 0.3
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("pitch", [0.0, 0.25])
 def test_the_live_monitors_capped_check_reads_as_the_full_one(pitch):
     """The Align and Depth monitors refine at most HealthMonitor.MAX_MATCHES matches (their CPU

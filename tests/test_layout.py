@@ -58,7 +58,8 @@ def test_swapped_cameras_are_detected_and_swap_fixes_them(capsys, shared, tmp_pa
     args += ["--board", "checkerboard:9x6:25", "-o", out]
     rc, _, err = run(capsys, *args)
     assert rc == 2 and "swapped" in err and "--swap" in err and not out.exists()
-    rc, stdout, err = run(capsys, *args, "--swap", "--json")
+    report = tmp_path / "report.pdf"
+    rc, stdout, err = run(capsys, *args, "--swap", "--json", "--no-cross-validation", "--report", report)
     assert rc == 0, err
     j = json.loads(stdout)
     assert j["baseline_mm"] > 1
@@ -66,6 +67,13 @@ def test_swapped_cameras_are_detected_and_swap_fixes_them(capsys, shared, tmp_pa
 
     calib, _ = load_calibration(out)
     assert float(calib.T.ravel()[0]) < 0 and calib.layout_problem() == ""
+    # bug: 'calibrate --swap' wrote the same file with no trace of the swap
+    assert calib.options["swapped"] is True and j["reading"]["swapped"] is True
+    assert j["reading"]["left_images"] == str(d) and j["files"]["0"][0].endswith("left01.jpg")
+    rc, info, _ = run(capsys, "info", out)
+    assert rc == 0 and "pairs_read: left and right exchanged" in info
+    # the report the window's Save report writes, from the command line
+    assert j["report"] == str(report) and report.read_bytes().startswith(b"%PDF")
 
 
 def test_swapped_observations_calibrate_to_a_swapped_rig_and_back(synthetic_calibration):

@@ -139,6 +139,7 @@ def test_at_half_resolution_the_colours_are_made_on_the_matched_pixels_and_equal
         np.testing.assert_array_equal(big, full)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("size", [(640, 360), (1280, 720)])
 def test_the_live_rectification_equals_the_fixed_point_remap_within_two_grey_levels(size):
     """rectify_live resamples with float maps (BGRA for the colour view): faster here, and it
@@ -159,6 +160,7 @@ def test_the_live_rectification_equals_the_fixed_point_remap_within_two_grey_lev
     assert g2l.ndim == 2 and np.abs(g2l.astype(int) - gl).max() <= 2 and np.array_equal(g2r, gr)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("size", [(1280, 720), (641, 361)])
 def test_below_scale_1_the_live_loop_rectifies_straight_to_the_matched_size_and_matches_the_same(size):
     """Matching at scale 0.5, the live loop reduces the raw pair (INTER_AREA) and remaps at the

@@ -103,6 +103,7 @@ def test_metrics_on_the_webcam_rig_target():
         assert m.plane_fit_rms_mm == pytest.approx(z * z * 1e6 / (f * b) * m.subpixel_rms_px, rel=0.25)
 
 
+@pytest.mark.slow
 def test_the_live_metrics_of_a_half_scale_match_take_each_matched_pixel_once():
     """Matched at scale 0.5, the live read-out computes the metrics on every second pixel of
     the box (the matched ones; the others are their copies): the same figures from a quarter

@@ -15,6 +15,7 @@ def test_depth_uncertainty_formula():
     assert depth_uncertainty(2.0, 600, 0.08, 0.25) == pytest.approx(4 * 0.25 / 48)
 
 
+@pytest.mark.slow
 def test_range_check_on_synthetic_rig_within_half_a_percent():
     rig = SyntheticRig(width=640, height=480, baseline_mm=80.0)
     rows = run_job(synthetic_range_check(rig, params=preset("balanced"), frames_per_step=2))

@@ -25,6 +25,7 @@ def _rotation_error_deg(a, b):
     return np.degrees(cv2.Rodrigues(np.asarray(a.R) @ np.asarray(b.R).T)[0].ravel())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed,pitch,roll", [(0, 0.25, 0.0), (1, 0.3, 0.2), (2, -0.2, -0.3)])
 def test_a_knocked_camera_is_found_again(seed, pitch, roll):
     old, truth, pair = _knocked(seed, pitch_deg=pitch, roll_deg=roll)

@@ -32,6 +32,7 @@ class FakeClock:
         return self.t
 
 
+@pytest.mark.slow
 def test_timed_capture_writes_pairs_and_manifest(tmp_path):
     rig = SyntheticRig(board=SPEC, board_period=10, seed=1)
     s = Session.create(tmp_path / "sess", parse_board_spec(SPEC), rig.name)
@@ -207,6 +208,7 @@ def test_killed_capture_loses_no_reported_pair(tmp_path):
     assert np.all([len(q.ids) == 54 for q in s.pairs])
 
 
+@pytest.mark.slow
 def test_capture_from_a_camera_that_stops_delivering_keeps_what_it_saved(tmp_path):
     import threading
 

@@ -28,6 +28,7 @@ def _capture(window, qtbot, folder, count=6, interval=0.4):
     return page
 
 
+@pytest.mark.slow
 def test_timed_capture_writes_pairs_and_manifest(window, qtbot, tmp_path):
     page = _capture(window, qtbot, tmp_path / "s", count=6)
     assert page.kept_in_run == 6
@@ -76,6 +77,7 @@ def test_capture_now_and_live_corners(window, qtbot, tmp_path):
     qtbot.waitUntil(lambda: len(page.log) == 1, timeout=5000)
 
 
+@pytest.mark.slow
 def test_live_corners_are_drawn_where_the_board_is_in_the_frame_shown(window, qtbot):
     """A board jumping to a new pose every 4 frames: the corners drawn are those of the image
     shown (they trailed beside a moving board when drawn over a newer frame)."""

@@ -151,6 +151,7 @@ def test_the_3d_view_keeps_its_viewpoint(window, qtbot):
     assert page.cloud.camera() == cam
 
 
+@pytest.mark.slow
 def test_range_check_auto_mode(window, qtbot, tmp_path):
     window.steps.setCurrentRow(5)
     page = window.page("range")
@@ -354,6 +355,7 @@ def test_the_colour_map_choice_reaches_the_view_the_bar_and_the_saved_png(window
     page.colour_map.setCurrentText("turbo")
 
 
+@pytest.mark.slow
 def test_a_matcher_that_cannot_keep_up_is_named_with_what_to_change(window, qtbot):
     from stereorig.core.depth.matching import preset
 
@@ -525,6 +527,7 @@ def test_depth_says_when_the_cameras_differ_from_the_calibrations(window, qtbot)
     qtbot.waitUntil(lambda: not page.settings_warning.isVisible(), timeout=5000)
 
 
+@pytest.mark.slow
 def test_tune_on_the_box_applies_better_settings(window, qtbot):
     src = window.rig.source
     src.set_target(1500.0)
@@ -543,6 +546,7 @@ def test_tune_on_the_box_applies_better_settings(window, qtbot):
     assert page.matcher.params() == window.rig.matcher
 
 
+@pytest.mark.slow
 def test_matched_at_half_scale_the_views_cover_the_full_grid_and_nothing_full_size_is_made_live(
     window, qtbot, tmp_path
 ):

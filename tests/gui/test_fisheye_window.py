@@ -30,6 +30,7 @@ def test_the_wide_rig_measures_through_its_fisheye_calibration(stepped_window):
     assert rig_page.spec()["lens"] == "fisheye"
 
 
+@pytest.mark.slow
 def test_calibrate_with_the_fisheye_model(window, qtbot):
     from stereorig.core.acquire.synthetic import SyntheticRig
 

@@ -78,6 +78,7 @@ def test_exclusions_belong_to_their_session(window, qtbot, monkeypatch, sessions
     assert Session.open(a).excluded == set()
 
 
+@pytest.mark.slow
 def test_misalignment_edited_on_either_page_shows_on_the_other_and_is_saved(window, qtbot):
     rig_page, align = window.page("rig"), window.page("align")
     assert all(b.toolTip().startswith("+ ") for b in align.misalignment.boxes.values())  # which sign
@@ -95,6 +96,7 @@ def test_misalignment_edited_on_either_page_shows_on_the_other_and_is_saved(wind
     assert (cfg.roll_deg, cfg.pitch_deg) == (0.0, 0.3)
 
 
+@pytest.mark.slow
 def test_choosing_or_typing_a_folder_switches_the_session_at_once(window, qtbot, sessions):
     a, b = sessions
     window.steps.setCurrentRow(2)
@@ -155,6 +157,7 @@ def test_swapped_cameras_are_named_and_one_click_recalibrates_them(
     assert np.array_equal(cal.tabs._images[first][0], read_image(s.path(rec.right)))
 
 
+@pytest.mark.slow
 def test_new_session_starts_an_empty_one_at_once(window, sessions):
     a, _ = sessions
     cap = window.page("capture")

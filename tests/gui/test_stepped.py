@@ -17,6 +17,7 @@ def test_no_live_threads_run_in_stepping_mode(stepped_window):
     assert w.page("rig").left_view.image.image is not None
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("roll", [2.0, -1.0])
 def test_the_roll_gauge_reads_the_misalignment_set_on_the_rig_page(stepped_window, roll):
     w = stepped_window

@@ -95,6 +95,7 @@ def test_steps_and_status(window, qtbot):
     assert "baseline 80.0 mm" in window.status_calib.text()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("roll", [2.0, -1.0])
 def test_roll_gauge_follows_the_misalignment(window, qtbot, roll):
     window.steps.setCurrentRow(1)
@@ -108,6 +109,7 @@ def test_roll_gauge_follows_the_misalignment(window, qtbot, roll):
     assert "Roll the right camera" in page.gauges.advice.text()
 
 
+@pytest.mark.slow
 def test_the_align_step_says_when_the_rig_has_moved_since_its_calibration(window, qtbot):
     """The synthetic rig's true calibration fits until the right camera is pitched; then the
     health line turns red with the pitch it implies (checked every second)."""
@@ -122,6 +124,7 @@ def test_the_align_step_says_when_the_rig_has_moved_since_its_calibration(window
     qtbot.waitUntil(lambda: "still fits" in page.gauges.health.text(), timeout=15000)
 
 
+@pytest.mark.slow
 def test_re_estimate_the_rotation_from_the_align_step_and_keep_a_history(window, qtbot, tmp_path):
     """A knocked rig: the health line turns red; Re-estimate rotation finds the pitch from the
     scene, saves calib.v2.yaml beside the old file and the line turns green again. Each visit
@@ -164,6 +167,7 @@ def test_align_modes_render(window, qtbot):
     assert not page.right_view.isVisible() or page.mode.currentText() not in ("Blend",)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("step", ["align", "depth"])
 def test_event_loop_keeps_ticking_under_live_load(window, qtbot, step):
     # Align: live views plus the analysis processor; Depth: disparity, 3D cloud, two workers
@@ -199,6 +203,7 @@ def test_event_loop_keeps_ticking_under_live_load(window, qtbot, step):
     assert shown > first_shown and 0 <= latest - shown <= 30, (first_shown, shown, latest)
 
 
+@pytest.mark.slow
 def test_close_while_streaming_releases_everything_quickly(qtbot):
     import threading
 
@@ -240,6 +245,7 @@ def test_camera_disappearing_shows_a_message_and_reconnects(window, qtbot):
     )
 
 
+@pytest.mark.slow
 def test_camera_failing_on_open_and_mismatched_sizes(window, qtbot):
     page = window.page("rig")
     window.rig.set_source(FakeSource(fail_on_open=True), {})
@@ -253,6 +259,7 @@ def test_camera_failing_on_open_and_mismatched_sizes(window, qtbot):
     qtbot.waitUntil(lambda: window.rig.capture_fps() > 5 and not page.banner.isVisible(), timeout=5000)
 
 
+@pytest.mark.slow
 def test_replay_folders_source(window, qtbot, tmp_path):
     import cv2
 
@@ -320,6 +327,7 @@ def test_load_and_export_calibration(window, qtbot, tmp_path):
     assert not window.load_calibration(str(tmp_path / "bad.yaml"))
 
 
+@pytest.mark.slow
 def test_screenshots_of_each_page(window, qtbot, tmp_path):
     from stereorig.gui.screenshots import save_page_screenshots
 
@@ -349,6 +357,7 @@ def test_a_frame_that_never_comes_is_reported(window, qtbot):
     assert fake.released.is_set() and not fake.is_open
 
 
+@pytest.mark.slow
 def test_opening_and_closing_the_window_20_times_leaves_nothing_behind(qtbot):
     import gc
     import threading
@@ -405,6 +414,7 @@ def test_broken_calibration_files_give_a_dialog_not_a_crash(window, monkeypatch)
     assert window.load_calibration(str(corpus / "good.yaml"))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", ["SIGTERM", "SIGINT"])
 def test_a_signal_to_quit_closes_the_window_as_quit_does(tmp_path, sig):
     """SIGTERM and SIGINT save the settings, release the source and exit 0 (as File > Quit)."""
@@ -436,6 +446,7 @@ def test_a_signal_to_quit_closes_the_window_as_quit_does(tmp_path, sig):
     assert saved["last_source"]["kind"] == "synthetic" and "window" in saved
 
 
+@pytest.mark.slow
 def test_the_last_calibration_comes_back_at_start_and_labels_say_what_they_are(
     qtbot, isolated_settings, tmp_path
 ):
