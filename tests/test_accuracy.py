@@ -1,6 +1,6 @@
 """Accuracy on the webcam-grade synthetic rig (the default profile): range against the
 noise-limited bound, the honesty of the ±, and the app's own calibration. Figures measured on
-this rig are in README; the limits here are the issue's goals."""
+this rig are in docs/accuracy.md; the limits here are the issue's goals."""
 
 import numpy as np
 import pytest
@@ -142,6 +142,7 @@ def test_range_with_the_apps_own_calibration(own_calibration):
     assert s["within_3_sigma_pct"] == 100
 
 
+@pytest.mark.slow
 def test_webcam_profile_looks_like_two_cheap_webcams():
     rig = SyntheticRig(seed=1)
     f = rig.read()
@@ -176,6 +177,7 @@ def test_webcam_profile_looks_like_two_cheap_webcams():
     ok, buf = cv2.imencode(".jpg", ideal.left, [cv2.IMWRITE_JPEG_QUALITY, 82])
 
 
+@pytest.mark.slow
 def test_ideal_profile_is_the_clean_rig():
     rig = SyntheticRig(seed=1, profile="ideal")
     f = rig.read()
@@ -268,6 +270,7 @@ def test_a_box_that_cannot_be_measured_gets_a_reason_not_a_number():
     assert m is None and "% of the box has a disparity" in why
 
 
+@pytest.mark.slow
 def test_range_rows_carry_the_depth_quality_metrics():
     from stereorig.core.depth.rangecheck import rows_to_csv
 

@@ -65,6 +65,7 @@ def test_detect_synthetic_board_subpixel(board_rig_frames):
     assert max(errs) < 0.1
 
 
+@pytest.mark.slow
 def test_corner_refinement_beats_opencvs_sample_recipe(board_rig_frames):
     """Against the true corners of the webcam-grade rig: refine_corners (cornerSubPix on the
     image smoothed by σ 1 px, window 0.45 x the spacing, then the corner model fitted to the
@@ -210,6 +211,7 @@ def _found_and_refused(files, spec_text):
     return found, refused
 
 
+@pytest.mark.slow
 def test_a_board_spec_with_too_few_corners_is_refused_with_the_reason(shared):
     """findChessboardCorners finds an 8x6 grid inside a 9x6 board; calibrating from it gave
     12 of OpenCV's 13 pairs, a 3 px epipolar error and exit 0. The right spec is never refused."""

@@ -121,6 +121,7 @@ def test_opencv_sample_pairs_match_plain_opencv(shared):
     assert res.epipolar_rms_px < 0.3
 
 
+@pytest.mark.slow
 def test_real_752x480_rig(shared):
     d = shared / "rig-752x480-11x8"
     pairs = list(zip(sorted(glob.glob(str(d / "left*.jpg"))), sorted(glob.glob(str(d / "right*.jpg")))))

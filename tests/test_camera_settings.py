@@ -89,6 +89,7 @@ def test_settings_go_from_the_capture_into_the_calibration_file(tmp_path, board_
     assert "not recorded" in describe(None) and "gain not reported" not in describe(back.camera_settings)
 
 
+@pytest.mark.slow
 def test_differences_are_said_in_sentences_geometry_first():
     webcam = SyntheticRig(seed=0).camera_settings()
     assert compare_settings(webcam, webcam) == []
@@ -111,6 +112,7 @@ def test_a_damaged_settings_block_is_ignored_not_trusted():
     assert s["name"] is None and s["resolution"] is None and s["focus"] is None and s["gain"] is None
 
 
+@pytest.mark.slow
 def test_the_rig_says_when_the_cameras_differ(tmp_path):
     from stereorig.core.rig import Rig
 

@@ -72,6 +72,7 @@ def calib_file(synthetic_pairs, tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 def test_calibrate_json(capsys, synthetic_pairs, tmp_path):
     d, scene = synthetic_pairs
     j = run_json(

@@ -39,6 +39,7 @@ def render(offset, A, square=22.0, size=(200, 160), blur=1.0, ss=8, noise=0.0, s
     return img, truth
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("skew", [0.0, 0.35])
 def test_noise_free_corners_are_found_to_a_few_thousandths_of_a_pixel(skew):
     rng = np.random.default_rng(1)
@@ -60,6 +61,7 @@ def test_noise_free_corners_are_found_to_a_few_thousandths_of_a_pixel(skew):
     assert np.abs(e).max() < 0.006
 
 
+@pytest.mark.slow
 def test_on_noisy_corners_the_fit_beats_cornersubpix():
     rng = np.random.default_rng(2)
     ours, subpix = [], []

@@ -128,6 +128,7 @@ def test_kappa_is_one_for_independent_corner_noise_and_large_for_a_moved_camera(
     assert res.calibration.std["left.fx"] == pytest.approx(float(std[0, 0]) * np.sqrt(kappa), rel=1e-3)
 
 
+@pytest.mark.slow
 def test_a_camera_moved_during_capture_makes_the_halves_disagree(moved_capture):
     """The right camera turned by 0.05° half-way through: the RMS stays 'good' (0.11 px) but
     the halves' depths disagree by 13-92 × their predicted σ (seeds 0-5; the first/second

@@ -65,6 +65,7 @@ def test_the_wide_rig_sees_130_degrees_through_a_fisheye_lens():
     assert source_from_spec("synthetic:lens=fisheye,fov=120").config.fov_deg == 120
 
 
+@pytest.mark.slow
 def test_lens_projection_round_trips_and_its_jacobian_is_the_derivative():
     rig = SyntheticRig(lens="fisheye")
     cam = rig.left_intr
@@ -135,6 +136,7 @@ def ray_angle_error_deg(cam, truth, px):
     return np.degrees(np.abs(np.arctan(np.hypot(*a.T)) - np.arctan(np.hypot(*b.T))))
 
 
+@pytest.mark.slow
 def test_pinhole_models_fit_the_boards_but_not_the_wide_lens_beyond_them(wide):
     rig, obs, fe = wide
     t = rig.true_calibration()
@@ -277,6 +279,7 @@ def test_calibrate_fisheye_from_the_command_line(capsys, tmp_path, wide_frames):
     assert "fisheye calibration" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_a_calibration_for_other_lenses_is_said_to_be_for_other_cameras():
     from stereorig.core.camera_settings import compare_settings
 
@@ -286,6 +289,7 @@ def test_a_calibration_for_other_lenses_is_said_to_be_for_other_cameras():
     assert compare_settings(normal.camera_settings(), SyntheticRig().camera_settings()) == []
 
 
+@pytest.mark.slow
 def test_health_check_and_rotation_re_estimate_on_the_wide_rig():
     from stereorig.core.calibrate.health import check_health
     from stereorig.core.calibrate.reestimate import reestimate_rotation
@@ -325,6 +329,7 @@ def test_cross_validation_of_a_fisheye_calibration(wide):
     assert all(np.isfinite(cv.predicted_sigma_pct[:2]))
 
 
+@pytest.mark.slow
 def test_cross_validation_says_when_the_poses_do_not_determine_the_lens_model(wide):
     from stereorig.core.calibrate.crossval import cross_validate
 

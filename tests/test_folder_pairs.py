@@ -74,6 +74,7 @@ def test_replay_and_the_source_spec_take_one_folder(shared):
     assert isinstance(s, ImageFolderSource) and s.right is None
 
 
+@pytest.mark.slow
 def test_calibrate_pairs_dir_matches_two_globs(capsys, shared, tmp_path):
     d = shared / "opencv-stereo-calib"
     common = ["--board", "checkerboard:9x6:25", "--json", "-q"]

@@ -279,3 +279,19 @@ def test_a_ros_camera_info_file_says_what_it_is(shared):
 
     with pytest.raises(FormatError, match="ROS camera_info file.*import-ros"):
         load_calibration(shared / "ros-camera-info" / "a" / "left.yaml")
+
+
+def test_the_export_registry_writes_each_format_by_its_suffix(tmp_path, synthetic_calibration):
+    """Adding an export format is its writer and one registry entry: the window's dialog and
+    'calibrate --export' both read the registry."""
+    from stereorig.core.errors import FormatError
+    from stereorig.core.io.export import EXPORTERS, dialog_filters, export, exporter_for
+
+    _, _, res = synthetic_calibration
+    fmt, paths = export(tmp_path / "c.yaml", res.calibration, res.rectification)
+    assert fmt is EXPORTERS[0] and {p.name for p in paths} == {"c.yaml", "left.yaml", "right.yaml"}
+    fmt, paths = export(tmp_path / "c.mat", res.calibration, res.rectification)
+    assert fmt.suffixes == (".mat",) and paths[0].read_bytes()[:6] == b"MATLAB"
+    assert all(e.dialog_filter() in dialog_filters() for e in EXPORTERS)
+    with pytest.raises(FormatError, match=r"\.ply.*\.yaml"):
+        exporter_for(tmp_path / "c.ply")

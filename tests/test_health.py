@@ -16,6 +16,7 @@ def rig():
     return SyntheticRig(seed=0)  # the webcam profile
 
 
+@pytest.mark.slow
 def test_the_true_calibration_fits(rig):
     calib = rig.true_calibration()
     f = rig.read()
@@ -64,6 +65,7 @@ def test_history_is_kept_beside_the_calibration(rig, tmp_path):
     assert len(append_history(cal, r)) == 1
 
 
+@pytest.mark.slow
 def test_health_command(capsys, tmp_path):
     from stereorig.cli import main
     from stereorig.core.io import save_calibration
@@ -92,6 +94,7 @@ def test_health_command(capsys, tmp_path):
     assert rc == 2 and "same images" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_the_align_gauges_carry_the_health_check_once_a_period():
     from stereorig.core.calibrate.alignment import AlignAnalysis
 

@@ -59,6 +59,10 @@ def test_swapped_cameras_are_detected_and_swap_fixes_them(capsys, shared, tmp_pa
     rc, _, err = run(capsys, *args)
     assert rc == 2 and "swapped" in err and "--swap" in err and not out.exists()
     report = tmp_path / "report.pdf"
+    mat = tmp_path / "c.mat"
+    rc, _, err = run(capsys, *args, "--swap", "--export", tmp_path / "c.ply")
+    assert rc == 2 and "'.ply'" in err and not out.exists()  # said before the solve
+    args += ["--export", mat]
     rc, stdout, err = run(capsys, *args, "--swap", "--json", "--no-cross-validation", "--report", report)
     assert rc == 0, err
     j = json.loads(stdout)
@@ -74,6 +78,7 @@ def test_swapped_cameras_are_detected_and_swap_fixes_them(capsys, shared, tmp_pa
     assert rc == 0 and "pairs_read: left and right exchanged" in info
     # the report the window's Save report writes, from the command line
     assert j["report"] == str(report) and report.read_bytes().startswith(b"%PDF")
+    assert mat.read_bytes()[:6] == b"MATLAB"  # --export, in the format its suffix names
 
 
 def test_swapped_observations_calibrate_to_a_swapped_rig_and_back(synthetic_calibration):

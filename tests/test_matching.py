@@ -78,6 +78,7 @@ def rectified_synthetic():
     return rl, rr, gt.astype(np.float32)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["fast", "balanced", "quality"])
 def test_disparity_matches_truth_on_synthetic(rectified_synthetic, name):
     rl, rr, gt = rectified_synthetic

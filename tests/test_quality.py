@@ -81,6 +81,7 @@ def test_a_box_without_enough_valid_pixels_is_refused(geom):
         flat_wall_metrics(geom, disp, (100, 100, 40, 40))
 
 
+@pytest.mark.slow
 def test_metrics_on_the_webcam_rig_target():
     rig = SyntheticRig(seed=0)
     calib = rig.true_calibration()

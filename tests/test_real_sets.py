@@ -60,6 +60,7 @@ def real_set(request, shared):
     return request.param, pairs, spec, run_job(calibrate_images(pairs, spec))
 
 
+@pytest.mark.slow
 def test_calibration_is_at_least_as_good_as_plain_opencv(real_set):
     name, pairs, spec, res = real_set
     rms, used = plain_opencv(pairs, (spec.cols, spec.rows), spec.square_mm)

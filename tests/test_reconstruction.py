@@ -26,6 +26,7 @@ def test_range_check_on_synthetic_rig_within_half_a_percent():
     assert all(r.valid_fraction > 0.8 for r in rows)
 
 
+@pytest.mark.slow
 def test_range_check_with_a_calibrated_rig(synthetic_calibration):
     rig, _, res = synthetic_calibration
     scene = SyntheticRig(width=640, height=480, seed=3)
@@ -33,6 +34,7 @@ def test_range_check_with_a_calibrated_rig(synthetic_calibration):
     assert summarise(rows)["max_rel_error_pct"] <= 0.5
 
 
+@pytest.mark.slow
 def test_two_point_distance_matches_known_card_width():
     rig = SyntheticRig(width=640, height=480)
     calib = rig.true_calibration()

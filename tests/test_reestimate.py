@@ -43,6 +43,7 @@ def test_a_knocked_camera_is_found_again(seed, pitch, roll):
     assert c.baseline_mm == pytest.approx(old.baseline_mm, rel=1e-9)
 
 
+@pytest.mark.slow
 def test_yaw_is_kept_not_guessed():
     old, truth, pair = _knocked(3, toe_in_deg=0.1)
     est = run_job(reestimate_rotation(old, [pair]))
@@ -94,6 +95,7 @@ def test_the_rig_adopts_the_new_version_and_keeps_the_old(tmp_path):
     assert rig.health_history() == h
 
 
+@pytest.mark.slow
 def test_reestimate_command(tmp_path, capsys):
     from stereorig.cli import main
     from stereorig.core.io import save_calibration

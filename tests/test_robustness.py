@@ -249,7 +249,7 @@ def test_broken_clouds_and_pfm(capsys, tmp_path, name, words):
 
 def test_corpus_size():
     files = [p for p in CORPUS.rglob("*") if p.is_file()]
-    assert len(files) >= 55  # README states the corpus size
+    assert len(files) >= 55  # docs/robustness.md states the corpus size
 
 
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])

@@ -19,6 +19,7 @@ from stereorig.core.errors import CalibrationError
 from stereorig.core.jobs import run_job
 
 
+@pytest.mark.slow
 def test_the_predicted_sigma_falls_as_pairs_come(synthetic_calibration):
     _, obs, _ = synthetic_calibration
     sig = []

@@ -26,6 +26,7 @@ def wall():
     return rig, calib, maps.geometry, rl, rr, roi_to_rectified(calib, maps.geometry, rig.target_roi()), f
 
 
+@pytest.mark.slow
 def test_tuning_lowers_the_subpixel_rms_without_losing_fill(wall):
     _, _, geom, rl, rr, roi, _ = wall
     start = preset("fast")
@@ -55,6 +56,7 @@ def test_a_box_without_texture_gets_a_sentence(wall):
         run_job(tune_matcher(preset("fast"), blank, blank, geom, roi))
 
 
+@pytest.mark.slow
 def test_tune_command(wall, tmp_path, capsys):
     from stereorig.cli import main
     from stereorig.core.depth.matching import MatcherParams

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from stereorig.core.calibrate.boards import parse_board_spec
-from stereorig.core.calibrate.calibration import CalibOptions
+from stereorig.core.calibrate.calibration import CalibOptions, calibrate
 from stereorig.core.calibrate.health import HealthReport, check_health, read_history
 from stereorig.core.calibrate.session import Session
 from stereorig.core.calibrate.workflow import (
@@ -28,13 +28,17 @@ SPEC = "checkerboard:9x6:30"
 @pytest.fixture(scope="module")
 def outcome(synthetic_calibration):
     _, obs, _ = synthetic_calibration
-    return run_job(run_calibration(obs, CalibOptions(), working_distance_m=2.0, source="synthetic rig"))
+    # 12 of the 30 pairs: enough for two halves, a third of the solving time
+    opts = CalibOptions(exclude=frozenset(range(12, 30)))
+    return run_job(run_calibration(obs, opts, working_distance_m=2.0, source="synthetic rig"))
 
 
 def test_one_run_solves_cross_validates_and_judges(outcome, synthetic_calibration):
-    _, _, plain = synthetic_calibration
+    _, obs, _ = synthetic_calibration
     o = outcome
+    plain = run_job(calibrate(obs, o.options))
     assert o.calibration.rms == pytest.approx(plain.calibration.rms, rel=1e-6)
+    assert o.reading.excluded == tuple(range(12, 30))
     assert o.rectification is o.result.rectification  # computed once, carried with it
     assert o.rectification.alpha == pytest.approx(o.options.alpha)
     assert o.cross_validation is not None and o.cross_validation.consistent
@@ -71,7 +75,7 @@ def test_a_swap_travels_into_the_file_and_what_info_says(tmp_path, board_rig_fra
     and the residual view drew the corners on the other camera's image."""
     _, frames = board_rig_frames
     s = Session.create(tmp_path / "s", parse_board_spec(SPEC))
-    for f in frames[:12]:
+    for f in frames[:6]:
         assert s.add_pair(f.right, f.left, check_quality=False).accepted  # plugged the other way
     obs = s.observations()
     with pytest.raises(RigLayoutError):

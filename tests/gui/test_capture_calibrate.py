@@ -206,6 +206,7 @@ def _umask() -> int:
     return m
 
 
+@pytest.mark.slow
 def test_cancel_calibration(window, qtbot, tmp_path):
     _capture(window, qtbot, tmp_path / "s", count=4, interval=0.3)
     cal = window.page("calibrate")
@@ -215,6 +216,7 @@ def test_cancel_calibration(window, qtbot, tmp_path):
     assert cal.result is None and "cancelled" in cal.status.text()
 
 
+@pytest.mark.slow
 def test_gui_calibration_of_the_opencv_pairs_matches_the_cli(window, qtbot, tmp_path, shared, capsys):
     d = shared / "opencv-stereo-calib"
     for side in ("left", "right"):
@@ -267,6 +269,7 @@ def test_board_editor_explains_bad_boards(window):
     assert page.board.error.text() == ""
 
 
+@pytest.mark.slow
 def test_import_one_folder_holding_both_cameras_says_how_it_paired(window, qtbot, tmp_path, shared):
     window.steps.setCurrentRow(2)
     page = window.page("capture")

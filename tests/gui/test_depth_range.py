@@ -49,6 +49,7 @@ def test_box_distance_matches_the_target(window, qtbot):
     qtbot.waitUntil(lambda: page.cloud.points > 1000, timeout=5000)
 
 
+@pytest.mark.slow
 def test_a_frozen_scene_is_measured_again_when_the_box_moves(window, qtbot):
     src = window.rig.source
     src.set_target(2500.0)
@@ -92,6 +93,7 @@ def test_two_point_size_matches_the_card(window, qtbot):
     assert "apart" not in page.readout.text() and not page.disparity.size_label.isVisible()
 
 
+@pytest.mark.slow
 def test_parameters_change_the_disparity_and_freeze_keeps_the_frame(window, qtbot):
     page = _depth(window, qtbot)
     before = page.last
@@ -114,6 +116,7 @@ def test_parameters_change_the_disparity_and_freeze_keeps_the_frame(window, qtbo
     qtbot.waitUntil(lambda: page.last.result is not frozen, timeout=5000)
 
 
+@pytest.mark.slow
 def test_save_scene_and_record(window, qtbot, tmp_path):
     page = _depth(window, qtbot)
     done = []
@@ -141,6 +144,7 @@ def test_save_scene_and_record(window, qtbot, tmp_path):
     assert len(src) == n >= 5
 
 
+@pytest.mark.slow
 def test_the_3d_view_keeps_its_viewpoint(window, qtbot):
     page = _depth(window, qtbot)
     qtbot.waitUntil(lambda: page.cloud.view is not None and page.cloud.points > 0, timeout=10000)
@@ -228,6 +232,7 @@ def test_range_check_record_a_row(window, qtbot):
         assert r.measured_m == pytest.approx(r.real_m, rel=0.005) and r.frames == 3
 
 
+@pytest.mark.slow
 def test_range_check_record_without_valid_disparity_says_so(window, qtbot):
     window.steps.setCurrentRow(5)
     page = window.page("range")
@@ -251,6 +256,7 @@ def _qimage_rgb(img) -> np.ndarray:
     )
 
 
+@pytest.mark.slow
 def test_the_3d_view_draws_the_cloud_in_its_own_gl_window(window, qtbot):
     """The cloud is rendered by real (software) OpenGL, and no QOpenGLWidget is in the window:
     one would make Qt composite the whole window through GL (55 % of a core under llvmpipe)."""
@@ -283,6 +289,7 @@ def test_the_3d_view_draws_the_cloud_in_its_own_gl_window(window, qtbot):
     assert (np.abs(part - background).sum(-1) > 30).mean() > 0.03  # screenshots include the 3D view
 
 
+@pytest.mark.slow
 def test_space_freezes_while_the_3d_view_has_the_focus(window, qtbot):
     from PySide6 import QtCore
 
@@ -297,6 +304,7 @@ def test_space_freezes_while_the_3d_view_has_the_focus(window, qtbot):
     page.freeze_button.setChecked(False)
 
 
+@pytest.mark.slow
 def test_3d_views_are_safe_after_the_window_closed(window, qtbot):
     """Closing deletes the GL windows first (Qt crashed at exit otherwise); late calls, such as
     the Calibrate step's staged drawing or a last frame, then do nothing instead of raising."""
@@ -314,6 +322,7 @@ def test_3d_views_are_safe_after_the_window_closed(window, qtbot):
     assert page.cloud.camera() == {}
 
 
+@pytest.mark.slow
 def test_the_hud_reports_skipped_frames_and_latency(window, qtbot):
     page = _depth(window, qtbot)
     qtbot.waitUntil(lambda: "skipped" in page.hud.text(), timeout=5000)
@@ -330,6 +339,7 @@ def test_the_hud_reports_skipped_frames_and_latency(window, qtbot):
     assert "skipped" not in page.hud.text()  # nothing is being shown: no stale figure
 
 
+@pytest.mark.slow
 def test_the_colour_map_choice_reaches_the_view_the_bar_and_the_saved_png(window, qtbot, tmp_path):
     import cv2
 
@@ -470,6 +480,7 @@ def test_dragging_on_the_view_draws_the_box_and_shift_drag_pans(window, qtbot):
     assert view.viewRange() != before
 
 
+@pytest.mark.slow
 def test_range_check_rows_correct_a_wrong_baseline_and_yaw(window, qtbot, tmp_path):
     """Rows measured with a calibration whose baseline is 1 % long and yaw 0.05° off: the
     correction holds on rows held back and is saved as calib.v2.yaml beside the old file."""
@@ -512,6 +523,7 @@ def test_range_check_rows_correct_a_wrong_baseline_and_yaw(window, qtbot, tmp_pa
     assert page.correct() is None and "at least 3" in page.banner.message
 
 
+@pytest.mark.slow
 def test_depth_says_when_the_cameras_differ_from_the_calibrations(window, qtbot):
     """Calibrated with the webcam look, run with the ideal one: other cameras; the line names them."""
     rig = window.rig
@@ -600,6 +612,7 @@ def test_range_table_figures_say_which_error_is_which_and_have_no_negative_zero(
     assert _signed(-0.0006, 3) == "-0.001" and _signed(0.25, 2) == "+0.25"
 
 
+@pytest.mark.slow
 def test_the_readout_and_hud_keep_their_lines_so_the_images_do_not_jump(window, qtbot):
     page = _depth(window, qtbot)
     window.resize(1366, 768)
@@ -621,6 +634,7 @@ def test_the_readout_and_hud_keep_their_lines_so_the_images_do_not_jump(window, 
     page.set_frozen(False)
 
 
+@pytest.mark.slow
 def test_an_empty_cloud_clears_the_3d_view(window, qtbot):
     """A depth cut nearer than the whole scene leaves no points: the view showed the old 8606."""
     page = _depth(window, qtbot)
@@ -633,6 +647,7 @@ def test_an_empty_cloud_clears_the_3d_view(window, qtbot):
     page.set_frozen(False)
 
 
+@pytest.mark.slow
 def test_a_range_row_whose_box_was_not_flat_is_marked(window, qtbot):
     from dataclasses import replace
 

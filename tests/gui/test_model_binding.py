@@ -41,6 +41,7 @@ def _calibrate(window, qtbot):
     return cal
 
 
+@pytest.mark.slow
 def test_open_session_from_the_menu_shows_its_pairs_on_capture_and_calibrate(
     window, qtbot, monkeypatch, sessions
 ):

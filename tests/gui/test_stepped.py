@@ -9,6 +9,7 @@ from tests.gui.conftest import pull
 from stereorig.core.depth.measure import roi_to_rectified
 
 
+@pytest.mark.slow
 def test_no_live_threads_run_in_stepping_mode(stepped_window):
     w = stepped_window
     assert not [t for t in threading.enumerate() if t.name.startswith("stereorig") and t.is_alive()]
@@ -32,6 +33,7 @@ def test_the_roll_gauge_reads_the_misalignment_set_on_the_rig_page(stepped_windo
     assert page.left_view.image.image.shape[:2] == (480, 640)
 
 
+@pytest.mark.slow
 def test_each_align_mode_is_drawn_from_the_frame_it_was_made_for(stepped_window):
     w = stepped_window
     w.steps.setCurrentRow(1)
@@ -57,6 +59,7 @@ def test_the_box_on_the_target_reads_its_distance_frame_by_frame(stepped_window)
     assert "2.0" in page.readout.text()
 
 
+@pytest.mark.slow
 def test_an_ideal_mount_reads_green_once_the_lenses_offset_is_known(stepped_window):
     """The synthetic rig's lenses put their principal points 4 px apart vertically: with its
     calibration known the gauge leaves that out and an unmisaligned rig reads ~0 px, green."""

@@ -156,6 +156,7 @@ def test_re_estimate_the_rotation_from_the_align_step_and_keep_a_history(window,
     qtbot.waitUntil(lambda: "has moved" in depth.health.line.text(), timeout=15000)
 
 
+@pytest.mark.slow
 def test_align_modes_render(window, qtbot):
     window.steps.setCurrentRow(1)
     page = window.page("align")
@@ -192,7 +193,7 @@ def test_event_loop_keeps_ticking_under_live_load(window, qtbot, step):
     t.stop()
     gaps_ms = np.array(gaps[1:]) * 1e3
     print(f"event loop gaps: max {gaps_ms.max():.1f} ms, p99 {np.percentile(gaps_ms, 99):.1f} ms")
-    # Behaviour, not speed (speed is scripts/gui_bench.py's event_loop_gap_ms_max, README): the
+    # Behaviour, not speed (speed is scripts/gui_bench.py's event_loop_gap_ms_max, docs/performance.md): the
     # window never freezes, results keep coming, and frames are dropped, never queued: what is
     # shown is a recent frame, not one from a growing backlog. Measured on a quiet machine: longest
     # gap 11-17 ms on Align, 20-26 ms on Depth; with another program keeping a core busy 62 ms.
@@ -340,6 +341,7 @@ def test_screenshots_of_each_page(window, qtbot, tmp_path):
         assert img is not None and img.shape[0] > 500 and img.std() > 10
 
 
+@pytest.mark.slow
 def test_a_frame_that_never_comes_is_reported(window, qtbot):
     page = window.page("rig")
     fake = FakeSource(hang_after=10)
@@ -497,6 +499,7 @@ def test_replay_of_one_folder_of_stills_pauses_and_steps(window, qtbot, shared):
     assert window.rig.latest().pose == pose + 1
 
 
+@pytest.mark.slow
 def test_the_user_guide_opens_at_the_step_shown(window, qtbot):
     from stereorig.gui.steps import STEPS
 
@@ -521,6 +524,7 @@ def test_the_user_guide_opens_at_the_step_shown(window, qtbot):
     g.close()
 
 
+@pytest.mark.slow
 def test_load_and_export_a_matlab_calibration(window, tmp_path):
     pytest.importorskip("scipy")
     c = window.rig.calibration
@@ -532,6 +536,7 @@ def test_load_and_export_a_matlab_calibration(window, tmp_path):
     assert "calibration: stereo.mat" in window.status_calib.text()
 
 
+@pytest.mark.slow
 def test_the_shortcut_list_names_every_shortcut_there_is(window):
     """Help > Keyboard shortcuts had left out Ctrl+O, Space and Ctrl+F1: it is read from the
     menus now, and the pages' Space is in it."""

@@ -16,7 +16,8 @@ def cmd_calibrate(args):
     """The Calibrate step's workflow headless (core/calibrate/workflow.py): detect or read the
     corners, solve, cross-validate, judge; write the file, the exports and the report."""
     from stereorig.core.calibrate.boards import parse_board_spec
-    from stereorig.core.calibrate.calibration import CalibOptions, detect_pairs
+    from stereorig.core.calibrate.calibration import CalibOptions
+    from stereorig.core.calibrate.observations import detect_pairs
     from stereorig.core.calibrate.workflow import folder_reading, run_calibration, session_reading
     from stereorig.core.io import save_calibration, save_ros
     from stereorig.core.io.images import image_pairs, pair_folder
@@ -26,6 +27,10 @@ def cmd_calibrate(args):
     lo, hi = WORKING_DISTANCE_RANGE_M
     if args.working_distance is not None and not (lo <= args.working_distance <= hi):
         raise StereorigError(f"--working-distance must be a distance in metres, {lo:g}-{hi:g}")
+    from stereorig.core.io.export import exporter_for
+
+    for target in args.export or ():
+        exporter_for(target)  # a format it does not know: said before the solve, not after
     prog = _progress(args)
     exclude = frozenset(args.exclude or ())
     found, source, session_folder = None, "", ""
@@ -78,6 +83,12 @@ def cmd_calibrate(args):
         from stereorig.core.io import save_matlab
 
         save_matlab(args.matlab, c)
+    exported = []
+    for target in args.export or ():  # any format the export registry knows, by its suffix
+        from stereorig.core.io.export import export
+
+        fmt, paths = export(target, c, out.rectification)
+        exported.append(f"written {target} ({fmt.said})")
     s = out.summary()
     s["output"] = str(args.output)
     if found is not None:
@@ -107,7 +118,7 @@ def cmd_calibrate(args):
         if r not in res.notes and not r.startswith("cross-validation") and r != out.cross_validation_problem
     ]
     why = "; ".join(deciding) if deciding else ("see above" if v.deciding else "")
-    written = [f"written {args.output}"]
+    written = [f"written {args.output}", *exported]
     if args.report:
         from stereorig.core.calibrate.report import write_outcome_report
 
@@ -325,6 +336,13 @@ def register(sub):
     )
     p.add_argument(
         "--no-cross-validation", action="store_true", help="skip calibrating two halves to cross-check"
+    )
+    p.add_argument(
+        "--export",
+        metavar="PATH",
+        action="append",
+        help="also export the calibration in the format PATH's suffix names (.yaml with ROS files "
+        "beside it, .mat); may be given more than once",
     )
     p.add_argument(
         "--report", metavar="REPORT.pdf", help="also write the calibration report (the window's Save report…)"

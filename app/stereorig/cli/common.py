@@ -106,13 +106,9 @@ def _pairs_or_files(left: str, right: str | None):
 
 
 def _check_size(calib, img, path):
-    from stereorig.core.errors import FormatError
+    from stereorig.core.depth.boxmeasure import check_size
 
-    if (img.shape[1], img.shape[0]) != tuple(calib.image_size):
-        w, h = calib.image_size
-        raise FormatError(
-            f"{path} is {img.shape[1]}x{img.shape[0]} but the calibration is for {w}x{h} images"
-        )
+    check_size(calib, img, path)
 
 
 # -- parser ----------------------------------------------------------------------------------

@@ -129,58 +129,24 @@ def cmd_disparity(args):
 
 
 def _match_box(args):
-    """Load the calibration and the pair, check the box, rectify and match: what measure and
-    quality share. Returns (calib, geom, maps, raw images, rectified images, disparity, box in
-    the rectified view)."""
-    from stereorig.core.depth.matching import Matcher
-    from stereorig.core.depth.reconstruction import roi_to_rectified
+    """The calibration and the pair of the command, checked, rectified and matched
+    (core/depth/boxmeasure.py: what the Depth step measures a box with)."""
+    from stereorig.core.depth.boxmeasure import match_box
     from stereorig.core.io import load_calibration
-    from stereorig.core.io.images import SAME_IMAGES, read_image
-    from stereorig.core.rectification import RectifyMaps
+    from stereorig.core.io.images import read_image
 
     calib, geom = load_calibration(args.calib)
-    if calib.layout_problem():  # swapped cameras measure 2-8 m for a board at 0.5 m
-        raise StereorigError(f"{args.calib}: {calib.layout_problem()}")
     li, ri = read_image(args.left), read_image(args.right)
-    _check_size(calib, li, args.left)
-    if li.shape == ri.shape and np.array_equal(li, ri):
-        raise StereorigError(f"{SAME_IMAGES}: {args.left} and {args.right} hold the same picture")
-    x, y, w, h = args.roi
-    W, H = calib.image_size
-    if x < 0 or y < 0 or x + w > W or y + h > H:
-        raise StereorigError(f"the region {x},{y},{w},{h} is not inside the {W}x{H} image")
-    maps = RectifyMaps(calib, geom)
-    rl, rr = maps.rectify(li, ri)
-    disp = Matcher(_matcher_params(args)).compute(rl, rr)
-    return calib, geom, maps, (li, ri), (rl, rr), disp, roi_to_rectified(calib, geom, args.roi)
-
-
-def _checked_box(args, calib, geom, maps, raw, rect, disp, roi_r, refusal: str):
-    """The box measured as the Depth step measures it (refined, with its checks: the search
-    range's edge, the valid share, a direct match along the row); StereorigError with the reason
-    when the matcher cannot measure it."""
-    from stereorig.core.depth.reconstruction import RawViews, calibration_depth_sigma, measure_box
-
-    params = _matcher_params(args)
-    m, why = measure_box(
-        geom,
-        disp,
-        roi_r,
-        rect[0],
-        rect[1],
-        refine=not getattr(args, "no_refine", False),
-        views=RawViews(maps, raw[0], raw[1]),
-        calib_sigma=calibration_depth_sigma(calib),
-        search_range=(params.min_disparity, params.max_disparity),
-    )
-    if m is None:
-        raise StereorigError(f"{refusal}: {why}")
-    return m
+    try:
+        return match_box(calib, geom, li, ri, args.roi, _matcher_params(args), (args.left, args.right))
+    except StereorigError as e:
+        if calib.layout_problem():
+            raise StereorigError(f"{args.calib}: {e}") from None
+        raise
 
 
 def cmd_measure(args):
-    calib, geom, maps, (li, ri), (rl, rr), disp, roi_r = _match_box(args)
-    m = _checked_box(args, calib, geom, maps, (li, ri), (rl, rr), disp, roi_r, "no distance for that box")
+    m = _match_box(args).measured("no distance for that box", refine=not getattr(args, "no_refine", False))
     d = m.as_dict()
     _emit(
         args,
@@ -199,14 +165,14 @@ def cmd_quality(args):
         )
     from stereorig.core.depth.reconstruction import MIN_VALID_SHARE
 
-    calib, geom, maps, raw, rect, disp, roi_r = _match_box(args)
-    m = flat_wall_metrics(geom, disp, roi_r, args.distance)
+    box = _match_box(args)
+    m = flat_wall_metrics(box.geom, box.disparity, box.roi_rect, args.distance)
     # a box the matcher cannot measure (beyond its search range, views that do not match there)
     # gets the reason, not figures, as on the Depth step; a poor fill is a figure here, though
     # (what the fill rate is for), so a box under the Depth step's valid share is not refused
     low_fill = m.fill_rate_pct < 100 * MIN_VALID_SHARE
     if not low_fill:
-        _checked_box(args, calib, geom, maps, raw, rect, disp, roi_r, "no depth quality for that box")
+        box.measured("no depth quality for that box", refine=not getattr(args, "no_refine", False))
     lines = [
         f"fill rate {m.fill_rate_pct:.1f} %",
         f"plane-fit RMS {m.plane_fit_rms_mm:.2f} mm ({m.plane_fit_rms_pct:.3f} % of {m.distance_m:.3f} m)",
@@ -234,8 +200,9 @@ def cmd_tune(args):
         raise StereorigError(
             "--budget-ms is the longest match of one frame in milliseconds: give a positive number"
         )
-    calib, geom, maps, raw, (rl, rr), disp, roi_r = _match_box(args)
-    res = run_job(tune_matcher(_matcher_params(args), rl, rr, geom, roi_r, args.budget_ms), _progress(args))
+    box = _match_box(args)
+    (rl, rr), geom = box.rect, box.geom
+    res = run_job(tune_matcher(box.params, rl, rr, geom, box.roi_rect, args.budget_ms), _progress(args))
     d = res.as_dict()
     if args.output:
         res.after.params.save(args.output)

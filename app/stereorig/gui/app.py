@@ -19,7 +19,7 @@ def single_threaded_opencv():
     """The window parallelises across threads (capture, each page's processor, the Depth step's
     frame-parallel workers, background jobs), so OpenCV's own thread pool is turned off: its
     stripes waited on each other whenever the GUI thread took a core, and the Depth step dropped
-    1-10 % of a 30 fps stream at 640x360 that frame-parallel workers keep whole (README)."""
+    1-10 % of a 30 fps stream at 640x360 that frame-parallel workers keep whole (docs/performance.md)."""
     import cv2
 
     cv2.setNumThreads(1)

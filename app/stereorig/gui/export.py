@@ -1,25 +1,29 @@
-"""Exporting a calibration from the window (File menu) and from the Calibrate step."""
+"""Exporting a calibration from the window (File menu) and from the Calibrate step, in the
+formats core/io/export.py lists."""
 
 from __future__ import annotations
 
 from PySide6 import QtWidgets
 
-from stereorig.core.io import export_calibration, save_matlab
+from stereorig.core.io.export import EXPORTERS, dialog_filters, export
 
 
 def export_with_dialog(parent, calib, geometry, path: str | None = None) -> str:
-    """Ask for a path unless given; write the YAML and ROS left/right.yaml beside it (or, for a
-    .mat path, MATLAB's stereoParameters struct). Returns the
-    path, or "" if the user cancelled; StereorigError / OSError when writing fails."""
+    """Ask for a path unless given and write the calibration in the format its suffix names
+    (the YAML with ROS left/right.yaml beside it, MATLAB's stereoParameters struct, ...).
+    Returns the path, or "" if the user cancelled; StereorigError / OSError when writing
+    fails."""
     if not path:
         path, _ = QtWidgets.QFileDialog.getSaveFileName(
-            parent,
-            "Export calibration",
-            "calib.yaml",
-            "OpenCV YAML (*.yaml);;MATLAB stereoParameters (*.mat)",
+            parent, "Export calibration", "calib" + EXPORTERS[0].suffixes[0], dialog_filters()
         )
-    if path and str(path).lower().endswith(".mat"):
-        save_matlab(path, calib)
-    elif path:
-        export_calibration(path, calib, geometry)
+    if path:
+        export(path, calib, geometry)
     return path or ""
+
+
+def export_said(path) -> str:
+    """What an export to *path* wrote, in words (for the message after it)."""
+    from stereorig.core.io.export import exporter_for
+
+    return exporter_for(path).said

@@ -15,7 +15,7 @@ from stereorig.core.errors import StereorigError
 from stereorig.core.rig import Rig
 from stereorig.core.settings import load_settings, save_settings
 from stereorig.gui.bridge import RigBridge
-from stereorig.gui.export import export_with_dialog
+from stereorig.gui.export import export_said, export_with_dialog
 from stereorig.gui.pages.page import Page
 from stereorig.gui.steps import STEPS
 from stereorig.gui.widgets.gl_view import dispose_gl_views
@@ -258,12 +258,8 @@ class MainWindow(QtWidgets.QMainWindow):
             QtWidgets.QMessageBox.warning(self, "Cannot export the calibration", str(e))
             return False
         if path:
-            what = (
-                "MATLAB stereoParameters"
-                if str(path).lower().endswith(".mat")
-                else "ROS left/right.yaml beside it"
-            )
-            self.statusBar().showMessage(f"Written {path} ({what})", 8000)
+            self.rig.note_calibration_saved(path)  # it is the calibration's file now
+            self.statusBar().showMessage(f"Written {path} ({export_said(path)})", 8000)
         return bool(path)
 
     def show_guide(self):

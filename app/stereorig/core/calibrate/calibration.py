@@ -8,69 +8,35 @@ the observations into a calibration (per camera, then stereo). Both are job gene
 from __future__ import annotations
 
 import datetime as _dt
-from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
 
 import cv2
 import numpy as np
 
 from stereorig.core import lens
-from stereorig.core.calibrate.boards import BoardSpec, Detection, detect, orient_pair
-from stereorig.core.errors import CalibrationError, RigLayoutError, SourceError
+from stereorig.core.calibrate.boards import BoardSpec
+
+# the observations and the verdict have their own modules; their names are read from here too
+from stereorig.core.calibrate.observations import (  # noqa: E402, F401
+    MIN_COMMON_CORNERS,
+    Observations,
+    PairObservation,
+    Rejected,
+    detect_pairs,
+    observe_pair,
+)
+from stereorig.core.calibrate.verdict import COVERAGE_TIPS, Verdict, verdict  # noqa: E402, F401
+from stereorig.core.errors import CalibrationError, RigLayoutError
 from stereorig.core.io.images import SAME_IMAGES
 from stereorig.core.jobs import Progress
 from stereorig.core.model import CameraIntrinsics, StereoCalibration
 from stereorig.core.rectification import RectifyGeometry, epipolar_errors, stereo_rectify
 
 MIN_PAIRS = 3
-# what to do about the least covered range (the verdict's and "Enough samples?"'s advice)
-COVERAGE_TIPS = {
-    "x": "move the board to the left and right edges",
-    "y": "move the board to the top and bottom edges",
-    "size": "take pairs with the board near (filling most of the view) and farther away",
-    "skew": "tilt the board",
-}
-MIN_COMMON_CORNERS = 6
 MODELS = ("radial2", "radial3", "rational", "fisheye")
 _CRIT = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 200, 1e-9)
 # an estimate while capturing ("enough samples?"): a few iterations, the solution to ~1e-6
 QUICK_CRIT = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 30, 1e-6)
-
-
-@dataclass(frozen=True)
-class PairObservation:
-    """The board's corners seen in one pair: ``ids`` index ``BoardSpec.object_points()``;
-    ``left``/``right`` are (N, 2) pixels of those same corners."""
-
-    index: int
-    name: str
-    ids: np.ndarray
-    left: np.ndarray
-    right: np.ndarray
-
-
-@dataclass(frozen=True)
-class Rejected:
-    index: int
-    name: str
-    reason: str
-
-
-@dataclass(frozen=True)
-class Observations:
-    board: BoardSpec
-    image_size: tuple[int, int]
-    pairs: tuple[PairObservation, ...]
-    rejected: tuple[Rejected, ...] = ()
-    camera_settings: dict | None = None  # what the cameras reported at capture, if known
-
-    def swapped(self) -> Observations:
-        """The same pairs with left and right exchanged (for a rig whose cameras were swapped)."""
-        return replace(self, pairs=tuple(replace(p, left=p.right, right=p.left) for p in self.pairs))
-
-    def without(self, indices: Iterable[int]) -> Observations:
-        drop = set(indices)
-        return replace(self, pairs=tuple(p for p in self.pairs if p.index not in drop))
 
 
 @dataclass(frozen=True)
@@ -217,82 +183,6 @@ def _reproject(c: StereoCalibration, pts, rv, tv):
     rr, _ = cv2.Rodrigues(c.R @ Rl)
     tr = c.R @ np.asarray(tv, float).reshape(3) + np.asarray(c.T, float).reshape(3)
     return pl, lens.project(c.right, pts, rr, tr)
-
-
-# -- detection -----------------------------------------------------------------------------
-def _load(item) -> np.ndarray:
-    if isinstance(item, np.ndarray):
-        return item
-    from stereorig.core.io.images import read_image
-
-    return read_image(item, cv2.IMREAD_GRAYSCALE)
-
-
-def _specific(reason: str) -> bool:
-    """A detection reason worth passing on word for word (not "board not found")."""
-    return bool(reason) and not reason.startswith(("board not found", "board not in view"))
-
-
-def observe_pair(index: int, name: str, left_img, right_img, spec: BoardSpec, fast: bool = False):
-    """Detect the board in both views: a PairObservation, or a Rejected with the reason."""
-    dl = detect(left_img, spec, fast)
-    dr = detect(right_img, spec, fast)
-    if not dl.found and not dr.found:
-        if dl.reason == dr.reason and _specific(dl.reason):  # e.g. the spec is a column short
-            return Rejected(index, name, f"in both views, {dl.reason}")
-        hint = (
-            f" (is it {spec.cols}x{spec.rows}? a checkerboard's COLSxROWS counts inner corners)"
-            if spec.kind == "checkerboard"
-            else ""
-        )
-        return Rejected(index, name, "board found in neither view" + hint)
-    for d, side in ((dl, "left"), (dr, "right")):
-        if not d.found:
-            why = f": {d.reason}" if _specific(d.reason) else ""
-            return Rejected(index, name, f"board not found in the {side} view{why}")
-    dr = orient_pair(spec, dl, dr)
-    return _common(index, name, dl, dr)
-
-
-def _common(index: int, name: str, dl: Detection, dr: Detection):
-    ids, il, ir = np.intersect1d(dl.ids, dr.ids, assume_unique=True, return_indices=True)
-    if len(ids) < MIN_COMMON_CORNERS:
-        return Rejected(index, name, f"only {len(ids)} board corners seen in both views")
-    return PairObservation(index, name, ids.astype(np.int32), dl.corners[il], dr.corners[ir])
-
-
-def detect_pairs(items, spec: BoardSpec, fast: bool = False):
-    """Job: *items* is a sequence of (index, name, left, right) with images or paths. Returns
-    Observations (pairs where the board was found in both views, and the rejected ones)."""
-    items = list(items)
-    pairs, rejected = [], []
-    size = None
-    for k, (index, name, left, right) in enumerate(items):
-        yield Progress("detect", k / max(1, len(items)), f"finding the board in {name}")
-        try:
-            li, ri = _load(left), _load(right)
-        except SourceError as e:
-            rejected.append(Rejected(index, name, str(e)))
-            continue
-        if li.shape[:2] != ri.shape[:2]:
-            rejected.append(Rejected(index, name, "the left and right images differ in size"))
-            continue
-        s = (li.shape[1], li.shape[0])
-        if size is None:
-            size = s
-        elif s != size:
-            rejected.append(
-                Rejected(index, name, f"image size {s[0]}x{s[1]} differs from {size[0]}x{size[1]}")
-            )
-            continue
-        r = observe_pair(index, name, li, ri, spec, fast)
-        (pairs if isinstance(r, PairObservation) else rejected).append(r)
-    yield Progress("detect", 1.0, f"board found in {len(pairs)} of {len(items)} pairs")
-    if size is None:
-        why = "; ".join(f"{r.name}: {r.reason}" for r in rejected[:3])
-        msg = f"too few pairs: no usable image pair ({why})" if why else "no image pairs given"
-        raise CalibrationError(msg)
-    return Observations(spec, size, tuple(pairs), tuple(rejected))
 
 
 # -- calibration ---------------------------------------------------------------------------
@@ -538,79 +428,6 @@ def _solve_fisheye(objp, ipl, ipr, size, options: CalibOptions, criteria):
     std = _relative_pose_std(rv1, tv1, rv2, tv2)
     D1, D2 = np.asarray(D1, float).reshape(1, 4), np.asarray(D2, float).reshape(1, 4)
     return _Solved(rms_l, rms_r, rms, K1, D1, K2, D2, R, np.asarray(T, float), srv, stv, std)
-
-
-@dataclass(frozen=True)
-class Verdict:
-    grade: str  # "good" | "usable" | "redo"
-    reasons: tuple[str, ...]
-    levels: tuple[int, ...] = ()  # per reason: 0 good, 1 usable, 2 redo
-
-    @property
-    def deciding(self) -> tuple[str, ...]:
-        """The reasons that decided the grade (the worst ones); none when it is good."""
-        if not self.levels or max(self.levels) == 0:
-            return ()
-        return tuple(r for r, lvl in zip(self.reasons, self.levels) if lvl == max(self.levels))
-
-
-def verdict(
-    result: CalibrationResult,
-    coverage: dict | None = None,
-    measured_baseline_mm: float | None = None,
-    cross_validation=None,
-) -> Verdict:
-    """Good / usable / redo, with the reasons a technician can act on. *cross_validation* (a
-    crossval.CrossValidation): halves that disagree make it "redo" (the window showed "Verdict:
-    usable" beside a red "the halves disagree… capture again")."""
-    c = result.calibration
-    levels, reasons = [], []
-
-    def judge(name, value, good, usable, fmt, advice):
-        lvl = 0 if value <= good else 1 if value <= usable else 2
-        levels.append(lvl)
-        word = ("good", "usable", "too high")[lvl]
-        limit = f"good up to {fmt.format(good)}"
-        reasons.append(
-            f"{name} {fmt.format(value)} (good)"
-            if lvl == 0
-            else f"{name} {fmt.format(value)} ({word}; {limit}): {advice}"
-        )
-
-    judge("stereo RMS", c.rms, 0.5, 1.0, "{:.3f} px", "exclude the pairs with the largest errors")
-    judge(
-        "epipolar error", result.epipolar_rms_px, 0.3, 1.0, "{:.3f} px", "check the board is flat and rigid"
-    )
-    n = len(c.pairs_used)
-    lvl = 0 if n >= 15 else 1 if n >= 8 else 2
-    levels.append(lvl)
-    reasons.append(f"{n} pairs used ({('good', 'usable; good from 15', 'too few; good from 15')[lvl]})")
-    if coverage:
-        worst = min(coverage, key=coverage.get)
-        v = coverage[worst]
-        lvl = 0 if v >= 0.6 else 1 if v >= 0.3 else 2
-        levels.append(lvl)
-        reasons.append(
-            f"coverage: least covered is {worst} at {100 * v:.0f} %"
-            + ("" if lvl == 0 else f" ({COVERAGE_TIPS.get(worst, 'vary the poses')})")
-        )
-    for note in result.notes:
-        # what the solve noticed (a lens model that folds inside the image, a pairing problem):
-        # usable at best, and said where the verdict is read (the window, the report)
-        levels.append(1)
-        reasons.append(note)
-    if measured_baseline_mm:
-        d = abs(c.baseline_mm - measured_baseline_mm) / measured_baseline_mm
-        lvl = 0 if d <= 0.02 else 1 if d <= 0.05 else 2
-        levels.append(lvl)
-        reasons.append(
-            f"baseline {c.baseline_mm:.1f} mm vs {measured_baseline_mm:.1f} mm measured "
-            f"({100 * d:.1f} % apart" + (")" if lvl == 0 else "; check the square size)")
-        )
-    if cross_validation is not None:
-        levels.append(0 if cross_validation.consistent else 2)
-        reasons.append(f"cross-validation: {cross_validation.verdict}")
-    return Verdict(("good", "usable", "redo")[max(levels)], tuple(reasons), tuple(levels))
 
 
 def _relative_pose_std(rv1, tv1, rv2, tv2) -> dict:

@@ -19,7 +19,7 @@ intensities themselves is the maximum-likelihood estimate under Gaussian noise, 
 resampling. Both the model and a blurred corner are symmetric about the corner, so the
 approximation of E(d1)·E(d2) for edges that do not cross at right angles moves no corner.
 Measured against the true corners of the webcam-grade rig (24 pairs, seed 0): 0.020 → 0.008 px
-per axis RMS after cornerSubPix; see README, *Corner refinement*."""
+per axis RMS after cornerSubPix; see docs/accuracy.md, *Corner refinement*."""
 
 from __future__ import annotations
 

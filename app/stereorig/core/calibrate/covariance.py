@@ -191,7 +191,7 @@ def board_inflation(info: np.ndarray, scores: list, infos: list, free: np.ndarra
     of the cluster-robust (sandwich) covariance with the boards as clusters, A⁻¹ (Σ s_b s_bᵀ) A⁻¹,
     kept scalar because a capture has fewer boards than rig parameters. Residuals that repeat
     within a board (a board that is not flat, a lens the model misfits, a corner bias, a camera
-    that moved) make it large; see README, *Confidence*, for the figures."""
+    that moved) make it large; see docs/accuracy.md, *Confidence*, for the figures."""
     f = free.astype(bool)
     if not scores or sigma2 <= 0 or not f.any():
         return 1.0

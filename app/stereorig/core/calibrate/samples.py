@@ -16,7 +16,6 @@ import cv2
 import numpy as np
 
 from stereorig.core.calibrate.calibration import (
-    COVERAGE_TIPS,
     MIN_PAIRS,
     QUICK_CRIT,
     CalibOptions,
@@ -33,6 +32,7 @@ from stereorig.core.calibrate.covariance import (
     view_rays,
     with_poses,
 )
+from stereorig.core.calibrate.verdict import COVERAGE_TIPS
 from stereorig.core.errors import CalibrationError
 from stereorig.core.jobs import Progress
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from stereorig.core.atomic import atomic_write_image, atomic_write_text
 from stereorig.core.calibrate.boards import BoardSpec, parse_board_spec
-from stereorig.core.calibrate.calibration import Observations, PairObservation, observe_pair
+from stereorig.core.calibrate.observations import Observations, PairObservation, observe_pair
 from stereorig.core.calibrate.quality import (
     QualityLimits,
     board_edge_sharpness,

@@ -14,15 +14,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from stereorig.core.calibrate.calibration import (
-    CalibOptions,
-    CalibrationResult,
-    Observations,
-    Verdict,
-    _scaled,
-    calibrate,
-    verdict,
-)
+from stereorig.core.calibrate.calibration import CalibOptions, CalibrationResult, _scaled, calibrate
+from stereorig.core.calibrate.observations import Observations
+from stereorig.core.calibrate.verdict import Verdict, verdict
 from stereorig.core.errors import CalibrationError
 from stereorig.core.jobs import Progress
 

@@ -14,7 +14,7 @@ from PySide6 import QtCore, QtWidgets
 
 from stereorig.core.calibrate.workflow import at_working_distance, run_calibration, session_reading
 from stereorig.core.errors import RigLayoutError, StereorigError
-from stereorig.gui.export import export_with_dialog
+from stereorig.gui.export import export_said, export_with_dialog
 from stereorig.gui.jobs import start_job
 from stereorig.gui.pages.page import Page
 from stereorig.gui.widgets.banner import Banner
@@ -363,9 +363,7 @@ class CalibratePage(Page):
             return False
         if path:
             self.rig.note_calibration_saved(path)  # it is the calibration's file now
-            mat = str(path).lower().endswith(".mat")
-            what = "MATLAB stereoParameters" if mat else "ROS left/right.yaml beside it"
-            self.banner.show_message(f"Written {path} ({what}).", "info")
+            self.banner.show_message(f"Written {path} ({export_said(path)}).", "info")
         return bool(path)
 
     def save_report(self, path: str | None = None) -> bool:

@@ -141,14 +141,14 @@ class DepthPage(Page):
         self._hud_timer.timeout.connect(self._update_hud)
         self.cloud.setVisible(True)
         # the box and the points are read 10 times a second, the cloud built only for the frames
-        # the 3D view takes: ~7 ms of the ~45 ms a 640x360 frame costs on the workers (README)
+        # the 3D view takes: ~7 ms of the ~45 ms a 640x360 frame costs on the workers (docs/performance.md)
         self.job.set_measure_rate(self.MEASURE_HZ)
 
     MEASURE_HZ = 10.0
     # Frames processed in parallel, each with single-threaded OpenCV (make_app): on 2 cores this
     # keeps a 30 fps source at 640x360 with 0-15 % of the frames dropped over 15 runs (0-3 % in 11
     # of them; the host's speed varies), where SGBM's own 2-thread stripes beside the GUI dropped
-    # 1-15 % (scripts/gui_bench.py, README).
+    # 1-15 % (scripts/gui_bench.py, docs/performance.md).
     WORKERS = default_workers()
     HEALTH = "depth-health"
     HEALTH_PERIOD_S = 4.0
