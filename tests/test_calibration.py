@@ -39,9 +39,9 @@ def test_synthetic_rig_recovers_truth(synthetic_calibration):
 
 def test_exclude_and_recalibrate_needs_no_detection(synthetic_calibration, monkeypatch):
     rig, obs, res = synthetic_calibration
-    import stereorig.core.calibrate.calibration as cal
+    import stereorig.core.calibrate.observations as observations
 
-    monkeypatch.setattr(cal, "detect", lambda *a, **k: pytest.fail("re-detected"))
+    monkeypatch.setattr(observations, "detect", lambda *a, **k: pytest.fail("re-detected"))
     drop = {obs.pairs[0].index, obs.pairs[1].index}
     res2 = run_job(calibrate(obs, CalibOptions(exclude=frozenset(drop))))
     assert set(res2.calibration.pairs_used) == {p.index for p in obs.pairs} - drop

@@ -194,3 +194,16 @@ def test_calibrate_json_carries_the_cross_validation(tmp_path, capsys, board_rig
     assert "at least 10 pairs" in j["cross_validation"]["problem"]
     assert main(argv) == 0
     assert "cross-validation needs at least 10 pairs" in capsys.readouterr().out
+
+
+def test_the_working_distance_has_one_valid_range(capsys):
+    """The rig took 0.05-100 m, the spin boxes 0.1-50 and the command line 0-1000."""
+    from stereorig.cli import main
+    from stereorig.core.rig import WORKING_DISTANCE_RANGE_M, Rig
+
+    lo, hi = WORKING_DISTANCE_RANGE_M
+    argv = ["calibrate", "--pairs", "nowhere", "--board", "checkerboard:9x6:25", "-o", "x.yaml"]
+    assert main(argv + ["--working-distance", str(hi * 2)]) == 2
+    assert f"{lo:g}-{hi:g}" in capsys.readouterr().err
+    with pytest.raises(ValueError, match=f"{lo:g}-{hi:g} m"):
+        Rig(sync=True).set_working_distance(hi * 2)

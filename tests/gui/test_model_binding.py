@@ -189,3 +189,22 @@ def test_the_rigs_own_settings_are_saved_from_the_rig_not_from_pages(stepped_win
     qtbot.waitUntil(lambda: w2.page("calibrate").working.value() == 3.5, timeout=5000)
     assert w2.page("capture").samples.target.value() == pytest.approx(0.25)
     w2.close()
+
+
+def test_the_matcher_panel_edits_the_rigs_matcher_within_the_cores_limits(stepped_window, qtbot):
+    """The panel let the block size go to 255 where SGBM takes at most 11, and the Depth page
+    relayed its values to the rig."""
+    from stereorig.core.depth.matching import BLOCK_SIZE_LIMITS
+
+    panel = stepped_window.page("depth").matcher
+    algorithm, block = panel.controls["algorithm"], panel.controls["block_size"]
+    algorithm.setCurrentText("sgbm")
+    assert (block.minimum(), block.maximum()) == BLOCK_SIZE_LIMITS["sgbm"] == (1, 11)
+    algorithm.setCurrentText("bm")
+    assert (block.minimum(), block.maximum()) == BLOCK_SIZE_LIMITS["bm"]
+    block.setValue(21)
+    qtbot.waitUntil(lambda: stepped_window.rig.matcher.block_size == 21, timeout=3000)
+    assert stepped_window.rig.matcher.algorithm == "bm"
+    algorithm.setCurrentText("sgbm")  # the block shrinks to what SGBM takes, not an error
+    qtbot.waitUntil(lambda: stepped_window.rig.matcher.algorithm == "sgbm", timeout=3000)
+    assert stepped_window.rig.matcher.block_size == 11

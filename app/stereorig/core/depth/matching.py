@@ -108,10 +108,10 @@ class MatcherParams:
             bad(f"the number of disparities must be a positive multiple of 16, not {self.num_disparities}")
         if self.block_size % 2 == 0 or self.block_size < 1:
             bad(f"the block size must be odd, not {self.block_size}")
-        if self.algorithm == "bm" and not 5 <= self.block_size <= 255:
-            bad("block matching needs a block size between 5 and 255")
-        if self.algorithm == "sgbm" and self.block_size > 11:
-            bad("SGBM needs a block size between 1 and 11")
+        lo, hi = BLOCK_SIZE_LIMITS.get(self.algorithm, (1, 255))
+        if not lo <= self.block_size <= hi:
+            who = "block matching" if self.algorithm == "bm" else "SGBM"
+            bad(f"{who} needs a block size between {lo} and {hi}")
         if self.p1 < 0 or self.p2 < 0 or (self.p2 and self.p2 <= self.p1):
             bad("the smoothness penalties must satisfy 0 <= P1 < P2")
         if not 1 <= self.pre_filter_cap <= 63:

@@ -7,22 +7,19 @@ current outcome (``rig.outcome``): the page keeps no result of its own."""
 
 from __future__ import annotations
 
-import html
-from pathlib import Path
-
 from PySide6 import QtCore, QtWidgets
 
 from stereorig.core.calibrate.workflow import at_working_distance, run_calibration, session_reading
 from stereorig.core.errors import RigLayoutError, StereorigError
-from stereorig.gui.export import export_said, export_with_dialog
 from stereorig.gui.jobs import start_job
 from stereorig.gui.pages.page import Page
 from stereorig.gui.widgets.banner import Banner
 from stereorig.gui.widgets.calib_options import CalibOptionsPanel
 from stereorig.gui.widgets.calibration_results import CalibrationResults, pair_view
+from stereorig.gui.widgets.outcome_exports import OutcomeExports
 from stereorig.gui.widgets.side_panel import SidePanel
+from stereorig.gui.widgets.verdict_view import VerdictView
 
-VERDICT_COLOUR = {"good": "#188038", "usable": "#b06000", "redo": "#c5221f"}
 IDLE = "Capture or import pairs, then press Calibrate."
 
 
@@ -66,18 +63,13 @@ class CalibratePage(Page):
         self.restore_button.clicked.connect(self.restore_excluded)
         side.addWidget(self.exclude_button)
         side.addWidget(self.restore_button)
-        self.verdict = QtWidgets.QLabel("")
-        self.verdict.setWordWrap(True)
-        self.verdict.setTextFormat(QtCore.Qt.RichText)
+        self.verdict = VerdictView()
         side.addWidget(self.verdict)
-        row = QtWidgets.QHBoxLayout()
-        self.export_button = QtWidgets.QPushButton("Export…", enabled=False)
-        self.export_button.clicked.connect(lambda: self.export())
-        self.report_button = QtWidgets.QPushButton("Save report…", enabled=False)
-        self.report_button.clicked.connect(lambda: self.save_report())
-        row.addWidget(self.export_button)
-        row.addWidget(self.report_button)
-        side.addLayout(row)
+        self.exports = OutcomeExports(rig=rig)
+        self.exports.said.connect(lambda text, kind: self.banner.show_message(text, kind))
+        self.export, self.save_report = self.exports.export, self.exports.save_report
+        self.export_button, self.report_button = self.exports.export_button, self.exports.report_button
+        side.addWidget(self.exports)
         side.addStretch(1)
         main = QtWidgets.QVBoxLayout()
         outer.addLayout(main, 1)
@@ -139,8 +131,7 @@ class CalibratePage(Page):
     def _update_buttons(self):
         idle, have = self.worker is None, self.outcome is not None
         self.restore_button.setEnabled(bool(self.excluded) and idle)
-        for b in (self.export_button, self.report_button):
-            b.setEnabled(have)
+        self.exports.set_enabled(have)
         if not have:
             self.exclude_button.setEnabled(False)
 
@@ -255,11 +246,11 @@ class CalibratePage(Page):
         if outcome is None:  # another session, a calibration loaded from a file: nothing stale stays
             self._stop_cross_validation()
             self.tabs.clear()
-            self.verdict.setText("")
+            self.verdict.show_outcome(None)
             self.progress.setValue(0)
             self._session_changed(self.rig.session)
             return
-        self._show_verdict(outcome)
+        self.verdict.show_outcome(outcome)
         if self.tabs.outcome is not None and self.tabs.outcome.result is outcome.result:
             self.tabs.judge(outcome)  # the same solve, judged again
             return
@@ -273,19 +264,6 @@ class CalibratePage(Page):
         )
         self.exclude_button.setEnabled(False)
         self.tabs.show_outcome(outcome, residuals, first)
-
-    def _show_verdict(self, outcome):
-        v = outcome.verdict
-        items = "".join(  # the reasons that decided the verdict in bold
-            f"<li><b>{html.escape(r)}</b></li>" if r in v.deciding else f"<li>{html.escape(r)}</li>"
-            for r in v.reasons
-        )
-        if outcome.reading.swapped:
-            items += f"<li>pairs read with {html.escape(outcome.reading.describe())}</li>"
-        self.verdict.setText(
-            f"<b style='color:{VERDICT_COLOUR[v.grade]}; font-size:16px'>Verdict: {v.grade}</b>"
-            f"<ul style='margin-left:-20px'>{items}</ul>"
-        )
 
     # -- judging again -------------------------------------------------------------------------
     def _stop_cross_validation(self):
@@ -350,46 +328,6 @@ class CalibratePage(Page):
 
     def show_pair(self, index: int):
         self.tabs.show_pair(index)
-
-    # -- export -----------------------------------------------------------------------------
-    def export(self, path: str | None = None) -> bool:
-        o = self.outcome
-        if o is None:
-            return False
-        try:
-            path = export_with_dialog(self, o.calibration, o.rectification, path)
-        except (StereorigError, OSError) as e:
-            self.banner.show_message(f"Cannot export: {e}", "error")
-            return False
-        if path:
-            self.rig.note_calibration_saved(path)  # it is the calibration's file now
-            self.banner.show_message(f"Written {path} ({export_said(path)}).", "info")
-        return bool(path)
-
-    def save_report(self, path: str | None = None) -> bool:
-        """One PDF a technician can file or send (core/calibrate/report.py): the rig and how its
-        pairs were read, the board, pairs used and left out, the verdict, the figures, the
-        parameters, the σZ curve and the range-check table."""
-        o = self.outcome
-        if o is None:
-            return False
-        if not path:
-            path, _ = QtWidgets.QFileDialog.getSaveFileName(
-                self, "Save report", "calibration-report.pdf", "PDF (*.pdf)"
-            )
-        if not path:
-            return False
-        from stereorig.core.calibrate.report import write_outcome_report
-
-        if Path(path).suffix.lower() != ".pdf":
-            path = str(Path(path).with_suffix(".pdf"))
-        try:
-            write_outcome_report(path, o, self.rig.range_rows)
-        except OSError as e:
-            self.banner.show_message(f"Could not write {path}: {e.strerror or e}", "error")
-            return False
-        self.banner.show_message(f"Written {path} (the calibration report, 2 pages).", "info")
-        return True
 
     # -- settings ---------------------------------------------------------------------------
     def settings(self) -> dict:
