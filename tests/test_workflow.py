@@ -195,3 +195,26 @@ def test_the_rigs_own_settings_round_trip_with_their_ranges_declared_once():
     problems = other.restore_settings({"working_distance_m": hi * 2, "accuracy_target_pct": "x"})
     assert len(problems) == 1 and f"{lo:g}-{hi:g} m" in problems[0]
     assert other.working_distance_m == 3.25
+
+
+def test_the_rectification_is_the_calibrations_own_everywhere(tmp_path, synthetic_calibration):
+    """The live loop rectified at alpha 0 whatever the calibration's alpha, and the
+    rectification was derived again in the rig, the file reader, the exports and the health
+    check."""
+    from stereorig.core.depth.pipeline import DepthPipeline
+    from stereorig.core.rectification import RectifyMaps, rectification_of
+
+    _, obs, _ = synthetic_calibration
+    o = run_job(
+        run_calibration(obs, CalibOptions(alpha=0.5, exclude=frozenset(range(8, 30))), cross_validate=False)
+    )
+    c = o.calibration
+    assert rectification_of(c) is o.rectification and o.rectification.alpha == 0.5
+    assert DepthPipeline(c).geometry is o.rectification
+    assert RectifyMaps.from_calibration(c).geometry is o.rectification
+    rig = Rig(sync=True)
+    rig.set_outcome(o)
+    assert rig.geometry is o.rectification
+    back, geom = load_calibration(save_calibration(tmp_path / "c.yaml", c))
+    assert rectification_of(back) is geom and geom.alpha == 0.5
+    assert np.allclose(geom.P1, o.rectification.P1) and DepthPipeline(back).geometry is geom

@@ -49,6 +49,24 @@ class RectifyGeometry:
         return (x0, y0, max(0, x1 - x0), max(0, y1 - y0))
 
 
+def rectification_of(calib: StereoCalibration) -> RectifyGeometry:
+    """The calibration's own rectification, at its own alpha: computed once and carried with the
+    calibration (the solve and the file reader hand theirs over with carry_rectification), so
+    the rig, the live loop, the health check and the exports all rectify alike."""
+    g = calib.__dict__.get("_rectification")
+    if g is None:
+        alpha = float((calib.options or {}).get("alpha", 0.0) or 0.0)
+        g = stereo_rectify(calib, alpha if -1 <= alpha <= 1 else 0.0)
+        object.__setattr__(calib, "_rectification", g)
+    return g
+
+
+def carry_rectification(calib: StereoCalibration, geom: RectifyGeometry) -> StereoCalibration:
+    """Attach *geom* to *calib* as its own rectification (see rectification_of); returns calib."""
+    object.__setattr__(calib, "_rectification", geom)
+    return calib
+
+
 def stereo_rectify(calib: StereoCalibration, alpha: float = 0.0) -> RectifyGeometry:
     """alpha = 0 crops to valid pixels only, 1 keeps every source pixel (black borders), -1 is
     OpenCV's default scaling. A fisheye rig is rectified by cv2.fisheye.stereoRectify: alpha 0
@@ -163,8 +181,9 @@ class RectifyMaps:
         self.right = lens.rectify_map(calib.right, geometry.R2, geometry.P2, size, cv2.CV_16SC2)
 
     @classmethod
-    def from_calibration(cls, calib: StereoCalibration, alpha: float = 0.0) -> RectifyMaps:
-        return cls(calib, stereo_rectify(calib, alpha))
+    def from_calibration(cls, calib: StereoCalibration, alpha: float | None = None) -> RectifyMaps:
+        """Maps of the calibration's own rectification (rectification_of), or at *alpha*."""
+        return cls(calib, rectification_of(calib) if alpha is None else stereo_rectify(calib, alpha))
 
     def float_maps(self):
         """Float (CV_32FC1) maps for both cameras, made on first use (for precise resampling)."""

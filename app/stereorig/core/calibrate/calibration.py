@@ -30,7 +30,7 @@ from stereorig.core.errors import CalibrationError, RigLayoutError
 from stereorig.core.io.images import SAME_IMAGES
 from stereorig.core.jobs import Progress
 from stereorig.core.model import CameraIntrinsics, StereoCalibration
-from stereorig.core.rectification import RectifyGeometry, epipolar_errors, stereo_rectify
+from stereorig.core.rectification import RectifyGeometry, carry_rectification, epipolar_errors, stereo_rectify
 
 MIN_PAIRS = 3
 MODELS = ("radial2", "radial3", "rational", "fisheye")
@@ -310,6 +310,7 @@ def calibrate(obs: Observations, options: CalibOptions | None = None, criteria=_
             k = float(np.sqrt(kappa))
             std = {n: v * k if n.startswith(("left.", "right.")) else v for n, v in calib.std.items()}
             result = replace(result, calibration=replace(calib, std=std))
+    carry_rectification(result.calibration, result.rectification)  # computed once, carried with it
     return result
 
 

@@ -19,6 +19,7 @@ from stereorig.core.calibrate.observations import Observations
 from stereorig.core.calibrate.verdict import Verdict, verdict
 from stereorig.core.errors import CalibrationError
 from stereorig.core.jobs import Progress
+from stereorig.core.rectification import carry_rectification
 
 SOLVE_SHARE = 0.55  # of the job's progress bar: the solve, then the cross-validation
 
@@ -199,7 +200,7 @@ def run_calibration(
     res = yield from _scaled(calibrate(obs, options), 0.0, share)
     # the reading travels with the calibration: its file says which folder is which camera
     calib = replace(res.calibration, options={**res.calibration.options, **reading.options()})
-    res = replace(res, calibration=calib)
+    res = replace(res, calibration=carry_rectification(calib, res.rectification))
     cov = used_coverage(res)
     zw, zw_source = working_distance_m, "the working distance set"
     if not zw:

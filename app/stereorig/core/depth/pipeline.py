@@ -82,7 +82,7 @@ class DepthPipeline:
         calib: StereoCalibration,
         params: MatcherParams | None = None,
         options: PipelineOptions | None = None,
-        alpha: float = 0.0,
+        alpha: float | None = None,  # None: the calibration's own rectification
         maps: RectifyMaps | None = None,
     ):
         self.calib = calib

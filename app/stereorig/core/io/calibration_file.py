@@ -17,7 +17,12 @@ import yaml
 from stereorig.core.atomic import atomic_write_text
 from stereorig.core.errors import FormatError
 from stereorig.core.model import CameraIntrinsics, StereoCalibration
-from stereorig.core.rectification import RectifyGeometry, stereo_rectify
+from stereorig.core.rectification import (
+    RectifyGeometry,
+    carry_rectification,
+    rectification_of,
+    stereo_rectify,
+)
 
 FORMAT_VERSION = 1
 # a fisheye calibration's D1/D2 hold k1..k4, which a reader that knows only version 1 would take
@@ -52,7 +57,7 @@ def read_text(path: str | Path, what: str) -> str:
 def save_calibration(path: str | Path, calib: StereoCalibration, geom: RectifyGeometry | None = None) -> Path:
     """Write the calibration as OpenCV YAML (.yaml/.yml) or XML (.xml), atomically."""
     path = Path(path)
-    geom = geom or stereo_rectify(calib, float(calib.options.get("alpha", 0.0)))
+    geom = geom or rectification_of(calib)
     calib = calib.with_essential()
     ext = ".xml" if path.suffix.lower() == ".xml" else ".yaml"
     fs = cv2.FileStorage(ext, cv2.FILE_STORAGE_WRITE | cv2.FILE_STORAGE_MEMORY)
@@ -388,6 +393,7 @@ def load_calibration(path: str | Path) -> tuple[StereoCalibration, RectifyGeomet
     # The rectification is recomputed from the calibration so that it always matches it.
     try:
         geom = stereo_rectify(calib, alpha if -1 <= alpha <= 1 else 0.0)
+        carry_rectification(calib, geom)  # the file's alpha: what every later user rectifies at
     except cv2.error as e:
         raise FormatError(
             f"{path}: the calibration cannot be rectified ({str(e).strip().splitlines()[-1][:120]})"

@@ -7,6 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from stereorig.core.model import same_calibration
+from stereorig.core.rectification import carry_rectification, rectification_of
 
 
 class CalibrationState:
@@ -25,7 +26,6 @@ class CalibrationState:
         its alpha when not given. *origin* says where it came from in words (the file's name
         when *path* is given). The current outcome stays only if it is *calib*'s own (its export
         read back included), or *keep_outcome* (a version derived from it)."""
-        from stereorig.core.rectification import stereo_rectify
 
         if (
             self.outcome is not None
@@ -40,9 +40,11 @@ class CalibrationState:
         )
         if calib is None:
             self.geometry = None
+        elif geometry is not None:
+            carry_rectification(calib, geometry)
+            self.geometry = geometry
         else:
-            alpha = float(calib.options.get("alpha", 0.0) or 0.0)
-            self.geometry = geometry or stereo_rectify(calib, alpha)
+            self.geometry = rectification_of(calib)  # computed once, carried with it
         self.events.calibrationChanged.emit(calib)
 
     def load_calibration(self, path: str | Path):
