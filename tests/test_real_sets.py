@@ -127,3 +127,8 @@ def test_two_halves_of_a_real_capture_agree_within_their_predicted_sigma(real_se
     assert 0.02 < cv.predicted_sigma_pct[i] < 1.0
     assert cv.depth_difference_pct[i] < 3 * cv.predicted_sigma_pct[i]
     assert not np.isfinite(cv.depth_difference_pct[-1])  # 4 m: beyond the range of these rigs
+    # the first/second-half split gets no figure where its own σ is beyond range either (it
+    # printed "σ 9184 %" at 4 m on OpenCV's pairs)
+    sig = np.asarray(cv.chronological_sigma_pct, float)
+    assert np.all(~np.isfinite(sig) | (sig <= 20.0)) and np.isfinite(sig[i])
+    assert np.all(np.isfinite(cv.chronological_pct) == np.isfinite(sig))

@@ -218,3 +218,41 @@ def test_the_rectification_is_the_calibrations_own_everywhere(tmp_path, syntheti
     back, geom = load_calibration(save_calibration(tmp_path / "c.yaml", c))
     assert rectification_of(back) is geom and geom.alpha == 0.5
     assert np.allclose(geom.P1, o.rectification.P1) and DepthPipeline(back).geometry is geom
+
+
+def test_judging_again_never_puts_the_solve_back_over_a_version_derived_since(tmp_path, outcome):
+    """A working distance changed after 'Re-estimate rotation' made the old calibration current
+    again (and dropped the new version's file and history)."""
+    from dataclasses import replace
+
+    rig = Rig(sync=True)
+    rig.set_outcome(outcome)
+    v2 = replace(outcome.calibration, R=cv2.Rodrigues(np.radians([0.2, 0.0, 0.0]))[0] @ outcome.calibration.R)
+    rig.adopt_version(v2, "rotation re-estimated", tmp_path / "c.v2.yaml", tmp_path / "c.yaml")
+    assert rig.calibration is v2 and rig.outcome is outcome
+    rig.set_outcome(at_working_distance(outcome, 3.0))
+    assert rig.calibration is v2 and rig.calibration_path == tmp_path / "c.v2.yaml"
+    assert rig.outcome.working_distance_m == 3.0
+    # a ruler baseline on an outcome without a cross-validation keeps why there is none
+    few = run_job(run_calibration(outcome.observations, CalibOptions(exclude=frozenset(range(6, 30)))))
+    ruler = few.with_measured_baseline(few.calibration.baseline_mm)
+    assert few.cross_validation_problem in ruler.verdict.reasons
+
+
+def test_the_same_numbers_at_another_alpha_are_another_calibration(outcome):
+    from dataclasses import replace
+
+    from stereorig.core.model import same_calibration
+
+    c = outcome.calibration
+    other = replace(c, options={**c.options, "alpha": 1.0})
+    assert same_calibration(c, replace(c, options=dict(c.options))) and not same_calibration(c, other)
+
+
+def test_a_damaged_saved_matcher_is_skipped_with_a_sentence():
+    rig = Rig(sync=True)
+    before = rig.matcher
+    for bad in ({"foo": 1}, {"block_size": 13}):
+        problems = rig.restore_settings({"matcher": bad, "working_distance_m": 3.0})
+        assert len(problems) == 1 and "matcher" in problems[0]
+        assert rig.matcher == before and rig.working_distance_m == 3.0

@@ -208,3 +208,27 @@ def test_the_matcher_panel_edits_the_rigs_matcher_within_the_cores_limits(steppe
     algorithm.setCurrentText("sgbm")  # the block shrinks to what SGBM takes, not an error
     qtbot.waitUntil(lambda: stepped_window.rig.matcher.algorithm == "sgbm", timeout=3000)
     assert stepped_window.rig.matcher.block_size == 11
+
+
+def test_calibrate_pages_export_writes_the_calibration_in_use(window, qtbot, monkeypatch, sessions, tmp_path):
+    """After a version derived from the outcome (a re-estimated rotation) the page exported the
+    old solve while the rig took the file for the new version's."""
+    from dataclasses import replace
+
+    import cv2
+    import numpy as np
+
+    from stereorig.core.io import load_calibration
+
+    a, _ = sessions
+    _menu_open(window, monkeypatch, a)
+    cal = _calibrate(window, qtbot)
+    c = cal.result.calibration
+    v2 = replace(c, R=cv2.Rodrigues(np.radians([0.2, 0.0, 0.0]))[0] @ c.R)
+    window.rig.adopt_version(v2, "rotation re-estimated")
+    assert cal.export(str(tmp_path / "v2.yaml"))
+    back, _ = load_calibration(tmp_path / "v2.yaml")
+    assert np.allclose(back.R, v2.R) and window.rig.calibration_path == tmp_path / "v2.yaml"
+    cal.working.setValue(3.0)  # judged again: the version stays the calibration in use
+    qtbot.waitUntil(lambda: window.rig.outcome.working_distance_m == 3.0, timeout=20000)
+    assert window.rig.calibration is v2

@@ -83,14 +83,17 @@ def cmd_calibrate(args):
         from stereorig.core.io import save_matlab
 
         save_matlab(args.matlab, c)
-    exported = []
+    exported, s_exported = [], []
     for target in args.export or ():  # any format the export registry knows, by its suffix
         from stereorig.core.io.export import export
 
         fmt, paths = export(target, c, out.rectification)
         exported.append(f"written {target} ({fmt.said})")
+        s_exported.append(str(target))
     s = out.summary()
     s["output"] = str(args.output)
+    if s_exported:
+        s["exported"] = s_exported
     if found is not None:
         s["pairing"] = found.describe()
     if out.cross_validation is not None and args.working_distance:
@@ -100,7 +103,7 @@ def cmd_calibrate(args):
     if cv is not None:
         cv_lines = [f"cross-validation ({cv.halves[0]} + {cv.halves[1]} pairs): {cv.verdict}"] + [
             f"  at {z:.3g} m: halves {d:.3f} % apart (predicted σ {p:.3f} %), first/second half "
-            f"{h:.3f} % (σ {q:.3f} %)"
+            + (f"{h:.3f} % (σ {q:.3f} %)" if np.isfinite(q) else "not compared (its σ is beyond range)")
             for z, d, p, h, q in zip(
                 cv.distances_m,
                 cv.depth_difference_pct,

@@ -148,8 +148,10 @@ def same_calibration(a, b) -> bool:
     with other notes in its options is the same rig)."""
     if a is b:
         return True
-    if a is None or b is None or tuple(a.image_size) != tuple(b.image_size) or a.left.model != b.left.model:
+    if a is None or b is None or tuple(a.image_size) != tuple(b.image_size):
         return False
+    if a.left.model != b.left.model or a.right.model != b.right.model or _alpha(a) != _alpha(b):
+        return False  # another lens model, or rectified at another alpha
     pairs = ((a.left.K, b.left.K), (a.right.K, b.right.K), (a.left.D, b.left.D), (a.right.D, b.right.D))
     pairs += ((a.R, b.R), (a.T, b.T))
     for x, y in pairs:
@@ -157,3 +159,11 @@ def same_calibration(a, b) -> bool:
         if x.size != y.size or not np.allclose(x.ravel(), y.ravel(), rtol=1e-9, atol=1e-12):
             return False
     return True
+
+
+def _alpha(calib) -> float:
+    """The alpha a calibration is rectified at: its carried rectification's, else its options'."""
+    g = calib.__dict__.get("_rectification")
+    if g is not None:
+        return float(g.alpha)
+    return float((calib.options or {}).get("alpha", 0.0) or 0.0)

@@ -3,6 +3,8 @@ formats core/io/export.py lists."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from PySide6 import QtWidgets
 
 from stereorig.core.io.export import EXPORTERS, dialog_filters, export
@@ -14,9 +16,12 @@ def export_with_dialog(parent, calib, geometry, path: str | None = None) -> str:
     Returns the path, or "" if the user cancelled; StereorigError / OSError when writing
     fails."""
     if not path:
-        path, _ = QtWidgets.QFileDialog.getSaveFileName(
+        path, chosen = QtWidgets.QFileDialog.getSaveFileName(
             parent, "Export calibration", "calib" + EXPORTERS[0].suffixes[0], dialog_filters()
         )
+        if path and not Path(path).suffix:  # a name typed without one: the chosen filter's
+            fmt = next((e for e in EXPORTERS if e.dialog_filter() == chosen), EXPORTERS[0])
+            path += fmt.suffixes[0]
     if path:
         export(path, calib, geometry)
     return path or ""

@@ -196,6 +196,12 @@ def compare_halves(result: CalibrationResult, results, working_distance_m=None) 
     in_range = [ok and p <= 2 * MAX_SIGMA_PCT for ok, p in zip(in_range, pred)]
     inter, chrono, pred, full_sigma = only(inter), only(chrono), only(pred), only(full_sigma)
     pred_chrono = only(pred_chrono)
+    # the chronological halves' own σ can be far larger than the interleaved ones' (a half that
+    # saw few board distances): beyond 2 x MAX_SIGMA_PCT that comparison says nothing either
+    # (the command line printed "σ 9184 %" at 4 m on OpenCV's pairs)
+    chrono_ok = [np.isfinite(q) and q <= 2 * MAX_SIGMA_PCT for q in pred_chrono]
+    pred_chrono = tuple(q if ok else float("nan") for q, ok in zip(pred_chrono, chrono_ok))
+    chrono = tuple(h if ok else float("nan") for h, ok in zip(chrono, chrono_ok))
     if not any(in_range):
         if any(f_b / z >= MIN_DISPARITY_PX for z in zs):
             # the disparity is there, the σ is not: parameters the poses do not pin down

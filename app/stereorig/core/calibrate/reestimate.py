@@ -23,7 +23,7 @@ from scipy.optimize import least_squares
 from stereorig.core import lens
 from stereorig.core.calibrate.health import HealthError, HealthReport, check_health, rectified_matches
 from stereorig.core.jobs import Progress
-from stereorig.core.rectification import RectifyMaps, stereo_rectify
+from stereorig.core.rectification import RectifyMaps, rectification_of, stereo_rectify
 
 MAX_CHANGE_DEG = 5.0  # a larger change is not a knock: recalibrate
 
@@ -71,21 +71,22 @@ def _turned(calib, omega):
 
 
 def _vertical(calib, raw_l, raw_r, alpha):
-    g = stereo_rectify(calib, alpha)
+    g = rectification_of(calib) if alpha is None else stereo_rectify(calib, alpha)
     yl = lens.normalize(calib.left, raw_l, R=g.R1, P=g.P1)
     yr = lens.normalize(calib.right, raw_r, R=g.R2, P=g.P2)
     return yr[:, 1] - yl[:, 1]
 
 
-def reestimate_rotation(calib, pairs, alpha: float = 0.0):
+def reestimate_rotation(calib, pairs, alpha: float | None = None):
     """Job: re-estimate the right camera's pitch and roll from natural features in raw *pairs*
     [(left, right), ...] of a textured scene. Returns a RotationEstimate with the new
     calibration (same intrinsics and baseline). Raises HealthError when the scene has too few
-    matches or the change is too large for a knock."""
+    matches or the change is too large for a knock. *alpha*: the rectification the vertical
+    mismatch is measured in; None: the calibration's own (as the health check's)."""
     pairs = list(pairs)
     if not pairs:
         raise HealthError("no image pair to re-estimate the rotation from")
-    maps = RectifyMaps(calib, stereo_rectify(calib, alpha))
+    maps = RectifyMaps.from_calibration(calib, alpha)
     g = maps.geometry
     raw_l, raw_r, problems = [], [], []
     for i, (left, right) in enumerate(pairs):

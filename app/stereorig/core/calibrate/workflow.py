@@ -159,8 +159,18 @@ class CalibrationOutcome:
         return replace(
             self,
             measured_baseline_mm=mm,
-            verdict=verdict(self.result, self.coverage, mm, self.cross_validation),
+            verdict=_judge(
+                self.result, self.coverage, mm, self.cross_validation, self.cross_validation_problem
+            ),
         )
+
+
+def _judge(result, coverage, measured_baseline_mm, cross_validation, problem: str = "") -> Verdict:
+    """The verdict, with why there is no cross-validation as one of its reasons (not deciding)."""
+    v = verdict(result, coverage, measured_baseline_mm, cross_validation)
+    if problem and cross_validation is None:
+        v = replace(v, reasons=v.reasons + (problem,), levels=v.levels + (0,))
+    return v
 
 
 def used_coverage(result: CalibrationResult) -> dict | None:
@@ -212,9 +222,7 @@ def run_calibration(
             cv = compare_halves(res, halves, zw)
         except CalibrationError as e:  # too few pairs, a half that fails: a reason, not a failure
             problem = str(e)
-    v = verdict(res, cov, measured_baseline_mm or None, cv)
-    if problem:
-        v = replace(v, reasons=v.reasons + (problem,), levels=v.levels + (0,))
+    v = _judge(res, cov, measured_baseline_mm or None, cv, problem)
     yield Progress("done", 1.0, f"verdict: {v.grade}")
     return CalibrationOutcome(
         result=res,
@@ -241,7 +249,7 @@ def at_working_distance(outcome: CalibrationOutcome, metres: float) -> Calibrati
     if not outcome.halves:
         return replace(outcome, working_distance_m=float(metres))
     cv = compare_halves(outcome.result, outcome.halves, metres)
-    v = verdict(outcome.result, outcome.coverage, outcome.measured_baseline_mm, cv)
+    v = _judge(outcome.result, outcome.coverage, outcome.measured_baseline_mm, cv)
     return replace(
         outcome,
         cross_validation=cv,

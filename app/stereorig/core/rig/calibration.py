@@ -7,7 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from stereorig.core.model import same_calibration
-from stereorig.core.rectification import carry_rectification, rectification_of
+from stereorig.core.rectification import rectification_of
 
 
 class CalibrationState:
@@ -41,8 +41,7 @@ class CalibrationState:
         if calib is None:
             self.geometry = None
         elif geometry is not None:
-            carry_rectification(calib, geometry)
-            self.geometry = geometry
+            self.geometry = geometry  # the solve's or the file's: the calibration carries it too
         else:
             self.geometry = rectification_of(calib)  # computed once, carried with it
         self.events.calibrationChanged.emit(calib)
@@ -63,9 +62,11 @@ class CalibrationState:
         """Make a calibration run's outcome (workflow.CalibrationOutcome) current, and its
         calibration with the rectification it carries. An outcome of the current calibration
         (re-judged at another working distance, against a ruler) replaces it without a new
-        calibrationChanged."""
-        self.outcome = outcome
-        if outcome.calibration is not self.calibration:
+        calibrationChanged, and never puts its calibration back over a version derived since
+        (a re-estimated rotation, a range correction) or the outcome's own export read back."""
+        prev, self.outcome = self.outcome, outcome
+        rejudged = prev is not None and outcome.result is prev.result
+        if not rejudged and not same_calibration(outcome.calibration, self.calibration):
             self.set_calibration(outcome.calibration, outcome.rectification, origin="solved in this session")
             self.outcome = outcome
         self.events.outcomeChanged.emit(outcome)

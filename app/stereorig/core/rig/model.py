@@ -11,7 +11,7 @@ from stereorig.core.calibrate.boards import BoardSpec
 from stereorig.core.calibrate.session import AddResult, Session
 from stereorig.core.depth.matching import MatcherParams, preset
 from stereorig.core.depth.rangecheck import RangeRow
-from stereorig.core.errors import SessionError
+from stereorig.core.errors import SessionError, StereorigError
 from stereorig.core.rig.calibration import CalibrationState
 from stereorig.core.rig.events import (
     ACCURACY_TARGET_RANGE_PCT,
@@ -209,7 +209,7 @@ class Rig(SourceLoop, CalibrationState):
         if isinstance(s.get("matcher"), dict):
             try:
                 self.set_matcher(MatcherParams.from_dict(s["matcher"]))
-            except (ValueError, TypeError, KeyError) as e:
+            except (StereorigError, ValueError, TypeError, KeyError) as e:
                 problems.append(f"saved matcher settings ignored: {e}")
         for key, setter in (
             ("working_distance_m", self.set_working_distance),

@@ -31,6 +31,7 @@ class CalibratePage(Page):
         super().__init__(rig=rig, bridge=bridge, parent=parent)
         self.worker = self.cv_worker = None
         self._obs = None  # the observations of the last run (a swap or an exclusion reuses them)
+        self._obs_for, self._swapped = None, False  # the session they are of; read exchanged
         outer = QtWidgets.QHBoxLayout(self)
         self.side = SidePanel()
         side = self.side.column
@@ -138,12 +139,14 @@ class CalibratePage(Page):
     # -- running the workflow ---------------------------------------------------------------
     def start(self, observations=None, swapped: bool = False):
         """Run the calibration workflow in a worker; the window stays responsive. Returns the
-        worker. *swapped*: *observations* are the session's with left and right exchanged."""
+        worker. *observations*: the session's when not given; *swapped*: read them with left and
+        right exchanged."""
         if self.worker is not None:
             return None
         self._stop_cross_validation()
         rig, session = self.rig, self.rig.session
         try:
+            # the session's stored corners (pairs may have come since), or those given
             obs = observations or (session.observations() if session is not None else None)
             if obs is None:
                 raise StereorigError("there are no pairs yet: capture or import some on the Capture step")
@@ -151,17 +154,21 @@ class CalibratePage(Page):
         except StereorigError as e:
             self.banner.show_message(str(e), "error")
             return None
+        # kept for a swap or an exclusion of the same session (its stored corners, unswapped)
+        own = session is not None and (observations is None or observations is self._reuse())
         self._obs, self._swapped = obs, swapped
-        reading = session_reading(session, swapped, opts.exclude) if session is not None else None
+        self._obs_for = session.folder if own else None
+        reading = session_reading(session, swapped, opts.exclude) if own else None
+        measured, zw = self.opts.measured_mm(), rig.working_distance_m  # read here, not in the worker
         src = (session.source if session is not None and session.source else "") or (
             rig.source.name if rig.source is not None else ""
         )
 
         def job():
             out = yield from run_calibration(
-                obs, opts, reading=reading, source=src,
-                session_folder=session.folder if session is not None else "",
-                working_distance_m=rig.working_distance_m, measured_baseline_mm=self.opts.measured_mm(),
+                obs.swapped() if swapped else obs, opts, reading=reading, source=src,
+                session_folder=self._obs_for or "",
+                working_distance_m=zw, measured_baseline_mm=measured,
             )  # fmt: skip
             # what the result views need, prepared here so the GUI thread only draws it
             first = out.calibration.pairs_used[0] if out.calibration.pairs_used else None
@@ -221,9 +228,10 @@ class CalibratePage(Page):
         """Calibrate again with every pair's left and right exchanged (cameras plugged the other
         way round); the outcome, the file and the report say so. Live depth needs the cameras
         exchanged too (Rig step: Swap left/right)."""
-        if self._obs is None:
+        obs = self._reuse() if self._obs_for is not None else self._obs
+        if obs is None:
             return None
-        w = self.start(self._obs.swapped(), swapped=not getattr(self, "_swapped", False))
+        w = self.start(obs, swapped=not self._swapped)
         if w is not None:
             w.returned.connect(
                 lambda _: self.banner.show_message(
@@ -251,6 +259,10 @@ class CalibratePage(Page):
             self._session_changed(self.rig.session)
             return
         self.verdict.show_outcome(outcome)
+        if outcome.working_distance_m != self.rig.working_distance_m and self.worker is None:
+            self.start_cross_validation()  # the distance was changed during the solve
+        if outcome.measured_baseline_mm != self.opts.measured_mm():
+            QtCore.QTimer.singleShot(0, self, lambda: self._measured_changed(self.opts.measured.value()))
         if self.tabs.outcome is not None and self.tabs.outcome.result is outcome.result:
             self.tabs.judge(outcome)  # the same solve, judged again
             return
@@ -316,7 +328,7 @@ class CalibratePage(Page):
         except StereorigError as e:
             self.banner.show_message(str(e), "error")
             return None
-        return self.start(self._obs, getattr(self, "_swapped", False))
+        return self.start(self._reuse_or_last(), self._swapped)
 
     def restore_excluded(self):
         try:
@@ -324,7 +336,19 @@ class CalibratePage(Page):
         except StereorigError as e:
             self.banner.show_message(str(e), "error")
             return None
-        return self.start(self._obs, getattr(self, "_swapped", False))
+        return self.start(self._reuse_or_last(), self._swapped)
+
+    def _reuse(self):
+        """The last run's observations if they are the current session's (no re-detection)."""
+        s = self.rig.session
+        if self._obs_for is None or s is None or s.folder != self._obs_for:
+            return None
+        return self._obs
+
+    def _reuse_or_last(self):
+        """For an exclusion: the session's stored corners, or the last observations given
+        (pairs that came from no session)."""
+        return self._obs if self._obs_for is None else self._reuse()
 
     def show_pair(self, index: int):
         self.tabs.show_pair(index)

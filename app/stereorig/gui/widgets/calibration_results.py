@@ -79,7 +79,8 @@ class CalibrationResults(QtWidgets.QTabWidget):
         self._run_steps(steps, outcome)
 
     def _run_steps(self, steps, outcome):
-        if not steps or self.outcome is not outcome:
+        # the same solve judged again meanwhile (another working distance) goes on drawing
+        if not steps or self.outcome is None or self.outcome.result is not outcome.result:
             return
         steps[0]()
         QtCore.QTimer.singleShot(STEP_MS, self, lambda: self._run_steps(steps[1:], outcome))
@@ -100,6 +101,10 @@ class CalibrationResults(QtWidgets.QTabWidget):
         self.residuals.clear()
         self.rect_view.clear_image()
         self.rect_label.setText("")
+        self.extrinsics.clear_result()
+        self.params.setRowCount(0)
+        self.depth_plot.clear()
+        self.depth_plot.setTitle("")
         self.crossval.show_message("Calibrate to see the cross-validation.")
 
     # -- one pair ---------------------------------------------------------------------------

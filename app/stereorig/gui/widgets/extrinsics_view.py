@@ -63,6 +63,12 @@ class ExtrinsicsView(QtWidgets.QWidget):
             self._layout.addWidget(self.host, 1)
             self._draw()
 
+    def clear_result(self):
+        """No calibration: no cameras, no boards."""
+        self._data = None
+        self.label.setText("")
+        self._draw()
+
     def set_result(self, calib, boards: list[np.ndarray], rvecs, tvecs):
         self._data = (calib, boards, rvecs, tvecs)
         self.label.setText(f"{len(boards)} board poses; baseline {np.linalg.norm(calib.T):.2f} mm")

@@ -32,11 +32,13 @@ class OutcomeExports(QtWidgets.QWidget):
             b.setEnabled(on)
 
     def export(self, path: str | None = None) -> bool:
-        o = self.rig.outcome
-        if o is None:
+        rig = self.rig
+        if rig.outcome is None or rig.calibration is None:
             return False
         try:
-            path = export_with_dialog(self, o.calibration, o.rectification, path)
+            # the calibration in use: the outcome's, or a version derived from it since (a
+            # re-estimated rotation, a range correction), which is what becomes the file's
+            path = export_with_dialog(self, rig.calibration, rig.geometry, path)
         except (StereorigError, OSError) as e:
             self.said.emit(f"Cannot export: {e}", "error")
             return False
