@@ -523,3 +523,28 @@ def test_entry_point_installed():
         and r.stdout == ""
         and r.stderr.strip() == "stereorig: error: no calibration file at nope.yaml"
     )
+
+
+def test_capture_on_the_synthetic_rig_shows_the_board(capsys, tmp_path):
+    """'stereorig capture --source synthetic' (the spec as README writes it) rendered no board:
+    every shot was rejected "board found in neither view (is it 9x6?…)" until exit 1."""
+    rc = main(
+        ["capture", "--source", "synthetic", "--count", "2", "--interval", "0.4", "-o", str(tmp_path / "s")]
+    )
+    out, err = capsys.readouterr()
+    assert rc == 0, err
+    assert "kept 2 pairs" in out and "neither view" not in err
+
+
+def test_capture_that_never_sees_a_board_says_so_once(capsys, tmp_path, monkeypatch):
+    """A capture that saw no board blamed the board's size on every shot for 3 minutes."""
+    from stereorig.core.rig import Rig
+
+    # a camera looking at a scene with no board in it: the synthetic rig, its board never shown
+    monkeypatch.setattr(Rig, "show_synthetic_board", lambda self, *a, **k: None)
+    argv = ["capture", "--source", "synthetic:width=320,height=240", "--count", "2", "--interval", "0.05"]
+    rc = main(argv + ["-o", str(tmp_path / "s")])
+    _, err = capsys.readouterr()
+    assert rc != 0
+    assert err.count("no board seen in 5 shots in a row") == 1 and "in view of both cameras" in err
+    assert err.count("board found in neither view") == 4  # the first shots, then the one sentence

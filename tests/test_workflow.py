@@ -256,3 +256,17 @@ def test_a_damaged_saved_matcher_is_skipped_with_a_sentence():
         problems = rig.restore_settings({"matcher": bad, "working_distance_m": 3.0})
         assert len(problems) == 1 and "matcher" in problems[0]
         assert rig.matcher == before and rig.working_distance_m == 3.0
+
+
+def test_poor_coverage_is_advice_when_the_halves_agree(outcome):
+    """A capture whose only fault was the size coverage (30 %) was called "redo" although its
+    halves agreed at the working distance."""
+    from stereorig.core.calibrate.verdict import verdict
+
+    res, cv = outcome.result, outcome.cross_validation
+    assert cv is not None and cv.consistent
+    poor = {"x": 0.8, "y": 0.8, "size": 0.2, "skew": 0.7}
+    v = verdict(res, poor, None, cv)
+    assert v.grade == "usable" and any(r.startswith("coverage: least covered is size") for r in v.deciding)
+    assert "take pairs with the board near" in " ".join(v.reasons)  # what to add
+    assert verdict(res, poor).grade == "redo"  # nothing else vouches for the poses not taken

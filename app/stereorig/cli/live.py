@@ -7,6 +7,8 @@ import sys
 from stereorig.cli.common import CALIB_HELP, _add_matcher_args, _emit, _matcher_params, _size, add_command
 from stereorig.core.errors import StereorigError
 
+NO_BOARD_SHOTS = 5  # shots in a row without a board before capture says what to check, once
+
 
 def cmd_capture(args):
     from stereorig.core.acquire.factory import open_source
@@ -23,8 +25,13 @@ def cmd_capture(args):
     rejected = []
     kept = 0
     rig = Rig()  # the same model the window drives
+    unseen = 0  # shots in a row with the board in neither view
     try:
         rig.set_source(source)
+        if rig.synthetic is not None and not rig.synthetic.config.board:
+            # the synthetic rig shows the board being captured, as on the Capture step: each pose
+            # held for more than one interval, so that a shot rarely falls on a jump
+            rig.show_synthetic_board(spec.to_spec(), hold_s=max(0.67, 1.7 * args.interval))
         job = timed_capture(rig, session, args.count, args.interval, check_quality=not args.no_quality)
         try:
             while True:
@@ -33,7 +40,16 @@ def cmd_capture(args):
                     print(f"kept pair {ev.result.record.index:02d} ({ev.kept}/{ev.wanted})", file=sys.stderr)
                 elif ev.kind == "rejected":
                     rejected.append(ev.result.reason)
-                    if not args.quiet:
+                    unseen = unseen + 1 if ev.result.reason.startswith("board found in neither view") else 0
+                    if unseen == NO_BOARD_SHOTS and not args.quiet:
+                        # said once, with what to check, instead of blaming the board's size per shot
+                        print(
+                            f"stereorig: no board seen in {unseen} shots in a row: is it in view of both "
+                            f"cameras, lit evenly, and is it {spec.to_spec()} (inner corners for a "
+                            "checkerboard)?",
+                            file=sys.stderr,
+                        )
+                    elif not args.quiet and unseen < NO_BOARD_SHOTS:
                         print(f"shot {ev.shot} rejected: {ev.result.reason}", file=sys.stderr)
         except StopIteration as stop:
             kept = stop.value

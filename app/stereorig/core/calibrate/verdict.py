@@ -64,6 +64,11 @@ def verdict(
         worst = min(coverage, key=coverage.get)
         v = coverage[worst]
         lvl = 0 if v >= 0.6 else 1 if v >= 0.3 else 2
+        if lvl == 2 and cross_validation is not None and cross_validation.consistent:
+            # halves that agree at the working distance say what the calibration will do there:
+            # the poses not taken are advice on what to add, not a reason to start again (24 pairs
+            # at 0.12 px whose halves agreed were called "redo" for a size coverage of 30 %)
+            lvl = 1
         levels.append(lvl)
         reasons.append(
             f"coverage: least covered is {worst} at {100 * v:.0f} %"
