@@ -44,6 +44,9 @@ def make_app(argv=None):
         from pyqtgraph.util.garbage_collector import GarbageCollector
 
         app._stereorig_gc = GarbageCollector(interval=1.0)
+    from stereorig.gui.wheel_guard import install_wheel_guard
+
+    install_wheel_guard(app)  # the wheel scrolls panels, not the spin box under the pointer
     return app
 
 
