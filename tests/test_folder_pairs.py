@@ -110,6 +110,7 @@ def test_paced_replay_holds_each_still_and_can_pause_step_and_loop(shared):
     src.close()
 
 
+@pytest.mark.slow
 def test_timed_capture_on_a_replay_of_stills_judges_no_motion_between_them(shared, tmp_path):
     """Consecutive stills show different boards: that is not a board moving during a shot."""
     from stereorig.core.calibrate.boards import parse_board_spec

@@ -80,6 +80,7 @@ def test_calibration_is_at_least_as_good_as_plain_opencv(real_set):
     assert bool(folds) == (name == "rig752"), folds
 
 
+@pytest.mark.slow
 def test_stereo_distance_agrees_with_the_boards_pose(real_set):
     name, pairs, spec, res = real_set
     images = [(lp.rsplit("/", 1)[-1], read_image(lp), read_image(rp)) for lp, rp in pairs]
