@@ -210,6 +210,7 @@ def test_the_matcher_panel_edits_the_rigs_matcher_within_the_cores_limits(steppe
     assert stepped_window.rig.matcher.block_size == 11
 
 
+@pytest.mark.slow
 def test_calibrate_pages_export_writes_the_calibration_in_use(window, qtbot, monkeypatch, sessions, tmp_path):
     """After a version derived from the outcome (a re-estimated rotation) the page exported the
     old solve while the rig took the file for the new version's."""
