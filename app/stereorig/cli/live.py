@@ -30,8 +30,8 @@ def cmd_capture(args):
         rig.set_source(source)
         if rig.synthetic is not None and not rig.synthetic.config.board:
             # the synthetic rig shows the board being captured, as on the Capture step: each pose
-            # held for more than one interval, so that a shot rarely falls on a jump
-            rig.show_synthetic_board(spec.to_spec(), hold_s=max(0.67, 1.7 * args.interval))
+            # held for 3 intervals, so that a shot rarely falls on a jump (with a core busy too)
+            rig.show_synthetic_board(spec.to_spec(), hold_s=max(1.5, 3 * args.interval))
         job = timed_capture(rig, session, args.count, args.interval, check_quality=not args.no_quality)
         try:
             while True:
