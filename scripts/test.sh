@@ -7,10 +7,10 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-MARK=(-m "not slow")
+MARK=()  # plain pytest runs the fast suite (pyproject addopts: -m 'not slow')
 ARGS=()
 for a in "$@"; do
-  if [ "$a" = "--full" ]; then MARK=(); else ARGS+=("$a"); fi
+  if [ "$a" = "--full" ]; then MARK=(-m "slow or not slow"); else ARGS+=("$a"); fi
 done
 set -- ${ARGS[@]+"${ARGS[@]}"}
 

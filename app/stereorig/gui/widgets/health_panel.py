@@ -30,6 +30,7 @@ class HealthPanel(QtWidgets.QGroupBox):
         self.reading = None
         self.worker = None
         self._recorded_for = None  # the calibration the first reading of this visit was stored for
+        self._problem = None  # why the calibration is not this rig's (asked once per calibration)
         self.compact = show_reading  # the Depth step: one line, the reading beside the button
         lay = QtWidgets.QVBoxLayout(self)
         lay.setContentsMargins(6, 6, 6, 6)
@@ -75,6 +76,7 @@ class HealthPanel(QtWidgets.QGroupBox):
             lay.addWidget(self.plot)
         bridge.connect("calibrationChanged", lambda *_: self._calibration_changed(), owner=self)
         bridge.connect("healthRecorded", self.show_history, owner=self)
+        bridge.connect("sourceChanged", lambda *_: setattr(self, "_problem", None), owner=self)
         self._calibration_changed()
 
     def _say(self, text: str):
@@ -88,6 +90,7 @@ class HealthPanel(QtWidgets.QGroupBox):
         self._recorded_for = None
 
     def _calibration_changed(self):
+        self._problem = None
         self.reading = None
         self._recorded_for = None
         self.reestimate_button.setEnabled(self.rig.calibration is not None and self.worker is None)
@@ -98,7 +101,9 @@ class HealthPanel(QtWidgets.QGroupBox):
         """A HealthReport, the sentence why there is none, or None (no calibration of this size)."""
         self.reading = reading
         if reading is None:  # the calibration is not this rig's: say why, in one sentence
-            text, key = self.rig.calibration_problem() or "needs a calibration of this image size", "none"
+            if self._problem is None:  # once per calibration: it asks the source's driver
+                self._problem = self.rig.calibration_problem()
+            text, key = self._problem or "needs a calibration of this image size", "none"
         elif isinstance(reading, str):
             text, key = reading, "none"
         else:
