@@ -144,7 +144,8 @@ class SourceReader:
         self.source = source
         self.slot = slot or LatestSlot()
         self.state = ReaderState()
-        self.fps = RateMeter()
+        self.fps = RateMeter()  # new frames per second (a still shown again is not new)
+        self._last_pose = None
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._name = name
@@ -180,6 +181,7 @@ class SourceReader:
             return self
         self._stop.clear()
         self.fps.reset()
+        self._last_pose = None
         self.state = ReaderState(running=True, last_frame_t=time.monotonic())
         self._thread = threading.Thread(target=self._run, name=self._name, daemon=True)
         self._thread.start()
@@ -190,7 +192,11 @@ class SourceReader:
         self.state.frames += 1
         self.state.last_skew_s = frame.skew_s
         self.state.last_frame_t = time.monotonic()
-        self.fps.tick()
+        # a replay of stills hands the pair shown again and again (to keep the views fresh): the
+        # rate is of new pairs ("10.0 fps measured" for stills at 2 a second; 29.5 while paused)
+        if frame.pose is None or frame.pose != self._last_pose:
+            self.fps.tick()
+        self._last_pose = frame.pose
         self.slot.put(frame)
         with self._sub_lock:
             subs, taps = list(self._subscribers), list(self._taps)

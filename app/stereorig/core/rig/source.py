@@ -58,6 +58,10 @@ class SourceLoop:
         if isinstance(source, SyntheticRig) and self._truth_is_stale(source):
             # before the consumers start, so that no frame runs through the old rig's truth
             self.set_calibration(source.true_calibration(), origin=TRUE_CALIBRATION)
+        elif not isinstance(source, SyntheticRig) and self.calibration_origin == TRUE_CALIBRATION:
+            # the synthetic rig's truth is no other source's calibration (the status bar named
+            # "the true calibration of the synthetic rig" for a real rig's images)
+            self.set_calibration(None)
         self.reader = SourceReader(source)
         if not self.sync:
             self.reader.start()

@@ -90,6 +90,7 @@ class CapturePage(Page):
             context=QtCore.Qt.ApplicationShortcut,  # also with the focus in a 3D view (native window)
         )
         self.busy = False
+        self._shown_session = None
         self._shown_seq = -1
         self._last_preview = None
         self.shown_index = None  # the frame shown now, and the frame its corners come from
@@ -144,6 +145,12 @@ class CapturePage(Page):
     def _show_session(self, s: Session | None):
         if s is None:
             return
+        if s is not self._shown_session:
+            # another session: the previous one's last shot ("Kept pair 12 — done: 12 pairs
+            # kept") and its banner do not belong beside "0 pairs"
+            self._shown_session = s
+            self.last.setText("")
+            self.banner.hide()
         if s.pairs:
             self.board.set_spec(s.board)
         self.strip.clear()

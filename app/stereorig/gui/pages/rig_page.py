@@ -47,6 +47,7 @@ def _path_row(parent, label, folder: bool):
     return row, edit
 
 
+REPLAY_KINDS = ("folders", "videos", "sbsvideo")
 VIDEO_NOTE = "Replayed at the frame rate above, and from the start again at its end."
 
 
@@ -215,15 +216,39 @@ class RigPage(Page):
         views.addWidget(self.right_view)
         right.addLayout(views, 1)
         bridge.connect("sourceFailed", self._failed, owner=self)
-        bridge.connect("sourceChanged", lambda _: self.banner.hide(), owner=self)
+        bridge.connect("sourceChanged", lambda _: self._source_changed(), owner=self)
         bridge.connect("sourceRecovered", self.banner.hide, owner=self)
         self._shown_seq = -1
 
     # -- actions ----------------------------------------------------------------------------
     def _kind_changed(self, i):
         self.stack.setCurrentIndex(i)
-        if self.kind.currentData() == "usb" and self.cameras.count() == 0:
+        kind = self.kind.currentData()
+        if kind == "usb" and self.cameras.count() == 0:
             self.cameras.refresh(self.backend.currentText())
+        # a recording's images have their own size: the box does not pretend to set it
+        self.resolution.setEnabled(kind not in REPLAY_KINDS)
+        self.resolution.setToolTip(
+            "A recording is replayed at the size it was recorded at" if kind in REPLAY_KINDS else ""
+        )
+        running = self.rig.source_spec.get("kind") if self.rig.source is not None else None
+        if running and running != kind:
+            # choosing a type does not switch the source: say so where it was chosen (Capture
+            # kept showing the old source, and nothing said why)
+            self.banner.show_message(
+                f"{self.kind.currentText()}: press Start to switch to it; "
+                f"{dict(KINDS).get(running, running).lower()} still runs until then.",
+                "info",
+                "Start",
+            )
+        elif running == kind:
+            self.banner.hide()
+
+    def _source_changed(self):
+        self.banner.hide()
+        # a new source starts unpaused: the button kept reading "Resume" after a switch back
+        r = self._replay()
+        self.pause_button.setText("Resume" if r is not None and r.paused else "Pause")
 
     def _cameras_found(self, cams):
         if len(cams) >= 2:
@@ -288,12 +313,17 @@ class RigPage(Page):
         self.left_view.set_image(f.left)
         self.right_view.set_image(f.right)
         w, h = f.left.shape[1], f.left.shape[0]
-        text = (
-            f"{w}x{h}, {self.rig.capture_fps():.1f} fps measured, left/right skew {self.rig.skew_ms():.1f} ms"
-        )
         replay = self._replay()
         if replay is not None and f.pose is not None:
-            text += f"\npair {f.pose + 1} of {len(replay)}" + (" (paused)" if replay.paused else "")
+            # stills: new pairs a second (the rate they were shown again at is no one's frame rate)
+            rate = "paused" if replay.paused else f"{self.rig.capture_fps():.1f} pairs/s measured"
+            text = f"{w}x{h} (as recorded), {rate}\npair {f.pose + 1} of {len(replay)}"
+            text += " (paused)" if replay.paused else ""
+        else:
+            text = (
+                f"{w}x{h}, {self.rig.capture_fps():.1f} fps measured, "
+                f"left/right skew {self.rig.skew_ms():.1f} ms"
+            )
         self.stats.setText(text)
 
     # -- replay of stills -------------------------------------------------------------------

@@ -22,9 +22,10 @@ class CornerHeatmaps(QtWidgets.QWidget):
 
     def set_session(self, s):
         size = s.image_size
-        if size:
+        if size and s.pairs:
             self.left.set_counts(corner_heatmap([p.corners_left for p in s.pairs], size), size)
             self.right.set_counts(corner_heatmap([p.corners_right for p in s.pairs], size), size)
         else:
-            self.left.set_image(None)
-            self.right.set_image(None)
+            # an empty session: nothing seen yet (it kept the previous session's maps)
+            self.left.clear_image()
+            self.right.clear_image()

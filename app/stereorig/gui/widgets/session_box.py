@@ -13,6 +13,18 @@ from stereorig.core.errors import StereorigError
 from stereorig.gui.jobs import start_job
 
 
+def _image_size(path) -> tuple[int, int] | None:
+    """An image's width and height from its header (None when it cannot be read: the import
+    says why for that pair)."""
+    from PIL import Image
+
+    try:
+        with Image.open(path) as im:
+            return im.size
+    except Exception:  # noqa: BLE001 - any unreadable file: the import itself reports it
+        return None
+
+
 def default_session_folder() -> Path:
     return Path.home() / "stereorig-sessions" / dt.datetime.now().strftime("%Y%m%d-%H%M%S")
 
@@ -34,7 +46,11 @@ class SessionBox(QtWidgets.QGroupBox):
         choose = QtWidgets.QPushButton("Choose…")
         choose.clicked.connect(self._choose_folder_dialog)
         imp = QtWidgets.QPushButton("Import pairs…")
-        imp.clicked.connect(self._import_dialog)
+        # one folder holding both cameras first (the common layout); two folders second
+        self.import_menu = QtWidgets.QMenu(imp)
+        self.import_menu.addAction("From one folder (both cameras)…", self.import_one_folder_dialog)
+        self.import_menu.addAction("From two folders (left, then right)…", self.import_two_folders_dialog)
+        imp.setMenu(self.import_menu)
         new = QtWidgets.QPushButton("New session")
         new.setToolTip("Start an empty session in a new dated folder")
         new.clicked.connect(self.new_session)
@@ -46,6 +62,8 @@ class SessionBox(QtWidgets.QGroupBox):
         self.session_label = QtWidgets.QLabel("no pairs yet")
         self.session_label.setWordWrap(True)
         sl.addWidget(self.session_label)
+        self._action = None  # what the banner's button does (set with the message it belongs to)
+        banner.actionClicked.connect(self._banner_action)
         bridge.connect("sessionChanged", self._show_session, owner=self)
         bridge.connect("pairsChanged", lambda s: self._show_count(), owner=self)
         self._show_session(rig.session)
@@ -113,9 +131,11 @@ class SessionBox(QtWidgets.QGroupBox):
         if d:
             self.choose_folder(d)
 
-    def import_pairs(self, left_dir, right_dir=None, done=None):
+    def import_pairs(self, left_dir, right_dir=None, done=None, *, into_new_session: bool = False):
         """Import pairs from two folders (or globs), or from one folder holding both cameras'
-        images (*right_dir* None): the pairing rule found is shown."""
+        images (*right_dir* None): the pairing rule found is shown, the progress too. Pairs of
+        another image size than the session's are not mixed in: the banner offers a new session
+        for them (*into_new_session* takes it at once)."""
         from stereorig.core.io.images import image_pairs, pair_folder
 
         try:
@@ -124,15 +144,37 @@ class SessionBox(QtWidgets.QGroupBox):
                 pairs, rule = found.pairs, found.describe()
             else:
                 pairs, rule = image_pairs(left_dir, right_dir), ""
-            self.ensure_session()
+            if into_new_session:
+                self.new_session()
+            s = self.ensure_session()
         except StereorigError as e:
             self.banner.show_message(str(e), "error")
             return None
-
+        size = _image_size(pairs[0][0]) if pairs else None
+        if s.pairs and s.image_size and size and tuple(size) != tuple(s.image_size):
+            # one session holds one image size: it said "imported 0 of 25 pairs; skipped: image
+            # size 640x512 differs…" after reading them all, and offered nothing
+            n = len(s.pairs)
+            self._action = lambda: self.import_pairs(left_dir, right_dir, done, into_new_session=True)
+            self.banner.show_message(
+                f"these {len(pairs)} pairs are {size[0]}x{size[1]}; the session's {n} pair"
+                f"{'' if n == 1 else 's'} are {s.image_size[0]}x{s.image_size[1]}, and one session "
+                "holds one image size (one rig)",
+                "warning",
+                action="Import into a new session",
+            )
+            return None
+        self._action = None
+        where = Path(left_dir).name or str(left_dir)
+        self.banner.show_message(f"importing {len(pairs)} pairs from {where}…", "info")
         rig = self.rig
 
         def job():
             return (yield from rig.import_pairs(pairs))
+
+        def progress(p):
+            k = min(len(pairs), int(round(p.fraction * len(pairs))) + 1)
+            self.banner.show_message(f"importing pair {k} of {len(pairs)} from {where}…", "info")
 
         def finished(results):
             bad = [(Path(p).name, r.reason) for p, r in results if not r.accepted]
@@ -153,23 +195,40 @@ class SessionBox(QtWidgets.QGroupBox):
                 done(results)
 
         return start_job(
-            job, done=finished, failed=lambda m: self.banner.show_message(m, "error"), owner=self
+            job,
+            done=finished,
+            progress=progress,
+            failed=lambda m: self.banner.show_message(m, "error"),
+            owner=self,
         )
 
-    def _import_dialog(self):
-        from stereorig.core.io.images import pair_folder
+    def _banner_action(self):
+        action, self._action = self._action, None
+        if action is not None:
+            action()
 
-        a = QtWidgets.QFileDialog.getExistingDirectory(
-            self, "Folder of the pairs (both cameras), or of the LEFT images"
-        )
+    def _folder_dialog(self, title: str, accept: str) -> str:
+        """A folder dialog that says in its own body which folder it wants (the title alone is
+        invisible without a window manager, and the two dialogs looked the same)."""
+        dlg = QtWidgets.QFileDialog(self, title, self.folder.text())
+        dlg.setFileMode(QtWidgets.QFileDialog.Directory)
+        dlg.setOption(QtWidgets.QFileDialog.ShowDirsOnly, True)
+        dlg.setOption(QtWidgets.QFileDialog.DontUseNativeDialog, True)
+        dlg.setLabelText(QtWidgets.QFileDialog.LookIn, title)
+        dlg.setLabelText(QtWidgets.QFileDialog.Accept, accept)
+        if dlg.exec() != QtWidgets.QDialog.Accepted or not dlg.selectedFiles():
+            return ""
+        return dlg.selectedFiles()[0]
+
+    def import_one_folder_dialog(self):
+        a = self._folder_dialog("The folder holding BOTH cameras' images", "Import both cameras")
+        if a:
+            self.import_pairs(a)
+
+    def import_two_folders_dialog(self):
+        a = self._folder_dialog("Step 1 of 2: the LEFT camera's folder", "Use as LEFT")
         if not a:
             return
-        try:
-            pair_folder(a)  # one folder holding both: no second question
-            self.import_pairs(a)
-            return
-        except StereorigError:
-            pass
-        b = QtWidgets.QFileDialog.getExistingDirectory(self, "Folder of the RIGHT images")
+        b = self._folder_dialog("Step 2 of 2: the RIGHT camera's folder", "Use as RIGHT")
         if b:
             self.import_pairs(a, b)
