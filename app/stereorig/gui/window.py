@@ -19,6 +19,7 @@ from stereorig.gui.export import export_said, export_with_dialog
 from stereorig.gui.pages.page import Page
 from stereorig.gui.steps import STEPS
 from stereorig.gui.widgets.gl_view import dispose_gl_views
+from stereorig.gui.widgets.status_bar import ElidedLabel, StatusBar
 from stereorig.gui.widgets.step_stack import StepStack
 
 log = logging.getLogger("stereorig.gui")
@@ -128,12 +129,15 @@ class MainWindow(QtWidgets.QMainWindow):
                 act.setShortcutContext(QtCore.Qt.ApplicationShortcut)
 
     def _build_status(self):
-        sb = self.statusBar()
-        self.status_source = QtWidgets.QLabel("no source")
+        # the message elides on the left, the texts on the right have a maximum width: at 1366
+        # the message ran into them ("board checkerb…"; gui/widgets/status_bar.py)
+        sb = StatusBar()
+        self.setStatusBar(sb)
+        self.status_source = ElidedLabel("no source", max_width=200)
         self.status_size = QtWidgets.QLabel("–")
         self.status_capture = QtWidgets.QLabel("capture – fps")
         self.status_process = QtWidgets.QLabel("processing – fps")
-        self.status_calib = QtWidgets.QLabel("no calibration")
+        self.status_calib = ElidedLabel("no calibration", max_width=330)
         for w in (
             self.status_source,
             self.status_size,

@@ -21,7 +21,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from stereorig.core.depth.matching import Matcher, MatcherParams
-from stereorig.core.depth.quality import QualityError, flat_wall_metrics
+from stereorig.core.depth.quality import NOT_FLAT_SUBPIXEL_RMS_PX, QualityError, flat_wall_metrics
 from stereorig.core.errors import StereorigError
 from stereorig.core.jobs import Progress
 
@@ -83,6 +83,21 @@ class TuneResult:
         }
 
 
+def not_flat_sentence(subpixel_rms_px: float) -> str:
+    """What the Depth step's read-out says of a box that is no flat wall (quality.py's judgement:
+    subpixel RMS above NOT_FLAT_SUBPIXEL_RMS_PX)."""
+    return f"not one flat surface (subpixel RMS {subpixel_rms_px:.2f} px): an edge or two objects in the box?"
+
+
+def flatness_problem(subpixel_rms_px: float | None) -> str | None:
+    """Why Tune refuses a box whose figures describe an edge, not a wall (None: it may tune).
+    Tuning there ran ~30 s on the Depth step and applied a "better" matcher for the edge
+    (subpixel RMS 5.80 -> 5.42 px): the score means nothing off a flat target."""
+    if subpixel_rms_px is None or subpixel_rms_px <= NOT_FLAT_SUBPIXEL_RMS_PX:
+        return None
+    return f"the box is {not_flat_sentence(subpixel_rms_px)} Tune needs one flat, textured target filling it."
+
+
 def _variants(p: MatcherParams, key: str):
     for v in GRID[key]:
         try:
@@ -134,6 +149,9 @@ def tune_matcher(
             "the box has too few valid disparities to tune on: put it on a flat, textured target "
             "(a wall with a printed pattern, a board) that fills it"
         )
+    problem = flatness_problem(start.subpixel_rms_px)
+    if problem:
+        raise TuneError(problem)
     best, tried, seen = start, 1, {start.params}
     keys = list(GRID)
     total = sweeps * len(keys)

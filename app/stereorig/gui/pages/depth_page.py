@@ -131,6 +131,10 @@ class DepthPage(Page):
         bridge.connect("calibrationChanged", self.job.set_calibration, owner=self)
         bridge.connect("calibrationChanged", self.health_monitor.set_calibration, owner=self)
         bridge.connect("matcherChanged", self.job.set_params, owner=self)
+        bridge.connect("matcherChanged", self.tuner.matcher_changed, owner=self)
+        # the verdict of the calibration measured with, beside the numbers
+        bridge.connect("outcomeChanged", lambda *_: self._show_verdict(), owner=self)
+        bridge.connect("calibrationChanged", lambda *_: self._show_verdict(), owner=self)
         bridge.connect("sourceChanged", lambda *_: self.stop_recording(), owner=self)
         self.job.set_calibration(rig.calibration)
         self._shown = None
@@ -184,9 +188,10 @@ class DepthPage(Page):
         self.job.set_points(pts)
         self._remeasure_frozen()
 
-    def _remeasure_frozen(self):
+    def _remeasure_frozen(self, list_row: int | None = None):
         """A frozen scene is for inspection: moving the box or picking points measures it again
-        (in a worker; the newest request wins)."""
+        (in a worker; the newest request wins). *list_row*: the measurements list's entry of
+        this freeze, made to say what the read-out then shows (one measurement, one number)."""
         geom = self.job.geometry
         if not self.frozen or self.last is None or geom is None:
             return
@@ -197,6 +202,8 @@ class DepthPage(Page):
             if self.frozen and gen == self._remeasure_gen:
                 self.last = item
                 self._show(item)
+                if list_row is not None:
+                    self.measurements.replace(list_row, self.readouts.line())
 
         job = self.job
         start_job(
@@ -213,6 +220,7 @@ class DepthPage(Page):
         self.health.visit()
         self.rig.start_consumer(self.HEALTH, self.health_monitor)
         self.settings_warning.check()
+        self._show_verdict()
         self.shown_stats.reset()
         self._hud_timer.start()
 
@@ -257,9 +265,13 @@ class DepthPage(Page):
             self.cloud.set_cloud(r.cloud.xyz, r.cloud.rgb)
         self.disparity.show_measurements(*self.readouts.show_frame(item, self.mode.currentIndex() == 0))
 
-    def record_measurement(self):
-        """Add the current read-out to the list (copyable)."""
-        self.measurements.add(self.readouts.line())
+    def record_measurement(self) -> int | None:
+        """Add the current read-out to the list (copyable); returns its row."""
+        return self.measurements.add(self.readouts.line())
+
+    def _show_verdict(self):
+        """The rig's outcome is its current calibration's (the rig clears it for another one)."""
+        self.readouts.show_verdict(self.rig.outcome if self.rig.calibration is not None else None)
 
     def copy_measurements(self):
         lines = self.measurements.lines() + ([self.readouts.line()] if self.readouts.line() else [])
@@ -270,9 +282,11 @@ class DepthPage(Page):
         self.shown_stats.reset()
         self.freeze_button.setText("Resume (Space)" if on else "Freeze (Space)")
         if on:
-            self.record_measurement()
+            row = self.record_measurement()
             if self.last is not None and self.last.measured_index != self.last.result.index:
-                self._remeasure_frozen()  # it carried an earlier frame's measurement
+                # it carried an earlier frame's measurement: the frame's own replaces it, in the
+                # read-out, the box label and this entry alike (they showed 5.992 and 5.976 m)
+                self._remeasure_frozen(list_row=row)
 
     def _update_hud(self):
         proc = self.rig.consumer(self.KEY)

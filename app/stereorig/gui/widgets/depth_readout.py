@@ -9,6 +9,9 @@ from PySide6 import QtGui, QtWidgets
 from stereorig.core.depth.display import distance_sigma_m
 from stereorig.core.depth.live import keep_up_message
 from stereorig.core.depth.scene import process_stats
+from stereorig.core.depth.tune import not_flat_sentence
+
+VERDICT_COLOURS = {"redo": "#c5221f", "usable": "#b06000"}
 
 
 class DepthReadout(QtWidgets.QWidget):
@@ -28,7 +31,16 @@ class DepthReadout(QtWidgets.QWidget):
             "distance: straight from the left camera's centre to the box's 3D point; depth: the same "
             "point along the left camera's optical axis (z, rectified frame); ±: one standard deviation"
         )
+        # the calibration's verdict, beside the numbers it colours (a "redo" one measured
+        # "6.124 ± 3.123 m" here with no word of it); hidden for a good one and for a file
+        # that carries none
+        self.verdict = QtWidgets.QLabel("")
+        self.verdict.setWordWrap(True)
+        self.verdict.hide()
+        self.verdict_grade = ""  # "redo" or "usable" while the line shows
+        lay.addWidget(self.verdict)
         lay.addWidget(self.readout)
+        self.shown = None  # the DepthFrame whose measurement the read-out (and box label) show
         self.hud = QtWidgets.QLabel("")
         self.hud.setStyleSheet("font-family:monospace; color:#5f6368;")
         self.hud.setWordWrap(True)  # a long read-out wraps on a narrow screen instead of widening it
@@ -61,23 +73,46 @@ class DepthReadout(QtWidgets.QWidget):
                     f"subpixel RMS {wall.subpixel_rms_px:.3f} px"
                 )
             elif wall is not None:  # a plane's figures would describe the edge, not a wall
-                text.append(
-                    f"flat wall: none here (subpixel RMS {wall.subpixel_rms_px:.2f} px): "
-                    "an edge or two objects in the box?"
-                )
+                text.append(not_flat_sentence(wall.subpixel_rms_px))  # Tune refuses it in these words
         elif box_mode:
             text.append(f"box: no distance — {item.box_problem or 'no valid disparity in the box'}")
         if item.size_m is not None:
             text.append(f"two points: {item.size_m * 1000:.1f} mm apart")
         self.readout.setText("\n".join(text))  # one line each: the box, the wall, the points
+        self.shown = item
         return (
             f"{b.distance_m:.3f} m ± {distance_sigma_m(b) * 1000:.0f} mm" if b is not None else None,
             f"{item.size_m * 1000:.1f} mm" if item.size_m is not None else None,
         )
 
     def line(self) -> str:
-        """The read-out on one line (for the measurements list), "" when there is none."""
-        return self.readout.text().replace("\n", "   |   ")
+        """The read-out on one line (for the measurements list), "" when there is none; with
+        the calibration's verdict when it is not good (the list is copied out without it)."""
+        text = self.readout.text().replace("\n", "   |   ")
+        if text and self.verdict_grade:
+            text += f"   |   calibration judged {self.verdict_grade}"
+        return text
+
+    def show_verdict(self, outcome):
+        """Say the calibration's verdict where the numbers are: *outcome* is the rig's
+        CalibrationOutcome of the current calibration, or None (a file read without its run's
+        outcome carries no verdict: nothing is said). A good one needs no word."""
+        v = getattr(outcome, "verdict", None)
+        grade = v.grade if v is not None else ""
+        self.verdict_grade = grade if grade in VERDICT_COLOURS else ""
+        if not self.verdict_grade:
+            self.verdict.hide()
+            self.verdict.setText("")
+            return
+        why = "; ".join(v.deciding) or "; ".join(v.reasons)
+        advice = (
+            "these distances may be far off; capture and calibrate again"
+            if grade == "redo"
+            else "the distances carry its error"
+        )
+        self.verdict.setText(f"Calibration judged {grade.upper()} — {why}: {advice}.")
+        self.verdict.setStyleSheet(f"color:{VERDICT_COLOURS[grade]}; font-weight:600;")
+        self.verdict.show()
 
     def show_hud(self, capture_fps: float, processing_fps: float, shown: dict, stages_ms: dict, recorder):
         """The performance line: rates, skipped frames and latency (*shown*, ShownStats'

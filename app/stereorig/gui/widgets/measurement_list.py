@@ -15,9 +15,18 @@ class MeasurementList(QtWidgets.QGroupBox):
         lay.addWidget(self.list)
         lay.setContentsMargins(4, 4, 4, 4)
 
-    def add(self, line: str):
-        if line:
-            self.list.addItem(line)
+    def add(self, line: str) -> int | None:
+        """Add *line*; returns its row (None for an empty line)."""
+        if not line:
+            return None
+        self.list.addItem(line)
+        return self.list.count() - 1
+
+    def replace(self, row: int, line: str):
+        """The entry of *row* says *line* now (the frozen frame measured again)."""
+        item = self.list.item(row)
+        if item is not None and line:
+            item.setText(line)
 
     def lines(self) -> list[str]:
         return [self.list.item(i).text() for i in range(self.list.count())]
