@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from stereorig.core.depth.noise import box_noise_of, noise_sigma_px, sigma_sentence
 from stereorig.core.depth.planefit import refine_plane
 from stereorig.core.rectification import RectifyGeometry, rectify_points
 
@@ -59,6 +60,17 @@ class RegionMeasurement:
     refined: bool
     roi_rect: tuple[int, int, int, int]
     uncertainty_floor_m: float = 0.0  # the part of uncertainty_m that averaging frames keeps
+    # the box's own limits (see core/depth/noise.py): the noise measured in its pixels (grey
+    # levels), the Cramér–Rao bound of its disparity (px) and the disparity σ it is given (px)
+    noise_sigma: float = float("nan")
+    bound_px: float = float("nan")
+    sigma_px: float = float("nan")
+    sigma_decided_by: str = ""  # which term sets the ±: one of noise.SIGMA_TERMS
+
+    @property
+    def sigma_reason(self) -> str:
+        """One sentence on what sets the ± (for the Depth read-out)."""
+        return sigma_sentence(self.sigma_decided_by, self.noise_sigma, self.bound_px, self.sigma_px)
 
     def as_dict(self) -> dict:
         return {
@@ -71,7 +83,13 @@ class RegionMeasurement:
             "point_m": self.point_raw_m.tolist(),
             "refined": self.refined,
             "roi_rectified": list(self.roi_rect),
+            **{k: _finite(getattr(self, k)) for k in ("noise_sigma", "bound_px", "sigma_px")},
+            "sigma_decided_by": self.sigma_decided_by,
         }
+
+
+def _finite(v: float) -> float | None:
+    return float(v) if np.isfinite(v) else None  # JSON has no NaN
 
 
 def roi_to_rectified(
@@ -176,7 +194,9 @@ def measure_box(
     valid pixels, then (given the rectified images, or better *views* of the raw pair) a
     sub-pixel refinement that fits a plane d = a + b*dx + c*dy with photometric gain and offset
     to the image intensities of the inlier pixels. The σ combines the fit's (a sandwich
-    estimate), the resampling floor and *calib_sigma* (see calibration_depth_sigma). Returns
+    estimate, never below noise.NOISE_OVER_BOUND x the box's Cramér–Rao bound from the noise
+    measured in its pixels: core/depth/noise.py), the resampling floor and *calib_sigma* (see
+    calibration_depth_sigma); ``sigma_decided_by`` names the largest. Returns
     (measurement, "") or (None, why the box cannot be measured, in one sentence)."""
     problem = region_problem(geom, disp, roi_rect, search_range)
     if problem:
@@ -214,13 +234,21 @@ def measure_box(
         problem = box_match_problem(rect_left, rect_right, (x, y, w, h), med, search_range, window=win)
         if problem:
             return None, problem
+    noise = (
+        box_noise_of(geom.size, views, rect_left, rect_right, (x, y, w, h), d_centre, inl)
+        if have_images
+        else None
+    )
+    sigma_d, decided = noise_sigma_px(sigma_fit, noise)
     p_rect = _point_from(geom, xc, yc, d_centre)
     p_raw = geom.R1.T @ p_rect
     f, b = geom.focal_px, geom.baseline_mm * 1e-3
     z = float(p_raw[2])
-    noise_m = float(depth_uncertainty(p_rect[2], f, b, sigma_fit))
+    noise_m = float(depth_uncertainty(p_rect[2], f, b, sigma_d))
     rel, cal_px = calib_sigma
     floor_m = float(np.hypot(depth_uncertainty(p_rect[2], f, b, np.hypot(sigma_floor_px, cal_px)), rel * z))
+    if floor_m > noise_m:
+        decided = "calibration"
     m = RegionMeasurement(
         float(np.linalg.norm(p_raw)),
         z,
@@ -233,6 +261,10 @@ def measure_box(
         refined,
         (x, y, w, h),
         floor_m,
+        noise.sigma if noise is not None else float("nan"),
+        noise.bound_px if noise is not None else float("nan"),
+        float(sigma_d),
+        decided,
     )
     return m, ""
 
