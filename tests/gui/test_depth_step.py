@@ -221,3 +221,18 @@ def test_the_status_bar_texts_do_not_run_into_each_other_at_1366(stepped_window,
     assert msg.geometry().width() > 0.3 * sb.width()  # measured: 537 of 1366 px (Depth step)
     sb.clearMessage()
     assert sb.currentMessage() == ""
+
+
+def test_the_readout_says_what_sets_the_plus_minus(stepped_window, qtbot):
+    """Issue 26 §5: the ± of a box says which term decides it (image noise, match, calibration),
+    the whole sentence in the tooltip."""
+    w = stepped_window
+    w.steps.setCurrentRow(4)
+    page = w.page("depth")
+    w.rig.source.set_target(2000.0)
+    pull(w)
+    pull(w)
+    b = page.last.box
+    assert b is not None and b.sigma_decided_by in ("noise", "texture", "calibration")
+    assert "± set by the " in page.readout.text()
+    assert page.readout.toolTip() == b.sigma_reason and "±" in b.sigma_reason
