@@ -3,6 +3,7 @@ rig's range check."""
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -60,6 +61,7 @@ def cmd_disparity(args):
     from stereorig.core.colour import colourise
     from stereorig.core.depth.matching import Matcher, round_disparities
     from stereorig.core.depth.reconstruction import depth_from_disparity, make_cloud
+    from stereorig.core.depth.search_range import scene_range
     from stereorig.core.errors import FormatError
     from stereorig.core.io import (
         load_calibration,
@@ -94,15 +96,21 @@ def cmd_disparity(args):
         calib, geom = load_calibration(args.calib)
         _check_size(calib, li, args.left)
         rl, rr = RectifyMaps(calib, geom).rectify(li, ri)
-    params = _matcher_params(args, nd)
+    params, scene = scene_range(rl, rr, _range_params(args, nd), cap=nd)  # a calib.txt's ndisp bounds it
     disp = Matcher(params).compute(rl, rr)
     write_pfm(args.output, disp)
     out = {
         "output": str(args.output),
         "size": [disp.shape[1], disp.shape[0]],
         "valid_fraction": float(np.isfinite(disp).mean()),
+        "search_range": [params.min_disparity, params.max_disparity],
+        "search_range_auto": params.auto_range,
+        **scene.as_dict(),
         "matcher": params.to_dict(),
     }
+    warning = scene.warning(params.min_disparity, params.auto_range)
+    if warning:
+        print(warning, file=sys.stderr)
     if args.colour:
         from stereorig.core.atomic import atomic_write_image
 
@@ -125,7 +133,26 @@ def cmd_disparity(args):
                 write_pcd(args.pcd, cloud.xyz, cloud.rgb, binary=not args.ascii)
                 out["pcd"] = str(args.pcd)
             out["points"] = len(cloud)
-    _emit(args, out, "\n".join(f"{k}: {v}" for k, v in out.items() if k != "matcher"))
+    shown = {k: v for k, v in out.items() if k not in ("matcher", "coarse_range_px", "scene_high_px")}
+    _emit(args, out, "\n".join(f"{k}: {v}" for k, v in shown.items()))
+
+
+def _range_params(args, num_disparities=None):
+    """The matcher settings of the command; the range follows the scene (auto_range) unless
+    --num-disparities is given: then it is searched as given (--min-disparity stays the bottom
+    of an automatic range)."""
+    from dataclasses import replace
+
+    params = _matcher_params(args, num_disparities)
+    if getattr(args, "num_disparities", None) is not None:
+        params = replace(params, auto_range=False)
+    return params
+
+
+def _range_fields(box) -> dict:
+    """The range a box was matched with, for --json."""
+    p = box.params
+    return {"search_range": [p.min_disparity, p.max_disparity], "search_range_auto": p.auto_range}
 
 
 def _match_box(args):
@@ -138,7 +165,7 @@ def _match_box(args):
     calib, geom = load_calibration(args.calib)
     li, ri = read_image(args.left), read_image(args.right)
     try:
-        return match_box(calib, geom, li, ri, args.roi, _matcher_params(args), (args.left, args.right))
+        return match_box(calib, geom, li, ri, args.roi, _range_params(args), (args.left, args.right))
     except StereorigError as e:
         if calib.layout_problem():
             raise StereorigError(f"{args.calib}: {e}") from None
@@ -146,8 +173,9 @@ def _match_box(args):
 
 
 def cmd_measure(args):
-    m = _match_box(args).measured("no distance for that box", refine=not getattr(args, "no_refine", False))
-    d = m.as_dict()
+    box = _match_box(args)
+    m = box.measured("no distance for that box", refine=not getattr(args, "no_refine", False))
+    d = {**m.as_dict(), **_range_fields(box)}
     _emit(
         args,
         d,
@@ -187,7 +215,7 @@ def cmd_quality(args):
         )
     if m.z_accuracy_pct is not None:
         lines.append(f"Z accuracy {m.z_accuracy_pct:+.3f} % (median depth error against {args.distance} m)")
-    _emit(args, m.as_dict(), "\n".join(lines))
+    _emit(args, {**m.as_dict(), **_range_fields(box)}, "\n".join(lines))
 
 
 def cmd_tune(args):
@@ -202,7 +230,9 @@ def cmd_tune(args):
         )
     box = _match_box(args)
     (rl, rr), geom = box.rect, box.geom
-    res = run_job(tune_matcher(box.params, rl, rr, geom, box.roi_rect, args.budget_ms), _progress(args))
+    # tuned over the range the whole view needs (the live loop's), not the box's narrowed one
+    params = box.scene_params or box.params
+    res = run_job(tune_matcher(params, rl, rr, geom, box.roi_rect, args.budget_ms), _progress(args))
     d = res.as_dict()
     if args.output:
         res.after.params.save(args.output)

@@ -27,6 +27,7 @@ def run_bench(
     workers: int = 1,
     blocks: int = 10,
     cloud_every: int = 3,
+    follow_scene: bool = False,
 ) -> dict:
     """The live loop on *frames* frames. workers == 1: one frame after the other, OpenCV using
     its own threads. workers > 1: the Depth step's design, consecutive frames in parallel
@@ -35,7 +36,10 @@ def run_bench(
     loop (loop, matcher, loop, matcher, ...): another program's load then weighs on both alike
     (measured one after the other, the ratio swung from 0.43 to 1.16 with a test suite running
     beside it). The cloud is built for every *cloud_every*-th frame (3: what the Depth step's 3D
-    view takes at 10 Hz from a 30 fps source; 1: every frame)."""
+    view takes at 10 Hz from a 30 fps source; 1: every frame). *follow_scene*: the range the
+    first frame's coarse pass picks (search_range.scene_range, as the Depth step settles on for
+    a still scene) is timed instead of *params*' num_disparities, and the coarse probe's cost
+    (``probe_ms``; the live loop probes every PROBE_EVERY-th frame) is measured too."""
     import cv2
 
     workers = max(1, int(workers))
@@ -55,6 +59,11 @@ def run_bench(
     matchers = [Matcher(params) for _ in range(workers)]  # one per thread, as in the pipeline
     source.open()
     try:
+        probe_ms = None
+        if follow_scene:
+            params, probe_ms = _scene_params(pipe, source.read(), params)
+            pipe.set_params(params)
+            matchers = [Matcher(params) for _ in range(workers)]
         for _ in range(max(1, warmup)):  # at least one frame: the matchers warm up on it
             f = source.read()
             r = pipe.process(f.left, f.right)
@@ -130,11 +139,31 @@ def run_bench(
         "stages_ms_p95": {k: float(np.percentile(v, 95)) for k, v in stages.items()},
         "size": f"{w}x{h}",
         "num_disparities": params.num_disparities,
+        "search_range_auto": bool(follow_scene),
+        "probe_ms": probe_ms,
         "frames": frames,
         "matcher": params.to_dict(),
         "cloud_points_last": int(last_cloud[0]),
         "machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "cpu": platform.processor()},
     }
+
+
+def _scene_params(pipe: DepthPipeline, frame, params: MatcherParams) -> tuple[MatcherParams, float]:
+    """The range the scene of *frame* needs (from *params*' min disparity), and the median time
+    of the live loop's coarse probe on the pair as the loop matches it (ms)."""
+    from dataclasses import replace
+
+    from stereorig.core.depth.search_range import live_probe, scene_range
+
+    rl, rr = pipe.maps.rectify(frame.left, frame.right)
+    picked, _ = scene_range(rl, rr, replace(params, auto_range=True))
+    gl, gr = pipe.process(frame.left, frame.right).matched
+    times = []
+    for _ in range(5):
+        t = time.perf_counter()
+        live_probe(gl, gr, picked, pipe.geometry.size[0])
+        times.append((time.perf_counter() - t) * 1e3)
+    return picked, float(np.median(times))
 
 
 class _Counter:

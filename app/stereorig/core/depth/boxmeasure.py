@@ -18,6 +18,7 @@ from stereorig.core.depth.measure import (
     measure_box,
     roi_to_rectified,
 )
+from stereorig.core.depth.search_range import ScenePass, box_range, scene_range
 from stereorig.core.errors import FormatError, StereorigError
 from stereorig.core.io.images import SAME_IMAGES
 from stereorig.core.rectification import RectifyMaps
@@ -43,7 +44,11 @@ class BoxMatch:
     rect: tuple  # (left, right) rectified
     disparity: np.ndarray
     roi_rect: tuple  # the box in the rectified left view
-    params: MatcherParams
+    params: MatcherParams  # as matched: with auto_range, the range the scene needed
+    scene: ScenePass | None = None  # the coarse pass (range picked, pixels beyond it)
+    # the range the whole view needs (what the live loop would search; ``params`` is narrowed
+    # around the box's own match): for tuning and for settings saved
+    scene_params: MatcherParams | None = None
 
     def measure(self, refine: bool = True) -> tuple[RegionMeasurement | None, str]:
         """The box's distance as the Depth step measures it, or (None, why not)."""
@@ -72,7 +77,9 @@ def match_box(
 ):
     """Check the pair and the box (one sentence when they cannot be measured: a swapped or
     vertical rig, another image size, the same picture twice, a box outside the image), then
-    rectify and match. Returns a BoxMatch."""
+    rectify and match. With ``params.auto_range`` the range is the scene's (a coarse pass over
+    the pair, search_range.scene_range) narrowed around the box's own match (box_range: no alias
+    of a checkerboard inside it). Returns a BoxMatch."""
     problem = calib.layout_problem()
     if problem:  # swapped cameras measure 2-8 m for a board at 0.5 m
         raise StereorigError(problem)
@@ -85,7 +92,10 @@ def match_box(
         raise StereorigError(f"the region {x},{y},{w},{h} is not inside the {W}x{H} image")
     maps = RectifyMaps(calib, geom)
     rl, rr = maps.rectify(left, right)
+    roi_rect = roi_to_rectified(calib, geom, roi)
+    whole, scene = scene_range(rl, rr, params)  # auto_range: the range the scene needs
+    params = whole
+    if params.auto_range:  # and then the range around the box's own match
+        params = box_range(rl, rr, roi_rect, whole, scene.searched, scene.box_disparity(roi_rect))
     disp = Matcher(params).compute(rl, rr)
-    return BoxMatch(
-        calib, geom, maps, (left, right), (rl, rr), disp, roi_to_rectified(calib, geom, roi), params
-    )
+    return BoxMatch(calib, geom, maps, (left, right), (rl, rr), disp, roi_rect, params, scene, whole)

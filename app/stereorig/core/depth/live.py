@@ -21,6 +21,14 @@ from stereorig.core.depth.measure import (
 )
 from stereorig.core.depth.pipeline import DepthPipeline, DepthResult, PipelineOptions
 from stereorig.core.depth.quality import wall_metrics_or_none
+from stereorig.core.depth.search_range import (
+    AUTO_MAX_DISPARITIES,
+    PROBE_EVERY,
+    LiveRange,
+    count_beyond,
+    high_disparity,
+    live_probe,
+)
 from stereorig.core.errors import StereorigError
 
 NO_CALIBRATION = "no calibration: calibrate on the Calibrate step or load one (File menu)"
@@ -41,6 +49,7 @@ class DepthFrame:
     box_problem: str = ""  # why the box has no distance (measure_box's reason), when it has none
     wall: object = None  # FlatWallMetrics of the box (the Depth Quality Tool's), or None
     measured_index: int = -1  # the frame the box and points were measured on (see set_measure_rate)
+    drawn: object = None  # what the window draws of it, made in the worker (display.FrameDrawing)
 
 
 class DepthJob:
@@ -76,6 +85,11 @@ class DepthJob:
         self._next_measure = -math.inf
         self._carried: tuple | None = None  # (settings key, DepthFrame) of the latest measurement
         self._params = params
+        self._range: LiveRange | None = None  # params.auto_range: the range that follows the scene
+        self._effective = params  # params with the range searched now
+        self._since_probe = PROBE_EVERY  # frames since the last coarse probe (the first is probed)
+        self._probe = None  # (coarse disparity of the last probe, full-size pixels)
+        self._follow(params)
         self._options = options or PipelineOptions()
         self._calib = None
         self._refusal = ""
@@ -103,6 +117,7 @@ class DepthJob:
     def set_params(self, params: MatcherParams):
         with self._lock:
             self._params = params
+            self._follow(params)
             if self._pipeline is not None:
                 self._pipeline = self._rebuilt(self._pipeline.maps)
 
@@ -147,9 +162,27 @@ class DepthJob:
         # 0.95: frames arrive with jitter; a period a little short keeps the rate at hz
         return True, now + 0.95 / hz
 
+    def _follow(self, params: MatcherParams):
+        """(With the lock held.) The range for new *params*: with auto_range, a LiveRange from
+        min_disparity, started at num_disparities (kept when only other settings change)."""
+        if not params.auto_range:
+            self._range, self._effective, self._probe = None, params, None
+            return
+        rng = self._range
+        if rng is None or rng.min_disparity != params.min_disparity:
+            rng = self._range = LiveRange(params.min_disparity, params.num_disparities, AUTO_MAX_DISPARITIES)
+            self._since_probe = PROBE_EVERY
+        self._effective = replace(params, num_disparities=rng.num)
+
     @property
     def params(self) -> MatcherParams:
         return self._params
+
+    @property
+    def searched_params(self) -> MatcherParams:
+        """The settings the frames are matched with now: ``params`` with the range that follows
+        the scene when ``params.auto_range``."""
+        return self._effective
 
     @property
     def options(self) -> PipelineOptions:
@@ -166,7 +199,7 @@ class DepthJob:
         return p.geometry if p is not None else None
 
     def _rebuilt(self, maps=None) -> DepthPipeline:
-        return DepthPipeline(self._calib, self._params, self._options, maps=maps)
+        return DepthPipeline(self._calib, self._effective, self._options, maps=maps)
 
     def pipeline(self) -> DepthPipeline:
         """The pipeline for the current settings (built on first use, in the caller's thread,
@@ -176,10 +209,10 @@ class DepthJob:
                 raise StereorigError(NO_CALIBRATION)
             if self._pipeline is not None:
                 return self._pipeline
-            calib, params, options = self._calib, self._params, self._options
+            calib, params, options = self._calib, self._effective, self._options
         built = DepthPipeline(calib, params, options)
         with self._lock:
-            current = self._calib is calib and self._params is params and self._options is options
+            current = self._calib is calib and self._effective is params and self._options is options
             if self._pipeline is None and current:
                 self._pipeline = built
         return built
@@ -204,6 +237,8 @@ class DepthJob:
                 if cloud:
                     cloud, self._next_cloud = self._claim(self._cloud_hz, self._next_cloud)
         r = pipe.process(frame.left, frame.right, frame.index, cloud=cloud)
+        if self._range is not None:
+            self._follow_scene(r, pipe)
         t_capture = max(frame.t_left, frame.t_right)
         with self._lock:
             key = self._measure_key()
@@ -222,15 +257,53 @@ class DepthJob:
                     self._carried = (key, out)
         return out
 
+    def _follow_scene(self, r: DepthResult, pipe: DepthPipeline):
+        """The range for the next frames from this one (search_range.LiveRange): its own high
+        disparity may only grow the range; every PROBE_EVERY frames, and at once when this
+        frame has pixels at the top of its range, a coarse probe (1/4 of the resolution, up to
+        AUTO_MAX_DISPARITIES, ~1-3 ms) sees what is beyond it, may shrink it, and counts the
+        pixels beyond (``DepthResult.beyond_range_px``)."""
+        p = pipe.params
+        k = max(1, r.matched_step)
+        own = high_disparity(r.disparity, 2 * k)
+        with self._lock:
+            rng = self._range
+            if rng is None:
+                return
+            self._since_probe += 1
+            probe = self._since_probe >= PROBE_EVERY or rng.at_top(r.disparity, 2 * k)
+            if probe:
+                self._since_probe = 0
+        high, seen_now = own, None
+        if probe and r.matched is not None:
+            w, h = pipe.geometry.size
+            coarse = live_probe(r.matched[0], r.matched[1], p, w)
+            seen = high_disparity(coarse)
+            high = seen if own is None else max(own, seen or own)
+            seen_now = (coarse, w * h)
+        with self._lock:
+            if rng is not self._range:  # the settings changed meanwhile
+                return
+            before = rng.num
+            num = rng.update(high, may_shrink=probe)
+            if seen_now is not None:
+                self._probe = seen_now
+            if num != before:
+                self._effective = replace(self._params, num_disparities=num)
+                if self._pipeline is not None:
+                    self._pipeline = self._rebuilt(self._pipeline.maps)
+            if self._probe is not None:  # the latest probe against this frame's range
+                r.beyond_range_px = count_beyond(self._probe[0], p.max_disparity, self._probe[1])[0]
+
     def _measure_key(self) -> tuple:
         """What a measurement depends on besides the frame (with the lock held)."""
-        return (self._roi, self._points, self._box, self._measure_points, self._params, id(self._calib))
+        return (self._roi, self._points, self._box, self._measure_points, self._effective, id(self._calib))
 
     def measure(self, r: DepthResult, geometry, t_capture: float) -> DepthFrame:
         """The box and the points on a result, as they are set now (a frozen scene too)."""
         with self._lock:
             roi, pts, box_mode, want_pts = self._roi, self._points, self._box, self._measure_points
-            cal, params = self._calib_sigma, self._params
+            cal, searched = self._calib_sigma, self._effective
         v = r.views
         box, problem, wall = None, "", None
         if box_mode:
@@ -240,7 +313,8 @@ class DepthJob:
                 roi,
                 views=v,  # the raw pair: the box's windows are resampled from it
                 calib_sigma=cal,
-                search_range=(params.min_disparity, params.max_disparity),
+                # as matched (the range follows the scene)
+                search_range=r.search_range or (searched.min_disparity, searched.max_disparity),
             )
             if box is not None:
                 step = 1 if self.wall_every_pixel else live_wall_step(roi, r.matched_step)

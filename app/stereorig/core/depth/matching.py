@@ -50,6 +50,9 @@ PARAM_HELP = {
     "edge_median": "near depth edges, replace each disparity by the median of its neighbours' disparities, "
     "weighted by colour likeness in the left image (edges follow the image; slower, for stills)",
     "scale": "match at this fraction of the resolution (0.5 doubles the speed at 1280x720)",
+    "auto_range": "pick the disparities searched from the scene (a coarse pass over a still pair; live, "
+    "the last frames: grows at once when something comes closer, shrinks slowly); min_disparity stays "
+    "the bottom, num_disparities is only where the live range starts",
 }
 
 # The limits of each parameter a control offers: minimum, maximum, step (the GUI's matcher panel
@@ -92,6 +95,7 @@ class MatcherParams:
     scale: float = 1.0
     pad_border: bool = False
     edge_median: bool = False
+    auto_range: bool = True  # search_range.py: the range follows the scene
 
     def __post_init__(self):
         self.validate()

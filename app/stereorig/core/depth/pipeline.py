@@ -39,6 +39,10 @@ class DepthResult:
     views: RawViews | None = None  # the raw pair, for precise measurement of a region
     full_views: tuple | None = field(default=None, repr=False)  # (rect_left, rect_right) once made
     matched: tuple | None = field(default=None, repr=False)  # the grey pair as matched (bench)
+    search_range: tuple[int, int] | None = None  # (min, max) disparity searched, px
+    # pixels (full size) whose disparity lies beyond the range searched, from the live loop's
+    # latest coarse probe (live.py; None: no probe yet, or the range is fixed and not probed)
+    beyond_range_px: int | None = None
 
     def _full(self) -> tuple:
         if self.full_views is None:  # two threads may both make it: the same images either way
@@ -167,5 +171,16 @@ class DepthPipeline:
         st["colourise"] = (time.perf_counter() - t3) * 1e3
         views = RawViews(self.maps, left, right)
         return DepthResult(
-            index, rl, disp, depth, colour, cloud, st, o.colour_map, views, full_views, (rgl, rgr)
+            index,
+            rl,
+            disp,
+            depth,
+            colour,
+            cloud,
+            st,
+            o.colour_map,
+            views,
+            full_views,
+            (rgl, rgr),
+            (self.params.min_disparity, self.params.max_disparity),
         )

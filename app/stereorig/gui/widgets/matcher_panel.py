@@ -38,6 +38,7 @@ LABELS = {
     "scale": "Matching scale",
     "pad_border": "Pad left border",
     "edge_median": "Edge-aware median",
+    "auto_range": "Auto range (follows the scene)",
 }
 
 
@@ -102,6 +103,8 @@ class MatcherPanel(QtWidgets.QGroupBox):
         self._timer = QtCore.QTimer(self, singleShot=True, interval=150)
         self._timer.timeout.connect(self._emit)
         self._loading = False
+        # a range typed by hand is searched as given (as --num-disparities on the command line)
+        self.controls["num_disparities"].valueChanged.connect(self._range_set_by_hand)
         self._block_size_limits()
         self.set_params(rig.matcher)
         bridge.connect("matcherChanged", self._follow, owner=self)
@@ -149,7 +152,12 @@ class MatcherPanel(QtWidgets.QGroupBox):
 
     def _preset_changed(self, name):
         nd = self.controls["num_disparities"].value()
-        self.set_params(preset(name, num_disparities=nd), emit=True)
+        auto = self.controls["auto_range"].isChecked()
+        self.set_params(preset(name, num_disparities=nd, auto_range=auto), emit=True)
+
+    def _range_set_by_hand(self, *_):
+        if not self._loading:
+            self.controls["auto_range"].setChecked(False)
 
     def _changed(self, *_):
         if not self._loading:
