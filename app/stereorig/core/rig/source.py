@@ -70,6 +70,18 @@ class SourceLoop:
             self._consumers[key] = self._new_consumer(key, proc.fn, proc.workers)
         self.events.sourceChanged.emit(source.name)
 
+    def swap_cameras(self) -> FrameSource | None:
+        """Exchange the source's left and right camera (plugged the other way round) and stream
+        from the result: the settings' two cameras exchanged where they name one per side (USB,
+        two folders, two videos), else each frame's images. None when there is no source."""
+        from stereorig.core.acquire.swap import swap_source
+
+        if self.source is None:
+            return None
+        source, spec = swap_source(self.source, self.source_spec)
+        self.set_source(source, spec)
+        return source
+
     def _truth_is_stale(self, source) -> bool:
         """No calibration yet, or the previous synthetic rig's true one for other cameras (lenses,
         image size or baseline). A truth for the same cameras is kept, so that a misalignment set

@@ -1,7 +1,9 @@
 """Align step (the thesis' Appendix A): live left and right views with centre cross, horizontal
 guide lines and grid; anaglyph and blend; edge view; rectified view once calibrated; live
-gauges for vertical offset, roll, scale, focus and brightness. Both the views and the gauges are
-computed by consumers in the rig's live loop; the page only draws them."""
+gauges for vertical offset, roll, scale, focus and brightness, read from the board's corners
+when it is in view; a warning with a one-click swap when the cameras look exchanged. Both the
+views and the gauges are computed by consumers in the rig's live loop; the page only draws
+them."""
 
 from __future__ import annotations
 
@@ -15,6 +17,8 @@ from stereorig.core.calibrate.alignment import (
 )
 from stereorig.core.calibrate.health import HealthMonitor
 from stereorig.gui.pages.page import Page
+from stereorig.gui.widgets.align_board import AlignBoardField
+from stereorig.gui.widgets.banner import Banner
 from stereorig.gui.widgets.gauge_panel import AlignmentGauges
 from stereorig.gui.widgets.health_panel import HealthPanel
 from stereorig.gui.widgets.image_pane import ImagePane
@@ -50,6 +54,10 @@ class AlignPage(Page):
             bar.addWidget(w)
         bar.addStretch(1)
         main.addLayout(bar)
+        self.swap_banner = Banner()  # the cameras look exchanged: said where a swap costs least
+        self.swap_banner.close_button.hide()  # it stays while the views say so
+        self.swap_banner.actionClicked.connect(self.swap_cameras)
+        main.addWidget(self.swap_banner)
         views = QtWidgets.QHBoxLayout()
         self.left_view, self.right_view = ImagePane("left"), ImagePane("right")
         views.addWidget(self.left_view)
@@ -58,6 +66,10 @@ class AlignPage(Page):
         self.side = SidePanel()  # scrolls on a short (1366x768) screen
         side = self.side.column
         outer.addWidget(self.side, 0)
+        self.board = AlignBoardField()
+        self.board.changed.connect(self.analysis.set_board)
+        self.analysis.set_board(self.board.spec())
+        side.addWidget(self.board)
         self.gauges = AlignmentGauges()
         self.gauges.setMinimumWidth(330)
         side.addWidget(self.gauges, 1)
@@ -68,6 +80,7 @@ class AlignPage(Page):
         self.mode.currentIndexChanged.connect(self._mode_changed)
         bridge.connect("calibrationChanged", self._calibration_changed, owner=self)
         bridge.connect("sourceChanged", self._source_changed, owner=self)
+        bridge.connect("sessionChanged", self._session_changed, owner=self)
         self._shown = None
         self._last_result = None
         self._calibration_changed(rig.calibration)
@@ -91,6 +104,20 @@ class AlignPage(Page):
     def _source_changed(self, *_):
         self.misalignment.setVisible(self.rig.synthetic is not None)
         self.analysis.reset()  # the stills seen were another source's
+        self.swap_banner.hide()  # until this source's frames say so
+        self._last_result = None
+        syn = self.rig.synthetic
+        if syn is not None and syn.config.board:
+            self.board.set_spec(syn.config.board)
+
+    def _session_changed(self, session):
+        if session is not None and getattr(session, "board", None) is not None:
+            self.board.set_spec(session.board)
+
+    def swap_cameras(self):
+        """Exchange the source's left and right camera (the banner's button)."""
+        self.swap_banner.hide()
+        self.rig.swap_cameras()
 
     def _calibration_changed(self, c):
         self.display.set_calibration(c, self.rig.geometry)
@@ -113,7 +140,8 @@ class AlignPage(Page):
             _, res = gauges.outbox.peek()
             if res is not None and res is not self._last_result:
                 self._last_result = res
-                self.gauges.show_report(res.report, res.poor, res.stills)
+                self.gauges.show_report(res.report, res.poor, res.stills, res.seen, res.on_board)
+                self._show_swap(res.report)
         health = self.rig.consumer(self.HEALTH)
         if health is not None:
             _, reading = health.outbox.peek()
@@ -136,9 +164,16 @@ class AlignPage(Page):
         if f.right is not None and self.right_view.isVisible():
             self.right_view.set_image(f.right)
 
+    def _show_swap(self, report):
+        if report.valid and report.swapped:
+            self.swap_banner.show_message(report.advice[0], "warning", "Swap left and right")
+        else:
+            self.swap_banner.hide()
+
     # -- settings ---------------------------------------------------------------------------
     def settings(self) -> dict:
         return {
+            "board": self.board.edit.text().strip(),
             "mode": self.mode.currentText(),
             "centre": self.centre.isChecked(),
             "lines": self.lines.isChecked(),
@@ -148,6 +183,8 @@ class AlignPage(Page):
     def restore(self, s: dict):
         if not isinstance(s, dict):
             return
+        if isinstance(s.get("board"), str):
+            self.board.set_spec(s["board"])
         if s.get("mode") in MODES and s.get("mode") != "Rectified":
             self.mode.setCurrentText(s["mode"])
         for key, box in (("centre", self.centre), ("lines", self.lines), ("grid", self.grid)):
