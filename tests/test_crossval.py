@@ -117,8 +117,16 @@ def test_kappa_is_one_for_independent_corner_noise_and_large_for_a_moved_camera(
     assert 1.0 <= rig_information(still).inflation < 1.6
     kappa = rig_information(moved_capture).inflation
     assert kappa > 10  # measured 25-35 on seeds 0-5
-    # and the intrinsics' standard deviations are OpenCV's widened by √κ
-    res = moved_capture
+    # with the board's bow solved (the default) the intrinsics' standard deviations are the
+    # joint covariance's (κ included)
+    from stereorig.core.calibrate.calibration import CalibOptions
+
+    assert moved_capture.board_warp is not None
+    sd = calibration_covariance(moved_capture).std()
+    assert moved_capture.calibration.std["left.fx"] == pytest.approx(float(sd[0]), rel=1e-9)
+    # held flat, they are OpenCV's widened by √κ
+    res = run_job(calibrate(moved_capture.observations, CalibOptions(board_warp=False)))
+    kappa = rig_information(res).inflation
     used = res.used_pairs()
     obj = res.observations.board.object_points().astype(np.float32)
     objp = [obj[p.ids].reshape(-1, 1, 3) for p in used]

@@ -54,22 +54,25 @@ def test_one_more_pose_is_predicted_before_it_is_taken(synthetic_calibration):
 def test_the_schur_complement_gives_the_dense_covariance(synthetic_calibration):
     """Eliminating the board poses pose by pose gives the same rig covariance as the whole
     Jacobian at once (a plain dense solve, computed here)."""
+    from stereorig.core.calibrate.board_warp import pose_blocks, warp_basis
     from stereorig.core.calibrate.covariance import N_INTR, _free_mask, _pose_rows
 
     _, _, res = synthetic_calibration
     c = res.calibration
-    obj = res.observations.board.object_points().astype(np.float64)
+    obj = res.object_points()  # on the bowed board the solve found (board_warp, on by default)
     ni = N_INTR + c.left.D.size
     n_rig = 2 * ni + 6
     pairs = res.used_pairs()
-    cols = n_rig + 6 * len(pairs)
-    J = np.vstack(
-        [
-            _pose_rows(c, obj[p.ids], rv, tv, k, ni, n_rig, cols)[0]
-            for k, (p, rv, tv) in enumerate(zip(pairs, res.rvecs, res.tvecs))
-        ]
-    )
-    free = np.concatenate([_free_mask(c.left.D.size, c.options), np.ones(6 * len(pairs), bool)])
+    nw = 0 if res.board_warp is None else 2  # the bow's two columns last
+    cols = n_rig + 6 * len(pairs) + nw
+    rows = []
+    for k, (p, rv, tv) in enumerate(zip(pairs, res.rvecs, res.tvecs)):
+        r = _pose_rows(c, obj[p.ids], rv, tv, k, ni, n_rig, cols)[0]
+        if nw:
+            r[:, -2:] = pose_blocks(c, obj[p.ids], warp_basis(res.observations.board)[p.ids], rv, tv, ni)[1]
+        rows.append(r)
+    J = np.vstack(rows)
+    free = np.concatenate([_free_mask(c.left.D.size, c.options), np.ones(6 * len(pairs) + nw, bool)])
     Jf = J[:, free]
     s = np.linalg.norm(Jf, axis=0)
     dense = np.linalg.inv((Jf / s).T @ (Jf / s)) / np.outer(s, s)

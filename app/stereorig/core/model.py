@@ -86,6 +86,8 @@ class StereoCalibration:
     std: dict = field(default_factory=dict)  # parameter standard deviations by name
     created: str = ""
     camera_settings: dict | None = None  # {"left": {...}, "right": {...}} at capture (camera_settings.py)
+    # the board's bow (kx, ky) in board units (mm) when it was solved with it (core/calibrate/board_warp.py)
+    board_warp_mm: tuple[float, float] | None = None
 
     @property
     def image_size(self) -> tuple[int, int]:

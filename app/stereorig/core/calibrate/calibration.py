@@ -47,6 +47,7 @@ class CalibOptions:
     fix_aspect_ratio: bool = False
     alpha: float = 0.0  # rectification: 0 = valid pixels only, 1 = all pixels
     joint: bool = True  # refine the intrinsics in the stereo step (else keep per-camera ones)
+    board_warp: bool = True  # solve the board's bow (kx, ky) with the rig (board_warp.py)
     exclude: frozenset = frozenset()
 
     def __post_init__(self):
@@ -97,7 +98,7 @@ class CalibOptions:
         model = "fisheye" if calib.fisheye else "radial3"
         kw = {
             k: o[k]
-            for k in ("tangential", "fix_principal_point", "fix_aspect_ratio", "alpha", "joint")
+            for k in ("tangential", "fix_principal_point", "fix_aspect_ratio", "alpha", "joint", "board_warp")
             if k in o
         }
         try:
@@ -113,6 +114,7 @@ class CalibOptions:
             "fix_aspect_ratio": self.fix_aspect_ratio,
             "alpha": self.alpha,
             "joint": self.joint,
+            "board_warp": self.board_warp,
         }
 
 
@@ -130,6 +132,17 @@ class CalibrationResult:
     rvecs: tuple = ()  # board pose in the left camera per used pair (Rodrigues, mm)
     tvecs: tuple = ()
 
+    @property
+    def board_warp(self) -> tuple[float, float] | None:
+        """The board's bow (kx, ky, board units) solved with the rig, or None (flat)."""
+        return self.calibration.board_warp_mm
+
+    def object_points(self) -> np.ndarray:
+        """The board's corners (N, 3, float64) as solved: on its bowed surface, or flat."""
+        from stereorig.core.calibrate.board_warp import warped_points
+
+        return warped_points(self.observations.board, self.board_warp)
+
     def used_pairs(self) -> list[PairObservation]:
         used = set(self.calibration.pairs_used)
         return [p for p in self.observations.pairs if p.index in used]
@@ -137,7 +150,7 @@ class CalibrationResult:
     def residuals(self) -> list[tuple[np.ndarray, np.ndarray]]:
         """Per used pair: observed minus reprojected corners (N, 2) in the left and right view."""
         c = self.calibration
-        obj = self.observations.board.object_points().astype(np.float64)
+        obj = self.object_points()
         out = []
         for p, rv, tv in zip(self.used_pairs(), self.rvecs, self.tvecs):
             pl, pr = _reproject(c, obj[p.ids], rv, tv)
@@ -173,6 +186,13 @@ class CalibrationResult:
             "rotation_deg": list(c.rotation_angles_deg()),
             "T_mm": np.asarray(c.T).ravel().tolist(),
             **cams,
+            # the board's bow (board units; null: solved flat) and its σ
+            "board_warp_mm": None if c.board_warp_mm is None else [float(v) for v in c.board_warp_mm],
+            "board_warp_std_mm": (
+                None
+                if c.board_warp_mm is None or "board.kx_mm" not in c.std
+                else [float(c.std["board.kx_mm"]), float(c.std["board.ky_mm"])]
+            ),
         }
 
 
@@ -196,6 +216,21 @@ def _intrinsic_std(std: np.ndarray, n_dist: int) -> dict:
     s = np.asarray(std, float).ravel()
     names = ["fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6"]
     return {n: float(s[i]) for i, n in enumerate(names[: 4 + n_dist]) if i < len(s)}
+
+
+def _pinhole_names(std: dict, fisheye: bool) -> dict:
+    """covariance.intrinsic_std names the distortion terms k1, k2, … in order (the fisheye's);
+    a pinhole camera's are k1, k2, p1, p2, k3, … as OpenCV orders them."""
+    if fisheye:
+        return dict(std)
+    names = ["k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6"]
+    out = {}
+    for key, v in std.items():
+        side, name = key.split(".", 1)
+        if name.startswith("k") and name[1:].isdigit() and int(name[1:]) <= len(names):
+            name = names[int(name[1:]) - 1]
+        out[f"{side}.{name}"] = v
+    return out
 
 
 def calibrate(obs: Observations, options: CalibOptions | None = None, criteria=_CRIT, advise: bool = True):
@@ -241,6 +276,15 @@ def calibrate(obs: Observations, options: CalibOptions | None = None, criteria=_
         obs.camera_settings,
     ).with_essential()
     pve = s.per_view
+    if options.board_warp:
+        # OpenCV's solve holds the board flat: the bundle adjustment solves its bow with the rig
+        from stereorig.core.calibrate.board_warp import refine
+
+        yield Progress("calibrate", 0.8, "solving the board's bow with the rig")
+        tol = 1e-10 if criteria[2] < 1e-6 else 1e-6  # an estimate while capturing: to ~1e-6
+        calib, rvecs, tvecs, warp, pve, rms = refine(calib, obs.board, used, rvecs, tvecs, tol=tol)
+        calib = replace(calib, rms=rms, board_warp_mm=warp)
+        s = replace(s, rms=rms)
     if pve is None:  # cv2.fisheye reports no per-view errors
         errs = [_reproject(calib, allobj[p.ids], rv, tv) for p, rv, tv in zip(used, rvecs, tvecs)]
         pve = [
@@ -278,6 +322,11 @@ def calibrate(obs: Observations, options: CalibOptions | None = None, criteria=_
         else:
             note += "; take pairs with the board nearer the image's corners"
         notes.append(note)
+    if calib.board_warp_mm is not None:
+        from stereorig.core.calibrate.board_warp import LARGE_MM, advice
+
+        if max(abs(v) for v in calib.board_warp_mm) > LARGE_MM:
+            notes.append(advice(calib.board_warp_mm))
     if options.joint and s.rms > max(s.rms_left, s.rms_right) * 1.5:
         notes.append("the stereo RMS is much larger than the per-camera ones: check the pairing")
     yield Progress("done", 1.0, f"RMS {s.rms:.3f} px from {len(used)} pairs")
@@ -296,7 +345,18 @@ def calibrate(obs: Observations, options: CalibOptions | None = None, criteria=_
     )
     from stereorig.core.calibrate.covariance import intrinsic_std, rig_information
 
-    if options.fisheye:
+    if options.board_warp:
+        # the bundle adjustment's solution: the covariance of the same problem gives the
+        # intrinsics' σ (κ included) and the bow's; R, T's come from the pairs' spread as before
+        from stereorig.core.calibrate.board_warp import warp_std
+
+        rt = {n: v for n, v in s.std.items() if not n.startswith(("left.", "right."))}
+        std = {**_pinhole_names(intrinsic_std(result), options.fisheye), **rt}
+        ws = warp_std(result)
+        if ws is not None:
+            std.update({"board.kx_mm": ws[0], "board.ky_mm": ws[1]})
+        result = replace(result, calibration=replace(calib, std=std))
+    elif options.fisheye:
         # cv2.fisheye reports no standard deviations: the covariance of the same problem gives them
         # (κ included)
         result = replace(result, calibration=replace(calib, std={**intrinsic_std(result), **s.std}))

@@ -165,6 +165,7 @@ class RigInformation:
     n_dist: int
     aspect: tuple  # (left fy/fx, right fy/fx) when the aspect ratio was fixed, else ()
     inflation: float = 1.0  # κ (board_inflation); hypothetical poses are taken at it too
+    augmented: np.ndarray | None = None  # with a bowed board: over the rig and (kx, ky), poses out
 
 
 def _reduced(rows, n_rig, free, aspect, ni):
@@ -221,20 +222,38 @@ def rig_information(result) -> RigInformation:
     if opts.get("fix_aspect_ratio"):  # fy = a·fx: one parameter per camera
         aspect = (c.left.fy / c.left.fx, c.right.fy / c.right.fx)
         free[1] = free[ni + 1] = 0.0
-    info = np.zeros((n_rig, n_rig))
+    # a bowed board (board_warp): its two parameters are rig parameters too, eliminated after
+    # the poses (Schur complement); ``augmented`` keeps the information over both for their σ
+    warp = getattr(result, "board_warp", None)
+    nw = 0 if warp is None else 2
+    if nw:
+        from stereorig.core.calibrate.board_warp import pose_blocks, warp_basis, warped_points
+
+        obj, basis = warped_points(result.observations.board, warp), warp_basis(result.observations.board)
+    fa = np.concatenate([free, np.ones(nw)])
+    info = np.zeros((n_rig + nw, n_rig + nw))
     ssr, n_res, scores, infos = 0.0, 0, [], []
     for p, rv, tv in zip(result.used_pairs(), result.rvecs, result.tvecs):
-        rows, pl, pr = _pose_rows(c, obj[p.ids], rv, tv, 0, ni, n_rig, n_rig + 6)
-        Jt = _reduced(rows, n_rig, free, aspect, ni)
+        if nw:
+            jr, jw, jp, pl, pr = pose_blocks(c, obj[p.ids], basis[p.ids], rv, tv, ni)
+            rows = np.hstack([jr, jw, jp])
+        else:
+            rows, pl, pr = _pose_rows(c, obj[p.ids], rv, tv, 0, ni, n_rig, n_rig + 6)
+        Jt = _reduced(rows, n_rig + nw, fa, aspect, ni)
         infos.append(Jt.T @ Jt)
         info += infos[-1]
         r = np.concatenate([(p.left - pl).ravel(), (p.right - pr).ravel()])
         scores.append(Jt.T @ r)
         ssr, n_res = ssr + float(r @ r), n_res + len(r)
-    dof = max(1, n_res - int(free.sum()) - 6 * len(result.used_pairs()))
+    dof = max(1, n_res - int(fa.sum()) - 6 * len(result.used_pairs()))
     sigma2 = ssr / dof
-    kappa = board_inflation(info, scores, infos, free, sigma2)
-    return RigInformation(info, free.astype(bool), sigma2, dof, n_dist, aspect, kappa)
+    kappa = board_inflation(info, scores, infos, fa, sigma2)
+    augmented = None
+    if nw:
+        augmented = info
+        A, B, C = info[:n_rig, :n_rig], info[:n_rig, n_rig:], info[n_rig:, n_rig:]
+        info = A - B @ np.linalg.pinv(C) @ B.T
+    return RigInformation(info, free.astype(bool), sigma2, dof, n_dist, aspect, kappa, augmented)
 
 
 def with_poses(result, information: RigInformation, poses) -> RigInformation:
@@ -345,3 +364,12 @@ def depth_sigma_pct(cov: CalibrationCovariance, calib, z_m: float, G: np.ndarray
         return float("nan")
     var = np.einsum("ij,jk,ik->i", G, cov.cov, G)
     return float(100.0 * np.sqrt(np.mean(np.clip(var, 0, None))))
+
+
+def depth_sigma_per_point(cov: CalibrationCovariance, G: np.ndarray) -> np.ndarray:
+    """The relative depth σ (%) the covariance predicts at each point of *G* (depth_sensitivity's
+    rows): depth_sigma_pct's RMS is over these; NaN throughout when a σ is unknown."""
+    if not np.all(np.isfinite(cov.cov)):
+        return np.full(len(G), np.nan)
+    var = np.einsum("ij,jk,ik->i", G, cov.cov, G)
+    return 100.0 * np.sqrt(np.clip(var, 0, None))

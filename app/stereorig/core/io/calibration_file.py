@@ -95,6 +95,8 @@ def save_calibration(path: str | Path, calib: StereoCalibration, geom: RectifyGe
     fs.write("alpha", float(geom.alpha))
     fs.write("roi1", np.asarray(geom.roi_left, np.int32).reshape(1, 4))
     fs.write("roi2", np.asarray(geom.roi_right, np.int32).reshape(1, 4))
+    if calib.board_warp_mm is not None:  # the board's bow (kx, ky), board units; absent: flat
+        fs.write("board_warp", np.asarray(calib.board_warp_mm, np.float64).reshape(1, 2))
     fs.startWriteStruct("options", cv2.FileNode_MAP)
     for k, v in sorted(calib.options.items()):
         fs.write(k, str(v))
@@ -371,6 +373,9 @@ def load_calibration(path: str | Path) -> tuple[StereoCalibration, RectifyGeomet
             for k in sn.keys():
                 std[k.replace("_", ".", 1)] = float(sn.getNode(k).real())
         sq = real("square_size")
+        bw = _mat(fs, "board_warp", None, path, required=False)  # files before it: none
+        if bw is not None and (bw.size != 2 or not np.all(np.isfinite(bw))):
+            raise FormatError(f"{path}: board_warp must be two finite numbers (kx, ky)")
         camera_settings = _read_camera_settings(fs.getNode("camera_settings"))
         calib = StereoCalibration(
             CameraIntrinsics(M1, D1, (w, h), model),
@@ -386,6 +391,7 @@ def load_calibration(path: str | Path) -> tuple[StereoCalibration, RectifyGeomet
             std=std,
             created=string("created"),
             camera_settings=camera_settings,
+            board_warp_mm=None if bw is None else (float(bw.ravel()[0]), float(bw.ravel()[1])),
         ).with_essential()
         alpha = real("alpha", float(options.get("alpha", 0.0) or 0.0))
     except (cv2.error, SystemError, TypeError, ValueError) as e:

@@ -39,6 +39,11 @@ class CalibOptionsPanel(QtWidgets.QGroupBox):
         self.tangential = QtWidgets.QCheckBox("Tangential distortion", checked=True)
         self.fix_pp = QtWidgets.QCheckBox("Fix principal point at the centre")
         self.fix_aspect = QtWidgets.QCheckBox("Fix aspect ratio (square pixels)")
+        self.board_warp = QtWidgets.QCheckBox("Solve the board's bow", checked=True)
+        self.board_warp.setToolTip(
+            "A printed board is not flat: solve how far its middle stands out (two numbers) with "
+            "the cameras. A bow of 0.8 mm left out puts the focal lengths ~0.9 % off"
+        )
         self.alpha = QtWidgets.QDoubleSpinBox(minimum=0, maximum=1, value=0, singleStep=0.1, decimals=2)
         self.alpha.setToolTip("Rectification: 0 keeps valid pixels only, 1 keeps every source pixel")
         self.measured = QtWidgets.QDoubleSpinBox(minimum=0, maximum=5000, value=0, decimals=1, suffix=" mm")
@@ -61,6 +66,7 @@ class CalibOptionsPanel(QtWidgets.QGroupBox):
         form.addRow(self.tangential)
         form.addRow(self.fix_pp)
         form.addRow(self.fix_aspect)
+        form.addRow(self.board_warp)
         form.addRow("Rectification alpha", self.alpha)
         form.addRow("Ruler baseline", self.measured)
         form.addRow("Working distance", self.working)
@@ -90,6 +96,7 @@ class CalibOptionsPanel(QtWidgets.QGroupBox):
             fix_principal_point=self.fix_pp.isChecked(),
             fix_aspect_ratio=self.fix_aspect.isEnabled() and self.fix_aspect.isChecked(),
             alpha=self.alpha.value(),
+            board_warp=self.board_warp.isChecked(),
             exclude=frozenset(exclude),
         )
 
@@ -103,6 +110,7 @@ class CalibOptionsPanel(QtWidgets.QGroupBox):
             "fix_principal_point": self.fix_pp.isChecked(),
             "fix_aspect_ratio": self.fix_aspect.isChecked(),
             "alpha": self.alpha.value(),
+            "board_warp": self.board_warp.isChecked(),
             "measured_baseline_mm": self.measured.value(),
         }
 
@@ -114,6 +122,7 @@ class CalibOptionsPanel(QtWidgets.QGroupBox):
             ("tangential", self.tangential),
             ("fix_principal_point", self.fix_pp),
             ("fix_aspect_ratio", self.fix_aspect),
+            ("board_warp", self.board_warp),
         ):
             if isinstance(s.get(key), bool):
                 box.setChecked(s[key])

@@ -46,7 +46,14 @@ class CalibrationResults(QtWidgets.QTabWidget):
         self.extrinsics = ExtrinsicsView()
         self.addTab(self.extrinsics, "Extrinsics")
         self.params = ParameterTable()
-        self.addTab(self.params, "Parameters")
+        params_tab = QtWidgets.QWidget()
+        pl = QtWidgets.QVBoxLayout(params_tab)
+        pl.setContentsMargins(0, 0, 0, 0)
+        self.bow_label = QtWidgets.QLabel("")  # the board's bow, with advice when it is large
+        self.bow_label.setWordWrap(True)
+        pl.addWidget(self.bow_label)
+        pl.addWidget(self.params, 1)
+        self.addTab(params_tab, "Parameters")
         rect_tab = QtWidgets.QWidget()
         rl = QtWidgets.QVBoxLayout(rect_tab)
         self.rect_label = QtWidgets.QLabel("")
@@ -72,6 +79,7 @@ class CalibrationResults(QtWidgets.QTabWidget):
             lambda: self.show_pair(c.pairs_used[0]) if c.pairs_used else None,
             lambda: self.extrinsics.set_result(c, res.board_corners_3d(), res.rvecs, res.tvecs),
             lambda: self.params.set_calibration(c),
+            lambda: self.bow_label.setText(bow_text(c)),
             lambda: self.depth_plot.set_rig(res.rectification.focal_px, res.rectification.baseline_mm),
             lambda: self.judge(outcome),
             lambda: self.shown.emit(outcome),
@@ -103,6 +111,7 @@ class CalibrationResults(QtWidgets.QTabWidget):
         self.rect_label.setText("")
         self.extrinsics.clear_result()
         self.params.setRowCount(0)
+        self.bow_label.setText("")
         self.depth_plot.clear()
         self.depth_plot.setTitle("")
         self.crossval.show_message("Calibrate to see the cross-validation.")
@@ -145,6 +154,17 @@ class CalibrationResults(QtWidgets.QTabWidget):
         if self._rect.get(index) is not None:
             self.rect_view.set_title(f"pair {index} rectified (valid region in magenta)")
             self.rect_view.set_image(self._rect[index])
+
+
+def bow_text(calib) -> str:
+    """The board's bow as the Parameters tab shows it (with advice when it is large)."""
+    from stereorig.core.calibrate.board_warp import advice
+
+    if calib.board_warp_mm is None:
+        return "Board: taken as flat (the bow was not solved)."
+    std = (calib.std.get("board.kx_mm", float("nan")), calib.std.get("board.ky_mm", float("nan")))
+    text = advice(calib.board_warp_mm, std)
+    return text[0].upper() + text[1:] + "."
 
 
 def pair_view(outcome, index):

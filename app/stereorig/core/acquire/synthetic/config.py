@@ -67,6 +67,7 @@ class RigConfig:
     capture_skew_ms: float = 0.0  # the right camera's frame is taken this much after the left
     lens: str = "pinhole"  # "pinhole" (dist_left/right) or "fisheye" (Kannala–Brandt, wide angle)
     fov_deg: float = 130.0  # the fisheye lens's diagonal field of view
+    board_bow_mm: tuple = (0.0, 0.0)  # the board's bow (kx, ky), as calibrate.board_warp models it
 
     def __post_init__(self):
         if self.profile not in PROFILES:

@@ -27,6 +27,10 @@ class Plane:
     texture: np.ndarray  # H x W x 3 uint8
     texel_mm: float
     size_mm: tuple[float, float] = field(init=False)
+    # a bowed board: the surface stands out of the plane, towards -normal, by
+    # kx (1 − x²) + ky (1 − y²) mm, x, y in [−1, 1] over ``bow_box`` (s0, q0, s1, q1: texture mm)
+    bow_mm: tuple[float, float] = (0.0, 0.0)
+    bow_box: tuple[float, float, float, float] | None = None
 
     def __post_init__(self):
         self.origin = np.asarray(self.origin, float)
@@ -38,6 +42,14 @@ class Plane:
     @property
     def normal(self) -> np.ndarray:
         return np.cross(self.u, self.v)
+
+    def bow_height(self, s, q):
+        """How far the surface stands out of the plane at texture mm (s, q) (towards -normal)."""
+        kx, ky = self.bow_mm
+        s0, q0, s1, q1 = self.bow_box
+        x = (2 * s - (s0 + s1)) / np.float32(s1 - s0)
+        y = (2 * q - (q0 + q1)) / np.float32(q1 - q0)
+        return np.float32(kx) * (1 - x * x) + np.float32(ky) * (1 - y * y)
 
     def corners(self) -> np.ndarray:
         w, h = self.size_mm
@@ -94,8 +106,17 @@ class _Camera:
             t = np.float32(num) / denom
         cu = float(np.dot(self.centre - plane.origin, plane.u))
         cv_ = float(np.dot(self.centre - plane.origin, plane.v))
-        s = np.float32(cu) + t * self._dirs_dot(plane.u, ys, xs, step)
-        q = np.float32(cv_) + t * self._dirs_dot(plane.v, ys, xs, step)
+        du, dv = self._dirs_dot(plane.u, ys, xs, step), self._dirs_dot(plane.v, ys, xs, step)
+        s = np.float32(cu) + t * du
+        q = np.float32(cv_) + t * dv
+        if plane.bow_box is not None and any(plane.bow_mm):
+            # the ray meets the bowed surface: the plane shifted by the height where it met it,
+            # again (the height's slope is ~0.01, so each pass gains two digits)
+            with np.errstate(all="ignore"):  # rays along the plane: inf, then NaN, never a hit
+                for _ in range(5):
+                    t = (np.float32(num) - plane.bow_height(s, q)) / denom
+                    s = np.float32(cu) + t * du
+                    q = np.float32(cv_) + t * dv
         w, h = plane.size_mm
         hit = (t > 1.0) & (s >= 0) & (s < w) & (q >= 0) & (q < h)
         return t, s, q, hit

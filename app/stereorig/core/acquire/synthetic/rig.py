@@ -183,7 +183,7 @@ class SyntheticRig(FrameSource):
 
     def _board_plane(self, k: int, pose=None) -> Plane:
         r, t = pose if pose is not None else self.board_pose(k)
-        return board_plane(self._board_spec, r, t)
+        return board_plane(self._board_spec, r, t, self.config.board_bow_mm)
 
     # -- FrameSource ---------------------------------------------------------------------------
     @property

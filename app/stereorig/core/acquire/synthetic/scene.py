@@ -87,8 +87,9 @@ def nth_board_pose(
     return r, t
 
 
-def board_plane(spec: BoardSpec, r: np.ndarray, t: np.ndarray) -> Plane:
-    """The board printed on paper (white margin of half a square) at pose (r, t)."""
+def board_plane(spec: BoardSpec, r: np.ndarray, t: np.ndarray, bow_mm=(0.0, 0.0)) -> Plane:
+    """The board printed on paper (white margin of half a square) at pose (r, t); *bow_mm*
+    (kx, ky): bowed as ``calibrate.board_warp`` models it (the middle towards the cameras)."""
     px = 24
     margin = 0.5
     img = spec.image(px, margin)
@@ -97,4 +98,8 @@ def board_plane(spec: BoardSpec, r: np.ndarray, t: np.ndarray) -> Plane:
     origin = t + r @ np.array([-m, -m, 0.0])
     tex = cv2.cvtColor(img, cv2.COLOR_GRAY2BGR)
     tex = cv2.convertScaleAbs(tex, alpha=0.8, beta=25)  # paper white and toner black
-    return Plane("board", origin, r[:, 0], r[:, 1], tex, texel)
+    inner = np.asarray(spec.object_points(), float)[:, :2]
+    lo, hi = inner.min(axis=0) + m, inner.max(axis=0) + m  # texture mm
+    box = (float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
+    bow = (float(bow_mm[0]), float(bow_mm[1]))
+    return Plane("board", origin, r[:, 0], r[:, 1], tex, texel, bow_mm=bow, bow_box=box)
