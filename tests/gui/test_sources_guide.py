@@ -173,3 +173,36 @@ def test_import_leads_with_one_folder_and_the_dialogs_name_their_folder(window, 
     assert "LEFT" in seen[0][0] and "LEFT" in seen[0][1]
     assert "RIGHT" in seen[1][0] and "RIGHT" in seen[1][1]
     assert np.all([a != b for a, b in zip(*seen)])
+
+
+def test_a_swap_made_at_align_stays_through_start(window, qtbot, tmp_path):
+    from stereorig.core.acquire.swap import SwappedSource
+
+    left, right = _stills(tmp_path, 3)
+    page = window.page("rig")
+    page.kind.setCurrentIndex(FOLDERS)
+    page.left_folder.setText(str(left))
+    page.right_folder.setText(str(right))
+    page.apply()
+    qtbot.waitUntil(lambda: getattr(window.rig.latest(), "pose", None) is not None, timeout=5000)
+    window.rig.swap_cameras()  # Align's one-click swap
+    # the form follows the source: Start (or a restart from the saved settings) keeps the swap
+    qtbot.waitUntil(lambda: page.left_folder.text() == str(right), timeout=3000)
+    assert page.right_folder.text() == str(left) and page.settings()["left_folder"] == str(right)
+    page.apply()
+    assert str(window.rig.source.left) == str(right)
+    # one folder holding both (no field per side): the frames are exchanged, and stay so
+    both = tmp_path / "both"
+    both.mkdir()
+    for i, p in enumerate(sorted(left.iterdir())):
+        (both / f"left{i:02d}.png").symlink_to(p)
+        (both / f"right{i:02d}.png").symlink_to(right / p.name)
+    page.right_folder.setText("")
+    page.left_folder.setText(str(both))
+    page.apply()
+    qtbot.waitUntil(lambda: getattr(window.rig.latest(), "pose", None) is not None, timeout=5000)
+    window.rig.swap_cameras()
+    assert isinstance(window.rig.source, SwappedSource)
+    qtbot.waitUntil(lambda: page.settings()["swapped"], timeout=3000)
+    page.apply()
+    assert isinstance(window.rig.source, SwappedSource) and page._replay() is not None

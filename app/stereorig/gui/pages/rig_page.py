@@ -219,6 +219,7 @@ class RigPage(Page):
         bridge.connect("sourceChanged", lambda _: self._source_changed(), owner=self)
         bridge.connect("sourceRecovered", self.banner.hide, owner=self)
         self._shown_seq = -1
+        self._swapped = None  # (kind, True): that kind's frames are exchanged (a swap made at Align)
 
     # -- actions ----------------------------------------------------------------------------
     def _kind_changed(self, i):
@@ -246,6 +247,7 @@ class RigPage(Page):
 
     def _source_changed(self):
         self.banner.hide()
+        self._show_source_spec(self.rig.source_spec)
         # a new source starts unpaused: the button kept reading "Resume" after a switch back
         r = self._replay()
         self.pause_button.setText("Resume" if r is not None and r.paused else "Pause")
@@ -256,9 +258,33 @@ class RigPage(Page):
             self.right_cam.setValue(cams[1].index)
 
     def swap(self):
+        """Exchange the two cameras: the running USB pair at once (Rig.swap_cameras), else the
+        form's camera indices for the next Start."""
+        if self.rig.source is not None and self.rig.source_spec.get("kind") == "usb":
+            self.rig.swap_cameras()  # sourceChanged puts the exchanged indices in the form
+            return
         a, b = self.left_cam.value(), self.right_cam.value()
         self.left_cam.setValue(b)
         self.right_cam.setValue(a)
+
+    def _show_source_spec(self, spec: dict):
+        """The form follows the source running (a swap made at Align exchanged the source's
+        settings, and the next Start or restart put the old ones back)."""
+        kind = spec.get("kind")
+        if kind not in dict(KINDS):
+            return
+        self._swapped = (kind, True) if spec.get("swapped") else None
+        for key, w in (("left", self.left_cam), ("right", self.right_cam)):
+            if kind == "usb" and isinstance(spec.get(key), int):
+                w.setValue(spec[key])
+        for key, w in (
+            ("left_folder", self.left_folder),
+            ("right_folder", self.right_folder),
+            ("left_video", self.left_video),
+            ("right_video", self.right_video),
+        ):
+            if key.split("_")[1] in kind and isinstance(spec.get(key), str):
+                w.setText(spec[key])
 
     def spec(self) -> dict:
         w, h = RESOLUTION_PRESETS[self.resolution.currentText()]
@@ -286,16 +312,20 @@ class RigPage(Page):
             "left_video": self.left_video.text(),
             "right_video": self.right_video.text(),
             "sbs_video": self.sbs_video.text(),
+            # a source whose frames were exchanged at Align (one folder, side by side): kept
+            "swapped": self._swapped == (self.kind.currentData(), True),
         }
 
     def apply(self):
+        from stereorig.core.acquire.swap import SwappedSource
+
         spec = self.spec()
         try:
             src = source_from_dict(spec)
         except StereorigError as e:
             self._failed(str(e))
             return
-        self.rig.set_source(src, spec)
+        self.rig.set_source(SwappedSource(src) if spec["swapped"] else src, spec)
 
     def _failed(self, msg: str):
         self.banner.show_message(f"{msg}", "error", "Reconnect")
@@ -329,6 +359,7 @@ class RigPage(Page):
     # -- replay of stills -------------------------------------------------------------------
     def _replay(self) -> ImageFolderSource | None:
         src = self.rig.source
+        src = getattr(src, "inner", src)  # a replay whose frames are exchanged (swapped at Align)
         return src if isinstance(src, ImageFolderSource) else None
 
     def _replay_step(self, delta: int):
@@ -376,6 +407,8 @@ class RigPage(Page):
             i = box.findData(s.get(key))
             if i >= 0:
                 box.setCurrentIndex(i)
+        if s.get("swapped") and s.get("kind") in dict(KINDS):
+            self._swapped = (s["kind"], True)
         mis = s.get("misalignment")
         if isinstance(mis, dict) and all(isinstance(v, (int, float)) for v in mis.values()):
             self.rig.set_misalignment(**{k: v for k, v in mis.items() if k in self.misalignment.boxes})
