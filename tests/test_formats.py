@@ -55,6 +55,8 @@ def test_calibration_yaml_is_read_by_opencv(tmp_path, calib_result):
     np.testing.assert_allclose(g2.P2, g.P2, atol=1e-9)
     assert c2.rms == pytest.approx(c.rms) and c2.pairs_used == c.pairs_used
     assert c2.options["model"] == "radial3" and c2.std["left.fx"] == pytest.approx(c.std["left.fx"])
+    # every σ comes back under its own name (baseline_mm came back as "baseline.mm")
+    assert c2.std.keys() == c.std.keys() and "baseline_mm" in c2.std
     assert not list(tmp_path.glob(".*tmp"))  # no temporary files left behind
 
 

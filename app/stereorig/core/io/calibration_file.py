@@ -129,6 +129,9 @@ def save_calibration(path: str | Path, calib: StereoCalibration, geom: RectifyGe
     return atomic_write_text(path, text)
 
 
+STD_GROUPS = ("left", "right", "R", "T", "board")  # the prefixes of the std names ("left.fx")
+
+
 class _NoAliasLoader(yaml.SafeLoader):
     """SafeLoader that refuses anchors and aliases (no billion-laughs expansion)."""
 
@@ -371,7 +374,10 @@ def load_calibration(path: str | Path) -> tuple[StereoCalibration, RectifyGeomet
         sn = fs.getNode("std")
         if not sn.empty() and sn.isMap():
             for k in sn.keys():
-                std[k.replace("_", ".", 1)] = float(sn.getNode(k).real())
+                # written with "." as "_" (left.fx -> left_fx); a name of no group keeps its own
+                # "_" (baseline_mm read back as "baseline.mm", and lost its σ)
+                group = k.split("_", 1)[0]
+                std[k.replace("_", ".", 1) if group in STD_GROUPS else k] = float(sn.getNode(k).real())
         sq = real("square_size")
         bw = _mat(fs, "board_warp", None, path, required=False)  # files before it: none
         if bw is not None and (bw.size != 2 or not np.all(np.isfinite(bw))):
