@@ -13,7 +13,7 @@ import argparse
 import sys
 
 from stereorig import __version__
-from stereorig.cli import calibration, depth, live
+from stereorig.cli import calibration, compare, depth, live
 from stereorig.cli.common import EXIT_USER, _Parser
 from stereorig.core.errors import Cancelled, StereorigError
 
@@ -22,7 +22,7 @@ __all__ = ["EXIT_USER", "build_parser", "main"]
 # the order `stereorig --help` lists the commands in (the modules register theirs in groups)
 COMMANDS = (
     "calibrate", "rectify", "disparity", "measure", "quality", "tune", "health", "reestimate",
-    "correct", "board", "capture", "bench", "rangecheck", "info", "import-ros", "import-matlab",
+    "correct", "diff", "board", "capture", "bench", "rangecheck", "info", "import-ros", "import-matlab",
     "soak", "cameras", "gui",
 )  # fmt: skip
 
@@ -31,7 +31,7 @@ def build_parser() -> argparse.ArgumentParser:
     ap = _Parser(prog="stereorig", description="Two USB webcams as a calibrated depth camera.")
     ap.add_argument("--version", action="version", version=f"stereorig {__version__}")
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
-    for module in (calibration, depth, live):
+    for module in (calibration, compare, depth, live):
         module.register(sub)
     _in_order(sub, COMMANDS)
     return ap

@@ -240,9 +240,8 @@ def history_path(calib_path) -> Path:
     return p.with_name(p.stem + HISTORY_SUFFIX)
 
 
-def read_history(calib_path) -> list[dict]:
-    """The stored checks of the calibration at *calib_path* (oldest first); [] when there are
-    none or the history is damaged."""
+def _entries(calib_path) -> list[dict]:
+    """Every entry of the history beside *calib_path* (checks and versions); [] when damaged."""
     path = history_path(calib_path)
     try:
         history = json.loads(path.read_text(encoding="utf-8")) if path.exists() else []
@@ -250,8 +249,45 @@ def read_history(calib_path) -> list[dict]:
         return []
     if not isinstance(history, list):
         return []
-    ok = [h for h in history if isinstance(h, dict)]
-    return [h for h in ok if isinstance(h.get("vertical_error_px"), (int, float))]
+    return [
+        h
+        for h in history
+        if isinstance(h, dict)
+        and (isinstance(h.get("vertical_error_px"), (int, float)) or isinstance(h.get("version"), dict))
+    ]
+
+
+def read_history(calib_path) -> list[dict]:
+    """The stored checks of the calibration at *calib_path* (oldest first); [] when there are
+    none or the history is damaged."""
+    return [h for h in _entries(calib_path) if isinstance(h.get("vertical_error_px"), (int, float))]
+
+
+def read_versions(calib_path) -> list[dict]:
+    """The versions recorded in the history (append_version), oldest first."""
+    return [h for h in _entries(calib_path) if isinstance(h.get("version"), dict)]
+
+
+def append_version(calib_path, diff, when: float | None = None) -> list[dict]:
+    """Record in the history of the calibration at *calib_path* (a version derived from another:
+    re-estimated, range-corrected) what changed against the one it came from (*diff*: a
+    core.calibrate.diff.CalibrationDiff, the original as its A): the history then starts with
+    why this version exists. Returns the whole history, checks and versions."""
+    path = history_path(calib_path)
+    history = _entries(calib_path)
+    d = diff.as_dict()
+    entry = {
+        "time": float(time.time() if when is None else when),
+        "version": {
+            "from": diff.a_name,
+            "rotation_change_deg": {k: v["change"] for k, v in d["rotation_change_deg"].items()},
+            "baseline_change_mm": d["baseline_change_mm"]["change"],
+            "verdict": diff.verdict,
+        },
+    }
+    history.append(entry)
+    atomic_write_text(path, json.dumps(history, indent=1) + "\n")
+    return history
 
 
 def append_history(calib_path, report: HealthReport, when: float | None = None) -> list[dict]:
@@ -259,9 +295,9 @@ def append_history(calib_path, report: HealthReport, when: float | None = None) 
     written atomically); returns the whole history. A damaged history is started again."""
 
     path = history_path(calib_path)
-    history = read_history(calib_path)
+    history = _entries(calib_path)  # the versions recorded stay too
     entry = {"time": float(time.time() if when is None else when), **report.as_dict()}
     entry.pop("yaw_note", None)
     history.append(entry)
     atomic_write_text(path, json.dumps(history, indent=1) + "\n")
-    return history
+    return [h for h in history if isinstance(h.get("vertical_error_px"), (int, float))]

@@ -17,6 +17,16 @@ from stereorig.core.atomic import atomic_write_bytes
 SIGMA_D_PX = (0.1, 0.25)  # disparity σ of the σZ curves: a refined box, and SGBM's per pixel
 
 
+def _bow_line(c) -> str:
+    """The board's bow as the solve found it (or that it was taken flat)."""
+    from stereorig.core.calibrate.board_warp import advice
+
+    if c.board_warp_mm is None:
+        return "board taken as flat (bow not solved)"
+    std = (c.std.get("board.kx_mm", float("nan")), c.std.get("board.ky_mm", float("nan")))
+    return advice(c.board_warp_mm, std)
+
+
 def parameter_rows(calib) -> list[tuple[str, str, str]]:
     """(name, value, standard deviation) of every calibrated parameter, as the Calibrate step's
     table and the report list them."""
@@ -183,12 +193,13 @@ def write_report_pdf(
     range_rows=(),
     coverage: dict | None = None,
     reading: str = "",
+    sigma_map=None,
 ) -> Path:
     """Write the report (see the module docstring) atomically. *result* is a CalibrationResult,
     *verdict* its Verdict, *source* the rig's description, *excluded* the pair indices the
     technician left out, *range_rows* RangeRow-like rows (real_m, measured_m, rel_error,
     uncertainty_m, frames), *reading* how the pairs were read (which folder is which camera, a
-    swap)."""
+    swap), *sigma_map* the depth σ over the view (depth_sigma_map.DepthSigmaMap)."""
     from reportlab.lib.pagesizes import A4
     from reportlab.lib.units import mm
     from reportlab.pdfgen import canvas
@@ -240,6 +251,7 @@ def write_report_pdf(
     )
     rx, ry, rz = c.rotation_angles_deg()
     pg.text(f"baseline {c.baseline_mm:.3f} mm   rotation {rx:+.3f}° / {ry:+.3f}° / {rz:+.3f}° (x / y / z)")
+    pg.wrapped(_bow_line(c))
     if coverage:
         pg.text("coverage: " + ", ".join(f"{k} {100 * v:.0f} %" for k, v in coverage.items()))
     errs = np.asarray(c.per_view_errors, float).reshape(-1, 2)
@@ -272,6 +284,8 @@ def write_report_pdf(
         [(f"{z:.1f}", *[f"{v:.1f}" for v in vals]) for z, *vals in depth_sigma_rows(c)],
         (30 * mm, 50 * mm, 50 * mm),
     )
+    if sigma_map is not None:
+        _sigma_map_figure(pg, sigma_map)
     if range_rows:
         pg.text("Range check", 11, True, dy=16)
         pg.table(
@@ -305,4 +319,54 @@ def write_outcome_report(path, outcome, range_rows=()) -> Path:
         range_rows=range_rows,
         coverage=outcome.coverage,
         reading=outcome.reading.describe(),
+        sigma_map=_outcome_sigma_map(outcome),
     )
+
+
+def _outcome_sigma_map(outcome):
+    from stereorig.core.calibrate.depth_sigma_map import outcome_sigma_map
+    from stereorig.core.errors import StereorigError
+
+    try:
+        return outcome_sigma_map(outcome)
+    except (StereorigError, np.linalg.LinAlgError):  # a report without the map, never none at all
+        return None
+
+
+def _sigma_map_figure(pg: _Page, smap, width: float = 400):
+    """The depth σ map (issue 26): a cell per grid point of the left image, viridis-coloured."""
+    import cv2
+
+    from stereorig.core.calibrate.depth_sigma_map import short_value
+
+    pg.text("Where depth is least certain", 11, True, dy=16)
+    line = (
+        f"{smap.describe()} (the working distance; from the calibration's covariance, over the left "
+        "image; grey: not seen by both cameras)." + (f" Advice: {smap.advice()}." if smap.advice() else "")
+    )
+    pg.wrapped(line.replace("σ", "sigma"))  # the PDF's standard fonts have no Greek
+    s = smap.sigma_pct
+    ny, nx = s.shape
+    w, h = smap.image_size
+    height = width * h / w
+    pg.need(height + 20)
+    c = pg.c
+    top = min(smap.max_pct, 10 * smap.median_pct) if np.isfinite(smap.max_pct) else 1.0
+    u8 = np.clip(255 * np.nan_to_num(s) / max(top, 1e-12), 0, 255).astype(np.uint8)
+    bgr = cv2.applyColorMap(u8, cv2.COLORMAP_VIRIDIS)
+    cw, ch = width / nx, height / ny
+    x0, y0 = pg.m, pg.y - 4
+    c.setFont("Helvetica", 6)
+    for r in range(ny):
+        for k in range(nx):
+            ok = np.isfinite(s[r, k])
+            b, g, rr = (bgr[r, k] / 255.0) if ok else (0.6, 0.6, 0.6)
+            c.setFillColorRGB(rr, g, b)
+            c.rect(x0 + k * cw, y0 - (r + 1) * ch, cw, ch, stroke=0, fill=1)
+            if ok:
+                c.setFillColorRGB(*((0, 0, 0) if u8[r, k] > 150 else (1, 1, 1)))
+                c.drawCentredString(x0 + (k + 0.5) * cw, y0 - (r + 0.62) * ch, short_value(s[r, k]))
+    c.setFillColorRGB(0, 0, 0)
+    c.drawString(x0 + width + 6, y0 - 8, f"yellow: {top:.2g} % and over")
+    c.drawString(x0 + width + 6, y0 - 18, "sigma of depth, %")
+    pg.y = y0 - height - 10

@@ -14,6 +14,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+import numpy as np
+
 from stereorig.core.calibrate.calibration import CalibOptions, CalibrationResult, _scaled, calibrate
 from stereorig.core.calibrate.observations import Observations
 from stereorig.core.calibrate.verdict import Verdict, verdict
@@ -160,17 +162,39 @@ class CalibrationOutcome:
             self,
             measured_baseline_mm=mm,
             verdict=_judge(
-                self.result, self.coverage, mm, self.cross_validation, self.cross_validation_problem
+                self.result,
+                self.coverage,
+                mm,
+                self.cross_validation,
+                self.cross_validation_problem,
+                self.working_distance_m,
             ),
         )
 
 
-def _judge(result, coverage, measured_baseline_mm, cross_validation, problem: str = "") -> Verdict:
-    """The verdict, with why there is no cross-validation as one of its reasons (not deciding)."""
+def _judge(
+    result, coverage, measured_baseline_mm, cross_validation, problem: str = "", distance_m: float = 0.0
+) -> Verdict:
+    """The verdict, with why there is no cross-validation as one of its reasons (not deciding),
+    and where in the view depth is least certain at *distance_m* as advice on what to add."""
     v = verdict(result, coverage, measured_baseline_mm, cross_validation)
     if problem and cross_validation is None:
         v = replace(v, reasons=v.reasons + (problem,), levels=v.levels + (0,))
+    weak = _weak_region(result, distance_m) if distance_m else ""
+    if weak:  # advice, not a redo: the technician sees which part of the view to cover
+        v = replace(v, reasons=v.reasons + (weak,), levels=v.levels + (0,))
     return v
+
+
+def _weak_region(result, distance_m: float) -> str:
+    """depth_sigma_map's advice ("depth is least certain in the right third of the view…"), or
+    "" (no third stands out, or no covariance to map)."""
+    from stereorig.core.calibrate.depth_sigma_map import depth_sigma_map
+
+    try:
+        return depth_sigma_map(result, float(distance_m)).advice()
+    except (np.linalg.LinAlgError, ValueError, CalibrationError):
+        return ""
 
 
 def used_coverage(result: CalibrationResult) -> dict | None:
@@ -222,7 +246,7 @@ def run_calibration(
             cv = compare_halves(res, halves, zw)
         except CalibrationError as e:  # too few pairs, a half that fails: a reason, not a failure
             problem = str(e)
-    v = _judge(res, cov, measured_baseline_mm or None, cv, problem)
+    v = _judge(res, cov, measured_baseline_mm or None, cv, problem, zw)
     yield Progress("done", 1.0, f"verdict: {v.grade}")
     return CalibrationOutcome(
         result=res,
@@ -249,7 +273,7 @@ def at_working_distance(outcome: CalibrationOutcome, metres: float) -> Calibrati
     if not outcome.halves:
         return replace(outcome, working_distance_m=float(metres))
     cv = compare_halves(outcome.result, outcome.halves, metres)
-    v = _judge(outcome.result, outcome.coverage, outcome.measured_baseline_mm, cv)
+    v = _judge(outcome.result, outcome.coverage, outcome.measured_baseline_mm, cv, distance_m=metres)
     return replace(
         outcome,
         cross_validation=cv,

@@ -15,7 +15,9 @@ from stereorig.gui.jobs import start_job
 from stereorig.gui.pages.page import Page
 from stereorig.gui.widgets.banner import Banner
 from stereorig.gui.widgets.calib_options import CalibOptionsPanel
+from stereorig.gui.widgets.calibration_diff import CalibrationDiffView
 from stereorig.gui.widgets.calibration_results import CalibrationResults, pair_view
+from stereorig.gui.widgets.depth_sigma_map import DepthSigmaMapView
 from stereorig.gui.widgets.outcome_exports import OutcomeExports
 from stereorig.gui.widgets.side_panel import SidePanel
 from stereorig.gui.widgets.verdict_view import VerdictView
@@ -71,6 +73,10 @@ class CalibratePage(Page):
         self.export, self.save_report = self.exports.export, self.exports.save_report
         self.export_button, self.report_button = self.exports.export_button, self.exports.report_button
         side.addWidget(self.exports)
+        self.compare_button = QtWidgets.QPushButton("Compare with…")
+        self.compare_button.setToolTip("what changed against another calibration file of this rig")
+        self.compare_button.clicked.connect(lambda: self.compare_with())
+        side.addWidget(self.compare_button)
         side.addStretch(1)
         main = QtWidgets.QVBoxLayout()
         outer.addLayout(main, 1)
@@ -81,6 +87,9 @@ class CalibratePage(Page):
         self.tabs.chart.selectionChanged.connect(lambda sel: self.exclude_button.setEnabled(bool(sel)))
         self.tabs.shown.connect(self.calibrated.emit)
         main.addWidget(self.tabs, 1)
+        self.sigma_map, self.compare = DepthSigmaMapView(), CalibrationDiffView()
+        self.tabs.addTab(self.sigma_map, "Depth σ map")
+        self.tabs.addTab(self.compare, "Compare")
         t = self.tabs  # the tabs' parts, where tests and the screenshots reach them
         self.chart, self.residuals, self.extrinsics = t.chart, t.residuals, t.extrinsics
         self.crossval, self.params, self.rect_view, self.depth_plot = (
@@ -254,11 +263,13 @@ class CalibratePage(Page):
         if outcome is None:  # another session, a calibration loaded from a file: nothing stale stays
             self._stop_cross_validation()
             self.tabs.clear()
+            self.sigma_map.show_message("The depth σ map is drawn after a calibration.")
             self.verdict.show_outcome(None)
             self.progress.setValue(0)
             self._session_changed(self.rig.session)
             return
         self.verdict.show_outcome(outcome)
+        self.sigma_map.show_outcome(outcome)  # in a worker; not again for the same solve and distance
         if outcome.working_distance_m != self.rig.working_distance_m and self.worker is None:
             self.start_cross_validation()  # the distance was changed during the solve
         if outcome.measured_baseline_mm != self.opts.measured_mm():
@@ -312,6 +323,23 @@ class CalibratePage(Page):
         )  # fmt: skip
         self.cv_worker = worker
         return worker
+
+    # -- what changed (issue 26) ---------------------------------------------------------
+    def compare_with(self, path=None):
+        """Compare the current calibration with another file (a dialog asks for it when *path*
+        is None), in a worker; the Compare tab shows what changed. Returns the worker, or None."""
+        current = self.outcome.calibration if self.outcome is not None else self.rig.calibration
+        if current is None:
+            self.banner.show_message("Calibrate or load a calibration first, then compare it.", "error")
+            return None
+        if path is None:
+            path, _ = QtWidgets.QFileDialog.getOpenFileName(
+                self, "Compare with a calibration", "", "Calibration (*.yaml *.yml *.xml)"
+            )
+            if not path:
+                return None
+        self.tabs.setCurrentWidget(self.compare)
+        return self.compare.compare(current, path, self.rig.working_distance_m)
 
     def _measured_changed(self, mm: float):
         o = self.outcome
