@@ -238,3 +238,31 @@ def test_the_synthetic_boards_are_not_taken_for_larger_ones():
         rig = SyntheticRig(board=spec.to_spec(), board_period=1, seed=0, lens=lens)
         reasons = [detect(rig.read().left, spec).reason for _ in range(24)]
         assert not [r for r in reasons if "more inner corners" in r], (lens, reasons)
+
+
+def test_the_readme_charuco_board_prints_on_a4_with_smaller_squares(tmp_path, capsys):
+    """charuco:5x7:40:30 (200 x 280 mm) did not fit on A4 ("does not fit on a4 paper"):
+    `stereorig board` prints it with the largest squares that fit, says so, and writes the size
+    printed on the sheet; the print is detected at that scale."""
+    from stereorig.cli import main
+    from stereorig.core.calibrate.boards.printing import fit_to_paper
+
+    spec = parse_board_spec("charuco:5x7:40:30:DICT_5X5_100")
+    fitted, said = fit_to_paper(spec, "a4")
+    assert (fitted.square_mm, fitted.marker_mm) == (38.0, 28.5)  # 190 x 266 mm on 210 x 297
+    assert "printed with 38 mm squares and 28.5 mm markers" in said
+    assert fit_to_paper(parse_board_spec("checkerboard:9x6:20"), "a4") == (
+        parse_board_spec("checkerboard:9x6:20"),
+        "",
+    )
+    out = tmp_path / "b.svg"
+    assert main(["board", "charuco:5x7:40:30:DICT_5X5_100", "-o", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "printed with 38 mm squares" in text and "charuco:5x7:38:28.5:DICT_5X5_100" in text
+    assert "charuco:5x7:38:28.5:DICT_5X5_100" in out.read_text()  # on the sheet
+    png = render_board(spec, tmp_path / "b.png", dpi=100, fit=True)
+    d = detect(np.array(Image.open(png)), fitted)
+    assert d.found and len(d) == 24
+    grid = d.corners.reshape(6, 4, 2)
+    spacing = np.linalg.norm(np.diff(grid, axis=1), axis=2).mean()
+    assert spacing == pytest.approx(38 / 25.4 * 100, abs=0.3)  # 149.6 px per 38 mm square

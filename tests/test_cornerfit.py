@@ -100,3 +100,38 @@ def test_the_disk_stays_inside_the_corners_own_square():
     corners = np.array([40.0, 35.0]) + g * (22.0, 11.0)  # rows 11 px apart
     # 0.6 x the 11 px to the next row's line, not 0.6 x the 22 px along the rows
     assert np.allclose(fit_radii(corners, COLS), 0.6 * 11.0, atol=0.05)
+
+
+def test_the_cross_keeps_a_charuco_squares_marker_out_of_the_fit():
+    """ChArUco: each white square holds a marker (here a black square 0.2-0.8 of it, blurred as
+    the board is). Fitted on its disk, a corner is pulled by the marker's edges; on the cross of
+    pixels within 0.12 square of its two grid lines (boards/charuco.py) it is not."""
+    from stereorig.core.calibrate.cornerfit import fit_corners
+
+    square = 22.0
+    rng = np.random.default_rng(4)
+    offset = np.array([40.0, 35.0]) + rng.uniform(0, 1, 2)
+    img, truth = render(offset, np.eye(2), square=square, blur=1.0)
+    ss = 8
+    ys, xs = np.mgrid[0 : 160 * ss, 0 : 200 * ss]
+    u = ((xs + 0.5) / ss - 0.5 - offset[0]) / square + 1  # in squares from the pattern's corner
+    v = ((ys + 0.5) / ss - 0.5 - offset[1]) / square + 1
+    fu, fv = u - np.floor(u), v - np.floor(v)
+    white = ((np.floor(u) + np.floor(v)) % 2 == 1) & (u > 0) & (u < COLS + 1) & (v > 0) & (v < ROWS + 1)
+    marker = white & (fu > 0.2) & (fu < 0.8) & (fv > 0.2) & (fv < 0.8)
+    m = (
+        cv2.GaussianBlur(marker.astype(np.float64), (0, 0), 1.0 * ss)
+        .reshape(160, ss, 200, ss)
+        .mean(axis=(1, 3))
+    )
+    # the render's white is 210, its black 40: paint the markers black
+    img = img - m * np.clip(img - 40.0, 0, None)
+    start = truth + rng.uniform(-0.3, 0.3, truth.shape)
+    dirs = (np.tile([square, 0.0], (len(truth), 1)), np.tile([0.0, square], (len(truth), 1)))
+    disk, _ = fit_corners(img, start, directions=dirs, max_shift=1.5)
+    cross, ok = fit_corners(img, start, directions=dirs, max_shift=1.5, cross=np.full(len(truth), 0.12))
+    assert ok.all()
+    e_disk = float(np.sqrt(np.mean((disk - truth) ** 2)))
+    e_cross = float(np.sqrt(np.mean((cross - truth) ** 2)))
+    # measured: 0.006 px on the cross, 0.169 px on the disk
+    assert e_cross < 0.015 and e_cross < 0.25 * e_disk

@@ -123,7 +123,12 @@ def timed_capture(
                 if check_quality and frame.pose is None:  # stills (a replay) do not move
                     # track the board between frames (fast mode) so that motion can be judged
                     d = detect(frame.left, session.board, fast=True)
-                    prev_corners = d.corners if d.found else None
+                    # corners are compared by position in the list: a ChArUco view only when it
+                    # is whole (two partial views of the same length may hold other corners)
+                    whole = d.found and (
+                        session.board.kind == "checkerboard" or len(d) == session.board.corner_count
+                    )
+                    prev_corners = d.corners if whole else None
                 continue
             res = session.add_pair(
                 frame.left, frame.right, check_quality=check_quality, prev_left_corners=prev_corners

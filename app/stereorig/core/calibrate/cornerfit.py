@@ -72,16 +72,49 @@ def _radii(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     return np.clip(FIT_FRACTION * heights, FIT_MIN_RADIUS, FIT_MAX_RADIUS)
 
 
-def fit_corner_model(gray: np.ndarray, corners: np.ndarray, cols: int) -> np.ndarray:
+def fit_corner_model(
+    gray: np.ndarray,
+    corners: np.ndarray,
+    cols: int = 0,
+    directions: tuple[np.ndarray, np.ndarray] | None = None,
+    max_radius: np.ndarray | float | None = None,
+    max_shift: float = MAX_SHIFT_PX,
+) -> np.ndarray:
     """The corners (N x 2, from cv2.cornerSubPix or as close) moved to the fitted model's
-    centre; a corner whose fit fails (see MAX_SHIFT_PX) keeps its start."""
+    centre; a corner whose fit fails (see MAX_SHIFT_PX) keeps its start.
+
+    The corners are a full grid of *cols* per row, or any set with *directions*: per corner the
+    vectors to its next corner along the board's rows and columns (N x 2 each; a ChArUco board's
+    corners, of which some are missing). *max_radius* caps each corner's disk (px; a ChArUco
+    square's marker must stay outside it); *max_shift* is how far a fit may move a corner."""
+    return fit_corners(gray, corners, cols, directions, max_radius, max_shift)[0]
+
+
+def fit_corners(
+    gray: np.ndarray,
+    corners: np.ndarray,
+    cols: int = 0,
+    directions: tuple[np.ndarray, np.ndarray] | None = None,
+    max_radius: np.ndarray | float | None = None,
+    max_shift: float = MAX_SHIFT_PX,
+    cross: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """fit_corner_model, and per corner whether its fit held (False: it kept its start).
+    *cross* (per corner, in squares): fit only the pixels within that distance of one of the two
+    grid lines through the corner (along *directions*) — a ChArUco square's marker lies further
+    from both."""
     img = np.asarray(gray, np.float64)
     start = np.asarray(corners, np.float64).reshape(-1, 2)
     n = len(start)
     if n == 0:
-        return start.copy()
-    u, v = _grid_directions(start, cols)
+        return start.copy(), np.zeros(0, bool)
+    if directions is None:
+        u, v = _grid_directions(start, cols)
+    else:
+        u, v = (np.asarray(d, np.float64).reshape(-1, 2) for d in directions)
     radius = _radii(u, v)
+    if max_radius is not None:
+        radius = np.maximum(np.minimum(radius, max_radius), FIT_MIN_RADIUS)
     R = int(np.ceil(radius.max()))
     oy, ox = np.mgrid[-R : R + 1, -R : R + 1]
     base = np.round(start).astype(int)
@@ -90,7 +123,17 @@ def fit_corner_model(gray: np.ndarray, corners: np.ndarray, cols: int) -> np.nda
     H, W = img.shape
     inside = (px >= 0) & (px < W) & (py >= 0) & (py < H)
     vals = img[np.clip(py, 0, H - 1).astype(int), np.clip(px, 0, W - 1).astype(int)]
-    w = (inside & (np.hypot(px - start[:, 0:1], py - start[:, 1:2]) <= radius[:, None])).astype(np.float64)
+    disk = inside & (np.hypot(px - start[:, 0:1], py - start[:, 1:2]) <= radius[:, None])
+    if cross is not None:
+        # the pixel's offset in the board's squares: [u v]^-1 (dx, dy)
+        det = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
+        det = np.where(np.abs(det) < 1e-9, 1e-9, det)[:, None]
+        dx, dy = px - start[:, 0:1], py - start[:, 1:2]
+        a = (v[:, 1:2] * dx - v[:, 0:1] * dy) / det
+        b = (-u[:, 1:2] * dx + u[:, 0:1] * dy) / det
+        half = np.asarray(cross, np.float64).reshape(-1, 1)
+        disk &= (np.abs(a) < half) | (np.abs(b) < half)
+    w = disk.astype(np.float64)
 
     # p: cx cy θ1 θ2 s | a0 ax ay b
     p = np.zeros((n, 9))
@@ -169,9 +212,9 @@ def fit_corner_model(gray: np.ndarray, corners: np.ndarray, cols: int) -> np.nda
     floor = 1e-3 * (np.abs(p[:, 5]) + 1.0)  # a noise-free image still has rounding
     failed = (
         ~np.all(np.isfinite(p), axis=1)
-        | (np.hypot(*(out - start).T) > MAX_SHIFT_PX)
+        | (np.hypot(*(out - start).T) > max_shift)
         | ~(moving < UNCONVERGED_PX)
         | (np.abs(p[:, 8]) < MIN_CONTRAST_TO_NOISE * np.maximum(noise, floor))
     )
     out[failed] = start[failed]
-    return out
+    return out, ~failed

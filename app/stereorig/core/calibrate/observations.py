@@ -11,6 +11,7 @@ import cv2
 import numpy as np
 
 from stereorig.core.calibrate.boards import BoardSpec, Detection, detect, orient_pair
+from stereorig.core.calibrate.boards.autosize import AutoBoard, find_board_size
 from stereorig.core.errors import CalibrationError, SourceError
 from stereorig.core.jobs import Progress
 
@@ -43,6 +44,7 @@ class Observations:
     pairs: tuple[PairObservation, ...]
     rejected: tuple[Rejected, ...] = ()
     camera_settings: dict | None = None  # what the cameras reported at capture, if known
+    board_found: str = ""  # for checkerboard:auto, what the images said the board is
 
     def swapped(self) -> Observations:
         """The same pairs with left and right exchanged (for a rig whose cameras were swapped)."""
@@ -95,10 +97,16 @@ def _common(index: int, name: str, dl: Detection, dr: Detection):
     return PairObservation(index, name, ids.astype(np.int32), dl.corners[il], dr.corners[ir])
 
 
-def detect_pairs(items, spec: BoardSpec, fast: bool = False):
+def detect_pairs(items, spec: BoardSpec | AutoBoard, fast: bool = False):
     """Job: *items* is a sequence of (index, name, left, right) with images or paths. Returns
-    Observations (pairs where the board was found in both views, and the rejected ones)."""
+    Observations (pairs where the board was found in both views, and the rejected ones). With
+    an AutoBoard (``checkerboard:auto``) the board's size is found from the images first
+    (boards.autosize) and said in ``board_found``."""
     items = list(items)
+    found = ""
+    if isinstance(spec, AutoBoard):
+        size = yield from find_board_size([(left, right) for _, _, left, right in items], spec)
+        spec, found = size.spec, size.describe()
     pairs, rejected = [], []
     size = None
     for k, (index, name, left, right) in enumerate(items):
@@ -126,4 +134,4 @@ def detect_pairs(items, spec: BoardSpec, fast: bool = False):
         why = "; ".join(f"{r.name}: {r.reason}" for r in rejected[:3])
         msg = f"too few pairs: no usable image pair ({why})" if why else "no image pairs given"
         raise CalibrationError(msg)
-    return Observations(spec, size, tuple(pairs), tuple(rejected))
+    return Observations(spec, size, tuple(pairs), tuple(rejected), board_found=found)

@@ -16,24 +16,44 @@ PARAM_RANGES = (0.7, 0.7, 0.4, 0.5)  # x, y, size, skew ranges that count as ful
 DUPLICATE_DISTANCE = 0.2  # ROS: a new sample must differ by this much (sum of |dp|)
 
 
-def outside_corners(corners: np.ndarray, spec: BoardSpec) -> np.ndarray | None:
-    """The four outermost corners (up-left, up-right, down-right, down-left) of a full board."""
+def outside_corners(corners: np.ndarray, spec: BoardSpec, ids: np.ndarray | None = None) -> np.ndarray | None:
+    """The four outermost corners (up-left, up-right, down-right, down-left) of a full board; of
+    a partly seen ChArUco board (*ids* given, at least 6 corners), where the homography of the
+    corners seen puts the grid's outer corners (so that a tilted ChArUco board counts in the
+    skew coverage: it did not, its corners are seldom all found)."""
     cols, rows = spec.inner_corners
-    if len(corners) != cols * rows:
+    pts = np.asarray(corners, np.float64).reshape(-1, 2)
+    if len(pts) == cols * rows and (
+        ids is None or np.array_equal(np.asarray(ids).ravel(), np.arange(len(pts)))
+    ):
+        c = pts.reshape(rows, cols, 2)
+        return np.array([c[0, 0], c[0, -1], c[-1, -1], c[-1, 0]], np.float64)
+    if ids is None or len(pts) < 6 or len(ids) != len(pts):
         return None
-    c = corners.reshape(rows, cols, 2)
-    return np.array([c[0, 0], c[0, -1], c[-1, -1], c[-1, 0]], np.float64)
+    ids = np.asarray(ids, int).ravel()
+    grid = np.stack([ids % cols, ids // cols], 1).astype(np.float64)
+    if np.linalg.matrix_rank(grid - grid.mean(axis=0)) < 2:  # all on one line
+        return None
+    h, _ = cv2.findHomography(grid, pts, 0)
+    if h is None:
+        return None
+    outer = np.array([[0, 0], [cols - 1, 0], [cols - 1, rows - 1], [0, rows - 1]], np.float64)
+    quad = cv2.perspectiveTransform(outer.reshape(-1, 1, 2), h).reshape(4, 2)
+    return quad if np.all(np.isfinite(quad)) else None
 
 
 def _cross2(u, v) -> float:
     return float(u[0] * v[1] - u[1] * v[0])
 
 
-def sample_params(corners: np.ndarray, spec: BoardSpec, image_size) -> tuple[float, float, float, float]:
-    """(x, y, size, skew) of one board view, each in 0..1."""
+def sample_params(
+    corners: np.ndarray, spec: BoardSpec, image_size, ids: np.ndarray | None = None
+) -> tuple[float, float, float, float]:
+    """(x, y, size, skew) of one board view, each in 0..1; *ids* (which of the board's corners
+    these are) let a partly seen ChArUco board count its size and skew."""
     w, h = image_size
     pts = np.asarray(corners, np.float64).reshape(-1, 2)
-    quad = outside_corners(pts, spec)
+    quad = outside_corners(pts, spec, ids)
     if quad is None:
         hull = cv2.convexHull(pts.astype(np.float32)).reshape(-1, 2).astype(np.float64)
         area = float(cv2.contourArea(hull.astype(np.float32)))

@@ -205,7 +205,7 @@ def used_coverage(result: CalibrationResult) -> dict | None:
     used = result.used_pairs()
     if not used:
         return None
-    return coverage([sample_params(p.left, obs.board, obs.image_size) for p in used])
+    return coverage([sample_params(p.left, obs.board, obs.image_size, p.ids) for p in used])
 
 
 def run_calibration(

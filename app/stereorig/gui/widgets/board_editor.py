@@ -1,11 +1,15 @@
-"""BoardEditor: checkerboard or ChArUco with its dimensions; builds a BoardSpec."""
+"""BoardEditor: checkerboard or ChArUco with its dimensions; builds a BoardSpec. Its *Detect…*
+button finds a checkerboard's inner-corner count from a folder of image pairs
+(boards.autosize.find_board_size, in a worker thread); the square size stays the user's."""
 
 from __future__ import annotations
+
+import functools
 
 from PySide6 import QtCore, QtWidgets
 
 from stereorig.core.calibrate.boards import ARUCO_DICTS, BoardSpec, parse_board_spec
-from stereorig.core.errors import BoardError
+from stereorig.core.errors import BoardError, StereorigError
 
 
 class BoardEditor(QtWidgets.QGroupBox):
@@ -29,6 +33,13 @@ class BoardEditor(QtWidgets.QGroupBox):
         row.addWidget(self.cols)
         row.addWidget(QtWidgets.QLabel("x"))
         row.addWidget(self.rows)
+        self.detect = QtWidgets.QPushButton("Detect…")
+        self.detect.setToolTip(
+            "Find the checkerboard's inner-corner count from a folder of image pairs "
+            "(left/ + right/, or left01/right01 ...). The square size cannot be seen: enter it."
+        )
+        self.detect.clicked.connect(self._choose_folder)
+        row.addWidget(self.detect)
         form.addRow(self.counts_label, row)
         form.addRow("Square", self.square)
         form.addRow("Marker", self.marker)
@@ -37,6 +48,10 @@ class BoardEditor(QtWidgets.QGroupBox):
         self.error.setStyleSheet("color:#c5221f;")
         self.error.setWordWrap(True)
         form.addRow(self.error)
+        self.found = QtWidgets.QLabel("")  # what Detect found
+        self.found.setWordWrap(True)
+        form.addRow(self.found)
+        self._worker = None
         for w in (self.cols, self.rows, self.square, self.marker):
             w.valueChanged.connect(self._changed)
         self.kind.currentIndexChanged.connect(self._changed)
@@ -48,6 +63,7 @@ class BoardEditor(QtWidgets.QGroupBox):
         self.counts_label.setText("Squares" if charuco else "Inner corners")
         self.marker.setEnabled(charuco)
         self.dictionary.setEnabled(charuco)
+        self.detect.setEnabled(not charuco and getattr(self, "_worker", None) is None)
         try:
             self.spec()
             self.error.setText("")
@@ -77,3 +93,61 @@ class BoardEditor(QtWidgets.QGroupBox):
         if spec.kind == "charuco":
             self.marker.setValue(spec.marker_mm)
             self.dictionary.setCurrentText(spec.dictionary)
+
+    # -- Detect: the inner-corner count from the images -----------------------------------------
+    def _choose_folder(self):
+        folder = QtWidgets.QFileDialog.getExistingDirectory(self, "Folder of board image pairs")
+        if folder:
+            self.detect_from_folder(folder)
+
+    def detect_from_folder(self, folder, done=None):
+        """Pair the folder's images (core.io.images.pair_folder) and detect_size on them."""
+        from stereorig.core.io.images import pair_folder
+
+        try:
+            pairs = pair_folder(folder).pairs
+        except StereorigError as e:
+            self.found.setText(str(e))
+            return None
+        return self.detect_size(pairs, done)
+
+    def detect_size(self, pairs, done=None):
+        """Find the board's size from *pairs* ((left, right) paths or images) in a worker; on
+        success the counts are set (the type becomes checkerboard) and the label says what was
+        found; *done* gets the SizeFound (or None when nothing was found)."""
+        from stereorig.core.calibrate.boards.autosize import AutoBoard, find_board_size
+        from stereorig.gui.jobs import start_job
+
+        if self._worker is not None:
+            return self._worker
+        self.found.setText(f"looking for the board in {len(pairs)} pairs…")
+        self.detect.setEnabled(False)
+
+        def ok(size):
+            self.kind.setCurrentText("checkerboard")
+            self.cols.setValue(size.cols)
+            self.rows.setValue(size.rows)
+            self.found.setText(
+                f"found a {size.cols}x{size.rows} board (inner corners) in {size.pairs_found} of "
+                f"{size.pairs} pairs; enter its square size"
+            )
+            if done is not None:
+                done(size)
+
+        def failed(msg):
+            self.found.setText(msg)
+            if done is not None:
+                done(None)
+
+        def finished():
+            self._worker = None
+            self._changed()
+
+        self._worker = start_job(
+            functools.partial(find_board_size, list(pairs), AutoBoard(self.square.value())),
+            done=ok,
+            failed=failed,
+            finished=finished,
+            owner=self,
+        )
+        return self._worker

@@ -3,10 +3,18 @@
 Board coordinates are millimetres on the board plane (z = 0); image corners are pixels.
 
 The package: ``spec`` (BoardSpec, parse_board_spec, BOARD_SPEC_HELP, ARUCO_DICTS),
-``detection`` (detect, Detection, orient_pair, refine_corners) and ``printing``
-(render_board, PAPER_MM); their public names are re-exported here.
+``detection`` (detect, Detection, orient_pair, refine_corners; ChArUco in ``charuco``),
+``autosize`` (checkerboard:auto: AutoBoard, find_board_size, parse_board_request) and
+``printing`` (render_board, PAPER_MM); their public names are re-exported here.
 """
 
+from stereorig.core.calibrate.boards.autosize import (
+    AutoBoard,
+    SizeFound,
+    find_board_size,
+    parse_auto,
+    parse_board_request,
+)
 from stereorig.core.calibrate.boards.detection import (
     GRID_CONTINUES_SCORE,
     SUBPIX_BLUR_MIN_SPACING,
@@ -23,6 +31,11 @@ from stereorig.core.calibrate.boards.spec import ARUCO_DICTS, BOARD_SPEC_HELP, B
 
 __all__ = [
     "ARUCO_DICTS",
+    "AutoBoard",
+    "SizeFound",
+    "find_board_size",
+    "parse_auto",
+    "parse_board_request",
     "BOARD_SPEC_HELP",
     "GRID_CONTINUES_SCORE",
     "PAPER_MM",

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from stereorig.core.calibrate.boards.charuco import MIN_CHARUCO_CORNERS, detect_charuco
 from stereorig.core.calibrate.boards.spec import BoardSpec
 from stereorig.core.calibrate.cornerfit import fit_corner_model
 from stereorig.core.colour import to_gray
@@ -201,16 +202,10 @@ def detect(image: np.ndarray, spec: BoardSpec, fast: bool = False) -> Detection:
 
 
 def _detect_charuco(gray: np.ndarray, spec: BoardSpec, fast: bool) -> Detection:
-    det = cv2.aruco.CharucoDetector(spec.charuco_board())
-    scale = min(1.0, 480.0 / gray.shape[1]) if fast else 1.0
-    img = gray if scale == 1.0 else cv2.resize(gray, None, fx=scale, fy=scale)
-    corners, ids, _, _ = det.detectBoard(img)
-    if ids is None or len(ids) < 6:
-        return Detection(False, reason="board not found (fewer than 6 ChArUco corners)")
-    c = corners.reshape(-1, 2).astype(np.float32)
-    if scale != 1.0:
-        c = ((c + 0.5) / scale - 0.5).astype(np.float32)
-    return Detection(True, c, ids.reshape(-1).astype(np.int32))
+    c, ids = detect_charuco(gray, spec, fast)
+    if ids is None:
+        return Detection(False, reason=f"board not found (fewer than {MIN_CHARUCO_CORNERS} ChArUco corners)")
+    return Detection(True, c, ids)
 
 
 def orient_pair(spec: BoardSpec, left: Detection, right: Detection) -> Detection:

@@ -1,11 +1,14 @@
 """Printable boards: :func:`render_board` writes a board at exact physical scale as PNG, PDF
-or SVG on a chosen paper, with its spec and a 100 mm bar to check the print's scale."""
+or SVG on a chosen paper, with its spec and a 100 mm bar to check the print's scale; a board too
+large for the paper can be scaled down to fit (:func:`fit_to_paper`), its sheet naming the size
+printed."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 import cv2
+import numpy as np
 
 from stereorig.core.atomic import atomic_write_bytes, atomic_write_text
 from stereorig.core.calibrate.boards.spec import BoardSpec
@@ -14,42 +17,83 @@ from stereorig.core.errors import BoardError
 PAPER_MM = {"a4": (210.0, 297.0), "letter": (215.9, 279.4), "a3": (297.0, 420.0)}
 
 
-def _layout(spec: BoardSpec, paper: str) -> tuple[float, float, float, float, bool]:
-    """Paper size (mm) and the board's offset on it; landscape if the board fits only so."""
+MARGIN_MM = 8.0  # inside most printers' unprintable border
+TEXT_MM = 14.0  # the caption and the 100 mm bar under the pattern
+
+
+def _paper(paper: str) -> tuple[float, float]:
     if paper not in PAPER_MM:
         raise BoardError(f"unknown paper '{paper}' (use {', '.join(PAPER_MM)})")
-    pw, ph = PAPER_MM[paper]
+    return PAPER_MM[paper]
+
+
+def _layout(spec: BoardSpec, paper: str) -> tuple[float, float, float, float, bool]:
+    """Paper size (mm) and the board's offset on it; landscape if the board fits only so."""
+    pw, ph = _paper(paper)
     bw, bh = spec.size_mm
-    margin = 8.0  # inside most printers' unprintable border
-    text_h = 14.0
     for landscape in (False, True):
         w, h = (ph, pw) if landscape else (pw, ph)
-        if bw + 2 * margin <= w and bh + 2 * margin + text_h <= h:
-            return w, h, (w - bw) / 2, margin, landscape
+        if bw + 2 * MARGIN_MM <= w and bh + 2 * MARGIN_MM + TEXT_MM <= h:
+            return w, h, (w - bw) / 2, MARGIN_MM, landscape
     raise BoardError(
         f"the board ({bw:g} x {bh:g} mm) does not fit on {paper} paper; use smaller squares or a larger paper"
     )
 
 
-def _caption(spec: BoardSpec) -> list[str]:
+def fit_to_paper(spec: BoardSpec, paper: str = "a4") -> tuple[BoardSpec, str]:
+    """The board as it can be printed on *paper*: itself if it fits, else the same board with
+    its squares (and markers, in proportion) scaled down to the largest size that fits, in
+    steps of 0.5 mm (markers 0.1 mm), and a sentence saying so ("" when not scaled)."""
+    pw, ph = _paper(paper)
+    try:
+        _layout(spec, paper)
+        return spec, ""
+    except BoardError:
+        pass
+    sx, sy = spec.squares
+    room = max(
+        min((w - 2 * MARGIN_MM) / sx, (h - 2 * MARGIN_MM - TEXT_MM) / sy) for w, h in ((pw, ph), (ph, pw))
+    )
+    square = float(np.floor(room * 2) / 2)
+    marker = float(np.floor(spec.marker_mm * square / spec.square_mm * 10) / 10) if spec.marker_mm else 0.0
+    if square < 1.0 or (spec.kind == "charuco" and marker <= 0):
+        raise BoardError(f"the board does not fit on {paper} paper even with 1 mm squares")
+    fitted = BoardSpec(spec.kind, spec.cols, spec.rows, square, marker, spec.dictionary)
+    said = f"{spec.square_mm:g} mm squares do not fit on {paper} paper: printed with {square:g} mm squares"
+    if spec.kind == "charuco":
+        said += f" and {marker:g} mm markers"
+    return fitted, said + f"; calibrate with {fitted.to_spec()} (written on the sheet)"
+
+
+def _caption(spec: BoardSpec, note: str = "") -> list[str]:
+    first = f"stereorig board  {spec.to_spec()}"
+    if note:
+        first += "  (squares scaled down to fit the paper)"
     return [
-        f"stereorig board  {spec.to_spec()}",
+        first,
         f"{spec.describe()}; pattern {spec.size_mm[0]:g} x {spec.size_mm[1]:g} mm.",
         "Print at 100 % (no 'fit to page'); check that the bar below measures 100 mm.",
     ]
 
 
-def render_board(spec: BoardSpec, path: str | Path, dpi: int = 300, paper: str = "a4") -> Path:
-    """Write a printable board at exact physical scale as PNG (at *dpi*), PDF or SVG."""
+def render_board(
+    spec: BoardSpec, path: str | Path, dpi: int = 300, paper: str = "a4", fit: bool = False
+) -> Path:
+    """Write a printable board at exact physical scale as PNG (at *dpi*), PDF or SVG. *fit*: a
+    board too large for the paper is printed with smaller squares (fit_to_paper), the sheet
+    saying the size printed; otherwise it is refused."""
     path = Path(path)
     ext = path.suffix.lower()
+    note = ""
+    if fit:
+        spec, note = fit_to_paper(spec, paper)
     w, h, ox, oy, _ = _layout(spec, paper)
     if ext == ".png":
-        return _render_png(spec, path, dpi, w, h, ox, oy)
+        return _render_png(spec, path, dpi, w, h, ox, oy, note)
     if ext == ".pdf":
-        return _render_pdf(spec, path, w, h, ox, oy)
+        return _render_pdf(spec, path, w, h, ox, oy, note)
     if ext == ".svg":
-        return _render_svg(spec, path, w, h, ox, oy)
+        return _render_svg(spec, path, w, h, ox, oy, note)
     raise BoardError(f"cannot write a board as '{ext}': use .png, .pdf or .svg")
 
 
@@ -88,7 +132,7 @@ def _cells(spec: BoardSpec) -> list[tuple[float, float, float, float]]:
     return rects
 
 
-def _render_png(spec, path, dpi, w, h, ox, oy) -> Path:
+def _render_png(spec, path, dpi, w, h, ox, oy, note="") -> Path:
     import io
 
     from PIL import Image, ImageDraw, ImageFont
@@ -106,7 +150,7 @@ def _render_png(spec, path, dpi, w, h, ox, oy) -> Path:
         x0, y0 = (ox + x) * px, (oy + y) * px
         draw.rectangle([round(x0), round(y0), round(x0 + rw * px) - 1, round(y0 + rh * px) - 1], fill=0)
     ty = (oy + spec.size_mm[1] + 4) * px
-    for i, line in enumerate(_caption(spec)):
+    for i, line in enumerate(_caption(spec, note)):
         draw.text((ox * px, ty + i * 4.5 * px), line, fill=0, font=font)
     by = ty + 14 * px
     draw.rectangle([round(ox * px), round(by), round((ox + 100) * px) - 1, round(by + 1.5 * px)], 0)
@@ -115,7 +159,7 @@ def _render_png(spec, path, dpi, w, h, ox, oy) -> Path:
     return atomic_write_bytes(path, buf.getvalue())
 
 
-def _render_pdf(spec, path, w, h, ox, oy) -> Path:
+def _render_pdf(spec, path, w, h, ox, oy, note="") -> Path:
     import io
 
     from reportlab.lib.units import mm
@@ -129,7 +173,7 @@ def _render_pdf(spec, path, w, h, ox, oy) -> Path:
         c.rect((ox + x) * mm, (h - oy - y - rh) * mm, rw * mm, rh * mm, stroke=0, fill=1)
     ty = h - (oy + spec.size_mm[1] + 5)
     c.setFont("Helvetica", 8)
-    for i, line in enumerate(_caption(spec)):
+    for i, line in enumerate(_caption(spec, note)):
         c.drawString(ox * mm, (ty - i * 4) * mm, line)
     c.rect(ox * mm, (ty - 14) * mm, 100 * mm, 1.5 * mm, stroke=0, fill=1)
     c.showPage()
@@ -137,7 +181,7 @@ def _render_pdf(spec, path, w, h, ox, oy) -> Path:
     return atomic_write_bytes(path, buf.getvalue())
 
 
-def _render_svg(spec, path, w, h, ox, oy) -> Path:
+def _render_svg(spec, path, w, h, ox, oy, note="") -> Path:
     from xml.sax.saxutils import escape
 
     out = [
@@ -152,7 +196,7 @@ def _render_svg(spec, path, w, h, ox, oy) -> Path:
         out.append(f'<rect x="{ox + x:.4f}" y="{oy + y:.4f}" width="{rw:.4f}" height="{rh:.4f}"/>')
     out.append("</g>")
     ty = oy + spec.size_mm[1] + 6
-    for i, line in enumerate(_caption(spec)):
+    for i, line in enumerate(_caption(spec, note)):
         out.append(
             f'<text x="{ox:g}" y="{ty + i * 4:g}" font-family="sans-serif" font-size="3">'
             f"{escape(line)}</text>"

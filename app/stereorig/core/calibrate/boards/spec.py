@@ -25,6 +25,10 @@ BOARD_SPEC_HELP = (
     "checkerboard:9x6:25; or charuco:SQUARESXxSQUARESY:SQUARE_MM:MARKER_MM:DICT, e.g. "
     "charuco:5x7:40:30:DICT_5X5_100"
 )
+AUTO_SPEC_HELP = (
+    "; where a board's images are given, checkerboard:auto:SQUARE_MM finds the corner count from "
+    "them (checkerboard:auto: lengths in squares)"
+)
 _SPEC_HELP = "use " + BOARD_SPEC_HELP
 
 
