@@ -241,6 +241,12 @@ class CapturePage(Page):
         prev_corners = prev.left if prev is not None and prev.index < frame.index else None
         if frame.pose is not None:  # a replay of stills: each pair is one held pose, no motion
             prev_corners = None
+        board = self.session.board if self.session is not None else None
+        if prev_corners is not None and board is not None and board.kind != "checkerboard":
+            # corners are compared by position in the list: a ChArUco view only when it is whole
+            # (two partial views of the same length may hold other corners: a false "moved")
+            if len(prev_corners) != board.corner_count:
+                prev_corners = None
         self.busy = True
         self.countdown.setText("shot!")
         rig = self.rig
