@@ -32,3 +32,23 @@ def test_detect_on_a_folder_without_pairs_says_why(qtbot, tmp_path):
     assert ed.detect_from_folder(tmp_path) is None
     assert ed.found.text()  # pair_folder's sentence
     assert (ed.cols.value(), ed.rows.value()) == (9, 6)  # nothing changed
+
+
+def test_print_board_fits_a_large_board_on_a4_and_takes_the_printed_size(qtbot, tmp_path):
+    """The README's ChArUco board does not fit on A4 at 40 mm squares: the window prints it with
+    the largest squares that fit (38 mm) and the editor takes that size (it said "does not fit")."""
+    from stereorig.gui.widgets.banner import Banner
+    from stereorig.gui.widgets.print_board_button import PrintBoardButton
+
+    ed, banner = BoardEditor(), Banner()
+    qtbot.addWidget(ed)
+    qtbot.addWidget(banner)
+    ed.set_spec("charuco:5x7:40:30:DICT_5X5_100")
+    button = PrintBoardButton(board=ed, banner=banner)
+    qtbot.addWidget(button)
+    button.print_to(str(tmp_path / "board.pdf"))
+    assert (tmp_path / "board.pdf").read_bytes().startswith(b"%PDF")
+    assert ed.spec().to_spec().startswith("charuco:5x7:38:") and "38" in banner.text.text()
+    ed.set_spec("checkerboard:9x6:25")  # one that fits: printed as it is
+    button.print_to(str(tmp_path / "small.pdf"))
+    assert ed.spec().to_spec() == "checkerboard:9x6:25" and "check the 100 mm bar" in banner.text.text()

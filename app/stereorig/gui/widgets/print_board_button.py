@@ -17,15 +17,29 @@ class PrintBoardButton(QtWidgets.QPushButton):
         self.clicked.connect(self._print_board)
 
     def _print_board(self):
-        from stereorig.core.calibrate.boards import render_board
-
         path, _ = QtWidgets.QFileDialog.getSaveFileName(
             self, "Print board", "board.pdf", "PDF (*.pdf);;PNG (*.png);;SVG (*.svg)"
         )
-        if not path:
-            return
+        if path:
+            self.print_to(path)
+
+    def print_to(self, path: str):
+        from stereorig.core.calibrate.boards import render_board
+        from stereorig.core.calibrate.boards.printing import fit_to_paper
+
         try:
-            render_board(self.board.spec(), path)
-            self.banner.show_message(f"Written {path}: print at 100 % and check the 100 mm bar.", "info")
+            # a board too large for A4 is printed with the largest squares that fit, and the
+            # editor takes the size printed, so that the session measures with the real squares
+            spec, note = fit_to_paper(self.board.spec())
+            render_board(spec, path)
+            if note:
+                self.board.set_spec(spec.to_spec())
+                self.banner.show_message(
+                    f"Written {path}: {note}; the board is now {spec.to_spec()}. Print at 100 % and "
+                    "check the 100 mm bar.",
+                    "warning",
+                )
+            else:
+                self.banner.show_message(f"Written {path}: print at 100 % and check the 100 mm bar.", "info")
         except StereorigError as e:
             self.banner.show_message(str(e), "error")
