@@ -15,7 +15,7 @@ from stereorig.core.errors import StereorigError
 def cmd_calibrate(args):
     """The Calibrate step's workflow headless (core/calibrate/workflow.py): detect or read the
     corners, solve, cross-validate, judge; write the file, the exports and the report."""
-    from stereorig.core.calibrate.boards import parse_board_spec
+    from stereorig.core.calibrate.boards import parse_board_request
     from stereorig.core.calibrate.calibration import CalibOptions
     from stereorig.core.calibrate.observations import detect_pairs
     from stereorig.core.calibrate.workflow import folder_reading, run_calibration, session_reading
@@ -33,7 +33,7 @@ def cmd_calibrate(args):
         exporter_for(target)  # a format it does not know: said before the solve, not after
     prog = _progress(args)
     exclude = frozenset(args.exclude or ())
-    found, source, session_folder = None, "", ""
+    found, source, session_folder, in_squares = None, "", "", False
     if args.session:
         from stereorig.core.calibrate.session import Session
 
@@ -46,7 +46,8 @@ def cmd_calibrate(args):
     else:
         if not ((args.left and args.right) or args.pairs) or not args.board:
             raise StereorigError("give --left and --right (or --pairs DIR) and --board, or --session DIR")
-        spec = parse_board_spec(args.board)
+        spec = parse_board_request(args.board)  # checkerboard:auto[:MM]: its size from the images
+        in_squares = getattr(spec, "square_mm", 0) is None
         if args.pairs:  # one folder holding both cameras' images
             found = pair_folder(args.pairs)
             if not args.quiet:
@@ -96,8 +97,14 @@ def cmd_calibrate(args):
         s["exported"] = s_exported
     if found is not None:
         s["pairing"] = found.describe()
+    if session_folder == "" and obs.board_found:
+        s["board_found"] = obs.board_found
     if out.cross_validation is not None and args.working_distance:
         s["cross_validation"]["working_distance_source"] = "--working-distance"
+    from stereorig.core.calibrate.depth_sigma_map import outcome_sigma_map
+
+    sigma_map = outcome_sigma_map(out)  # where the calibration is weak (issue 26 §2)
+    s["depth_sigma_map"] = sigma_map.as_dict()
     cv_lines = [out.cross_validation_problem] if out.cross_validation_problem else []
     cv = out.cross_validation
     if cv is not None:
@@ -136,13 +143,16 @@ def cmd_calibrate(args):
             f"calibrated from {len(c.pairs_used)} of {len(obs.pairs) + len(obs.rejected)} pairs; "
             f"stereo RMS {c.rms:.4f} px" + (" (fisheye lens model)" if c.fisheye else ""),
             *([f"pairs read with {reading.describe()}"] if reading.swapped else []),
-            f"baseline {c.baseline_mm:.3f} (units of the square size, mm)",
+            *([obs.board_found] if obs.board_found else []),
+            f"baseline {c.baseline_mm:.3f} (units of the square size, mm)"
+            + (" — in squares: no square size was given" if in_squares else ""),
             f"epipolar error {res.epipolar_rms_px:.3f} px RMS, {res.epipolar_max_px:.3f} px max",
             f"left  fx {c.left.fx:.2f} fy {c.left.fy:.2f} cx {c.left.cx:.2f} cy {c.left.cy:.2f}",
             f"right fx {c.right.fx:.2f} fy {c.right.fy:.2f} cx {c.right.cx:.2f} cy {c.right.cy:.2f}",
             *[f"rejected {r.name}: {r.reason}" for r in obs.rejected],
             *res.notes,
             *cv_lines,
+            sigma_map.describe() + (f"; {sigma_map.advice()}" if sigma_map.advice() else ""),
             f"verdict: {v.grade}" + (f" ({why})" if why else ""),
             *written,
         ]
@@ -169,14 +179,34 @@ def cmd_reestimate(args):
     save_calibration(out, new)
     d = est.as_dict()
     d["output"] = str(out)
+    changed = _against_original(calib, new, args.calib, out)
+    d["diff"] = changed.as_dict()
     _emit(
         args,
         d,
         f"rotation change found: pitch {est.pitch_deg:+.3f}°, roll {est.roll_deg:+.3f}° "
         f"(yaw is not seen by matches: correct it with range-check rows)\n"
         f"vertical mismatch over {est.matches} matches: {est.before_px:.3f} px before, "
-        f"{est.after_px:.3f} px after (median |dy|)\nwritten {out} ({args.calib} is kept)",
+        f"{est.after_px:.3f} px after (median |dy|)\nwritten {out} ({args.calib} is kept)\n"
+        + _changed_lines(changed),
     )
+
+
+def _against_original(old, new, old_path, new_path):
+    """What a derived version changed against the calibration it came from (core/calibrate/diff.py),
+    recorded at the start of the new version's health history."""
+    from stereorig.core.calibrate.diff import diff_calibrations
+    from stereorig.core.calibrate.health import append_version
+
+    d = diff_calibrations(old, new, a_name=Path(old_path).name, b_name=Path(new_path).name)
+    append_version(new_path, d)
+    return d
+
+
+def _changed_lines(d) -> str:
+    from stereorig.core.calibrate.diff import summary_lines
+
+    return "what changed against the original:\n" + "\n".join(f"  {line}" for line in summary_lines(d)[1:])
 
 
 def cmd_correct(args):
@@ -212,6 +242,9 @@ def cmd_correct(args):
         save_calibration(out, replace(new, options={**new.options, "derived_from": Path(args.calib).name}))
         d["output"] = str(out)
         lines.append(f"written {out} ({args.calib} is kept)")
+        changed = _against_original(calib, new, args.calib, out)
+        d["diff"] = changed.as_dict()
+        lines.append(_changed_lines(changed))
     else:
         lines.append("(give -o OUT.yaml to write the corrected calibration)")
     _emit(args, d, "\n".join(lines))
@@ -239,14 +272,16 @@ def cmd_health(args):
 
 def cmd_board(args):
     from stereorig.core.calibrate.boards import parse_board_spec, render_board
+    from stereorig.core.calibrate.boards.printing import fit_to_paper
 
-    spec = parse_board_spec(args.spec)
+    asked = parse_board_spec(args.spec)
+    spec, scaled = fit_to_paper(asked, args.paper)  # too large for the paper: smaller squares, said
     p = render_board(spec, args.output, dpi=args.dpi, paper=args.paper)
-    _emit(
-        args,
-        {"output": str(p), "board": spec.to_spec(), "size_mm": list(spec.size_mm)},
-        f"written {p} ({spec.describe()}, print at 100 %)",
-    )
+    s = {"output": str(p), "board": spec.to_spec(), "size_mm": list(spec.size_mm)}
+    if scaled:
+        s["asked"] = asked.to_spec()
+    lines = [*([scaled] if scaled else []), f"written {p} ({spec.describe()}, print at 100 %)"]
+    _emit(args, s, "\n".join(lines))
 
 
 def cmd_info(args):
@@ -284,14 +319,32 @@ def cmd_import_ros(args):
 
 
 def cmd_import_matlab(args):
-    from stereorig.core.io import load_matlab, save_calibration
+    from stereorig.core.errors import FormatError
+    from stereorig.core.io import save_calibration
+    from stereorig.core.io.matlab import read_matlab
 
-    calib = load_matlab(args.mat)
+    size = None
+    if getattr(args, "size", None):
+        try:
+            size = tuple(int(v) for v in args.size.lower().split("x"))
+            assert len(size) == 2 and min(size) > 0
+        except (ValueError, AssertionError):
+            raise FormatError(f"--size {args.size}: give the image size as WIDTHxHEIGHT (640x480)") from None
+    calib, layout, notes = read_matlab(args.mat, size)
     save_calibration(args.output, calib)
+    for n in notes:
+        print(f"stereorig: note: {n}", file=sys.stderr)
     _emit(
         args,
-        {"output": str(args.output), "baseline_mm": calib.baseline_mm, "size": list(calib.image_size)},
-        f"written {args.output} (baseline {calib.baseline_mm:.2f} mm, %dx%d)" % calib.image_size,
+        {
+            "output": str(args.output),
+            "layout": layout,
+            "baseline_mm": calib.baseline_mm,
+            "size": list(calib.image_size),
+            "notes": notes,
+        },
+        f"written {args.output} from the {layout} (baseline {calib.baseline_mm:.2f} mm, "
+        f"{calib.image_size[0]}x{calib.image_size[1]})",
     )
 
 
@@ -299,11 +352,12 @@ def cmd_import_matlab(args):
 def register(sub):
     """Add this module's commands to the subparsers *sub*."""
     from stereorig.core.calibrate.boards import BOARD_SPEC_HELP
+    from stereorig.core.calibrate.boards.spec import AUTO_SPEC_HELP
 
     p = add_command(sub, "calibrate", cmd_calibrate, "calibrate a stereo rig from checkerboard image pairs")
     p.add_argument("--left", help="folder or glob of left images")
     p.add_argument("--right", help="folder or glob of right images (paired in sorted order)")
-    p.add_argument("--board", help=BOARD_SPEC_HELP)
+    p.add_argument("--board", help=BOARD_SPEC_HELP + AUTO_SPEC_HELP)
     p.add_argument("--session", help="a capture session folder (uses its stored corners)")
     p.add_argument(
         "--model",
@@ -407,7 +461,11 @@ def register(sub):
     p.add_argument("-o", "--output", required=True, help="the calibration file to write")
 
     p = add_command(
-        sub, "import-matlab", cmd_import_matlab, "convert MATLAB's toStruct(stereoParameters) .mat"
+        sub,
+        "import-matlab",
+        cmd_import_matlab,
+        "convert MATLAB's toStruct(stereoParameters) .mat, or its fields written out (cameraMatrix1/2, R, T)",
     )
     p.add_argument("mat", help="the .mat file")
+    p.add_argument("--size", metavar="WxH", help="the image size, for a .mat that holds no ImageSize")
     p.add_argument("-o", "--output", required=True, help="the calibration file to write")

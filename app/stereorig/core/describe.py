@@ -79,6 +79,10 @@ def describe_file(path: str | Path) -> dict:
         except (ValueError, KeyError, UnicodeDecodeError) as e:
             raise FormatError(f"{path} is not a readable PCD point cloud ({e})") from None
         return {"type": "pcd point cloud", "points": len(xyz), "colour": rgb is not None}
+    if ext == ".mat":
+        from stereorig.core.io.matlab import describe_mat
+
+        return describe_mat(path)
     if ext in IMAGE_EXTS:
         img = read_image(path, cv2.IMREAD_UNCHANGED)
         return {
@@ -88,5 +92,6 @@ def describe_file(path: str | Path) -> dict:
             "dtype": str(img.dtype),
         }
     raise FormatError(
-        f"{path}: unknown file type '{ext}' (calibration .yaml/.xml, ROS .yaml, .pfm, .ply, .pcd, images)"
+        f"{path}: unknown file type '{ext}' (calibration .yaml/.xml, ROS .yaml, MATLAB .mat, .pfm, .ply, "
+        ".pcd, images)"
     )

@@ -39,3 +39,30 @@ class SessionError(StereorigError):
 
 class Cancelled(StereorigError):
     """A long job was cancelled by the user."""
+
+
+class WriteError(StereorigError):
+    """A file could not be written because of where it goes: the disk is full, the folder is on a
+    read-only disk, or it is not ours to write. ``str()`` is one sentence naming the folder, what
+    was kept (``with_kept``) and what to do; ``errno`` is the OSError's."""
+
+    REASONS = {
+        "ENOSPC": ("the disk is full", "free some space on that disk or choose a folder on another one"),
+        "EDQUOT": ("the disk quota is used up", "free some space or choose a folder on another disk"),
+        "EROFS": ("the folder is on a read-only disk", "choose a folder on a disk that can be written"),
+        "EACCES": ("this user may not write there", "choose a folder you can write to"),
+        "EPERM": ("this user may not write there", "choose a folder you can write to"),
+    }
+
+    def __init__(self, folder, errno_name: str, kept: str = "", errno: int | None = None):
+        import errno as _errno
+
+        self.folder, self.errno_name, self.kept = folder, errno_name, kept
+        self.errno = errno if errno is not None else getattr(_errno, errno_name, None)
+        reason, advice = self.REASONS.get(errno_name, (errno_name, "choose another folder"))
+        self.reason, self.advice = reason, advice
+        super().__init__(f"cannot write in {folder}: {reason}; {kept + '; ' if kept else ''}{advice}")
+
+    def with_kept(self, kept: str) -> "WriteError":
+        """The same error saying what was kept (``raise e.with_kept("2 pairs kept") from e``)."""
+        return WriteError(self.folder, self.errno_name, kept, self.errno)

@@ -1,6 +1,8 @@
 """Replay of recordings: two folders (or one) of image pairs (:class:`ImageFolderSource`, paced
 or read as fast as asked, with pause/step controls) and two video files
-(:class:`VideoPairSource`)."""
+(:class:`VideoPairSource`). A folder the Depth step recorded (core.acquire.recording) carries a
+manifest: the sources read its rate and capture times (``recorded_fps``, ``recorded_time``), and
+:func:`open_recording` opens either format (image folders or FFV1 videos) at its recorded rate."""
 
 from __future__ import annotations
 
@@ -11,6 +13,7 @@ from pathlib import Path
 import cv2
 
 from stereorig.core.acquire.frames import EndOfStream, FrameSource, StereoFrame, _as_bgr, _check_pair, _Pace
+from stereorig.core.acquire.recording import VIDEO_FOURCC, read_manifest
 from stereorig.core.errors import SourceError
 from stereorig.core.io.images import read_image, resolve_pairs
 
@@ -31,6 +34,7 @@ class ImageFolderSource(FrameSource):
         self.left, self.right = left, right
         self.loop = loop
         self._fps = float(fps)
+        self.manifest: dict | None = None  # a recording's (core.acquire.recording)
         self._pairs: list = []
         self._pos = 0
         self._index = 0
@@ -44,6 +48,13 @@ class ImageFolderSource(FrameSource):
         self._cache: tuple | None = None  # (position, left, right) decoded
 
     def open(self):
+        self.manifest = read_manifest(self.left) if self.right in (None, "") else None
+        if self.manifest is not None and self.manifest["format"] in VIDEO_FOURCC:
+            m = self.manifest
+            raise SourceError(
+                f"{self.left} is a video recording ({m['format'].upper()}): open it as videos, "
+                f"{Path(self.left) / m['left']} and {Path(self.left) / m['right']}"
+            )
         self._pairs = resolve_pairs(self.left, self.right)
         first = read_image(self._pairs[0][0])
         self._size = (first.shape[1], first.shape[0])
@@ -55,6 +66,16 @@ class ImageFolderSource(FrameSource):
 
     def __len__(self):
         return len(self._pairs)
+
+    @property
+    def recorded_fps(self) -> float:
+        """The rate the pairs were recorded at (the manifest's, measured), 0 when unknown."""
+        return float((self.manifest or {}).get("measured_fps") or 0.0)
+
+    def recorded_time(self, pos: int) -> float | None:
+        """Pair *pos*'s capture time, s from the first pair (the manifest's), None when unknown."""
+        t = (self.manifest or {}).get("t") or []
+        return float(t[pos]) if 0 <= pos < len(t) else None
 
     # -- replay controls (any thread) ------------------------------------------------------
     @property
@@ -164,6 +185,7 @@ class VideoPairSource(FrameSource):
         self._size = (0, 0)
         self._pace = _Pace(fps)  # the pairs at this rate (0: as fast as they are read)
         self.loop = loop  # start again at the end of the shorter video
+        self.manifest: dict | None = None  # a recording's, beside the videos
 
     def open(self):
         self.close()
@@ -178,6 +200,8 @@ class VideoPairSource(FrameSource):
                 raise SourceError(f"cannot read the video {p} (unknown or damaged format)")
             caps.append(c)
         self._caps = caps
+        m = read_manifest(self.paths[0].parent)
+        self.manifest = m if m is not None and m.get("left") == self.paths[0].name else None
         self._size = (int(caps[0].get(cv2.CAP_PROP_FRAME_WIDTH)), int(caps[0].get(cv2.CAP_PROP_FRAME_HEIGHT)))
         self._index = 0
         return self
@@ -219,8 +243,27 @@ class VideoPairSource(FrameSource):
     def fps(self):
         if self._pace.fps > 0:
             return self._pace.fps
+        if self.recorded_fps > 0:
+            return self.recorded_fps
         return float(self._caps[0].get(cv2.CAP_PROP_FPS)) if self._caps else 0.0
+
+    recorded_fps = ImageFolderSource.recorded_fps
+    recorded_time = ImageFolderSource.recorded_time
 
     @property
     def name(self):
         return f"videos {self.paths[0].name} + {self.paths[1].name}"
+
+
+def open_recording(folder: str | Path, fps: float | None = None, loop: bool = False) -> FrameSource:
+    """The source that replays a recording folder (built, not opened): image folders or FFV1
+    videos as its manifest says, paced at the recorded rate unless *fps* is given (0: as fast
+    as read). SourceError when the folder holds no recording manifest."""
+    folder = Path(folder)
+    m = read_manifest(folder)
+    if m is None:
+        raise SourceError(f"{folder} holds no recording (no readable recording.json)")
+    rate = float(m.get("measured_fps") or m.get("nominal_fps") or 0.0) if fps is None else float(fps)
+    if m["format"] in VIDEO_FOURCC:
+        return VideoPairSource(folder / m["left"], folder / m["right"], fps=rate, loop=loop)
+    return ImageFolderSource(folder, None, loop=loop, fps=rate)

@@ -12,7 +12,7 @@ from pathlib import Path, PurePosixPath
 import cv2
 import numpy as np
 
-from stereorig.core.atomic import atomic_write_image, atomic_write_text
+from stereorig.core.atomic import atomic_write_files, atomic_write_text, encode_image, write_error
 from stereorig.core.calibrate.boards import BoardSpec, parse_board_spec
 from stereorig.core.calibrate.observations import Observations, PairObservation, observe_pair
 from stereorig.core.calibrate.quality import (
@@ -23,7 +23,7 @@ from stereorig.core.calibrate.quality import (
     motion_px,
     sample_params,
 )
-from stereorig.core.errors import SessionError, StereorigError
+from stereorig.core.errors import SessionError, StereorigError, WriteError
 
 MANIFEST = "session.json"
 SESSION_VERSION = 1
@@ -99,8 +99,11 @@ class Session:
                 )
             return s
         s = cls(folder, board, source=source)
-        (folder / "left").mkdir(parents=True, exist_ok=True)
-        (folder / "right").mkdir(parents=True, exist_ok=True)
+        try:
+            (folder / "left").mkdir(parents=True, exist_ok=True)
+            (folder / "right").mkdir(parents=True, exist_ok=True)
+        except OSError as e:  # a read-only disk, a folder not ours: one sentence
+            raise write_error(e, folder) or e from None
         s.save()
         return s
 
@@ -210,7 +213,7 @@ class Session:
         obs = observe_pair(idx, f"pair {idx}", left, right, self.board)
         if not isinstance(obs, PairObservation):
             return self._reject(obs.reason)
-        params = sample_params(obs.left, self.board, size)
+        params = sample_params(obs.left, self.board, size, obs.ids)
         if check_quality:
             gl = cv2.cvtColor(left, cv2.COLOR_BGR2GRAY) if left.ndim == 3 else left
             gr = cv2.cvtColor(right, cv2.COLOR_BGR2GRAY) if right.ndim == 3 else right
@@ -226,8 +229,11 @@ class Session:
             if is_near_duplicate(params, [p.params for p in self.pairs], self.limits.duplicate_distance):
                 return self._reject("too close to a pose already taken: move or tilt the board", obs)
         rel_l, rel_r = f"left/{idx:02d}.png", f"right/{idx:02d}.png"
-        atomic_write_image(self.path(rel_l), left)
-        atomic_write_image(self.path(rel_r), right)
+        try:  # both images or neither (a full disk had left half of left/03.png behind)
+            pair = ((rel_l, left), (rel_r, right))
+            atomic_write_files({self.path(r): encode_image(r, im) for r, im in pair})
+        except WriteError as e:
+            raise e.with_kept(self._kept()) from e
         rec = PairRecord(
             idx,
             rel_l,
@@ -239,8 +245,21 @@ class Session:
             params,
         )
         self.pairs.append(rec)
-        self.save()
+        try:
+            self.save()
+        except WriteError as e:  # the manifest could not list it: the pair goes, the old manifest stays
+            self.pairs.remove(rec)
+            for rel in (rel_l, rel_r):
+                self.path(rel).unlink(missing_ok=True)
+            raise e.with_kept(self._kept()) from e
         return AddResult(True, "kept", rec, obs.left, obs.right, self.coverage(), params)
+
+    def _kept(self) -> str:
+        """What a failed write leaves, for its sentence."""
+        return (
+            f"{len(self.pairs)} pairs kept in {self.folder} (its manifest lists them: capture into it again "
+            "to go on)"
+        )
 
     def _reject(self, reason: str, obs: PairObservation | None = None) -> AddResult:
         return AddResult(

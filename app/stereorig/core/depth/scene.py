@@ -1,15 +1,14 @@
-"""Saving what the Depth step shows: one scene (rectified pair, disparity, depth, cloud) and a
-recording of the stream into a folder the replay source reads."""
+"""Saving what the Depth step shows: one scene (rectified pair, disparity, depth, cloud), all its
+files or none. The recording of the stream is core.acquire.recording."""
 
 from __future__ import annotations
 
-import queue
-import threading
 from pathlib import Path
 
-from stereorig.core.atomic import atomic_write_image
+from stereorig.core.atomic import atomic_write_image, staged_folder
 from stereorig.core.colour import colourise
 from stereorig.core.depth.pointcloud import depth_from_disparity, make_cloud
+from stereorig.core.errors import WriteError
 from stereorig.core.io import write_depth_png, write_pcd, write_pfm, write_ply
 
 
@@ -23,12 +22,34 @@ def save_scene(
     max_depth_m: float = 5.0,
     colour_map: str = "turbo",
 ) -> list[Path]:
-    """Write rect_left.png, rect_right.png, disparity.pfm (Middlebury conventions), disparity.png
-    (colour), depth.png (16-bit mm) and cloud.ply (binary unless *ascii*) or cloud.pcd."""
+    """Write rect_left.png, rect_right.png (both in colour), disparity.pfm (Middlebury
+    conventions), disparity.png (colour), depth.png (16-bit mm) and cloud.ply (binary unless
+    *ascii*) or cloud.pcd into *folder*: all of them or none (a full or read-only disk raises
+    WriteError naming the folder, and nothing of this scene is left in it)."""
     folder = Path(folder)
+    try:
+        with staged_folder(folder) as stage:
+            names = _write_scene(
+                stage, result, geometry, cloud_format, ascii, disparity_range, max_depth_m, colour_map
+            )
+    except WriteError as e:
+        raise e.with_kept("no file of this scene was written") from e
+    return [folder / n for n in names]
+
+
+def rect_right_colour(result):
+    """The rectified right view in colour: the live loop rectifies the right one in grey only (it
+    is only matched), so it is made again from the raw pair when that is at hand."""
+    v = getattr(result, "views", None)
+    if v is not None and v.right is not None and v.right.ndim == 3:
+        return v.maps.rectify(v.left, v.right)[1]
+    return result.rect_right
+
+
+def _write_scene(folder, result, geometry, cloud_format, ascii, disparity_range, max_depth_m, colour_map):
     out = [
         atomic_write_image(folder / "rect_left.png", result.rect_left),
-        atomic_write_image(folder / "rect_right.png", result.rect_right),
+        atomic_write_image(folder / "rect_right.png", rect_right_colour(result)),
         write_pfm(folder / "disparity.pfm", result.disparity),
     ]
     lo, hi = disparity_range or (None, None)
@@ -39,52 +60,7 @@ def save_scene(
         out.append(write_pcd(folder / "cloud.pcd", cloud.xyz, cloud.rgb, binary=not ascii))
     else:
         out.append(write_ply(folder / "cloud.ply", cloud.xyz, cloud.rgb, binary=not ascii))
-    return out
-
-
-class Recorder:
-    """Writes raw pairs to ``folder/left/NNNNNN.png`` and ``folder/right/NNNNNN.png`` on its own
-    thread (PNG encoding never runs in the live loop). If the disk cannot keep up, frames are
-    dropped and counted, never queued without bound."""
-
-    def __init__(self, folder, max_queue: int = 32):
-        self.folder = Path(folder)
-        (self.folder / "left").mkdir(parents=True, exist_ok=True)
-        (self.folder / "right").mkdir(parents=True, exist_ok=True)
-        self._q: queue.Queue = queue.Queue(maxsize=max_queue)
-        self.written = 0
-        self.dropped = 0
-        self.error = ""
-        self._thread = threading.Thread(target=self._run, name="stereorig-recorder", daemon=True)
-        self._thread.start()
-
-    def add(self, left, right) -> bool:
-        try:
-            self._q.put_nowait((left, right))
-            return True
-        except queue.Full:
-            self.dropped += 1
-            return False
-
-    def _run(self):
-        while True:
-            item = self._q.get()
-            if item is None:
-                return
-            n = self.written + 1
-            try:
-                atomic_write_image(self.folder / "left" / f"{n:06d}.png", item[0])
-                atomic_write_image(self.folder / "right" / f"{n:06d}.png", item[1])
-                self.written = n
-            except OSError as e:
-                self.error = f"recording stopped: {e.strerror or e}"
-                return
-
-    def close(self, timeout: float = 10.0) -> int:
-        """Finish writing what is queued; returns the number of pairs written."""
-        self._q.put(None)
-        self._thread.join(timeout)
-        return self.written
+    return [Path(p).name for p in out]
 
 
 _PROCESS = None

@@ -8,7 +8,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from stereorig.core.errors import FormatError
+from stereorig.core.atomic import staged_folder
+from stereorig.core.errors import FormatError, WriteError
 from stereorig.core.io.calibration_file import save_calibration
 from stereorig.core.io.ros import save_ros
 from stereorig.core.model import StereoCalibration
@@ -27,10 +28,16 @@ class Exporter:
 
 
 def export_calibration(path: str | Path, calib: StereoCalibration, geom: RectifyGeometry) -> list[Path]:
-    """The calibration YAML at *path* and ROS left.yaml / right.yaml beside it."""
-    out = [save_calibration(path, calib, geom)]
-    out += list(save_ros(Path(path).parent, calib, geom))
-    return out
+    """The calibration YAML at *path* and ROS left.yaml / right.yaml beside it: all three or
+    none (a full or read-only disk raises WriteError naming the folder)."""
+    path = Path(path)
+    try:
+        with staged_folder(path.parent) as stage:
+            names = [save_calibration(stage / path.name, calib, geom).name]
+            names += [Path(p).name for p in save_ros(stage, calib, geom)]
+    except WriteError as e:
+        raise e.with_kept("no file of the export was written") from e
+    return [path.parent / n for n in names]
 
 
 def _matlab(path, calib, geom) -> list[Path]:

@@ -1,6 +1,8 @@
 """MATLAB's stereo calibrations, both ways: a ``stereoParameters`` saved as a struct
 (``s = toStruct(stereoParams); save('stereo.mat', 's')``), read and written with scipy.io (no
-code is run when a .mat file is read; MATLAB's v7.3 HDF5 files are not read).
+code is run when a .mat file is read; MATLAB's v7.3 HDF5 files are not read). The fields
+written out by hand (cameraMatrix1/2, RadialDistortion1/2, ..., R, T, E, F) are read too: see
+matlab_fields.
 
 MATLAB writes points as row vectors, so its matrices are transposed relative to OpenCV's:
 ``IntrinsicMatrix`` = Kᵀ (newer releases also store ``K`` as is), ``RotationOfCamera2`` = Rᵀ,
@@ -71,14 +73,12 @@ def _camera(cp, name: str, path) -> CameraIntrinsics:
     return CameraIntrinsics(K, D, (cols, rows))
 
 
-def load_matlab(path: str | Path) -> StereoCalibration:
-    """A stereo calibration from a MATLAB ``toStruct(stereoParameters)`` .mat file."""
+def _loadmat(path: Path) -> dict:
     sio = _scipy_io()
-    path = Path(path)
     try:
         if path.stat().st_size > MAX_MAT_BYTES:
             raise FormatError(f"{path} is too large to be a stereo calibration")
-        data = sio.loadmat(str(path), simplify_cells=True)
+        return sio.loadmat(str(path), simplify_cells=True)
     except FormatError:
         raise
     except FileNotFoundError:
@@ -87,10 +87,66 @@ def load_matlab(path: str | Path) -> StereoCalibration:
         raise FormatError(f"{path} is a MATLAB v7.3 (HDF5) file: save it with save(..., '-v7')") from None
     except Exception as e:
         raise FormatError(f"{path} is not a readable MATLAB .mat file ({e})") from None
-    structs = [v for k, v in data.items() if not k.startswith("__") and isinstance(v, dict)]
-    s = next((v for v in structs if "CameraParameters1" in v), None)
-    if s is None:
-        raise FormatError(f"{path} holds no stereoParameters struct (CameraParameters1/2)")
+
+
+def _struct(data: dict):
+    structs = [(k, v) for k, v in data.items() if not k.startswith("__") and isinstance(v, dict)]
+    return next(((k, v) for k, v in structs if "CameraParameters1" in v), None)
+
+
+def load_matlab(path: str | Path, image_size: tuple[int, int] | None = None) -> StereoCalibration:
+    """A stereo calibration from a MATLAB .mat file: a ``toStruct(stereoParameters)`` struct or
+    the fields written out by hand (see matlab_fields)."""
+    return read_matlab(path, image_size)[0]
+
+
+def read_matlab(path: str | Path, image_size: tuple[int, int] | None = None):
+    """(calibration, layout, notes) from a MATLAB .mat file; *image_size* (w, h) for a hand-
+    written layout without ImageSize."""
+    from stereorig.core.io import matlab_fields
+
+    path = Path(path)
+    data = _loadmat(path)
+    found = _struct(data)
+    if found is not None:
+        return _from_struct(path, found[1]), f"stereoParameters struct '{found[0]}'", []
+    fields = matlab_fields.find_fields(data)
+    if fields is None:
+        names = ", ".join(k for k in data if not k.startswith("__")) or "nothing"
+        raise FormatError(
+            f"{path} holds no stereo calibration: neither a stereoParameters struct (CameraParameters1/2) "
+            f"nor cameraMatrix1/2, R and T (it holds {names})"
+        )
+    calib, notes = matlab_fields.load_fields(path, fields[1], fields[0], image_size)
+    return calib, f"MATLAB fields written out ({fields[0]})", notes
+
+
+def describe_mat(path: str | Path) -> dict:
+    """What a .mat file holds: its variables and the calibration layout recognised, if any."""
+    from stereorig.core.io import matlab_fields
+
+    path = Path(path)
+    data = _loadmat(path)
+    out: dict = {"type": "MATLAB .mat", "variables": matlab_fields.describe_variables(data)}
+    try:
+        calib, layout, notes = read_matlab(path)
+    except FormatError as e:
+        out["layout"] = None
+        out["not a calibration"] = str(e).replace(f"{path}", "the file", 1)
+        return out
+    out.update(
+        layout=layout,
+        size=list(calib.image_size),
+        baseline_mm=calib.baseline_mm,
+        fx_left=calib.left.fx,
+        fx_right=calib.right.fx,
+    )
+    if notes:
+        out["read as"] = notes
+    return out
+
+
+def _from_struct(path: Path, s: dict) -> StereoCalibration:
     left = _camera(s["CameraParameters1"], "CameraParameters1", path)
     right = _camera(s.get("CameraParameters2"), "CameraParameters2", path)
     if left.size != right.size:
