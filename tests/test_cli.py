@@ -99,6 +99,14 @@ def test_calibrate_json(capsys, synthetic_pairs, tmp_path):
         "pairs used (good)" in r for r in j["verdict"]["reasons"]
     )
     assert any(r.startswith("coverage: least covered is size") for r in j["verdict"]["reasons"])
+    # the board's bow is solved with the cameras (a flat render: within 0.01 mm), --flat-board holds it
+    assert len(j["board_warp_mm"]) == 2 and max(map(abs, j["board_warp_mm"])) < 0.01
+    assert len(j["board_warp_std_mm"]) == 2 and len(j["depth_sigma_map"]["sigma_pct"]) > 0
+    flat = run_json(
+        capsys, "calibrate", "--left", f"{d / 'L'}/*.png", "--right", f"{d / 'R'}/*.png", "--board",
+        "checkerboard:9x6:30", "-o", tmp_path / "flat.yaml", "-q", "--flat-board", "--no-cross-validation",
+    )  # fmt: skip
+    assert flat["board_warp_mm"] is None and flat["board_warp_std_mm"] is None
     fs = cv2.FileStorage(str(tmp_path / "c.yaml"), cv2.FILE_STORAGE_READ)
     assert fs.getNode("Q").mat().shape == (4, 4)
     # the verdict the Calibrate step gives, in words: 4 pairs are too few ("redo"), and why

@@ -68,6 +68,7 @@ def cmd_calibrate(args):
         fix_aspect_ratio=args.fix_aspect_ratio,
         alpha=args.alpha,
         exclude=exclude,
+        board_warp=not args.flat_board,
     )
     out = run_job(
         run_calibration(
@@ -371,6 +372,11 @@ def register(sub):
         "--fix-principal-point", action="store_true", help="keep the principal point at the image centre"
     )
     p.add_argument("--fix-aspect-ratio", action="store_true", help="fx = fy")
+    p.add_argument(
+        "--flat-board",
+        action="store_true",
+        help="hold the board flat (OpenCV's model) instead of solving its bow with the cameras",
+    )
     p.add_argument(
         "--alpha", type=float, default=0.0, help="rectification: 0 valid pixels only .. 1 all pixels"
     )

@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 
 from stereorig.cli.common import CALIB_HELP, _add_matcher_args, _emit, _matcher_params, _size, add_command
-from stereorig.core.errors import StereorigError
+from stereorig.core.errors import StereorigError, WriteError
 
 NO_BOARD_SHOTS = 5  # shots in a row without a board before capture says what to check, once
 
@@ -53,6 +53,8 @@ def cmd_capture(args):
                         print(f"shot {ev.shot} rejected: {ev.result.reason}", file=sys.stderr)
         except StopIteration as stop:
             kept = stop.value
+    except WriteError:
+        raise  # it already says the folder and the pairs kept
     except StereorigError as e:
         raise StereorigError(f"{e} ({len(session.pairs) - before} pair(s) kept in {args.output})") from None
     finally:
