@@ -139,6 +139,11 @@ def cmd_calibrate(args):
         write_outcome_report(report, out)
         s["report"] = str(report)
         written.append(f"written {report} (the calibration report)")
+    from stereorig.core.calibrate.report import bow_line
+
+    bow = bow_line(c)  # the board's bow solved with the cameras (or that it was held flat)
+    if any(n.startswith("board bow") for n in res.notes):
+        bow = ""  # a large bow: the note below says it, with the advice
     text = "\n".join(
         [
             f"calibrated from {len(c.pairs_used)} of {len(obs.pairs) + len(obs.rejected)} pairs; "
@@ -150,6 +155,7 @@ def cmd_calibrate(args):
             f"epipolar error {res.epipolar_rms_px:.3f} px RMS, {res.epipolar_max_px:.3f} px max",
             f"left  fx {c.left.fx:.2f} fy {c.left.fy:.2f} cx {c.left.cx:.2f} cy {c.left.cy:.2f}",
             f"right fx {c.right.fx:.2f} fy {c.right.fy:.2f} cx {c.right.cx:.2f} cy {c.right.cy:.2f}",
+            *([bow] if bow else []),
             *[f"rejected {r.name}: {r.reason}" for r in obs.rejected],
             *res.notes,
             *cv_lines,

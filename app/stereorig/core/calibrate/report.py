@@ -17,7 +17,7 @@ from stereorig.core.atomic import atomic_write_bytes
 SIGMA_D_PX = (0.1, 0.25)  # disparity σ of the σZ curves: a refined box, and SGBM's per pixel
 
 
-def _bow_line(c) -> str:
+def bow_line(c) -> str:
     """The board's bow as the solve found it (or that it was taken flat)."""
     from stereorig.core.calibrate.board_warp import advice
 
@@ -251,7 +251,7 @@ def write_report_pdf(
     )
     rx, ry, rz = c.rotation_angles_deg()
     pg.text(f"baseline {c.baseline_mm:.3f} mm   rotation {rx:+.3f}° / {ry:+.3f}° / {rz:+.3f}° (x / y / z)")
-    pg.wrapped(_bow_line(c))
+    pg.wrapped(bow_line(c))
     if coverage:
         pg.text("coverage: " + ", ".join(f"{k} {100 * v:.0f} %" for k, v in coverage.items()))
     errs = np.asarray(c.per_view_errors, float).reshape(-1, 2)
