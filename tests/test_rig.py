@@ -71,7 +71,7 @@ def test_the_processing_rate_is_each_consumers_own():
     """The status bar's "processing" on the Depth step is the depth consumer's rate: the health
     check beside it answered every frame, and the fastest rate read 30 fps where depth made 22."""
     rig = Rig(sync=True)
-    rig.open_source("synthetic:width=160,height=120")
+    rig.open_source("synthetic:width=160,height=120,fps=1")  # no new frame between the lines below
     rig.start_consumer("fast", lambda f: f.index)
     rig.start_consumer("slow", lambda f: f.index)
     fast, slow = rig.consumer("fast"), rig.consumer("slow")
@@ -323,6 +323,8 @@ def test_a_stalled_source_is_reported_after_the_limit_and_its_recovery_announced
     rig.reader.state.last_frame_t = time.monotonic() - rig.STALL_S - 0.05  # past the limit
     rig.poll()
     rig.poll()
+    rig.reader.state.last_frame_t = time.monotonic() - rig.STALL_S - 0.5  # the same stall, longer
+    rig.poll()  # its message said 0.9, 1.0, 1.1 s … and came once per new figure (9 in 7 s)
     failed = [a[0] for n, a in seen if n == "sourceFailed"]
     assert len(failed) == 1 and failed[0].startswith("no frame from fake")
     src.go.set()
@@ -330,6 +332,27 @@ def test_a_stalled_source_is_reported_after_the_limit_and_its_recovery_announced
         time.sleep(0.01)
     rig.poll()
     assert [n for n, _ in seen].count("sourceRecovered") == 1
+    assert rig.shutdown()
+
+
+def test_a_slow_synthetic_render_is_not_a_camera_that_stopped():
+    """A busy machine renders the synthetic rig at 3.5 fps with a board in view: that is no
+    camera to reconnect (Capture said "is the camera still connected?" for 10 s)."""
+    import time
+
+    rig = Rig()
+    seen = _record(rig)
+    rig.open_source("synthetic:width=160,height=120,fps=1")  # no new frame between the lines below
+    deadline = time.monotonic() + 10
+    while rig.latest() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    rig.reader.state.last_frame_t = time.monotonic() - 3 * rig.STALL_S  # 2.4 s without a render
+    rig.poll()
+    assert not [n for n, _ in seen if n == "sourceFailed"]
+    rig.reader.state.last_frame_t = time.monotonic() - rig.RENDER_STALL_S - 0.1
+    rig.poll()
+    failed = [a[0] for n, a in seen if n == "sourceFailed"]
+    assert len(failed) == 1 and "too busy to render" in failed[0], failed
     assert rig.shutdown()
 
 

@@ -206,3 +206,10 @@ def test_a_swap_made_at_align_stays_through_start(window, qtbot, tmp_path):
     qtbot.waitUntil(lambda: page.settings()["swapped"], timeout=3000)
     page.apply()
     assert isinstance(window.rig.source, SwappedSource) and page._replay() is not None
+
+
+def test_a_stall_message_goes_when_the_source_recovers(window, qtbot):
+    window.rig.events.sourceFailed.emit("no frame from fake cameras for 0.9 s: is the camera connected?")
+    qtbot.waitUntil(lambda: window.statusBar().currentMessage().startswith("Source stopped"), timeout=3000)
+    window.rig.events.sourceRecovered.emit()  # it stayed beside "capture 30 fps" on every step
+    qtbot.waitUntil(lambda: window.statusBar().currentMessage() == "", timeout=3000)

@@ -83,6 +83,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self._build_status()
         self.bridge.connect("sourceChanged", lambda name: self.status_source.setText(name or "no source"))
         self.bridge.connect("sourceFailed", self._source_failed)
+        self.bridge.connect("sourceRecovered", self._source_recovered)
         self.bridge.connect("calibrationChanged", self._calibration_changed)
         self.bridge.connect("sessionChanged", self._session_changed)
         self._repaint = QtCore.QTimer(self, interval=self.REPAINT_MS)
@@ -191,6 +192,11 @@ class MainWindow(QtWidgets.QMainWindow):
 
     def _source_failed(self, msg: str):
         self.statusBar().showMessage(f"Source stopped: {msg}", 8000)
+
+    def _source_recovered(self):
+        # the stall is over: its message does not stay beside "capture 30 fps"
+        if self.statusBar().currentMessage().startswith("Source stopped: no frame from"):
+            self.statusBar().clearMessage()
 
     def _calibration_changed(self, c):
         if c is None:

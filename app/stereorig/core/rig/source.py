@@ -17,6 +17,7 @@ class SourceLoop:
     """The source and live-loop half of the Rig (a mixin: the Rig's own state)."""
 
     STALL_S = 0.8  # a stalled source is reported within a second of its last frame
+    RENDER_STALL_S = 5.0  # the synthetic rig: a render that a busy machine slows (3.5 fps seen)
 
     # -- source ----------------------------------------------------------------------------
     @property
@@ -168,9 +169,18 @@ class SourceLoop:
         if not err and self.reader is not None and not self.sync:
             fps = self.source.fps if self.source is not None else 0
             limit = max(self.STALL_S, 3.0 / fps) if fps else self.STALL_S * 3
+            rendered = isinstance(self.source, SyntheticRig)
+            if rendered:  # a render slowed by a busy machine (a board in view), no cable to check
+                limit = max(limit, self.RENDER_STALL_S)
             stalled = self.reader.stalled_for()
             if stalled > limit:
-                err = f"no frame from {self.source.name} for {stalled:.1f} s: is the camera still connected?"
+                if self._reported_error.startswith("no frame from"):
+                    err = self._reported_error  # one stall, one message (it came once per 0.1 s)
+                else:
+                    why = "is the camera still connected?"
+                    if rendered:
+                        why = "the computer is too busy to render it"
+                    err = f"no frame from {self.source.name} for {stalled:.1f} s: {why}"
             elif self._reported_error.startswith("no frame from"):
                 self._reported_error = ""
                 self.events.sourceRecovered.emit()
