@@ -5,6 +5,8 @@ minimum sizes of the window and of the page."""
 import json
 import sys
 
+from PySide6 import QtWidgets
+
 from stereorig.gui.app import make_app, pump
 from stereorig.gui.window import MainWindow
 
@@ -21,12 +23,23 @@ def main() -> int:
         w.steps.setCurrentRow(i)
         pump(500)
         fg, ms, pm = w.frameGeometry(), w.minimumSizeHint(), w.current_page().minimumSizeHint()
+        # a scrolling panel whose contents are wider than its view (a horizontal scroll bar, or
+        # controls cut at the right edge)
+        wide = [
+            [type(a.widget()).__name__, a.widget().minimumSizeHint().width(), a.viewport().width()]
+            for a in w.current_page().findChildren(QtWidgets.QScrollArea)
+            if a.isVisible()
+            and a.widget() is not None
+            and a.widgetResizable()
+            and a.widget().minimumSizeHint().width() > a.viewport().width() + 1
+        ]
         out["steps"].append(
             {
                 "step": w.current_page().title,
                 "frame": [fg.x(), fg.y(), fg.width(), fg.height()],
                 "window_min": [ms.width(), ms.height()],
                 "page_min": [pm.width(), pm.height()],
+                "too_wide": wide,
             }
         )
     w.close()

@@ -29,4 +29,5 @@ def test_every_step_fits_a_1366x768_screen(tmp_path):
         assert x >= 0 and y >= 0 and x + w <= sw and y + h <= sh, s
         assert s["window_min"][0] <= sw and s["window_min"][1] <= sh, s
         assert s["page_min"][0] <= sw - 160 and s["page_min"][1] <= sh - 60, s  # side bar, menu, status
+        assert not s["too_wide"], s  # the matcher panel scrolled sideways at 1366 (298 in 284 px)
     assert len(out["steps"]) == 6

@@ -38,7 +38,7 @@ LABELS = {
     "scale": "Matching scale",
     "pad_border": "Pad left border",
     "edge_median": "Edge-aware median",
-    "auto_range": "Auto range (follows the scene)",
+    "auto_range": "Auto range",  # "(follows the scene)" in its tooltip: it widened the panel at 1366
 }
 
 
