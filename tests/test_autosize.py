@@ -99,7 +99,8 @@ def test_calibrate_with_an_auto_board_says_what_it_found(shared, tmp_path, capsy
     text = capsys.readouterr().out
     assert rc == 0 and out.exists()
     assert "found a 9x6 board (inner corners) in 13 of 13 pairs" in text
-    assert "in squares" in text
+    # "baseline 3.326 squares (no square size was given)", not "(units of the square size, mm)"
+    assert "squares (no square size was given)" in text and "square size, mm" not in text
 
 
 def test_no_board_in_the_images_is_said_in_one_sentence():

@@ -140,7 +140,10 @@ def test_the_parameters_tab_says_the_bow():
     assert "taken as flat" in bow_text(c)
     c = replace(c, board_warp_mm=(0.8, -0.4), std={"board.kx_mm": 0.003, "board.ky_mm": 0.002})
     t = bow_text(c)
-    assert t.startswith("Board bow kx +0.80 mm, ky -0.40 mm (σ 0.003 / 0.002 mm)")
+    assert "0.3\u00a0mm" in t  # a number and its unit are not wrapped apart
+    t = t.replace("\u00a0", " ")
+    assert t.startswith("Board bow 0.80 mm (how far the board's middle stands out of the plane of its edges")
+    assert "± 0.003 mm): not flat (fine below 0.3 mm)" in t
     assert t.endswith("glue the print to glass or aluminium.")
 
 

@@ -556,3 +556,90 @@ def test_capture_that_never_sees_a_board_says_so_once(capsys, tmp_path, monkeypa
     assert rc != 0
     assert err.count("no board seen in 5 shots in a row") == 1 and "in view of both cameras" in err
     assert err.count("board found in neither view") <= 4  # the first shots, then the one sentence
+
+
+# -- the first-time technician's review: one pair numbering, readable numbers -------------------
+@pytest.fixture(scope="module")
+def eight_pairs(synthetic_pairs, tmp_path_factory):
+    """The first 8 synthetic board pairs: enough for a quick solve."""
+    d, _ = synthetic_pairs
+    few = tmp_path_factory.mktemp("eight")
+    for side in ("L", "R"):
+        (few / side).mkdir()
+        for f in sorted((d / side).glob("*.png"))[:8]:
+            (few / side / f.name).write_bytes(f.read_bytes())
+    return few
+
+
+def test_exclude_takes_the_pair_numbers_the_window_shows(capsys, eight_pairs, tmp_path):
+    """The window numbers pairs from 1 (the chart, the thumbnails); --exclude took 0-based numbers,
+    so "--exclude 8" (the worst bar in the chart) left out the wrong pair."""
+    d = eight_pairs
+    argv = ["calibrate", "--left", d / "L", "--right", d / "R", "--board", "checkerboard:9x6:30"]
+    argv += ["--no-cross-validation", "-o", tmp_path / "c.yaml"]
+    rc, out, err = run(capsys, *argv, "--exclude", "1", "8", "--json")
+    assert rc == 0, err
+    j = json.loads(out)
+    # the first and the last file left out; pair 7 (l06.png) is rejected: the board touches the edge
+    assert sorted(j["pairs_used"]) == [2, 3, 4, 5, 6]
+    assert "pair 1 (l00.png, r00.png)" in err and "pair 8 (l07.png, r07.png)" in err
+    assert "pair 0 " not in err
+    # a number no pair has: one sentence, exit 2, nothing written (it was ignored: "13 pairs used")
+    rc, out, err = run(capsys, *argv[:-1], tmp_path / "none.yaml", "--exclude", "9", "-q")
+    assert rc == 2 and out == "" and not (tmp_path / "none.yaml").exists()
+    assert err.strip() == "stereorig: error: --exclude 9: there is no such pair (the pairs are numbered 1-8)"
+    rc, _, err = run(capsys, *argv, "--exclude", "0", "-q")
+    assert rc == 2 and "--exclude 0: there is no such pair" in err
+
+
+def test_calibrate_says_the_baseline_in_mm_only(capsys, eight_pairs, tmp_path):
+    """ "baseline 83.148 (units of the square size, mm)" said two units at once."""
+    d = eight_pairs
+    argv = ["calibrate", "--left", d / "L", "--right", d / "R", "--board", "checkerboard:9x6:30"]
+    rc, out, err = run(capsys, *argv, "--no-cross-validation", "-q", "-o", tmp_path / "c.yaml")
+    assert rc == 0, err
+    line = next(t for t in out.splitlines() if t.startswith("baseline"))
+    # measured: "baseline 80.000 mm" (the synthetic rig's 80 mm)
+    assert line.endswith(" mm") and "square" not in line
+    assert float(line.split()[1]) == pytest.approx(80.0, rel=2e-3)
+
+
+def test_diff_of_a_file_with_itself_says_only_that(capsys, calib_file):
+    """It printed "depth at 1 m: 3.71e-11 % median …" (float noise) on four lines first."""
+    rc, out, _ = run(capsys, "diff", calib_file, calib_file)
+    assert rc == 0 and "e-1" not in out and "depth at" not in out
+    assert out.strip().splitlines()[-1] == "verdict: the same calibration: no parameter differs"
+    assert len(out.strip().splitlines()) == 2  # the heading and the verdict
+
+
+def test_disparity_text_is_for_a_person(capsys, synthetic_pairs, calib_file, tmp_path):
+    """ "valid_fraction: 0.3704557291666667", "search_range_auto: False": raw Python values."""
+    d, _ = synthetic_pairs
+    args = ("disparity", "--calib", calib_file, d / "sceneL.png", d / "sceneR.png", "-o", tmp_path / "d.pfm")
+    rc, out, err = run(capsys, *args, "-q")
+    assert rc == 0, err
+    j = run_json(capsys, *args, "-q")
+    lines = out.strip().splitlines()
+    assert lines[0] == f"written {tmp_path / 'd.pfm'} (disparity, 640x480 px)"
+    assert lines[1] == f"valid: {100 * j['valid_fraction']:.0f} % of pixels"  # the raw value stays in --json
+    lo, hi = j["search_range"]
+    assert lines[2] == f"search range {lo}–{hi} px (automatic)" and j["search_range_auto"] is True
+    assert lines[3].startswith("beyond the range searched: ")
+    assert "_" not in out.replace(str(tmp_path), "") and "True" not in out and "False" not in out
+
+
+def test_info_says_what_identifies_a_calibration(capsys, calib_file):
+    """info omitted the board, the pairs, when it was made and the bow."""
+    rc, out, _ = run(capsys, "info", calib_file)
+    assert rc == 0
+    said = dict(line.split(": ", 1) for line in out.strip().splitlines())
+    assert said["board"] == "checkerboard:9x6:30" and said["pairs"] == "20"  # measured: 20 of the 24 used
+    assert said["created"].startswith("20") and said["board_bow"].endswith("flat enough, below 0.3 mm")
+    # two folders (L/ and R/): each camera's said; one folder holding both: said once
+    assert said["pairs_read"].startswith("left camera: ") and "; right camera: " in said["pairs_read"]
+    from types import SimpleNamespace
+
+    from stereorig.core.describe import _pairs_read
+
+    one = SimpleNamespace(options={"left_images": "shots", "right_images": "shots", "swapped": False})
+    assert _pairs_read(one, "left camera: shots; right camera: shots") == "one folder: shots (both cameras)"

@@ -73,7 +73,7 @@ def test_swapped_cameras_are_detected_and_swap_fixes_them(capsys, shared, tmp_pa
     assert float(calib.T.ravel()[0]) < 0 and calib.layout_problem() == ""
     # bug: 'calibrate --swap' wrote the same file with no trace of the swap
     assert calib.options["swapped"] is True and j["reading"]["swapped"] is True
-    assert j["reading"]["left_images"] == str(d) and j["files"]["0"][0].endswith("left01.jpg")
+    assert j["reading"]["left_images"] == str(d) and j["files"]["1"][0].endswith("left01.jpg")
     rc, info, _ = run(capsys, "info", out)
     assert rc == 0 and "pairs_read: left and right exchanged" in info
     # the report the window's Save report writes, from the command line

@@ -46,7 +46,10 @@ def test_the_report_holds_what_a_technician_files(synthetic_calibration, tmp_pat
         "Depth uncertainty",
         "Range check",
         "+0.200",  # the 1.0 m row's error in %
-        "board bow kx" if c.board_warp_mm is not None else "board taken as flat",  # solved with the cameras
+        # the bow solved with the cameras, in words (board_warp.advice)
+        f"board bow {max(map(abs, c.board_warp_mm)):.2f} mm"
+        if c.board_warp_mm is not None
+        else "board taken as flat",
     ):
         assert needle in text, needle
     for r in obs.rejected:  # every pair left out, with its reason

@@ -4,6 +4,7 @@ health, print a board, and read or import calibration files."""
 from __future__ import annotations
 
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -41,6 +42,7 @@ def cmd_calibrate(args):
         obs = session.observations()  # the stored corners: no re-detection
         if args.swap:
             obs = obs.swapped()
+        _refuse_unknown_pairs(exclude, {p.index for p in session.pairs})
         reading = session_reading(session, args.swap, exclude)
         source, session_folder = session.source or str(session.folder), session.folder
     else:
@@ -55,10 +57,18 @@ def cmd_calibrate(args):
             given = found.pairs
         else:
             given = image_pairs(args.left, args.right)
+        # the pairs are numbered from 1, as the window numbers a session's pairs (the chart, the
+        # thumbnails): the number a technician reads there is the one --exclude takes
+        numbers = range(1, len(given) + 1)
+        _refuse_unknown_pairs(exclude, set(numbers))
         # --swap: the cameras were plugged the other way round; the reading exchanges the sides
         reading = folder_reading(given, args.swap, exclude)
-        pairs = [reading.image_paths(i) for i in range(len(given))]
-        items = [(i, f"pair {i} ({lp.name}, {rp.name})", lp, rp) for i, (lp, rp) in enumerate(pairs)]
+        reading = replace(reading, files={i + 1: p for i, p in reading.files.items()})
+        items = [
+            (i, f"pair {i} ({lp.name}, {rp.name})", lp, rp)
+            for i in numbers
+            for lp, rp in [reading.image_paths(i)]
+        ]
         obs = run_job(detect_pairs(items, spec), prog)
         source = f"image pairs ({reading.describe()})"
     opts = CalibOptions(
@@ -150,8 +160,9 @@ def cmd_calibrate(args):
             f"stereo RMS {c.rms:.4f} px" + (" (fisheye lens model)" if c.fisheye else ""),
             *([f"pairs read with {reading.describe()}"] if reading.swapped else []),
             *([obs.board_found] if obs.board_found else []),
-            f"baseline {c.baseline_mm:.3f} (units of the square size, mm)"
-            + (" — in squares: no square size was given" if in_squares else ""),
+            f"baseline {c.baseline_mm:.3f} squares (no square size was given)"
+            if in_squares
+            else f"baseline {c.baseline_mm:.3f} mm",
             f"epipolar error {res.epipolar_rms_px:.3f} px RMS, {res.epipolar_max_px:.3f} px max",
             f"left  fx {c.left.fx:.2f} fy {c.left.fy:.2f} cx {c.left.cx:.2f} cy {c.left.cy:.2f}",
             f"right fx {c.right.fx:.2f} fy {c.right.fy:.2f} cx {c.right.cx:.2f} cy {c.right.cy:.2f}",
@@ -165,6 +176,14 @@ def cmd_calibrate(args):
         ]
     )
     _emit(args, s, text)
+
+
+def _refuse_unknown_pairs(exclude, known):
+    """--exclude names pairs by the numbers the window and the progress lines show."""
+    unknown = sorted(set(exclude) - set(known))
+    if unknown:
+        have = f"the pairs are numbered {min(known)}-{max(known)}" if known else "there are no pairs"
+        raise StereorigError(f"--exclude {' '.join(map(str, unknown))}: there is no such pair ({have})")
 
 
 def cmd_reestimate(args):
@@ -386,7 +405,12 @@ def register(sub):
     p.add_argument(
         "--alpha", type=float, default=0.0, help="rectification: 0 valid pixels only .. 1 all pixels"
     )
-    p.add_argument("--exclude", type=int, nargs="*", help="pair numbers (0-based, sorted order) to leave out")
+    p.add_argument(
+        "--exclude",
+        type=int,
+        nargs="*",
+        help="pair numbers to leave out, as the window and the progress lines show them (1 = the first pair)",
+    )
     p.add_argument(
         "--swap", action="store_true", help="exchange left and right (cameras plugged the other way round)"
     )

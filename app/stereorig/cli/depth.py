@@ -133,8 +133,27 @@ def cmd_disparity(args):
                 write_pcd(args.pcd, cloud.xyz, cloud.rgb, binary=not args.ascii)
                 out["pcd"] = str(args.pcd)
             out["points"] = len(cloud)
-    shown = {k: v for k, v in out.items() if k not in ("matcher", "coarse_range_px", "scene_high_px")}
-    _emit(args, out, "\n".join(f"{k}: {v}" for k, v in shown.items()))
+    _emit(args, out, _disparity_text(out))
+
+
+def _disparity_text(out: dict) -> str:
+    """``disparity``'s result for a person ("valid_fraction: 0.3704557291666667" said more digits
+    than anyone measured); --json keeps the raw values."""
+    lo, hi = out["search_range"]
+    beyond = out.get("beyond_range_pixels") or 0
+    lines = [
+        f"written {out['output']} (disparity, {out['size'][0]}x{out['size'][1]} px)",
+        f"valid: {100 * out['valid_fraction']:.0f} % of pixels",
+        f"search range {lo}–{hi} px ({'automatic' if out['search_range_auto'] else 'as given'})",
+        f"beyond the range searched: {beyond} pixels ({100 * (out.get('beyond_range_fraction') or 0):.1f} %)"
+        if beyond
+        else "beyond the range searched: none",
+    ]
+    said = {"colour": "colour image", "depth": "depth PNG, mm", "ply": "point cloud", "pcd": "point cloud"}
+    lines += [f"written {out[k]} ({what})" for k, what in said.items() if k in out]
+    if "points" in out:
+        lines.append(f"points: {out['points']}")
+    return "\n".join(lines)
 
 
 def _range_params(args, num_disparities=None):

@@ -15,6 +15,17 @@ from stereorig.core.io.images import IMAGE_EXTS, read_image, read_pfm
 from stereorig.core.io.ros import read_ros_camera_info
 
 
+def _pairs_read(c, said: str) -> str:
+    """Which folder held which camera; one folder holding both said once, not as the left's and
+    the right's ("left camera: X; right camera: X")."""
+    o = c.options or {}
+    left, right = o.get("left_images"), o.get("right_images")
+    if left and left == right:
+        one = f"one folder: {left} (both cameras)"
+        return f"left and right exchanged ({one})" if o.get("swapped") else one
+    return said
+
+
 # -- what is this file? ------------------------------------------------------------------------
 def describe_file(path: str | Path) -> dict:
     """Read a file with the reader its type calls for and summarise it; FormatError (or
@@ -44,11 +55,16 @@ def describe_file(path: str | Path) -> dict:
                 "distortion_model": d["model"],
                 "tx": float(d["P"][0, 3]),
             }
+        from stereorig.core.calibrate.report import bow_line
         from stereorig.core.calibrate.workflow import reading_of
 
         c, g = load_calibration(path)
         out = {
             "type": "stereo calibration",
+            # what identifies it: the board, how many pairs, when (a bare list of numbers did not)
+            **({"board": c.board} if c.board else {}),
+            **({"pairs": len(c.pairs_used)} if c.pairs_used else {}),
+            **({"created": c.created} if c.created else {}),
             "size": list(c.image_size),
             "rms": c.rms if math.isfinite(c.rms) else None,  # an imported calibration has none
             "lens_model": c.left.model,
@@ -58,7 +74,9 @@ def describe_file(path: str | Path) -> dict:
             "epipolar_rectified_focal_px": g.focal_px,
         }
         if reading_of(c):  # which folder holds which camera, and a swap
-            out["pairs_read"] = reading_of(c)
+            out["pairs_read"] = _pairs_read(c, reading_of(c))
+        if math.isfinite(c.rms):  # the bow is solved by a calibration, not in an imported file
+            out["board_bow"] = bow_line(c).removeprefix("board bow ")
         return out
     if ext == ".pfm":
         a = read_pfm(path)

@@ -223,19 +223,21 @@ def warp_std(result) -> tuple[float, float] | None:
 
 
 def advice(warp, std=None, units: str = "mm") -> str:
-    """The bow in words, with what to do when it is large ("" without a bow): "board bow
-    kx +0.80 mm, ky -0.40 mm (σ 0.001 / 0.001 mm): the board is not flat, glue …"."""
+    """The bow in words, and whether it is fine ("" without a bow): "board bow 0.17 mm (how far
+    the board's middle stands out of the plane of its edges, ± 0.03 mm): flat enough, below
+    0.3 mm"; above LARGE_MM, what to do ("glue …"). "board bow kx -0.04 mm, ky +0.17 mm (σ 0.036
+    / 0.027 mm)" left a technician to guess whether that was fine."""
     if warp is None:
         return ""
-    kx, ky = warp
+    k = int(np.argmax(np.abs(warp)))  # the larger of kx, ky: the one that says how flat it is
+    bow = abs(float(warp[k]))
     s = ""
-    if std is not None and all(np.isfinite(std)):
-        s = f" (σ {std[0]:.3f} / {std[1]:.3f} {units})"
-    text = f"board bow kx {kx:+.2f} {units}, ky {ky:+.2f} {units}{s}"
-    if max(abs(kx), abs(ky)) > LARGE_MM:
-        text += (
-            f": the board is not flat (its middle stands {max(abs(kx), abs(ky)):.1f} {units} out of "
-            f"the plane of its edges); the solve models it, but a print that bows this much moves "
-            f"with temperature and humidity: {ADVICE}"
+    if std is not None and np.isfinite(std[k]):
+        s = f", ± {std[k]:.2g} {units}"
+    text = f"board bow {bow:.2f} {units} (how far the board's middle stands out of the plane of its edges{s})"
+    if bow > LARGE_MM:
+        return text + (
+            f": not flat (fine below {LARGE_MM:g} mm); the solve models it, but a print that bows "
+            f"this much moves with temperature and humidity: {ADVICE}"
         )
-    return text
+    return text + f": flat enough, below {LARGE_MM:g} mm"

@@ -43,6 +43,9 @@ TIPS = {
 }
 
 
+FOLD_PCT = 100.0  # a σ beyond it: the depth there means nothing, its digits neither
+
+
 @dataclass(frozen=True)
 class DepthSigmaMap:
     """σ (%) of the depth at *distance_m* per cell: ``sigma_pct[row, col]`` at pixel
@@ -80,8 +83,22 @@ class DepthSigmaMap:
             )
         return (
             f"predicted depth σ at {self.distance_m:.2g} m: {self.median_pct:.2g} % median over the view, "
-            f"up to {self.max_pct:.2g} %"
+            + self._worst()
         )
+
+    def _worst(self) -> str:
+        """The largest σ: "up to 7.7 %", or where σ passes 100 % (a depth not to trust) in words ("up to
+        6.2e+03 %" said nothing a technician could use)."""
+        if self.max_pct < FOLD_PCT:
+            return f"up to {self.max_pct:.2g} %"
+        over = np.nan_to_num(self.sigma_pct, nan=0.0) >= FOLD_PCT
+        inner = over[1:-1, 1:-1]
+        if not inner.any():  # the outer ring only: where the lens model folds
+            corners = not over[1:-1, :].any() and not over[:, 1:-1].any()
+            where = "at the corners" if corners else "at the edges"
+            return f"above {FOLD_PCT:.0f} % {where} of the view (the lens model folds there)"
+        n = f"{int(over.sum())} of {over.size}"
+        return f"above {FOLD_PCT:.0f} % in {n} cells (depth there is not to trust)"
 
     def bands(self) -> dict:
         """The median σ (%) of each third of the view, by name ("left third", …, "bottom third"),
@@ -185,10 +202,26 @@ def sigma_map_image(smap: DepthSigmaMap, width: int = 640, vmax: float | None = 
     return grid_image(s, smap.image_size, width, 0.0, top)
 
 
-def grid_image(values, image_size, width: int, lo: float, hi: float, diverging: bool = False) -> np.ndarray:
+def label_scale(shape, image_size, width: int, label_every: int = 1) -> float:
+    """cv2's font scale of the values grid_image writes: as large as a label's room allows (one
+    cell, or *label_every* cells across), at most 0.6 a cell."""
+    import cv2
+
+    ny, nx = shape
+    w, h = image_size
+    cw, ch = width / nx, width * h / w / ny
+    (w4, h4), _ = cv2.getTextSize("-0.00", cv2.FONT_HERSHEY_SIMPLEX, 1.0, 1)
+    k = max(1, int(label_every))
+    return max(0.25, min(0.85 * k * cw / w4, 0.45 * k * ch / h4, 0.6 * k))
+
+
+def grid_image(
+    values, image_size, width: int, lo: float, hi: float, diverging: bool = False, label_every: int = 1
+) -> np.ndarray:
     """A (rows, cols) grid of values over the view as a BGR image *width* px wide, each cell's
-    value written in it: viridis from *lo* to *hi*, or (*diverging*) blue below 0, red above,
-    white at 0 with ±*hi* the ends; grey where a value is NaN."""
+    value written in it (or, *label_every* k > 1, each k x k block's mean, k times larger:
+    the Compare tab's map shown small had tiny overlapping numbers): viridis from *lo* to *hi*, or
+    (*diverging*) blue below 0, red above, white at 0 with ±*hi* the ends; grey where NaN."""
     import cv2
 
     s = np.asarray(values, float)
@@ -209,17 +242,21 @@ def grid_image(values, image_size, width: int, lo: float, hi: float, diverging: 
     img = cv2.resize(col, (width, height), interpolation=cv2.INTER_NEAREST)
     ny, nx = s.shape
     cw, ch = width / nx, height / ny
-    (w4, h4), _ = cv2.getTextSize("-0.00", cv2.FONT_HERSHEY_SIMPLEX, 1.0, 1)
-    scale = max(0.25, min(0.85 * cw / w4, 0.45 * ch / h4, 0.6))
-    for r in range(ny):
-        for c in range(nx):
-            if not np.isfinite(s[r, c]):
+    k = max(1, int(label_every))
+    scale = label_scale(s.shape, image_size, width, k)
+    thick = 1 if scale < 1.0 else 2
+    for r0 in range(0, ny, k):
+        for c0 in range(0, nx, k):
+            block = s[r0 : r0 + k, c0 : c0 + k]
+            if not np.isfinite(block).any():
                 continue
-            text = short_value(s[r, c])
-            (tw, th), _ = cv2.getTextSize(text, cv2.FONT_HERSHEY_SIMPLEX, scale, 1)
-            org = (int(c * cw + (cw - tw) / 2), int(r * ch + (ch + th) / 2))
-            ink = (255, 255, 255) if dark[r, c] else (0, 0, 0)
-            cv2.putText(img, text, org, cv2.FONT_HERSHEY_SIMPLEX, scale, ink, 1, cv2.LINE_AA)
+            v = float(np.nanmean(block)) if k > 1 else float(block[0, 0])  # the block's mean
+            text = short_value(v)
+            (tw, th), _ = cv2.getTextSize(text, cv2.FONT_HERSHEY_SIMPLEX, scale, thick)
+            bw, bh = block.shape[1] * cw, block.shape[0] * ch
+            org = (int(c0 * cw + (bw - tw) / 2), int(r0 * ch + (bh + th) / 2))
+            ink = (255, 255, 255) if dark[r0 : r0 + k, c0 : c0 + k].mean() > 0.5 else (0, 0, 0)
+            cv2.putText(img, text, org, cv2.FONT_HERSHEY_SIMPLEX, scale, ink, thick, cv2.LINE_AA)
     return img
 
 

@@ -326,6 +326,9 @@ def diff_files(path_a, path_b, working_distance_m: float | None = None) -> Calib
     )
 
 
+PCT_FLOOR = 5e-4  # % of depth: below it a difference is float noise, printed as 0
+
+
 def summary_lines(d: CalibrationDiff) -> list[str]:
     """The diff for a person to read (``stereorig diff``, and after ``reestimate``/``correct``)."""
 
@@ -333,8 +336,17 @@ def summary_lines(d: CalibrationDiff) -> list[str]:
         s = fmt.format(c.value if abs(c.value) > 1e-12 else 0.0)  # not "-0.0000°"
         return s + (f" (σ {c.sigma:.2g}, {c.ratio:.1f} σ)" if np.isfinite(c.ratio) else " (no σ)")
 
+    when = _when(d.a_created)
+    head = f"{d.b_name} against {d.a_name}" + (f" (created {when})" if when else "")
+    if d.identical:  # not four lines of "3.71e-11 %" (float noise) before saying so
+        return [head, f"verdict: {d.verdict}"]
+
+    def pct(v: float, signed: str = "") -> str:
+        """A depth difference to 3 digits, 0 below what the file's digits carry (5e-4 %)."""
+        return f"{0.0 if abs(v) < PCT_FLOOR else v:{signed}.3g}"
+
     lines = [
-        f"{d.b_name} against {d.a_name}" + (f" (created {_when(d.a_created)})" if _when(d.a_created) else ""),
+        head,
         "rotation of the right camera: " + ", ".join(f"{c.name} " + ch(c, "{:+.4f}°") for c in d.rotation),
         f"baseline: {ch(d.baseline, '{:+.3f} mm')}, {d.baseline_pct:+.3f} %",
     ]
@@ -349,8 +361,8 @@ def summary_lines(d: CalibrationDiff) -> list[str]:
         )
         sig = f", σ {x.sigma_pct:.2g} %" if np.isfinite(x.sigma_pct) else ""
         lines.append(
-            f"  depth at {x.distance_m:g} m{tag}: {x.typical_pct:.3g} % median |difference| "
-            f"({x.median_pct:+.3g} % signed), {x.rms_pct:.3g} % RMS, {x.max_pct:.3g} % max{sig}"
+            f"  depth at {x.distance_m:g} m{tag}: {pct(x.typical_pct)} % median |difference| "
+            f"({pct(x.median_pct, '+')} % signed), {pct(x.rms_pct)} % RMS, {pct(x.max_pct)} % max{sig}"
             if np.isfinite(x.rms_pct)
             else f"  depth at {x.distance_m:g} m{tag}: not seen by both cameras"
         )

@@ -88,8 +88,8 @@ class CalibratePage(Page):
         self.tabs.shown.connect(self.calibrated.emit)
         main.addWidget(self.tabs, 1)
         self.sigma_map, self.compare = DepthSigmaMapView(), CalibrationDiffView()
-        self.tabs.addTab(self.sigma_map, "Depth σ map")
-        self.tabs.addTab(self.compare, "Compare")
+        self.tabs.add_tab(self.sigma_map, "σ map", "depth σ map: where the calibration is weak")
+        self.tabs.add_tab(self.compare, "Compare", "compare with another calibration file")
         t = self.tabs  # the tabs' parts, where tests and the screenshots reach them
         self.chart, self.residuals, self.extrinsics = t.chart, t.residuals, t.extrinsics
         self.crossval, self.params, self.rect_view, self.depth_plot = (

@@ -10,6 +10,8 @@ from PySide6 import QtCore, QtWidgets
 from stereorig.gui.jobs import start_job
 from stereorig.gui.widgets.image_pane import ImagePane
 
+LABEL_EVERY = 2  # one number per 2x2 cells, twice as large: 12x8 numbers shown small overlapped
+
 
 def prepare(current, path, working_distance_m=None, width: int = 560):
     """(diff, image of its depth difference at the working distance) of the calibration file at
@@ -31,7 +33,8 @@ def prepare(current, path, working_distance_m=None, width: int = 560):
     dd = d.depth_at(working_distance_m) if working_distance_m else None
     dd = dd or d.depth_at(2.0) or d.depth[0]
     top = dd.max_pct if np.isfinite(dd.max_pct) and dd.max_pct > 0 else 1.0
-    return d, dd, grid_image(dd.pct, current.image_size, width, -top, top, diverging=True)
+    img = grid_image(dd.pct, current.image_size, width, -top, top, diverging=True, label_every=LABEL_EVERY)
+    return d, dd, img
 
 
 class CalibrationDiffView(QtWidgets.QWidget):
@@ -122,9 +125,10 @@ class CalibrationDiffView(QtWidgets.QWidget):
         h = self.table.horizontalHeader().height() + self.table.verticalHeader().length()
         h += 2 * self.table.frameWidth() + 4
         self.table.setFixedHeight(h)
+        top = depth.max_pct if np.isfinite(depth.max_pct) and depth.max_pct > 0 else 1.0
         self.map_title.setText(
             f"★ depth at {depth.distance_m:g} m through the current calibration minus through "
-            f"{d.a_name} (red: farther, blue: nearer)"
+            f"{d.a_name}, in % of the depth (red: farther, blue: nearer; the colours end at ±{top:.2g} %)"
         )
         self.pane.set_image(image)
 

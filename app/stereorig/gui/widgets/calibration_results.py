@@ -42,29 +42,40 @@ class CalibrationResults(QtWidgets.QTabWidget):
         el = QtWidgets.QVBoxLayout(errors_tab)
         el.addWidget(self.chart, 2)
         el.addWidget(self.residuals, 3)
-        self.addTab(errors_tab, "Errors and residuals")
+        # short names: eight tabs fit 764 px at 1366x768 ("Depth σ m…" was cut, "Compare" hidden);
+        # the tooltip says each in full
+        self.add_tab(errors_tab, "Errors", "per-pair reprojection errors and residuals")
         self.extrinsics = ExtrinsicsView()
-        self.addTab(self.extrinsics, "Extrinsics")
+        self.add_tab(self.extrinsics, "Extrinsics", "the cameras and the board poses in 3D")
         self.params = ParameterTable()
         params_tab = QtWidgets.QWidget()
         pl = QtWidgets.QVBoxLayout(params_tab)
         pl.setContentsMargins(0, 0, 0, 0)
         self.bow_label = QtWidgets.QLabel("")  # the board's bow, with advice when it is large
         self.bow_label.setWordWrap(True)
+        self.bow_label.setMargin(4)
         pl.addWidget(self.bow_label)
         pl.addWidget(self.params, 1)
-        self.addTab(params_tab, "Parameters")
+        self.add_tab(params_tab, "Parameters", "each parameter with its σ, and the board's bow")
         rect_tab = QtWidgets.QWidget()
         rl = QtWidgets.QVBoxLayout(rect_tab)
         self.rect_label = QtWidgets.QLabel("")
         self.rect_view = ImagePane("rectified pair")
         rl.addWidget(self.rect_label)
         rl.addWidget(self.rect_view, 1)
-        self.addTab(rect_tab, "Rectification")
+        self.add_tab(rect_tab, "Rectification", "a pair rectified: the rows should match")
         self.depth_plot = DepthResolutionPlot()
-        self.addTab(self.depth_plot, "Depth resolution")
+        self.add_tab(self.depth_plot, "Depth resolution", "how fine depth is over distance")
         self.crossval = CrossValidationPlot()
-        self.addTab(self.crossval, "Cross-validation")
+        self.add_tab(
+            self.crossval, "Cross-check", "cross-validation: two halves of the pairs, calibrated apart"
+        )
+
+    def add_tab(self, widget, name: str, tip: str) -> int:
+        """Add a tab of a short *name*, *tip* its tooltip."""
+        i = self.addTab(widget, name)
+        self.setTabToolTip(i, tip[0].upper() + tip[1:])
+        return i
 
     def show_outcome(self, outcome, residuals=None, first_view=None):
         self.outcome = outcome
@@ -163,7 +174,7 @@ def bow_text(calib) -> str:
     if calib.board_warp_mm is None:
         return "Board: taken as flat (the bow was not solved)."
     std = (calib.std.get("board.kx_mm", float("nan")), calib.std.get("board.ky_mm", float("nan")))
-    text = advice(calib.board_warp_mm, std)
+    text = advice(calib.board_warp_mm, std).replace(" mm", "\u00a0mm")  # "0.3 / mm" not split
     return text[0].upper() + text[1:] + "."
 
 
