@@ -10,6 +10,8 @@ import tempfile
 import threading
 import time
 
+import numpy as np
+
 os.environ.setdefault("STEREORIG_CONFIG_DIR", tempfile.mkdtemp())
 
 
@@ -47,6 +49,79 @@ def _xserver_cpu() -> float:
     return total
 
 
+class _Timers:
+    """Per-call wall and GUI-thread CPU milliseconds of the GUI thread's stages (--profile): the
+    Depth step's drawing calls and the paint events of its views, wrapped before the window is
+    made (PySide looks the overrides up on the class)."""
+
+    def __init__(self):
+        self.on = False
+        self.acc: dict = {}
+
+    def wrap(self, cls, name: str, label: str):
+        orig = getattr(cls, name, None)
+        if orig is None:  # an older version of the window (A/B runs)
+            return
+        timers = self
+
+        def timed(*a, **k):
+            if not timers.on:
+                return orig(*a, **k)
+            t, c = time.perf_counter(), time.thread_time()
+            try:
+                return orig(*a, **k)
+            finally:
+                n, w, cpu = timers.acc.get(label, (0, 0.0, 0.0))
+                timers.acc[label] = (n + 1, w + time.perf_counter() - t, cpu + time.thread_time() - c)
+
+        setattr(cls, name, timed)
+
+    def summary(self, dt: float) -> dict:
+        return {
+            k: {"per_s": round(n / dt, 1), "wall_ms": round(1e3 * w / n, 2), "cpu_ms": round(1e3 * c / n, 2)}
+            for k, (n, w, c) in sorted(self.acc.items(), key=lambda kv: -kv[1][2])
+        }
+
+
+def _instrument() -> _Timers:
+    from stereorig.gui.pages.depth_page import DepthPage
+    from stereorig.gui.widgets import cloud_view, disparity_view, gl_view, health_panel, image_pane
+    from stereorig.gui.widgets.depth_readout import DepthReadout
+
+    t = _Timers()
+    t.wrap(DepthPage, "refresh_view", "refresh_view (all of it)")
+    t.wrap(image_pane.ImagePane, "set_image", "left image set")
+    t.wrap(disparity_view.DisparityView, "set_disparity", "disparity set")
+    t.wrap(disparity_view.DisparityView, "show_measurements", "measurement labels")
+    t.wrap(cloud_view.CloudView, "set_cloud", "cloud set (upload queued)")
+    t.wrap(cloud_view.CloudView, "set_points", "cloud points set (upload queued)")
+    t.wrap(DepthReadout, "show_frame", "read-outs")
+    t.wrap(DepthReadout, "show_hud", "HUD")
+    t.wrap(health_panel.HealthPanel, "show_reading", "health reading shown")
+    t.wrap(image_pane.ImagePane, "paintEvent", "left image paint")
+    t.wrap(disparity_view.DisparityView, "paintEvent", "disparity paint")
+    t.wrap(gl_view.GLViewWindow, "paintGL", "3D paint (GL calls)")
+    t.wrap(gl_view.GLViewWindow, "paintEvent", "3D paint event (GL + upload)")
+    for extra in ("colours",):
+        from stereorig.gui.widgets.colour_options import ColourOptions
+
+        t.wrap(ColourOptions, extra, "colours for the range")
+    return t
+
+
+def _drawn_sizes(page) -> dict:
+    """The sizes the left view and the disparity colours were last drawn at, and the views'."""
+    out = {}
+    for name, pane in (("left", page.left_view), ("disparity", page.disparity)):
+        img = pane.image.image
+        vb = pane.view.sceneBoundingRect()
+        out[name] = {
+            "image": f"{img.shape[1]}x{img.shape[0]}" if img is not None else None,
+            "view": f"{round(vb.width())}x{round(vb.height())}",
+        }
+    return out
+
+
 def _calls(win) -> int:
     """Frames the Depth step's workers have taken so far."""
     return win.page("depth").job.calls
@@ -63,6 +138,15 @@ def main() -> int:
     ap.add_argument("--scale", type=float, default=1.0, help="match at this fraction of the resolution")
     ap.add_argument("--nice", type=int, default=None, help="the workers' nice increment (default: the app's)")
     ap.add_argument("--workers", type=int, default=None, help="frame-parallel workers (default: the app's)")
+    ap.add_argument("--profile", action="store_true", help="per-stage GUI thread timings")
+    ap.add_argument("--cprofile", default=None, help="write the GUI thread's cProfile stats here")
+    ap.add_argument(
+        "--headless",
+        type=int,
+        default=0,
+        help="also time the headless loop (stereorig bench's) on this many frames before and after "
+        "the window's runs, in the same process",
+    )
     args = ap.parse_args()
     w_, h_ = (int(v) for v in args.size.split("x"))
 
@@ -79,6 +163,25 @@ def main() -> int:
 
     if args.workers is not None:
         DepthPage.WORKERS = args.workers
+    timers = _instrument() if args.profile else None
+    headless: list = []
+
+    def time_headless():
+        """The live loop without the window (core.bench.run_bench, as `stereorig bench`)."""
+        if args.headless <= 0:
+            return
+        import cv2
+
+        from stereorig.core.bench import run_bench
+
+        src = SyntheticRig(width=w_, height=h_)
+        params = preset(args.preset, num_disparities=args.disparities, scale=args.scale)
+        threads = cv2.getNumThreads()
+        r = run_bench(src, src.true_calibration(), params, frames=args.headless, workers=DepthPage.WORKERS)
+        cv2.setNumThreads(threads)
+        headless.append({"fps": round(r["fps"], 2), "matcher_only_fps": round(r["matcher_only_fps"], 2)})
+
+    time_headless()
     app = make_app()
     win = MainWindow(settings={}, warnings=[], autostart=False)
     win.resize(1400, 860)
@@ -145,6 +248,9 @@ def main() -> int:
             calls=_calls(win),
             x=_xserver_cpu(),
         )
+        if timers is not None:
+            timers.acc.clear()
+            timers.on = True
         QtCore.QTimer.singleShot(int(args.seconds * 1000), finish)
 
     def finish():
@@ -178,12 +284,19 @@ def main() -> int:
                 if v - rec["cpu"].get(k, 0.0) > 0.01 * dt
             },
             "x_server_cpu_pct": round(100 * (_xserver_cpu() - rec["x"]) / dt, 1),
-            "cloud_points": page.cloud.points,
+            "cloud_points": page.cloud.points,  # drawn (within the 3D view's budget)
+            "cloud_points_built": getattr(page.cloud, "cloud_points", page.cloud.points),
+            "drawn_sizes": _drawn_sizes(page),
+            # the workers' time making what is drawn (images at view size, the 3D view's points)
+            "drawing_ms": round(page.last.drawn.ms, 2) if getattr(page.last, "drawn", None) else None,
             "event_loop_gap_ms_max": round(1e3 * max(rec["gaps"]), 1) if rec["gaps"] else None,
             "event_loop_gap_ms_p99": round(1e3 * float(np.percentile(rec["gaps"], 99)), 1)
             if rec["gaps"]
             else None,
         }
+        if timers is not None:
+            timers.on = False
+            out[key]["gui_thread_ms"] = timers.summary(dt)
         plan.pop(0)
         if plan:
             begin()
@@ -191,8 +304,21 @@ def main() -> int:
             app.quit()
 
     QtCore.QTimer.singleShot(500, begin)
-    app.exec()
+    if args.cprofile:
+        import cProfile
+
+        prof = cProfile.Profile()
+        prof.runcall(app.exec)
+        prof.dump_stats(args.cprofile)
+    else:
+        app.exec()
     win.close()
+    time_headless()
+    if headless:
+        fps = float(np.mean([h["fps"] for h in headless]))
+        out["headless"] = {"runs": headless, "fps": round(fps, 2), "ms_per_frame": round(1e3 / fps, 1)}
+        for key in ("with_3d", "without_3d"):
+            out[key]["shown_over_headless"] = round(out[key]["shown_fps"] / fps, 2)
     print(json.dumps(out, indent=1))
     return 0
 

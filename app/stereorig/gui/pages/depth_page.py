@@ -9,6 +9,7 @@ from PySide6 import QtCore, QtGui, QtWidgets
 
 from stereorig.core.acquire.live import ShownStats, default_workers
 from stereorig.core.calibrate.health import HealthMonitor
+from stereorig.core.depth.display import FrameDrawing
 from stereorig.core.depth.live import DepthFrame, DepthJob
 from stereorig.core.depth.pipeline import PipelineOptions
 from stereorig.core.depth.scene import save_scene
@@ -19,7 +20,7 @@ from stereorig.gui.widgets.cloud_options import CloudOptions
 from stereorig.gui.widgets.cloud_view import CloudView
 from stereorig.gui.widgets.colour_options import ColourOptions
 from stereorig.gui.widgets.depth_readout import DepthReadout
-from stereorig.gui.widgets.disparity_view import DisparityView
+from stereorig.gui.widgets.disparity_view import DisparityView, screen_factor
 from stereorig.gui.widgets.health_panel import HealthPanel
 from stereorig.gui.widgets.image_pane import ImagePane
 from stereorig.gui.widgets.matcher_panel import MatcherPanel
@@ -39,6 +40,9 @@ class DepthPage(Page):
         super().__init__(rig=rig, bridge=bridge, parent=parent)
         # the consumer the live loop runs (a core object: the page only sets it and draws)
         self.job = DepthJob(rig.matcher, PipelineOptions(make_cloud=True))
+        # what the window draws of each frame (images at their on-screen size, the 3D view's
+        # points within its budget), made in the same workers, not on the GUI thread
+        self.drawing = FrameDrawing(self.job)
         self.frozen = False
         self.last: DepthFrame | None = None
         outer = QtWidgets.QHBoxLayout(self)
@@ -215,7 +219,7 @@ class DepthPage(Page):
 
     def activate(self):
         self.job.set_calibration(self.rig.calibration)
-        self.rig.start_consumer(self.KEY, self.job, workers=self.WORKERS)
+        self.rig.start_consumer(self.KEY, self.drawing, workers=self.WORKERS)
         self.health_monitor.set_calibration(self.rig.calibration)
         self.health.visit()
         self.rig.start_consumer(self.HEALTH, self.health_monitor)
@@ -256,14 +260,34 @@ class DepthPage(Page):
         if self.on_shown is not None:
             self.on_shown(item)
 
-    def _show(self, item: DepthFrame):
-        r = item.result
-        self.left_view.set_image(r.view, size=r.disparity.shape[::-1])
+    def _show(self, item: DepthFrame, full: bool = False):
+        """Draw a frame: what the workers made for drawing (item.drawn), or with *full* (a
+        frozen frame, which may be zoomed into) the full-size images."""
+        r, d = item.result, None if full else item.drawn
+        size = r.disparity.shape[::-1]
+        if d is not None:
+            self.left_view.set_image(d.left, size=size, rgb=True)
+        else:
+            self.left_view.set_image(r.view, size=size)
         colour, drange = self.colours.colours(r, self.params)
-        self.disparity.set_disparity(r.disparity, colour, self.job.geometry, drange, self.colours.cmap)
-        if r.cloud is not None and self.cloud.isVisible():  # the job builds clouds at the 3D rate
-            self.cloud.set_cloud(r.cloud.xyz, r.cloud.rgb)
+        # the loop's own colours are drawn as the worker made them; another range or map is
+        # coloured here (display.shown_colours)
+        rgb = d.colour if d is not None and colour is r.colour else None
+        self.disparity.set_disparity(
+            r.disparity, colour, self.job.geometry, drange, self.colours.cmap, rgb=rgb
+        )
+        if self.cloud.isVisible():  # the job builds clouds at the 3D rate
+            if d is not None and d.cloud_pos is not None:
+                self.cloud.set_points(d.cloud_pos, d.cloud_rgba, d.cloud_points)
+            elif r.cloud is not None:
+                self.cloud.set_cloud(r.cloud.xyz, r.cloud.rgb)
         self.disparity.show_measurements(*self.readouts.show_frame(item, self.mode.currentIndex() == 0))
+        self._tell_view_sizes()
+
+    def _tell_view_sizes(self):
+        """How much smaller than full size the views are on screen now, for the next frames."""
+        self.drawing.set_factor("left", screen_factor(self.left_view, self.left_view.view))
+        self.drawing.set_factor("colour", screen_factor(self.disparity, self.disparity.view))
 
     def record_measurement(self) -> int | None:
         """Add the current read-out to the list (copyable); returns its row."""
@@ -282,6 +306,8 @@ class DepthPage(Page):
         self.shown_stats.reset()
         self.freeze_button.setText("Resume (Space)" if on else "Freeze (Space)")
         if on:
+            if self.last is not None:  # a frozen frame is inspected, zoomed in: every pixel
+                self._show(self.last, full=True)
             row = self.record_measurement()
             if self.last is not None and self.last.measured_index != self.last.result.index:
                 # it carried an earlier frame's measurement: the frame's own replaces it, in the

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 from PySide6 import QtWidgets
 
+from stereorig.core.depth.display import DRAW_POINTS
+
 
 class CloudOptions(QtWidgets.QGroupBox):
     def __init__(self, *, job, cloud, parent=None):
@@ -14,6 +16,11 @@ class CloudOptions(QtWidgets.QGroupBox):
         cf = QtWidgets.QFormLayout(self)
         self.max_depth = QtWidgets.QDoubleSpinBox(minimum=0.2, maximum=50, value=5.0, suffix=" m")
         self.step = QtWidgets.QSpinBox(minimum=1, maximum=16, value=2)
+        self.step.setToolTip(
+            "Every n-th pixel's point in the cloud. The 3D view draws at most "
+            f"{DRAW_POINTS} of them (every k-th), as software OpenGL draws each one; a saved "
+            "scene's cloud has every pixel's point."
+        )
         self.point_size = QtWidgets.QDoubleSpinBox(minimum=0.5, maximum=10, value=2, singleStep=0.5)
         self.x_crop = QtWidgets.QDoubleSpinBox(minimum=0, maximum=50, value=0, suffix=" m")
         self.x_crop.setSpecialValueText("no x crop")

@@ -1,5 +1,6 @@
 """CloudView: the point cloud in 3D (metres), coloured from the left image, with axes and a floor
-grid. New frames replace the points only: the viewpoint the user chose stays put."""
+grid. New frames replace the points only: the viewpoint the user chose stays put. At most
+``budget`` points are drawn (every k-th of the cloud's; software OpenGL draws each one)."""
 
 from __future__ import annotations
 
@@ -8,12 +9,11 @@ import pyqtgraph as pg
 import pyqtgraph.opengl as gl
 from PySide6 import QtWidgets
 
+from stereorig.core.depth.display import DRAW_POINTS, drawn_cloud, to_gl
+from stereorig.core.depth.pointcloud import PointCloud
 from stereorig.gui.widgets.gl_view import GLView
 
-
-def to_gl(xyz: np.ndarray) -> np.ndarray:
-    """OpenCV camera axes (x right, y down, z forward) to a y-up scene: (x, z, -y)."""
-    return np.stack([xyz[:, 0], xyz[:, 2], -xyz[:, 1]], -1)
+__all__ = ["CloudView", "to_gl"]
 
 
 class CloudView(QtWidgets.QWidget):
@@ -25,7 +25,9 @@ class CloudView(QtWidgets.QWidget):
         self.host = None  # GLView, created when first shown (GL start-up costs ~0.1 s)
         self.scatter = None
         self.point_size = 2.0
-        self.points = 0
+        self.points = 0  # points drawn
+        self.cloud_points = 0  # points of the cloud they were taken from
+        self.budget = DRAW_POINTS
 
     @property
     def view(self):
@@ -56,18 +58,26 @@ class CloudView(QtWidgets.QWidget):
             self._lay.addWidget(self.host)
 
     def set_cloud(self, xyz: np.ndarray, rgb: np.ndarray | None):
+        """Draw a cloud (metres, OpenCV camera axes; RGB uint8 colours or None): at most
+        ``budget`` of its points."""
         if self.scatter is None or self.view is None:
             return
-        if len(xyz) == 0:  # nothing left (a depth cut nearer than the scene): no stale points
+        pos, rgba = drawn_cloud(PointCloud(np.asarray(xyz, np.float32), rgb), self.budget)
+        self.set_points(pos, rgba, len(xyz))
+
+    def set_points(self, pos: np.ndarray, rgba: np.ndarray, cloud_points: int | None = None):
+        """Draw points already in the scene's axes with RGBA colours 0-1, both float32 (as
+        core.depth.display.drawn_cloud makes them in the live loop's worker): no conversion here."""
+        if self.scatter is None or self.view is None:
+            return
+        self.cloud_points = len(pos) if cloud_points is None else int(cloud_points)
+        if len(pos) == 0:  # nothing left (a depth cut nearer than the scene): no stale points
             self.scatter.setVisible(False)
             self.points = 0
             return
         self.scatter.setVisible(True)
-        col = np.ones((len(xyz), 4), np.float32)
-        if rgb is not None:
-            col[:, :3] = rgb.astype(np.float32) / 255.0
-        self.scatter.setData(pos=to_gl(xyz), color=col, size=self.point_size)
-        self.points = len(xyz)
+        self.scatter.setData(pos=pos, color=rgba, size=self.point_size)
+        self.points = len(pos)
 
     def camera(self) -> dict:
         if self.view is None:

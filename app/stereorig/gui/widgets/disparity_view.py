@@ -24,6 +24,19 @@ class _DisparityAxis(pg.AxisItem):
         return out
 
 
+def screen_factor(widget, view: pg.ViewBox) -> float:
+    """Image pixels (of the view's coordinates) per device pixel of the screen, at least 1: how
+    much smaller than full size an image in *view* may be drawn without losing a pixel shown
+    (zoomed in, 1)."""
+    try:
+        sx, sy = view.viewPixelSize()
+    except Exception:  # not laid out yet
+        return 1.0
+    dpr = widget.devicePixelRatioF() or 1.0
+    f = min(abs(sx), abs(sy)) / dpr
+    return f if np.isfinite(f) and f > 1.0 else 1.0
+
+
 class DisparityView(pg.GraphicsLayoutWidget):
     roiChanged = QtCore.Signal(tuple)  # (x, y, w, h) rectified pixels
     pointsChanged = QtCore.Signal(list)  # [(x, y), ...] up to two
@@ -128,15 +141,25 @@ class DisparityView(pg.GraphicsLayoutWidget):
         else:
             self.size_label.setVisible(False)
 
-    def set_disparity(self, disp: np.ndarray, colour_bgr: np.ndarray, geometry, drange, cmap: str = "turbo"):
+    def set_disparity(
+        self,
+        disp: np.ndarray,
+        colour_bgr: np.ndarray,
+        geometry,
+        drange,
+        cmap: str = "turbo",
+        rgb: np.ndarray | None = None,
+    ):
+        """*rgb*: *colour_bgr* as drawn, RGB and at most the view's on-screen size (made in the
+        live loop's worker, core.depth.display.FrameDrawing); without it *colour_bgr* is drawn."""
         if geometry is not self.geometry:
             self.bar_plot.getAxis("right").depth_of = None  # relabel for the new calibration
         self.disp, self.geometry = disp, geometry
-        self.image.setImage(
-            cv2.cvtColor(colour_bgr, cv2.COLOR_BGR2RGB), autoLevels=False, levels=None
-        )  # uint8 RGB: no rescaling, no copy (cvtColor is 60x faster than a numpy flip)
+        if rgb is None:  # cvtColor is 60x faster than a numpy flip
+            rgb = cv2.cvtColor(colour_bgr, cv2.COLOR_BGR2RGB)
+        self.image.setImage(rgb, autoLevels=False, levels=None)  # uint8 RGB: no rescaling, no copy
         size = (disp.shape[1], disp.shape[0])
-        shape = colour_bgr.shape[1::-1]  # smaller than the disparity when matched below scale 1
+        shape = rgb.shape[1::-1]  # smaller than the disparity when matched below scale 1 or drawn smaller
         if (size, shape) != (self._size, getattr(self, "_shape", None)):
             self.image.setRect(QtCore.QRectF(0, 0, *size))  # colours over the full-size grid
             self._shape = shape

@@ -34,16 +34,20 @@ class ImagePane(pg.GraphicsLayoutWidget):
         next set_image shows one again."""
         self.image.setVisible(False)
 
-    def set_image(self, bgr: np.ndarray | None, size: tuple[int, int] | None = None):
+    def set_image(self, bgr: np.ndarray | None, size: tuple[int, int] | None = None, rgb: bool = False):
         """Show *bgr*; *size* (width, height): the pixel grid it stands for when it is smaller
-        (the live Depth view matched below scale 1), so that overlays, boxes and the mouse stay
-        in full-size pixels."""
+        (the live Depth view matched below scale 1, or drawn at its on-screen size), so that
+        overlays, boxes and the mouse stay in full-size pixels. *rgb*: the image is RGB already
+        (made so in a worker)."""
         if bgr is None:
             return
         # cvtColor: 0.03 ms at 640x480 where numpy's reversed-stride copy took 1.9 ms; uint8 RGB
         # is drawn as a QImage without rescaling or another copy
-        rgb = cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB) if bgr.ndim == 3 else np.ascontiguousarray(bgr)
-        self.image.setImage(rgb, autoLevels=False, levels=None)
+        if rgb:
+            drawn = bgr
+        else:
+            drawn = cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB) if bgr.ndim == 3 else np.ascontiguousarray(bgr)
+        self.image.setImage(drawn, autoLevels=False, levels=None)
         self.image.setVisible(True)
         shape = (bgr.shape[1], bgr.shape[0])
         size = tuple(size) if size is not None else shape

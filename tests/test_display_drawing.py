@@ -1,0 +1,75 @@
+"""What the Depth step draws, made in the live loop's workers (core.depth.display, issue 27):
+the images at their on-screen size and the 3D view's points within a budget. The depth maps and
+the cloud themselves are not touched."""
+
+import cv2
+import numpy as np
+
+from stereorig.core.colour import colourise
+from stereorig.core.depth.display import DRAW_POINTS, budget_points, drawn_cloud, drawn_image, drawn_size
+from stereorig.core.depth.pointcloud import PointCloud
+
+
+def _scene(w=1280, h=720):
+    from stereorig.core.acquire.synthetic import SyntheticRig
+
+    rig = SyntheticRig(width=w, height=h)
+    rig.open()
+    try:
+        return rig.read()
+    finally:
+        rig.close()
+
+
+def test_the_drawn_cloud_is_its_own_points_within_the_budget():
+    rng = np.random.default_rng(1)
+    n = 73549  # a 1280x720 frame's cloud at decimation 2 (scripts/gui_bench.py)
+    xyz = np.column_stack([rng.uniform(-2, 2, n), rng.uniform(-1, 1, n), rng.uniform(0.5, 5, n)])
+    xyz = xyz.astype(np.float32)
+    rgb = rng.integers(0, 256, (n, 3), dtype=np.uint8)
+    pos, rgba = drawn_cloud(PointCloud(xyz, rgb))
+    assert DRAW_POINTS // 2 < len(pos) <= DRAW_POINTS
+    # the same points, unmoved: back from the y-up scene (x, z, -y) they are the cloud's every k-th
+    k = budget_points(n, DRAW_POINTS).step
+    back = np.column_stack([pos[:, 0], -pos[:, 2], pos[:, 1]])
+    np.testing.assert_array_equal(back, xyz[::k])
+    np.testing.assert_allclose(rgba[:, :3] * 255, rgb[::k], atol=1e-3)
+    assert np.all(rgba[:, 3] == 1)
+    assert pos.dtype == rgba.dtype == np.float32
+    # spread over the whole cloud, not a part of it
+    for a in range(3):
+        lo, hi = np.percentile(xyz[:, a], [1, 99])
+        dlo, dhi = np.percentile(back[:, a], [1, 99])
+        assert abs(dlo - lo) < 0.02 * (hi - lo) and abs(dhi - hi) < 0.02 * (hi - lo)
+    small = PointCloud(xyz[:500], None)  # under the budget: every point, white
+    pos, rgba = drawn_cloud(small)
+    assert len(pos) == 500 and np.all(rgba == 1)
+
+
+def test_a_camera_image_drawn_smaller_is_the_image_downscaled():
+    left = _scene(640, 360).left
+    full_rgb = cv2.cvtColor(left, cv2.COLOR_BGR2RGB)
+    for factor in (1.0, 1.47, 2.0, 2.9, 4.0):
+        drawn = drawn_image(left, factor)
+        size = drawn_size(left.shape, factor)
+        assert drawn.shape == (size[1], size[0], 3)
+        ref = cv2.resize(full_rgb, size, interpolation=cv2.INTER_AREA)
+        # measured (640x360 synthetic scene): 0 at factors 1 and 2, 0.25-1.23 of 255 in the
+        # mean at 1.47, 2.9 and 4 (halved by area, then linear)
+        assert np.abs(drawn.astype(int) - ref).mean() < 2.0, factor
+    assert drawn_image(left, 0.5).shape == full_rgb.shape  # never enlarged
+
+
+def test_drawn_disparity_colours_are_the_maps_colours():
+    rng = np.random.default_rng(2)
+    disp = cv2.resize(rng.uniform(0, 128, (45, 80)).astype(np.float32), (1280, 720))
+    disp[100:200, 300:500] = np.nan
+    bgr = colourise(disp, 0, 128, "turbo")
+    drawn = drawn_image(bgr, 3.1, nearest=True)
+    assert drawn.shape == (232, 413, 3)
+
+    def packed(rgb):
+        return np.unique(rgb.reshape(-1, 3).astype(np.int32) @ np.array([65536, 256, 1]))
+
+    own = packed(bgr[..., ::-1])
+    assert np.isin(packed(drawn), own).all()  # no blended colour off the map
