@@ -596,7 +596,8 @@ def test_matched_at_half_scale_the_views_cover_the_full_grid_and_nothing_full_si
     import cv2
 
     assert cv2.imread(str(tmp_path / "scene" / "rect_left.png")).shape == (480, 640, 3)
-    assert cv2.imread(str(tmp_path / "scene" / "rect_right.png"), cv2.IMREAD_UNCHANGED).shape == (480, 640)
+    # both views in colour (rect_right.png was grey beside a colour rect_left.png)
+    assert cv2.imread(str(tmp_path / "scene" / "rect_right.png"), cv2.IMREAD_UNCHANGED).shape == (480, 640, 3)
     window.rig.set_matcher(replace(window.rig.matcher, scale=1.0))
 
 

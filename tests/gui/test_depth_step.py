@@ -234,5 +234,5 @@ def test_the_readout_says_what_sets_the_plus_minus(stepped_window, qtbot):
     pull(w)
     b = page.last.box
     assert b is not None and b.sigma_decided_by in ("noise", "texture", "calibration")
-    assert "± set by the " in page.readout.text()
+    assert "; ± from " in page.readout.text()
     assert page.readout.toolTip() == b.sigma_reason and "±" in b.sigma_reason

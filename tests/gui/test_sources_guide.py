@@ -10,7 +10,7 @@ import re
 
 import cv2
 import numpy as np
-from PySide6 import QtCore, QtWidgets
+from PySide6 import QtWidgets
 
 from stereorig.gui.pages.rig_page import KINDS
 
@@ -145,28 +145,21 @@ def test_a_new_session_shows_nothing_of_the_previous_one(window, qtbot, tmp_path
     assert page.session_label.text().startswith("0 pairs")
 
 
-def test_import_leads_with_one_folder_and_the_dialogs_name_their_folder(window, qtbot, tmp_path):
+def test_import_leads_with_one_folder_and_the_dialogs_name_their_folder(window, monkeypatch, tmp_path):
     box = window.page("capture").session_box
     first = box.import_menu.actions()[0].text()
     assert "one folder" in first and "both cameras" in first
     seen = []
+    fd = QtWidgets.QFileDialog
 
-    def answer():
-        dlg = QtWidgets.QApplication.activeModalWidget()
-        if not isinstance(dlg, QtWidgets.QFileDialog):
-            QtCore.QTimer.singleShot(50, answer)
-            return
-        seen.append(
-            (dlg.labelText(QtWidgets.QFileDialog.LookIn), dlg.labelText(QtWidgets.QFileDialog.Accept))
-        )
+    def answer(dlg):  # the dialog as shown (no modal loop): accept the first, cancel the second
+        seen.append((dlg.labelText(fd.LookIn), dlg.labelText(fd.Accept)))
         if len(seen) == 1:
             dlg.selectFile(str(tmp_path))
-            dlg.accept()
-            QtCore.QTimer.singleShot(50, answer)
-        else:
-            dlg.reject()
+            return QtWidgets.QDialog.Accepted
+        return QtWidgets.QDialog.Rejected
 
-    QtCore.QTimer.singleShot(50, answer)
+    monkeypatch.setattr(fd, "exec", answer)
     box.import_two_folders_dialog()
     assert len(seen) == 2
     # the two dialogs told apart in their own body, not only the title a bare X server hides

@@ -64,7 +64,7 @@ class DepthReadout(QtWidgets.QWidget):
             text.append(
                 f"box: distance {b.distance_m:.3f} ± {distance_sigma_m(b):.3f} m from the left camera "
                 f"(depth {b.depth_m:.3f} m), {100 * b.valid_fraction:.0f} % valid"
-                + (f"; ± set by the {SIGMA_BY[b.sigma_decided_by]}" if b.sigma_decided_by in SIGMA_BY else "")
+                + (f"; ± from {SIGMA_BY[b.sigma_decided_by]}" if b.sigma_decided_by in SIGMA_BY else "")
             )
             # the whole sentence (what would shrink the ±) where the pointer asks for it
             self.readout.setToolTip(b.sigma_reason if b.sigma_decided_by in SIGMA_BY else "")
@@ -145,7 +145,9 @@ class DepthReadout(QtWidgets.QWidget):
             hint.hide()
 
 
-SIGMA_BY = {"noise": "image noise", "texture": "match", "calibration": "calibration"}
+# what sets a box's ±, short enough that the read-out keeps its two lines at 1366 (the whole
+# sentence is the read-out's tooltip)
+SIGMA_BY = {"noise": "noise", "texture": "match", "calibration": "calibration"}
 
 
 def line_px(pixel_size: int | None, bold: bool = False, monospace: bool = False) -> int:
