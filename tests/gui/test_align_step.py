@@ -87,3 +87,20 @@ def test_too_few_consistent_matches_show_no_number(stepped_window, tmp_path):
     assert g.advice.text().startswith("Too few consistent matches (")
     assert "hold the board in view" in g.advice.text()
     assert "None of the 1 still pair(s)" in g.basis.text()
+
+
+def test_a_reading_of_the_calibration_before_is_never_shown_green(stepped_window):
+    """After a source change dropped the synthetic truth, the health line said "calibration still
+    fits: 0.00 px" in green beside "no calibration" (the old calibration's last reading)."""
+    from stereorig.core.calibrate.health import HealthReport
+
+    w = stepped_window
+    w.steps.setCurrentRow(1)
+    page = w.page("align")
+    old = w.rig.calibration
+    reading = HealthReport(0.0, 336, 0.01, 0.0, "calibration still fits: 0.00 px", old)
+    page.health.show_reading(reading)
+    assert "still fits" in page.health.line.text()
+    w.rig.set_calibration(None)
+    page.health.show_reading(reading)  # the consumer's last reading, peeked again
+    assert "still fits" not in page.health.line.text() and "#188038" not in page.health.line.styleSheet()

@@ -100,6 +100,11 @@ class HealthPanel(QtWidgets.QGroupBox):
     def show_reading(self, reading):
         """A HealthReport, the sentence why there is none, or None (no calibration of this size)."""
         self.reading = reading
+        made_with = getattr(reading, "calibration", None)
+        if made_with is not None and not same_calibration(made_with, self.rig.calibration):
+            # a reading of another calibration (the one before a source change dropped it): no
+            # green "still fits" beside "no calibration"
+            reading = None
         if reading is None:  # the calibration is not this rig's: say why, in one sentence
             if self._problem is None:  # once per calibration: it asks the source's driver
                 self._problem = self.rig.calibration_problem()
