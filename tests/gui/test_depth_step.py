@@ -236,3 +236,16 @@ def test_the_readout_says_what_sets_the_plus_minus(stepped_window, qtbot):
     assert b is not None and b.sigma_decided_by in ("noise", "texture", "calibration")
     assert "; ± from " in page.readout.text()
     assert page.readout.toolTip() == b.sigma_reason and "±" in b.sigma_reason
+
+
+def test_a_message_of_the_depth_step_stays_while_frames_are_shown(stepped_window):
+    """The banner was hidden at every new frame: "Could not save the scene: cannot write in …"
+    vanished at once. Only a processing error that is over goes."""
+    w = stepped_window
+    w.steps.setCurrentRow(4)
+    page = w.page("depth")
+    pull(w)
+    page.banner.show_message("Could not save the scene: cannot write in /x: the disk is full", "error")
+    pull(w)
+    pull(w)
+    assert "Could not save the scene" in page.banner.message

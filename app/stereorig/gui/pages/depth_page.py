@@ -49,6 +49,7 @@ class DepthPage(Page):
         main = QtWidgets.QVBoxLayout()
         outer.addLayout(main, 1)
         self.banner = Banner()
+        self._proc_error = ""  # the processing error the banner shows, if it shows one
         main.addWidget(self.banner)
         bar = QtWidgets.QHBoxLayout()
         self.mode = QtWidgets.QComboBox()
@@ -252,7 +253,9 @@ class DepthPage(Page):
         _, item = proc.outbox.peek()
         if item is None or item is self._shown or self.frozen:
             return
-        self.banner.hide()
+        if proc.error == "" and self.banner.message and self.banner.message == self._proc_error:
+            self.banner.hide()  # the processing error is over; other messages (a save) stay
+        self._proc_error = proc.error
         self._shown = item
         self.last = item
         self._show(item)
