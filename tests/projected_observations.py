@@ -11,10 +11,13 @@ from stereorig.core import lens
 from stereorig.core.calibrate.observations import Observations, PairObservation
 
 
-def projected_observations(rig, where=None, n: int = 20, noise_px: float = 0.15, seed: int = 0):
+def projected_observations(
+    rig, where=None, n: int = 20, noise_px: float = 0.15, seed: int = 0, object_points=None
+):
     truth = rig.true_calibration()
     board = rig._board_spec
-    obj = board.object_points().astype(np.float64)
+    # *object_points*: the board's corners in its own frame (a bowed board's, for one)
+    obj = (board.object_points() if object_points is None else object_points).astype(np.float64)
     rng = np.random.default_rng(seed)
     w, h = rig.size
     rvR, _ = cv2.Rodrigues(np.asarray(truth.R, float))

@@ -7,6 +7,7 @@ from dataclasses import replace
 import cv2
 import numpy as np
 import pytest
+from tests.projected_observations import projected_observations
 
 from stereorig.core import lens
 from stereorig.core.acquire.synthetic import SyntheticRig
@@ -15,7 +16,6 @@ from stereorig.core.acquire.synthetic.scene import board_plane
 from stereorig.core.calibrate.board_warp import LARGE_MM, advice, pose_blocks, warp_basis, warped_points
 from stereorig.core.calibrate.boards import parse_board_spec
 from stereorig.core.calibrate.calibration import CalibOptions, calibrate, detect_pairs
-from stereorig.core.calibrate.observations import Observations, PairObservation
 from stereorig.core.jobs import run_job
 from stereorig.core.model import CameraIntrinsics
 
@@ -25,27 +25,8 @@ BOARD = "checkerboard:9x6:30"
 
 def bowed_observations(rig, bow, n=20, noise_px=0.02, seed=0):
     """The rig's board poses, the corners on the bowed board projected through its truth."""
-    truth = rig.true_calibration()
-    board = rig._board_spec
-    obj = warped_points(board, bow)
-    rng = np.random.default_rng(seed)
-    w, h = rig.size
-    rvR, _ = cv2.Rodrigues(np.asarray(truth.R, float))
-    pairs = []
-    for k in range(500):
-        if len(pairs) == n:
-            break
-        r, t = rig.board_pose(k)
-        rv, _ = cv2.Rodrigues(r)
-        pl = lens.project(truth.left, obj, rv, t)
-        pr = lens.project(truth.right, obj @ r.T + t, rvR, np.asarray(truth.T, float).reshape(3))
-        if not (np.all((pl > 2) & (pl < (w - 2, h - 2))) and np.all((pr > 2) & (pr < (w - 2, h - 2)))):
-            continue
-        i = len(pairs)
-        ids = np.arange(len(obj), dtype=np.int32)
-        pl, pr = pl + rng.normal(0, noise_px, pl.shape), pr + rng.normal(0, noise_px, pr.shape)
-        pairs.append(PairObservation(i, f"pair {i}", ids, pl, pr))
-    return Observations(board, (w, h), tuple(pairs))
+    obj = warped_points(rig._board_spec, bow)
+    return projected_observations(rig, n=n, noise_px=noise_px, seed=seed, object_points=obj)
 
 
 def focal_errors_pct(c, truth):
