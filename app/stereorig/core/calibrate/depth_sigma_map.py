@@ -189,8 +189,11 @@ def outcome_sigma_map(outcome) -> DepthSigmaMap:
     """The map of a workflow.CalibrationOutcome at its working distance."""
     from stereorig.core.calibrate.crossval import board_distance_m
 
-    z = outcome.working_distance_m or board_distance_m(outcome.result)
-    return depth_sigma_map(outcome.result, float(z))
+    z = float(outcome.working_distance_m or board_distance_m(outcome.result))
+    held = getattr(outcome, "sigma_map", None)  # made once with the verdict (its advice)
+    if held is not None and abs(held.distance_m - z) < 1e-9:
+        return held
+    return depth_sigma_map(outcome.result, z)
 
 
 def sigma_map_image(smap: DepthSigmaMap, width: int = 640, vmax: float | None = None) -> np.ndarray:

@@ -122,6 +122,9 @@ class CalibrationOutcome:
     working_distance_source: str = ""
     measured_baseline_mm: float | None = None
     halves: tuple = field(default=(), compare=False, repr=False)  # the halves' results (reused)
+    # the depth σ over the view at the working distance (depth_sigma_map.DepthSigmaMap), made
+    # once for the verdict's advice and read by the page, the report and the command line
+    sigma_map: object = field(default=None, compare=False, repr=False)
 
     @property
     def calibration(self):
@@ -167,34 +170,33 @@ class CalibrationOutcome:
                 mm,
                 self.cross_validation,
                 self.cross_validation_problem,
-                self.working_distance_m,
+                self.sigma_map,
             ),
         )
 
 
 def _judge(
-    result, coverage, measured_baseline_mm, cross_validation, problem: str = "", distance_m: float = 0.0
+    result, coverage, measured_baseline_mm, cross_validation, problem: str = "", sigma_map=None
 ) -> Verdict:
     """The verdict, with why there is no cross-validation as one of its reasons (not deciding),
-    and where in the view depth is least certain at *distance_m* as advice on what to add."""
+    and where in the view depth is least certain (*sigma_map*'s advice) as advice on what to add."""
     v = verdict(result, coverage, measured_baseline_mm, cross_validation)
     if problem and cross_validation is None:
         v = replace(v, reasons=v.reasons + (problem,), levels=v.levels + (0,))
-    weak = _weak_region(result, distance_m) if distance_m else ""
+    weak = sigma_map.advice() if sigma_map is not None else ""
     if weak:  # advice, not a redo: the technician sees which part of the view to cover
         v = replace(v, reasons=v.reasons + (weak,), levels=v.levels + (0,))
     return v
 
 
-def _weak_region(result, distance_m: float) -> str:
-    """depth_sigma_map's advice ("depth is least certain in the right third of the view…"), or
-    "" (no third stands out, or no covariance to map)."""
+def _sigma_map(result, distance_m: float):
+    """The depth σ map at *distance_m*, or None (no covariance to map)."""
     from stereorig.core.calibrate.depth_sigma_map import depth_sigma_map
 
     try:
-        return depth_sigma_map(result, float(distance_m)).advice()
+        return depth_sigma_map(result, float(distance_m))
     except (np.linalg.LinAlgError, ValueError, CalibrationError):
-        return ""
+        return None
 
 
 def used_coverage(result: CalibrationResult) -> dict | None:
@@ -246,7 +248,8 @@ def run_calibration(
             cv = compare_halves(res, halves, zw)
         except CalibrationError as e:  # too few pairs, a half that fails: a reason, not a failure
             problem = str(e)
-    v = _judge(res, cov, measured_baseline_mm or None, cv, problem, zw)
+    smap = _sigma_map(res, zw)
+    v = _judge(res, cov, measured_baseline_mm or None, cv, problem, smap)
     yield Progress("done", 1.0, f"verdict: {v.grade}")
     return CalibrationOutcome(
         result=res,
@@ -262,6 +265,7 @@ def run_calibration(
         working_distance_source=zw_source,
         measured_baseline_mm=measured_baseline_mm or None,
         halves=tuple(halves),
+        sigma_map=smap,
     )
 
 
@@ -273,11 +277,13 @@ def at_working_distance(outcome: CalibrationOutcome, metres: float) -> Calibrati
     if not outcome.halves:
         return replace(outcome, working_distance_m=float(metres))
     cv = compare_halves(outcome.result, outcome.halves, metres)
-    v = _judge(outcome.result, outcome.coverage, outcome.measured_baseline_mm, cv, distance_m=metres)
+    smap = _sigma_map(outcome.result, metres)
+    v = _judge(outcome.result, outcome.coverage, outcome.measured_baseline_mm, cv, sigma_map=smap)
     return replace(
         outcome,
         cross_validation=cv,
         verdict=v,
+        sigma_map=smap,
         working_distance_m=float(metres),
         working_distance_source="the working distance set",
     )
