@@ -46,6 +46,30 @@ def test_two_workers_process_frames_in_parallel_and_publish_only_forward():
     assert len(published) + proc.stale + inbox.dropped >= 55
 
 
+def test_work_after_publishing_does_not_hold_the_result_back():
+    """``after`` runs in the worker once its result is out: a 40 ms after-step on every third
+    item neither delays that item's result nor lets the next one overtake it (inside the
+    item's own work it would make every third result stale)."""
+    inbox = LatestSlot()
+    out, after_on, lock = set(), [], threading.Lock()
+
+    def after(item):
+        with lock:
+            after_on.append((item, item in out, threading.current_thread().name))
+        if item % 3 == 0:
+            time.sleep(0.04)
+
+    proc = Processor(inbox, lambda i: time.sleep(0.02) or i, workers=2, after=after, name="stereorig-t")
+    proc.on_result = lambda: out.add(proc.outbox.peek()[1])
+    proc.start()
+    _feed(inbox, 30, 0.035)
+    time.sleep(0.2)
+    assert proc.stop(2.0)
+    assert proc.error == "" and proc.stale == 0
+    assert len(after_on) >= 28
+    assert all(was_out and name.startswith("stereorig-t") for _, was_out, name in after_on)
+
+
 def test_one_worker_drops_instead_of_queueing():
     inbox = LatestSlot()
     seen = []

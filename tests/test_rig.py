@@ -388,8 +388,9 @@ def test_a_pipeline_built_for_an_old_calibration_is_never_kept(monkeypatch, synt
 
 def test_the_depth_job_builds_clouds_and_measures_only_at_the_rates_asked_for():
     """The Depth step's 3D view takes 10 clouds a second and the box is read 10 times a second:
-    the job makes them for those frames only; the others carry the latest measurement, and a
-    moved box is measured on the very next frame."""
+    the job makes them for those frames only; the others carry the latest measurement. The
+    periodic measurement of an unchanged box is made once its frame is out (after_publish), and
+    a moved box is measured on the very next frame itself."""
     src = SyntheticRig(width=320, height=240, paced=False)
     src.open()
     frames = [src.read() for _ in range(6)]
@@ -403,15 +404,23 @@ def test_the_depth_job_builds_clouds_and_measures_only_at_the_rates_asked_for():
     assert all(d.result.cloud is not None and d.measured_index == d.result.index for d in every)
     job.set_cloud_rate(10)
     job.set_measure_rate(10)
+    job.shares["measure"] = 1.0  # the rate alone decides here (the budget: the next test)
     out = []
     for f, t in zip(frames, (0.0, 0.03, 0.06, 0.1, 0.13, 0.2)):
         clock[0] = t
         out.append(job(f))
+        job.after_publish(out[-1])  # what the live loop's Processor does once the frame is out
     assert [d.result.cloud is not None for d in out] == [True, False, False, True, False, True]
-    assert [d.measured_index == d.result.index for d in out] == [True, False, False, True, False, True]
+    # the first measurement is the frame's own; the refreshes at 0.1 and 0.2 s are made after
+    # their frames are out, and the frames that follow carry them
+    assert [d.measure_after is not None for d in out] == [False, False, False, True, False, True]
+    assert [d.measured_index for d in out] == [out[i].result.index for i in (0, 0, 0, 0, 3, 3)]
     carried = out[1]
     assert carried.box is out[0].box and carried.measured_index == out[0].result.index
     assert carried.result.index == frames[1].index and carried.result.disparity is not out[0].result.disparity
+    assert out[4].box is not out[0].box  # frame 3's own measurement, made after it was out
+    clock[0] = 0.205
+    assert job(frames[1]).measured_index == out[5].result.index
     clock[0] = 0.21  # not due, but the box moved: measured now, on this frame
     job.set_roi((100, 100, 40, 30))
     moved = job(frames[0])
@@ -420,6 +429,38 @@ def test_the_depth_job_builds_clouds_and_measures_only_at_the_rates_asked_for():
     job.set_cloud_rate(0)  # the 3D view hidden: no cloud at all
     clock[0] = 5.0
     assert job(frames[1]).result.cloud is None
+
+
+def test_the_periodic_measurement_and_probe_keep_within_their_share_of_a_core():
+    """At 1280x720 a box costs ~22 ms and a range probe 19-29 ms: at 10 and 7.5 a second they
+    took a third of a core and the frames around them were dropped. Each now runs at most as
+    often as its share of one core allows (its latest cost over the share)."""
+    src = SyntheticRig(width=320, height=240, paced=False)
+    src.open()
+    frames = [src.read() for _ in range(3)]
+    clock = [0.0]
+    job = DepthJob(
+        preset("fast", num_disparities=32), PipelineOptions(make_cloud=False), clock=lambda: clock[0]
+    )
+    job.set_calibration(src.true_calibration())
+    job.set_roi((140, 100, 40, 30))
+    job.set_measure_rate(10)
+    job.shares.update(measure=0.001, probe=0.001)  # a tiny share: the budget, not the rate, decides
+    first = job.run(frames[0])
+    cost = job.costs_ms
+    assert cost["measure"] > 0 and cost["probe"] > 0  # both measured (the first frame is probed)
+    period_m, period_p = cost["measure"] / 1e3 / 0.001, cost["probe"] / 1e3 / 0.001  # seconds
+    assert min(period_m, period_p) > 0.5  # a few ms over 0.1 %: seconds
+    seen = []
+    for i in range(1, 12):  # 10 frames a second, well before either is due again
+        clock[0] = i * 0.1
+        if clock[0] >= min(period_m, period_p) * 0.9:
+            break
+        d = job.run(frames[i % 3])
+        seen.append((d.measured_index, d.probe_after, d.measure_after))
+    assert seen and all(m == first.result.index and p is None and a is None for m, p, a in seen)
+    clock[0] = period_m + 0.01  # due again once its period has passed
+    assert job(frames[1]).measure_after is not None
 
 
 def test_a_calibration_of_another_size_is_refused_naming_both_sizes():

@@ -136,7 +136,7 @@ def test_the_live_range_follows_a_synthetic_target_that_comes_closer():
 
     def frames(z_mm, n):
         rig.set_target(z_mm)
-        return [job(rig.read()) for _ in range(n)]
+        return [job.run(rig.read()) for _ in range(n)]
 
     far = frames(2000, 3)
     g = job.geometry

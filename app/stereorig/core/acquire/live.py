@@ -299,7 +299,10 @@ class Processor:
     """Threads applying *fn* to the newest item of *inbox*; results go to ``outbox``. Items
     arriving while every worker is busy replace each other (never queued). With workers > 1,
     consecutive frames are processed in parallel and a result older than one already published
-    is dropped, so the outbox only moves forward."""
+    is dropped, so the outbox only moves forward. *after*, if given, is called with each
+    result in its worker once the result is out (or dropped as stale), outside the publishing
+    lock: work the result's consumers do not wait for (the Depth step's periodic measurement
+    and range probe, for the frames that follow)."""
 
     def __init__(
         self,
@@ -309,8 +312,10 @@ class Processor:
         on_result: Callable[[], None] | None = None,
         workers: int = 1,
         nice: int = 0,
+        after: Callable | None = None,
     ):
         self.inbox = inbox
+        self.after = after
         self.nice = nice  # > 0: the workers yield the CPU to the GUI and the display (Linux)
         self.fn = fn  # with workers > 1 it is called from several threads at once
         self.on_result = on_result  # called (in a worker thread) after each new result
@@ -365,16 +370,24 @@ class Processor:
             self.error = f"processing failed: {e}"
             return False
         with self._pub_lock:
-            if seq <= self._published:  # a later frame finished first (workers > 1)
+            fresh = seq > self._published  # else a later frame finished first (workers > 1)
+            if fresh:
+                self._published = seq
+                self.busy_ms = (time.perf_counter() - t) * 1e3
+                self.fps.tick()
+                self.outbox.put(out)
+            else:
                 self.stale += 1
-                return False
-            self._published = seq
-            self.busy_ms = (time.perf_counter() - t) * 1e3
-            self.fps.tick()
-            self.outbox.put(out)
-        if self.on_result is not None:
+        if fresh and self.on_result is not None:
             self.on_result()
-        return True
+        if self.after is not None:
+            try:
+                self.after(out)
+            except StereorigError as e:
+                self.error = str(e)
+            except Exception as e:
+                self.error = f"processing failed: {e}"
+        return fresh
 
     def run_once(self) -> bool:
         """Synchronous mode: process the item waiting in the inbox, if any, in this thread.

@@ -148,6 +148,10 @@ class FrameDrawing:
         out = self.job(frame)
         return replace(out, drawn=self.draw(out.result))
 
+    def after_publish(self, out):
+        """The job's work left for after the frame is out (DepthJob.after_publish)."""
+        self.job.after_publish(out)
+
     def draw(self, r) -> DrawnFrame:
         """What the window draws of the DepthResult *r* (its colours as the loop made them)."""
         t = time.perf_counter()

@@ -31,6 +31,13 @@ from stereorig.core.depth.search_range import (
 )
 from stereorig.core.errors import StereorigError
 
+# the most of one core the periodic work may take (its rate falls when it costs more): the box's
+# refresh at the measure rate (a 213x120 box at 1280x720 costs ~22 ms, so ~3.6 a second rather
+# than 10; an 80x60 one at 640x360 ~5 ms, 10 a second) and the range's coarse probe (19-29 ms
+# at 1280x720: ~2 a second rather than every PROBE_EVERY-th frame, 7.5; ~9 ms at 640x360)
+MEASURE_SHARE = 0.08
+PROBE_SHARE = 0.05
+
 NO_CALIBRATION = "no calibration: calibrate on the Calibrate step or load one (File menu)"
 
 
@@ -50,6 +57,9 @@ class DepthFrame:
     wall: object = None  # FlatWallMetrics of the box (the Depth Quality Tool's), or None
     measured_index: int = -1  # the frame the box and points were measured on (see set_measure_rate)
     drawn: object = None  # what the window draws of it, made in the worker (display.FrameDrawing)
+    # the settings key of a measurement due on this frame and made after it is out (after_publish)
+    measure_after: tuple | None = None
+    probe_after: tuple | None = None  # the range's coarse probe, made after the frame is out
 
 
 class DepthJob:
@@ -65,7 +75,15 @@ class DepthJob:
     box, points, matcher and calibration (``measured_index`` says which frame it was made on); a
     change of any of them is measured on the next frame. The box is measured in box mode
     (``set_box_mode(True)``, the default) and the points only in points mode, when
-    *measure_points* allows them."""
+    *measure_points* allows them.
+
+    At a measure rate, the periodic measurement of an unchanged box is made *after* its frame
+    is out: the frame carries the latest measurement, and ``after_publish(frame)`` (which the
+    live loop's Processor calls in the same worker once the frame is published) measures it for
+    the frames that follow. Measured in the frame's path, a 1280x720 frame took ~15 ms longer
+    every 3rd frame at the Depth step's 10 Hz, so with two workers those frames finished after
+    the next one and were thrown away as stale (3-4 a second). A box, points, matcher or
+    calibration that changed is still measured on the frame itself."""
 
     def __init__(
         self,
@@ -88,6 +106,9 @@ class DepthJob:
         self._range: LiveRange | None = None  # params.auto_range: the range that follows the scene
         self._effective = params  # params with the range searched now
         self._since_probe = PROBE_EVERY  # frames since the last coarse probe (the first is probed)
+        self._next_probe = -math.inf  # no probe before then (PROBE_SHARE)
+        self._cost_ms = {"measure": 0.0, "probe": 0.0}  # the latest CPU ms of each (a worker's)
+        self.shares = {"measure": MEASURE_SHARE, "probe": PROBE_SHARE}
         self._probe = None  # (coarse disparity of the last probe, full-size pixels)
         self._follow(params)
         self._options = options or PipelineOptions()
@@ -161,6 +182,29 @@ class DepthJob:
             return False, next_t
         # 0.95: frames arrive with jitter; a period a little short keeps the rate at hz
         return True, now + 0.95 / hz
+
+    def _budget_period(self, what: str) -> float:
+        """(With the lock held.) The shortest period at which *what* ("measure" or "probe")
+        stays within its share of one core (``shares``: MEASURE_SHARE, PROBE_SHARE), from its
+        latest cost."""
+        share = self.shares[what]
+        return self._cost_ms[what] * 1e-3 / share
+
+    def _spent(self, what: str, cpu_s: float):
+        """*what* took *cpu_s* of a worker's CPU: not again before its share allows."""
+        with self._lock:
+            self._cost_ms[what] = cpu_s * 1e3
+            not_before = self._clock() + self._budget_period(what)
+            if what == "measure":
+                self._next_measure = max(self._next_measure, not_before)
+            else:
+                self._next_probe = max(self._next_probe, not_before)
+
+    @property
+    def costs_ms(self) -> dict:
+        """The latest CPU milliseconds of a box measurement and of a range probe (benchmarks)."""
+        with self._lock:
+            return dict(self._cost_ms)
 
     def _follow(self, params: MatcherParams):
         """(With the lock held.) The range for new *params*: with auto_range, a LiveRange from
@@ -237,9 +281,19 @@ class DepthJob:
                 if cloud:
                     cloud, self._next_cloud = self._claim(self._cloud_hz, self._next_cloud)
         r = pipe.process(frame.left, frame.right, frame.index, cloud=cloud)
-        if self._range is not None:
-            self._follow_scene(r, pipe)
-        t_capture = max(frame.t_left, frame.t_right)
+        probe = self._follow_scene(r, pipe) if self._range is not None else None
+        out = self._measured(r, pipe, max(frame.t_left, frame.t_right))
+        return out if probe is None else replace(out, probe_after=probe)
+
+    def run(self, frame) -> DepthFrame:
+        """A frame and the work left for after it (``after_publish``), one after the other:
+        outside the live loop (scripts, tests), where nobody waits for the frame meanwhile."""
+        out = self(frame)
+        self.after_publish(out)
+        return out
+
+    def _measured(self, r: DepthResult, pipe: DepthPipeline, t_capture: float) -> DepthFrame:
+        """*r* with its box and points: measured now, carried, or (``measure_after``) later."""
         with self._lock:
             key = self._measure_key()
             carried = self._carried
@@ -248,52 +302,94 @@ class DepthJob:
                 fresh, nxt = self._claim(self._measure_hz, -math.inf if due else self._next_measure)
                 due, self._next_measure = due or fresh, nxt
         if not due:
-            c = carried[1]
-            return replace(c, result=r, t_capture=t_capture)
+            return replace(carried[1], result=r, t_capture=t_capture)
+        if self._measure_hz is not None and carried is not None and carried[0] == key:
+            # the periodic refresh of an unchanged box: made once the frame is out
+            return replace(carried[1], result=r, t_capture=t_capture, measure_after=key)
+        t = time.thread_time()
         out = self.measure(r, pipe.geometry, t_capture)
         if self._measure_hz is not None:
-            with self._lock:
-                if self._measure_key() == key:
-                    self._carried = (key, out)
+            self._spent("measure", time.thread_time() - t)
+            self._keep(key, out)
         return out
 
-    def _follow_scene(self, r: DepthResult, pipe: DepthPipeline):
+    def after_publish(self, out: DepthFrame):
+        """The work left for after *out* is published, for the frames that follow: the coarse
+        probe of the range (``probe_after``), and the measurement it went out without
+        (``measure_after``), made on its frame for the next frames to carry. The live loop
+        calls it in the worker, once the frame is out (``Processor(after=...)``)."""
+        if out.probe_after is not None:
+            self._probe_scene(out.result, out.probe_after)
+        key = out.measure_after
+        if key is None:
+            return
+        with self._lock:
+            pipe = self._pipeline
+            if self._measure_key() != key or pipe is None:  # the settings changed meanwhile
+                return
+        t = time.thread_time()
+        m = self.measure(out.result, pipe.geometry, out.t_capture)
+        self._spent("measure", time.thread_time() - t)
+        self._keep(key, m)
+
+    def _keep(self, key: tuple, m: DepthFrame):
+        """Carry *m* for the frames that follow, unless the settings changed or a later frame's
+        measurement is already carried (two workers)."""
+        with self._lock:
+            c = self._carried
+            newer = c is None or c[0] != key or c[1].measured_index <= m.measured_index
+            if newer and self._measure_key() == key:
+                self._carried = (key, m)
+
+    def _follow_scene(self, r: DepthResult, pipe: DepthPipeline) -> tuple | None:
         """The range for the next frames from this one (search_range.LiveRange): its own high
-        disparity may only grow the range; every PROBE_EVERY frames, and at once when this
-        frame has pixels at the top of its range, a coarse probe (1/4 of the resolution, up to
-        AUTO_MAX_DISPARITIES, ~1-3 ms) sees what is beyond it, may shrink it, and counts the
-        pixels beyond (``DepthResult.beyond_range_px``)."""
+        disparity may only grow the range, now. Every PROBE_EVERY frames, and when this frame
+        has pixels at the top of its range, a coarse probe (1/4 of the resolution, up to
+        AUTO_MAX_DISPARITIES) sees what is beyond it, may shrink it, and counts the pixels
+        beyond (``DepthResult.beyond_range_px``, of the latest probe): returned as work for
+        after the frame is out (``after_publish``). At 1280x720 the probe costs a worker 19-29
+        ms; made in every 4th frame's path it made that frame finish after the next one."""
         p = pipe.params
         k = max(1, r.matched_step)
         own = high_disparity(r.disparity, 2 * k)
         with self._lock:
             rng = self._range
             if rng is None:
-                return
+                return None
             self._since_probe += 1
             probe = self._since_probe >= PROBE_EVERY or rng.at_top(r.disparity, 2 * k)
-            if probe:
+            probe = probe and self._clock() >= self._next_probe
+            if probe:  # (the other worker waits for this probe's period too)
                 self._since_probe = 0
-        high, seen_now = own, None
-        if probe and r.matched is not None:
-            w, h = pipe.geometry.size
-            coarse = live_probe(r.matched[0], r.matched[1], p, w)
-            seen = high_disparity(coarse)
-            high = seen if own is None else max(own, seen or own)
-            seen_now = (coarse, w * h)
-        with self._lock:
-            if rng is not self._range:  # the settings changed meanwhile
-                return
-            before = rng.num
-            num = rng.update(high, may_shrink=probe)
-            if seen_now is not None:
-                self._probe = seen_now
-            if num != before:
-                self._effective = replace(self._params, num_disparities=num)
-                if self._pipeline is not None:
-                    self._pipeline = self._rebuilt(self._pipeline.maps)
+                self._next_probe = self._clock() + self._budget_period("probe")
+            self._set_range(rng, own, may_shrink=False)
             if self._probe is not None:  # the latest probe against this frame's range
                 r.beyond_range_px = count_beyond(self._probe[0], p.max_disparity, self._probe[1])[0]
+        return (rng, p, own) if probe and r.matched is not None else None
+
+    def _probe_scene(self, r: DepthResult, pending: tuple):
+        """The coarse probe ``_follow_scene`` left for after the frame *r* is out."""
+        rng, p, own = pending
+        w, h = self.geometry.size if self.geometry is not None else r.disparity.shape[::-1]
+        t = time.thread_time()
+        coarse = live_probe(r.matched[0], r.matched[1], p, w)
+        self._spent("probe", time.thread_time() - t)
+        seen = high_disparity(coarse)
+        high = seen if own is None else max(own, seen or own)
+        with self._lock:
+            self._probe = (coarse, w * h)
+            self._set_range(rng, high, may_shrink=True)
+
+    def _set_range(self, rng: LiveRange, high: float | None, may_shrink: bool):
+        """(With the lock held.) Update *rng* with *high*, unless the settings changed meanwhile."""
+        if rng is not self._range:
+            return
+        before = rng.num
+        num = rng.update(high, may_shrink=may_shrink)
+        if num != before:
+            self._effective = replace(self._params, num_disparities=num)
+            if self._pipeline is not None:
+                self._pipeline = self._rebuilt(self._pipeline.maps)
 
     def _measure_key(self) -> tuple:
         """What a measurement depends on besides the frame (with the lock held)."""

@@ -193,7 +193,7 @@ class SourceLoop:
         inbox = self.reader.subscribe() if self.reader is not None else None
         proc = Processor(
             inbox, fn, name=f"stereorig-{key}", on_result=lambda: self.events.resultReady.emit(key),
-            workers=workers, nice=self.nice,
+            workers=workers, nice=self.nice, after=getattr(fn, "after_publish", None),
         )  # fmt: skip
         if inbox is not None and not self.sync:
             proc.start()
