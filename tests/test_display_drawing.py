@@ -73,3 +73,31 @@ def test_drawn_disparity_colours_are_the_maps_colours():
 
     own = packed(bgr[..., ::-1])
     assert np.isin(packed(drawn), own).all()  # no blended colour off the map
+
+
+def test_the_live_cloud_is_made_on_a_grid_coarse_enough_for_the_3d_views_budget():
+    """The 3D view draws ~20 000 points; at 1280x720 the live loop built 69k (decimation 2) and
+    thinned them. With ``cloud_max_points`` the pipeline picks the grid step instead: the cloud
+    is make_cloud's own at that step, within the budget, and the user's decimation stays the
+    finest step (a small cloud is built as asked)."""
+    from stereorig.core.acquire.synthetic import SyntheticRig
+    from stereorig.core.depth.matching import preset
+    from stereorig.core.depth.pipeline import DepthPipeline, PipelineOptions, cloud_step_for
+    from stereorig.core.depth.pointcloud import make_cloud
+
+    rig = SyntheticRig(width=640, height=360)
+    rig.open()
+    f = rig.read()
+    calib = rig.true_calibration()
+    full = DepthPipeline(calib, preset("fast"), PipelineOptions(cloud_step=1))
+    r = full.process(f.left, f.right, cloud=True)
+    assert len(r.cloud) > 60000  # every pixel's point
+    cap = DepthPipeline(calib, preset("fast"), PipelineOptions(cloud_step=1, cloud_max_points=8000))
+    c = cap.process(f.left, f.right, cloud=True).cloud
+    step = cloud_step_for(r.disparity, full.geometry, 1, 8000)
+    assert step >= 3
+    assert 0.4 * 8000 < len(c) <= 8000
+    ref = make_cloud(r.disparity, full.geometry, r.rect_left, 5.0, step=step)
+    np.testing.assert_array_equal(c.xyz, ref.xyz)
+    assert cloud_step_for(r.disparity, full.geometry, 2, 10**6) == 2  # within it: the decimation asked for
+    assert cloud_step_for(r.disparity, full.geometry, 2, None) == 2

@@ -78,6 +78,21 @@ class PipelineOptions:
     colour_map: str = "turbo"  # a name from formats.COLOUR_MAPS
     x_range_m: tuple[float, float] | None = None  # cloud crop, rectified frame
     y_range_m: tuple[float, float] | None = None
+    # a coarser grid than cloud_step when it would give more points (the live 3D view draws at
+    # most so many: at 1280x720 a 69k-point cloud cost a worker 5.8 ms, the 17k drawn 1.5 ms)
+    cloud_max_points: int | None = None
+
+
+def cloud_step_for(disp: np.ndarray, geom, step: int, max_points: int | None, **cut) -> int:
+    """The grid step, at least *step*, whose cloud (make_cloud with the depth cut and crops
+    *cut*) has about *max_points* points at most: counted on a grid twice as coarse."""
+    step = max(1, int(step))
+    if not max_points:
+        return step
+    n = 4 * len(make_cloud(disp, geom, None, step=2 * step, **cut))
+    if n <= max_points:
+        return step
+    return int(np.ceil(step * np.sqrt(n / float(max_points))))
 
 
 class DepthPipeline:
@@ -154,7 +169,15 @@ class DepthPipeline:
                 self.geometry,
                 rl,
                 o.max_depth_m,
-                step=o.cloud_step,
+                step=cloud_step_for(
+                    disp,
+                    self.geometry,
+                    o.cloud_step,
+                    o.cloud_max_points,
+                    max_depth_m=o.max_depth_m,
+                    x_range_m=o.x_range_m,
+                    y_range_m=o.y_range_m,
+                ),
                 x_range_m=o.x_range_m,
                 y_range_m=o.y_range_m,
             )

@@ -40,12 +40,14 @@ _GRIDS: dict = {}
 
 def _grid(shape, step):
     key = (shape, step)
-    if key not in _GRIDS:
+    grid = _GRIDS.get(key)
+    if grid is None:
         h, w = shape
         ys, xs = np.mgrid[0:h, 0:w].astype(np.float32)
-        _GRIDS.clear()
-        _GRIDS[key] = (xs * step, ys * step)
-    return _GRIDS[key]
+        if len(_GRIDS) >= 4:  # a few sizes (the live loop samples, then builds, at two steps)
+            _GRIDS.clear()
+        grid = _GRIDS[key] = (xs * step, ys * step)
+    return grid
 
 
 def make_cloud(

@@ -9,7 +9,7 @@ from PySide6 import QtCore, QtGui, QtWidgets
 
 from stereorig.core.acquire.live import ShownStats, default_workers
 from stereorig.core.calibrate.health import HealthMonitor
-from stereorig.core.depth.display import FrameDrawing
+from stereorig.core.depth.display import DRAW_POINTS, FrameDrawing
 from stereorig.core.depth.live import DepthFrame, DepthJob
 from stereorig.core.depth.pipeline import PipelineOptions
 from stereorig.core.depth.scene import save_scene
@@ -39,7 +39,7 @@ class DepthPage(Page):
     def __init__(self, *, rig, bridge, parent=None):
         super().__init__(rig=rig, bridge=bridge, parent=parent)
         # the consumer the live loop runs (a core object: the page only sets it and draws)
-        self.job = DepthJob(rig.matcher, PipelineOptions(make_cloud=True))
+        self.job = DepthJob(rig.matcher, PipelineOptions(make_cloud=True, cloud_max_points=DRAW_POINTS))
         # what the window draws of each frame (images at their on-screen size, the 3D view's
         # points within its budget), made in the same workers, not on the GUI thread
         self.drawing = FrameDrawing(self.job)

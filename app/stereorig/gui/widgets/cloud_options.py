@@ -17,9 +17,9 @@ class CloudOptions(QtWidgets.QGroupBox):
         self.max_depth = QtWidgets.QDoubleSpinBox(minimum=0.2, maximum=50, value=5.0, suffix=" m")
         self.step = QtWidgets.QSpinBox(minimum=1, maximum=16, value=2)
         self.step.setToolTip(
-            "Every n-th pixel's point in the cloud. The 3D view draws at most "
-            f"{DRAW_POINTS} of them (every k-th), as software OpenGL draws each one; a saved "
-            "scene's cloud has every pixel's point."
+            "Every n-th pixel's point in the cloud. The 3D view draws at most about "
+            f"{DRAW_POINTS} points (on a coarser grid when there would be more), as software "
+            "OpenGL draws each one; a saved scene's cloud has every pixel's point."
         )
         self.point_size = QtWidgets.QDoubleSpinBox(minimum=0.5, maximum=10, value=2, singleStep=0.5)
         self.x_crop = QtWidgets.QDoubleSpinBox(minimum=0, maximum=50, value=0, suffix=" m")
