@@ -138,6 +138,11 @@ def main() -> int:
     ap.add_argument("--scale", type=float, default=1.0, help="match at this fraction of the resolution")
     ap.add_argument("--nice", type=int, default=None, help="the workers' nice increment (default: the app's)")
     ap.add_argument("--workers", type=int, default=None, help="frame-parallel workers (default: the app's)")
+    ap.add_argument(
+        "--fixed-range",
+        action="store_true",
+        help="search --disparities as given (Auto range off): what the range that follows the scene buys",
+    )
     ap.add_argument("--profile", action="store_true", help="per-stage GUI thread timings")
     ap.add_argument("--cprofile", default=None, help="write the GUI thread's cProfile stats here")
     ap.add_argument(
@@ -149,6 +154,7 @@ def main() -> int:
     )
     args = ap.parse_args()
     w_, h_ = (int(v) for v in args.size.split("x"))
+    auto = {} if not args.fixed_range else {"auto_range": False}
 
     from PySide6 import QtCore
 
@@ -175,7 +181,7 @@ def main() -> int:
         from stereorig.core.bench import run_bench
 
         src = SyntheticRig(width=w_, height=h_)
-        params = preset(args.preset, num_disparities=args.disparities, scale=args.scale)
+        params = preset(args.preset, num_disparities=args.disparities, scale=args.scale, **auto)
         threads = cv2.getNumThreads()
         r = run_bench(src, src.true_calibration(), params, frames=args.headless, workers=DepthPage.WORKERS)
         cv2.setNumThreads(threads)
@@ -190,7 +196,7 @@ def main() -> int:
     win.rig.set_source(rig, {})
     page = win.page("depth")
     page.matcher.set_params(
-        preset(args.preset, num_disparities=args.disparities, scale=args.scale), emit=True
+        preset(args.preset, num_disparities=args.disparities, scale=args.scale, **auto), emit=True
     )
     page.cloud_rate.setValue(args.cloud_hz)
     win.steps.setCurrentRow(4)
@@ -203,6 +209,7 @@ def main() -> int:
         "source_fps": args.fps,
         "workers_nice": MainWindow.NICE,
         "workers": DepthPage.WORKERS,
+        "auto_range": not args.fixed_range,
     }
     rec: dict = {}
 
@@ -289,6 +296,10 @@ def main() -> int:
             "drawn_sizes": _drawn_sizes(page),
             # the workers' time making what is drawn (images at view size, the 3D view's points)
             "drawing_ms": round(page.last.drawn.ms, 2) if getattr(page.last, "drawn", None) else None,
+            # the latest CPU ms of the box's periodic measurement and of the range's probe, made
+            # after their frames are out, each within its share of a core
+            "periodic_ms": {k: round(v, 1) for k, v in getattr(page.job, "costs_ms", {}).items()},
+            "searched_disparities": page.job.searched_params.num_disparities,
             "event_loop_gap_ms_max": round(1e3 * max(rec["gaps"]), 1) if rec["gaps"] else None,
             "event_loop_gap_ms_p99": round(1e3 * float(np.percentile(rec["gaps"], 99)), 1)
             if rec["gaps"]

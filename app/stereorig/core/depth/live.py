@@ -80,10 +80,13 @@ class DepthJob:
     At a measure rate, the periodic measurement of an unchanged box is made *after* its frame
     is out: the frame carries the latest measurement, and ``after_publish(frame)`` (which the
     live loop's Processor calls in the same worker once the frame is published) measures it for
-    the frames that follow. Measured in the frame's path, a 1280x720 frame took ~15 ms longer
-    every 3rd frame at the Depth step's 10 Hz, so with two workers those frames finished after
-    the next one and were thrown away as stale (3-4 a second). A box, points, matcher or
-    calibration that changed is still measured on the frame itself."""
+    the frames that follow; so is the range's coarse probe (``_follow_scene``). Made in the
+    frame's path, they made a 1280x720 frame 15-30 ms longer every 3rd-4th frame, so with two
+    workers those frames finished after the next one and were thrown away as stale (3-5 a
+    second). Each also keeps within its share of one core (``shares``: MEASURE_SHARE,
+    PROBE_SHARE), so that it runs less often where it costs more. A box, points, matcher or
+    calibration that changed is still measured on the frame itself. Outside the live loop
+    ``run(frame)`` does a frame and its after-work one after the other."""
 
     def __init__(
         self,

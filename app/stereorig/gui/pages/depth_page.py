@@ -149,8 +149,9 @@ class DepthPage(Page):
         self._hud_timer = QtCore.QTimer(self, interval=500)
         self._hud_timer.timeout.connect(self._update_hud)
         self.cloud.setVisible(True)
-        # the box and the points are read 10 times a second, the cloud built only for the frames
-        # the 3D view takes: ~7 ms of the ~45 ms a 640x360 frame costs on the workers (docs/performance.md)
+        # the box and the points are read 10 times a second (less where a measurement costs more
+        # than 8 % of a core: DepthJob.shares), the cloud built only for the frames the 3D view
+        # takes: ~7 ms of the ~45 ms a 640x360 frame costs on the workers (docs/performance.md)
         self.job.set_measure_rate(self.MEASURE_HZ)
 
     MEASURE_HZ = 10.0
