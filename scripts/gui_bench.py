@@ -127,6 +127,19 @@ def _calls(win) -> int:
     return win.page("depth").job.calls
 
 
+def _lost(rec: dict, win, dt: float, idx) -> dict:
+    from stereorig.gui.pages.depth_page import DepthPage
+
+    started = _calls(win) - rec["calls"]
+    stale = win.rig.consumer(DepthPage.KEY).stale - rec["stale"]
+    source = int(idx[-1] - idx[0] + 1) if len(idx) else 0
+    return {
+        "not_taken": round(max(0, source - started) / dt, 1),
+        "stale": round(stale / dt, 1),
+        "not_drawn": round(max(0, started - stale - len(set(idx.tolist()))) / dt, 1),
+    }
+
+
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--size", default="640x360")
@@ -183,7 +196,14 @@ def main() -> int:
         src = SyntheticRig(width=w_, height=h_)
         params = preset(args.preset, num_disparities=args.disparities, scale=args.scale, **auto)
         threads = cv2.getNumThreads()
-        r = run_bench(src, src.true_calibration(), params, frames=args.headless, workers=DepthPage.WORKERS)
+        r = run_bench(
+            src,
+            src.true_calibration(),
+            params,
+            frames=args.headless,
+            workers=DepthPage.WORKERS,
+            follow_scene=not args.fixed_range,  # the range the window searches
+        )
         cv2.setNumThreads(threads)
         headless.append({"fps": round(r["fps"], 2), "matcher_only_fps": round(r["matcher_only_fps"], 2)})
 
@@ -282,6 +302,10 @@ def main() -> int:
             # frames the workers started: CPU spent on frames never shown
             "stale_results_per_s": round((win.rig.consumer(DepthPage.KEY).stale - rec["stale"]) / dt, 1),
             "frames_started_per_s": round((_calls(win) - rec["calls"]) / dt, 1),
+            # where the source frames not shown went: never taken (both workers busy when the
+            # next one came), finished after a later one (stale), or made but not drawn (two
+            # results between repaints: the GUI draws the newest)
+            "frames_lost_per_s": _lost(rec, win, dt, idx),
             "processing_ms_median": round(float(np.median(rec["busy"])), 1) if rec["busy"] else None,
             "processing_ms_p95": round(float(np.percentile(rec["busy"], 95)), 1) if rec["busy"] else None,
             "stages_ms": {k: round(v, 1) for k, v in page.last.result.stages_ms.items()},
