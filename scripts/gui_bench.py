@@ -192,6 +192,8 @@ def main() -> int:
         import cv2
 
         from stereorig.core.bench import run_bench
+        from stereorig.core.depth.display import DRAW_POINTS
+        from stereorig.core.depth.pipeline import PipelineOptions
 
         src = SyntheticRig(width=w_, height=h_)
         params = preset(args.preset, num_disparities=args.disparities, scale=args.scale, **auto)
@@ -203,6 +205,7 @@ def main() -> int:
             frames=args.headless,
             workers=DepthPage.WORKERS,
             follow_scene=not args.fixed_range,  # the range the window searches
+            options=PipelineOptions(cloud_max_points=DRAW_POINTS),  # the cloud the window builds
         )
         cv2.setNumThreads(threads)
         headless.append({"fps": round(r["fps"], 2), "matcher_only_fps": round(r["matcher_only_fps"], 2)})

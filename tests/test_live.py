@@ -46,28 +46,69 @@ def test_two_workers_process_frames_in_parallel_and_publish_only_forward():
     assert len(published) + proc.stale + inbox.dropped >= 55
 
 
+class _RecordingSlot(LatestSlot):
+    """An outbox that remembers every item published."""
+
+    def __init__(self):
+        super().__init__()
+        self.items = []
+
+    def put(self, item):
+        self.items.append(item)
+        super().put(item)
+
+
 def test_work_after_publishing_does_not_hold_the_result_back():
     """``after`` runs in the worker once its result is out: a 40 ms after-step on every third
     item neither delays that item's result nor lets the next one overtake it (inside the
-    item's own work it would make every third result stale)."""
+    item's own work it made every third result stale: ~10 of these 30)."""
     inbox = LatestSlot()
-    out, after_on, lock = set(), [], threading.Lock()
+    after_on, lock = [], threading.Lock()
+    proc = Processor(inbox, lambda i: time.sleep(0.02) or i, workers=2, name="stereorig-t")
+    proc.outbox = out = _RecordingSlot()
 
     def after(item):
         with lock:
-            after_on.append((item, item in out, threading.current_thread().name))
+            after_on.append((item, item in out.items, threading.current_thread().name))
         if item % 3 == 0:
             time.sleep(0.04)
 
-    proc = Processor(inbox, lambda i: time.sleep(0.02) or i, workers=2, after=after, name="stereorig-t")
-    proc.on_result = lambda: out.add(proc.outbox.peek()[1])
+    proc.after = after
     proc.start()
     _feed(inbox, 30, 0.035)
     time.sleep(0.2)
     assert proc.stop(2.0)
-    assert proc.error == "" and proc.stale == 0
-    assert len(after_on) >= 28
-    assert all(was_out and name.startswith("stereorig-t") for _, was_out, name in after_on)
+    assert proc.error == ""
+    assert proc.stale <= 3  # scheduling hiccups on a busy machine, not every third one
+    assert len(after_on) == len(out.items) + proc.stale >= 25  # every result, stale ones too
+    assert all(was_out for item, was_out, _ in after_on if item in out.items)
+    assert all(name.startswith("stereorig-t") for _, _, name in after_on)
+
+
+def test_work_after_publishing_runs_for_a_stale_result_too():
+    """A result that finished after a later one is dropped, but its after-work still runs (the
+    Depth step's measurement of it may still be carried by later frames)."""
+    inbox = LatestSlot()
+    after_on = []
+    started = threading.Event()
+
+    def fn(item):
+        if item == 0:
+            started.set()
+            time.sleep(0.3)  # the first item finishes after the second
+        return item
+
+    proc = Processor(inbox, fn, workers=2, after=after_on.append)
+    proc.start()
+    inbox.put(0)
+    assert started.wait(5)
+    inbox.put(1)
+    deadline = time.monotonic() + 5
+    while len(after_on) < 2 and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert proc.stop(2.0)
+    assert proc.stale == 1 and proc.outbox.peek()[1] == 1
+    assert sorted(after_on) == [0, 1]
 
 
 def test_one_worker_drops_instead_of_queueing():

@@ -463,6 +463,47 @@ def test_the_periodic_measurement_and_probe_keep_within_their_share_of_a_core():
     assert job(frames[1]).measure_after is not None
 
 
+def test_the_live_loop_refreshes_the_box_after_its_frame_even_when_the_source_starts_again():
+    """The rig's consumer calls the Depth step's after-work (FrameDrawing -> DepthJob): the box
+    is refreshed at the measure rate on the frames that follow. A source opened again counts its
+    frames from 0; the refresh is ordered by the job's own calls, so it is not taken for an old
+    one (the read-out froze on the first source's last measurement)."""
+    from stereorig.core.depth.display import FrameDrawing
+
+    rig = Rig(sync=True)
+    rig.open_source("synthetic:width=320,height=240,paced=false")
+    clock = [0.0]
+    job = DepthJob(
+        preset("fast", num_disparities=32), PipelineOptions(make_cloud=False), clock=lambda: clock[0]
+    )
+    job.set_calibration(rig.calibration)
+    job.set_roi((140, 100, 40, 30))
+    job.set_measure_rate(10)
+    job.shares["measure"] = 1.0  # the rate decides (10 a second), not the CPU budget
+    rig.start_consumer("depth", FrameDrawing(job))
+    proc = rig.consumer("depth")
+    assert proc.after is not None  # the rig hands the consumer's after-work to its Processor
+
+    def measured_on(t: float) -> int:
+        clock[0] = t
+        rig.step()
+        d = proc.outbox.peek()[1]
+        return d.measured_index, d.result.index
+
+    rig.source.seek(500)
+    m0, i0 = measured_on(0.0)
+    assert m0 == i0  # the first measurement: the frame's own
+    measured_on(0.2)  # due: made after this frame is out
+    m, i = measured_on(0.21)
+    assert m == i - 1 and m > m0  # the next frame carries the refresh
+    rig.source.open()  # the source starts again: its frames count from 0
+    for k in range(3):
+        measured_on(0.4 + 0.2 * k)
+    m, i = measured_on(1.01)
+    assert i < 10 and m == i - 1, (m, i)  # refreshed, not stuck at the first source's ~502
+    rig.shutdown()
+
+
 def test_a_calibration_of_another_size_is_refused_naming_both_sizes():
     """The Depth step said only "another image size"; it names both, and what to do."""
     from stereorig.core.errors import StereorigError

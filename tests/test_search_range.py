@@ -133,6 +133,7 @@ def test_the_live_range_follows_a_synthetic_target_that_comes_closer():
     rig.open()
     job = DepthJob(preset("fast"), PipelineOptions(make_cloud=False))
     job.set_calibration(rig.true_calibration())
+    job.shares["probe"] = float("inf")  # every 4th frame as PROBE_EVERY says, whatever it costs
 
     def frames(z_mm, n):
         rig.set_target(z_mm)

@@ -57,7 +57,8 @@ class DepthFrame:
     wall: object = None  # FlatWallMetrics of the box (the Depth Quality Tool's), or None
     measured_index: int = -1  # the frame the box and points were measured on (see set_measure_rate)
     drawn: object = None  # what the window draws of it, made in the worker (display.FrameDrawing)
-    # the settings key of a measurement due on this frame and made after it is out (after_publish)
+    # (settings key, the job's call number) of a measurement due on this frame and made after it
+    # is out (after_publish)
     measure_after: tuple | None = None
     probe_after: tuple | None = None  # the range's coarse probe, made after the frame is out
 
@@ -104,7 +105,9 @@ class DepthJob:
         self._next_cloud = -math.inf
         self._measure_hz: float | None = None  # None: every frame measured
         self._next_measure = -math.inf
-        self._carried: tuple | None = None  # (settings key, DepthFrame) of the latest measurement
+        # (settings key, DepthFrame, the job's call number) of the latest measurement: ordered by
+        # the call, not the frame's index (a source opened again counts from 0)
+        self._carried: tuple | None = None
         self._params = params
         self._range: LiveRange | None = None  # params.auto_range: the range that follows the scene
         self._effective = params  # params with the range searched now
@@ -193,11 +196,12 @@ class DepthJob:
         share = self.shares[what]
         return self._cost_ms[what] * 1e-3 / share
 
-    def _spent(self, what: str, cpu_s: float):
-        """*what* took *cpu_s* of a worker's CPU: not again before its share allows."""
+    def _spent(self, what: str, cpu_s: float, started: float):
+        """*what*, begun at *started* (the job's clock), took *cpu_s* of a worker's CPU: not
+        again before its share allows."""
         with self._lock:
             self._cost_ms[what] = cpu_s * 1e3
-            not_before = self._clock() + self._budget_period(what)
+            not_before = started + self._budget_period(what)
             if what == "measure":
                 self._next_measure = max(self._next_measure, not_before)
             else:
@@ -266,7 +270,7 @@ class DepthJob:
 
     # -- work (worker threads) ---------------------------------------------------------------
     def __call__(self, frame) -> DepthFrame:
-        self.calls = next(self._calls)  # frames taken (benchmarks: with two workers some finish late)
+        n = self.calls = next(self._calls)  # frames taken (benchmarks: with two workers some finish late)
         if self._refusal:
             raise StereorigError(self._refusal)
         pipe = self.pipeline()
@@ -285,7 +289,7 @@ class DepthJob:
                     cloud, self._next_cloud = self._claim(self._cloud_hz, self._next_cloud)
         r = pipe.process(frame.left, frame.right, frame.index, cloud=cloud)
         probe = self._follow_scene(r, pipe) if self._range is not None else None
-        out = self._measured(r, pipe, max(frame.t_left, frame.t_right))
+        out = self._measured(r, pipe, max(frame.t_left, frame.t_right), n)
         return out if probe is None else replace(out, probe_after=probe)
 
     def run(self, frame) -> DepthFrame:
@@ -295,7 +299,7 @@ class DepthJob:
         self.after_publish(out)
         return out
 
-    def _measured(self, r: DepthResult, pipe: DepthPipeline, t_capture: float) -> DepthFrame:
+    def _measured(self, r: DepthResult, pipe: DepthPipeline, t_capture: float, n: int) -> DepthFrame:
         """*r* with its box and points: measured now, carried, or (``measure_after``) later."""
         with self._lock:
             key = self._measure_key()
@@ -308,41 +312,43 @@ class DepthJob:
             return replace(carried[1], result=r, t_capture=t_capture)
         if self._measure_hz is not None and carried is not None and carried[0] == key:
             # the periodic refresh of an unchanged box: made once the frame is out
-            return replace(carried[1], result=r, t_capture=t_capture, measure_after=key)
-        t = time.thread_time()
+            return replace(carried[1], result=r, t_capture=t_capture, measure_after=(key, n))
+        t, started = time.thread_time(), self._clock()
         out = self.measure(r, pipe.geometry, t_capture)
         if self._measure_hz is not None:
-            self._spent("measure", time.thread_time() - t)
-            self._keep(key, out)
+            self._spent("measure", time.thread_time() - t, started)
+            self._keep(key, out, n)
         return out
 
     def after_publish(self, out: DepthFrame):
-        """The work left for after *out* is published, for the frames that follow: the coarse
-        probe of the range (``probe_after``), and the measurement it went out without
-        (``measure_after``), made on its frame for the next frames to carry. The live loop
+        """The work left for after *out* is published, for the frames that follow: the
+        measurement it went out without (``measure_after``), made on its frame for the next
+        frames to carry, then the coarse probe of the range (``probe_after``). The live loop
         calls it in the worker, once the frame is out (``Processor(after=...)``)."""
+        if out.measure_after is not None:
+            self._measure_later(out)
         if out.probe_after is not None:
             self._probe_scene(out.result, out.probe_after)
-        key = out.measure_after
-        if key is None:
-            return
+
+    def _measure_later(self, out: DepthFrame):
+        key, n = out.measure_after
         with self._lock:
             pipe = self._pipeline
             if self._measure_key() != key or pipe is None:  # the settings changed meanwhile
                 return
-        t = time.thread_time()
+        t, started = time.thread_time(), self._clock()
         m = self.measure(out.result, pipe.geometry, out.t_capture)
-        self._spent("measure", time.thread_time() - t)
-        self._keep(key, m)
+        self._spent("measure", time.thread_time() - t, started)
+        self._keep(key, m, n)
 
-    def _keep(self, key: tuple, m: DepthFrame):
-        """Carry *m* for the frames that follow, unless the settings changed or a later frame's
-        measurement is already carried (two workers)."""
+    def _keep(self, key: tuple, m: DepthFrame, n: int):
+        """Carry *m* (measured on the job's *n*-th call) for the frames that follow, unless the
+        settings changed or a later call's measurement is already carried (two workers)."""
         with self._lock:
             c = self._carried
-            newer = c is None or c[0] != key or c[1].measured_index <= m.measured_index
+            newer = c is None or c[0] != key or c[2] <= n
             if newer and self._measure_key() == key:
-                self._carried = (key, m)
+                self._carried = (key, m, n)
 
     def _follow_scene(self, r: DepthResult, pipe: DepthPipeline) -> tuple | None:
         """The range for the next frames from this one (search_range.LiveRange): its own high
@@ -373,15 +379,16 @@ class DepthJob:
     def _probe_scene(self, r: DepthResult, pending: tuple):
         """The coarse probe ``_follow_scene`` left for after the frame *r* is out."""
         rng, p, own = pending
-        w, h = self.geometry.size if self.geometry is not None else r.disparity.shape[::-1]
-        t = time.thread_time()
+        h, w = r.disparity.shape  # the frame's full size
+        t, started = time.thread_time(), self._clock()
         coarse = live_probe(r.matched[0], r.matched[1], p, w)
-        self._spent("probe", time.thread_time() - t)
+        self._spent("probe", time.thread_time() - t, started)
         seen = high_disparity(coarse)
         high = seen if own is None else max(own, seen or own)
         with self._lock:
-            self._probe = (coarse, w * h)
-            self._set_range(rng, high, may_shrink=True)
+            if rng is self._range:  # else the settings changed meanwhile
+                self._probe = (coarse, w * h)
+                self._set_range(rng, high, may_shrink=True)
 
     def _set_range(self, rng: LiveRange, high: float | None, may_shrink: bool):
         """(With the lock held.) Update *rng* with *high*, unless the settings changed meanwhile."""
@@ -395,8 +402,11 @@ class DepthJob:
                 self._pipeline = self._rebuilt(self._pipeline.maps)
 
     def _measure_key(self) -> tuple:
-        """What a measurement depends on besides the frame (with the lock held)."""
-        return (self._roi, self._points, self._box, self._measure_points, self._effective, id(self._calib))
+        """What a measurement depends on besides the frame (with the lock held): the matcher's
+        settings, not the range that follows the scene (each frame is measured over the range
+        it was matched with, ``DepthResult.search_range``; keyed on it, every change of the
+        range measured the next frame in its own path)."""
+        return (self._roi, self._points, self._box, self._measure_points, self._params, id(self._calib))
 
     def measure(self, r: DepthResult, geometry, t_capture: float) -> DepthFrame:
         """The box and the points on a result, as they are set now (a frozen scene too)."""

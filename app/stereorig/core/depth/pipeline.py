@@ -83,16 +83,22 @@ class PipelineOptions:
     cloud_max_points: int | None = None
 
 
-def cloud_step_for(disp: np.ndarray, geom, step: int, max_points: int | None, **cut) -> int:
+def cloud_step_for(
+    disp: np.ndarray, geom, step: int, max_points: int | None, multiple: int = 1, **cut
+) -> int:
     """The grid step, at least *step*, whose cloud (make_cloud with the depth cut and crops
-    *cut*) has about *max_points* points at most: counted on a grid twice as coarse."""
+    *cut*) has about *max_points* points at most: counted on a grid twice as coarse. A coarser
+    step than *step* is a multiple of *multiple* (the matched step: a disparity matched at half
+    the size is on a grid of 2, and a step of 3 would take some of its pixels twice)."""
     step = max(1, int(step))
     if not max_points:
         return step
     n = 4 * len(make_cloud(disp, geom, None, step=2 * step, **cut))
     if n <= max_points:
         return step
-    return int(np.ceil(step * np.sqrt(n / float(max_points))))
+    k = max(1, int(multiple))
+    coarse = int(np.ceil(step * np.sqrt(n / float(max_points))))
+    return int(np.ceil(coarse / k)) * k
 
 
 class DepthPipeline:
@@ -174,6 +180,7 @@ class DepthPipeline:
                     self.geometry,
                     o.cloud_step,
                     o.cloud_max_points,
+                    multiple=size[1] // rgl.shape[0] if size[1] % rgl.shape[0] == 0 else 1,
                     max_depth_m=o.max_depth_m,
                     x_range_m=o.x_range_m,
                     y_range_m=o.y_range_m,
