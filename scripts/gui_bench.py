@@ -197,6 +197,8 @@ def main() -> int:
 
         src = SyntheticRig(width=w_, height=h_)
         params = preset(args.preset, num_disparities=args.disparities, scale=args.scale, **auto)
+        # (an older tree, in A/B runs, has no such option)
+        budget = {"cloud_max_points": DRAW_POINTS} if hasattr(PipelineOptions(), "cloud_max_points") else {}
         threads = cv2.getNumThreads()
         r = run_bench(
             src,
@@ -205,7 +207,7 @@ def main() -> int:
             frames=args.headless,
             workers=DepthPage.WORKERS,
             follow_scene=not args.fixed_range,  # the range the window searches
-            options=PipelineOptions(cloud_max_points=DRAW_POINTS),  # the cloud the window builds
+            options=PipelineOptions(**budget),  # the cloud the window builds
         )
         cv2.setNumThreads(threads)
         headless.append({"fps": round(r["fps"], 2), "matcher_only_fps": round(r["matcher_only_fps"], 2)})
