@@ -86,26 +86,27 @@ class _Timers:
 def _instrument() -> _Timers:
     from stereorig.gui.pages.depth_page import DepthPage
     from stereorig.gui.widgets import cloud_view, disparity_view, gl_view, health_panel, image_pane
+    from stereorig.gui.widgets.colour_options import ColourOptions
     from stereorig.gui.widgets.depth_readout import DepthReadout
 
     t = _Timers()
-    t.wrap(DepthPage, "refresh_view", "refresh_view (all of it)")
-    t.wrap(image_pane.ImagePane, "set_image", "left image set")
-    t.wrap(disparity_view.DisparityView, "set_disparity", "disparity set")
-    t.wrap(disparity_view.DisparityView, "show_measurements", "measurement labels")
-    t.wrap(cloud_view.CloudView, "set_cloud", "cloud set (upload queued)")
-    t.wrap(cloud_view.CloudView, "set_points", "cloud points set (upload queued)")
-    t.wrap(DepthReadout, "show_frame", "read-outs")
-    t.wrap(DepthReadout, "show_hud", "HUD")
-    t.wrap(health_panel.HealthPanel, "show_reading", "health reading shown")
-    t.wrap(image_pane.ImagePane, "paintEvent", "left image paint")
-    t.wrap(disparity_view.DisparityView, "paintEvent", "disparity paint")
-    t.wrap(gl_view.GLViewWindow, "paintGL", "3D paint (GL calls)")
-    t.wrap(gl_view.GLViewWindow, "paintEvent", "3D paint event (GL + upload)")
-    for extra in ("colours",):
-        from stereorig.gui.widgets.colour_options import ColourOptions
-
-        t.wrap(ColourOptions, extra, "colours for the range")
+    for cls, name, label in (
+        (DepthPage, "refresh_view", "refresh_view (all of it)"),
+        (image_pane.ImagePane, "set_image", "left image set"),
+        (disparity_view.DisparityView, "set_disparity", "disparity set"),
+        (disparity_view.DisparityView, "show_measurements", "measurement labels"),
+        (cloud_view.CloudView, "set_cloud", "cloud set (upload queued)"),
+        (cloud_view.CloudView, "set_points", "cloud points set (upload queued)"),
+        (DepthReadout, "show_frame", "read-outs"),
+        (DepthReadout, "show_hud", "HUD"),
+        (health_panel.HealthPanel, "show_reading", "health reading shown"),
+        (image_pane.ImagePane, "paintEvent", "left image paint"),
+        (disparity_view.DisparityView, "paintEvent", "disparity paint"),
+        (gl_view.GLViewWindow, "paintGL", "3D paint (GL calls)"),
+        (gl_view.GLViewWindow, "paintEvent", "3D paint event (GL + upload)"),
+        (ColourOptions, "colours", "colours for the range"),
+    ):
+        t.wrap(cls, name, label)
     return t
 
 

@@ -386,20 +386,27 @@ def test_a_pipeline_built_for_an_old_calibration_is_never_kept(monkeypatch, synt
     assert job.pipeline().calib is new  # but it was not kept
 
 
+def _clocked_job(n: int, make_cloud: bool):
+    """*n* frames of a small synthetic rig, a settable clock ([seconds]) and a DepthJob on it
+    with a box set."""
+    src = SyntheticRig(width=320, height=240, paced=False)
+    src.open()
+    frames = [src.read() for _ in range(n)]
+    clock = [0.0]
+    job = DepthJob(
+        preset("fast", num_disparities=32), PipelineOptions(make_cloud=make_cloud), clock=lambda: clock[0]
+    )
+    job.set_calibration(src.true_calibration())
+    job.set_roi((140, 100, 40, 30))
+    return frames, clock, job
+
+
 def test_the_depth_job_builds_clouds_and_measures_only_at_the_rates_asked_for():
     """The Depth step's 3D view takes 10 clouds a second and the box is read 10 times a second:
     the job makes them for those frames only; the others carry the latest measurement. The
     periodic measurement of an unchanged box is made once its frame is out (after_publish), and
     a moved box is measured on the very next frame itself."""
-    src = SyntheticRig(width=320, height=240, paced=False)
-    src.open()
-    frames = [src.read() for _ in range(6)]
-    clock = [0.0]
-    job = DepthJob(
-        preset("fast", num_disparities=32), PipelineOptions(make_cloud=True), clock=lambda: clock[0]
-    )
-    job.set_calibration(src.true_calibration())
-    job.set_roi((140, 100, 40, 30))
+    frames, clock, job = _clocked_job(6, make_cloud=True)
     every = [job(f) for f in frames[:2]]  # by default: every frame, as the options say
     assert all(d.result.cloud is not None and d.measured_index == d.result.index for d in every)
     job.set_cloud_rate(10)
@@ -408,8 +415,7 @@ def test_the_depth_job_builds_clouds_and_measures_only_at_the_rates_asked_for():
     out = []
     for f, t in zip(frames, (0.0, 0.03, 0.06, 0.1, 0.13, 0.2)):
         clock[0] = t
-        out.append(job(f))
-        job.after_publish(out[-1])  # what the live loop's Processor does once the frame is out
+        out.append(job.run(f))  # the frame, then what the live loop does once it is out
     assert [d.result.cloud is not None for d in out] == [True, False, False, True, False, True]
     # the first measurement is the frame's own; the refreshes at 0.1 and 0.2 s are made after
     # their frames are out, and the frames that follow carry them
@@ -435,15 +441,7 @@ def test_the_periodic_measurement_and_probe_keep_within_their_share_of_a_core():
     """At 1280x720 a box costs ~22 ms and a range probe 19-29 ms: at 10 and 7.5 a second they
     took a third of a core and the frames around them were dropped. Each now runs at most as
     often as its share of one core allows (its latest cost over the share)."""
-    src = SyntheticRig(width=320, height=240, paced=False)
-    src.open()
-    frames = [src.read() for _ in range(3)]
-    clock = [0.0]
-    job = DepthJob(
-        preset("fast", num_disparities=32), PipelineOptions(make_cloud=False), clock=lambda: clock[0]
-    )
-    job.set_calibration(src.true_calibration())
-    job.set_roi((140, 100, 40, 30))
+    frames, clock, job = _clocked_job(3, make_cloud=False)
     job.set_measure_rate(10)
     job.shares.update(measure=0.001, probe=0.001)  # a tiny share: the budget, not the rate, decides
     first = job.run(frames[0])
