@@ -15,6 +15,13 @@ import numpy as np
 os.environ.setdefault("STEREORIG_CONFIG_DIR", tempfile.mkdtemp())
 
 
+def _periodic(job) -> dict:
+    """Counts of the job's periodic work (older trees: none)."""
+    out = {f"{k}_runs": v for k, v in getattr(job, "runs", {}).items()}
+    out.update({f"{k}_gave_way": v for k, v in getattr(job, "given_way", {}).items()})
+    return out
+
+
 def _thread_cpu() -> dict:
     """CPU seconds per thread name (OpenCV's and Mesa's unnamed workers under their comm)."""
     import psutil
@@ -280,6 +287,7 @@ def main() -> int:
             stale=win.rig.consumer(DepthPage.KEY).stale,
             calls=_calls(win),
             x=_xserver_cpu(),
+            periodic=_periodic(page.job),
         )
         if timers is not None:
             timers.acc.clear()
@@ -329,6 +337,10 @@ def main() -> int:
             # the latest CPU ms of the box's periodic measurement and of the range's probe, made
             # after their frames are out, each within its share of a core
             "periodic_ms": {k: round(v, 1) for k, v in getattr(page.job, "costs_ms", {}).items()},
+            # how often each ran, and gave way to a frame waiting for a worker
+            "periodic_per_s": {
+                k: round((v - rec["periodic"].get(k, 0)) / dt, 1) for k, v in _periodic(page.job).items()
+            },
             "searched_disparities": page.job.searched_params.num_disparities,
             "event_loop_gap_ms_max": round(1e3 * max(rec["gaps"]), 1) if rec["gaps"] else None,
             "event_loop_gap_ms_p99": round(1e3 * float(np.percentile(rec["gaps"], 99)), 1)

@@ -67,7 +67,7 @@ def test_work_after_publishing_does_not_hold_the_result_back():
     proc = Processor(inbox, lambda i: time.sleep(0.02) or i, workers=2, name="stereorig-t")
     proc.outbox = out = _RecordingSlot()
 
-    def after(item):
+    def after(item, behind):
         with lock:
             after_on.append((item, item in out.items, threading.current_thread().name))
         if item % 3 == 0:
@@ -98,7 +98,7 @@ def test_work_after_publishing_runs_for_a_stale_result_too():
             time.sleep(0.3)  # the first item finishes after the second
         return item
 
-    proc = Processor(inbox, fn, workers=2, after=after_on.append)
+    proc = Processor(inbox, fn, workers=2, after=lambda item, behind: after_on.append(item))
     proc.start()
     inbox.put(0)
     assert started.wait(5)
@@ -109,6 +109,28 @@ def test_work_after_publishing_runs_for_a_stale_result_too():
     assert proc.stop(2.0)
     assert proc.stale == 1 and proc.outbox.peek()[1] == 1
     assert sorted(after_on) == [0, 1]
+
+
+def test_after_work_is_told_when_a_frame_waits():
+    """``after(out, behind)``: *behind* is True when a frame came while every worker was busy
+    and waits untaken, False when the inbox is empty."""
+    inbox = LatestSlot()
+    told = []
+    release = threading.Event()
+
+    def fn(item):
+        if item == 0:
+            inbox.put(1)  # arrives while the only worker is busy with 0
+        return item
+
+    def after(item, behind):
+        told.append((item, behind))
+        release.set()
+
+    proc = Processor(inbox, fn, workers=1, after=after)
+    inbox.put(0)
+    assert proc.run_once() and proc.run_once()
+    assert told == [(0, True), (1, False)]
 
 
 def test_one_worker_drops_instead_of_queueing():

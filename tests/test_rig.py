@@ -461,6 +461,43 @@ def test_the_periodic_measurement_and_probe_keep_within_their_share_of_a_core():
     assert job(frames[1]).measure_after is not None
 
 
+def test_the_periodic_work_gives_way_while_frames_wait_but_still_runs():
+    """When the workers are behind (a frame waits that none has taken), the box's refresh and
+    the routine range probe wait for a later frame instead of holding that one up; each still
+    runs once every GIVE_WAY_S, and at its own rate when no frame waits."""
+    from stereorig.core.depth.live import GIVE_WAY_S, PROBE_EVERY
+
+    frames, clock, job = _clocked_job(3, make_cloud=False)
+    job.set_measure_rate(10)
+    job.shares.update(measure=1.0, probe=1.0)  # the rates decide, not the CPU budgets
+    first = job.run(frames[0])  # measured on its frame, probed after it
+    assert first.probe_after is not None
+    runs, due = [], []
+    for i in range(1, 11):  # a frame every 0.1 s, each published with the next one waiting
+        clock[0] = round(0.1 * i, 3)
+        before = dict(job.runs)
+        d = job(frames[i % 3])
+        due.append((d.measure_after is not None, d.probe_after is not None))
+        job.after_publish(d, behind=True)
+        runs.append({k: job.runs[k] - before[k] for k in before})
+    measured_at = [0.1 * (i + 1) for i, r in enumerate(runs) if r["measure"]]
+    probed_at = [0.1 * (i + 1) for i, r in enumerate(runs) if r["probe"]]
+    # due on every frame (each gave way and stayed due), made once every GIVE_WAY_S
+    assert all(m for m, _ in due) and all(p for _, p in due[PROBE_EVERY - 1 :])
+    assert measured_at == pytest.approx([0.4, 0.8]) and probed_at == pytest.approx([1.0])
+    assert GIVE_WAY_S["measure"] == 0.4 and GIVE_WAY_S["probe"] == 1.0
+    assert job.given_way["measure"] == 8
+    # no frame waiting: the box is refreshed at its rate again, after each frame
+    t0 = clock[0] + 0.1
+    made = 0
+    for i in range(3):
+        clock[0] = t0 + 0.1 * i
+        before = job.runs["measure"]
+        job.after_publish(job(frames[i]), behind=False)
+        made += job.runs["measure"] - before
+    assert made == 3
+
+
 def test_the_live_loop_refreshes_the_box_after_its_frame_even_when_the_source_starts_again():
     """The rig's consumer calls the Depth step's after-work (FrameDrawing -> DepthJob): the box
     is refreshed at the measure rate on the frames that follow. A source opened again counts its

@@ -302,7 +302,9 @@ class Processor:
     is dropped, so the outbox only moves forward. *after*, if given, is called with each
     result in its worker once the result is out (or dropped as stale), outside the publishing
     lock: work the result's consumers do not wait for (the Depth step's periodic measurement
-    and range probe, for the frames that follow)."""
+    and range probe, for the frames that follow). It is called ``after(out, behind)``:
+    *behind* is True when a frame is already waiting that no worker has taken (every worker
+    was busy when it came), so that work that can wait gives way to it."""
 
     def __init__(
         self,
@@ -382,7 +384,7 @@ class Processor:
             self.on_result()
         if self.after is not None:
             try:
-                self.after(out)
+                self.after(out, self.inbox.peek()[1] is not None)
             except StereorigError as e:
                 self.error = str(e)
             except Exception as e:

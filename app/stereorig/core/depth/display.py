@@ -148,9 +148,9 @@ class FrameDrawing:
         out = self.job(frame)
         return replace(out, drawn=self.draw(out.result))
 
-    def after_publish(self, out):
+    def after_publish(self, out, behind: bool = False):
         """The job's work left for after the frame is out (DepthJob.after_publish)."""
-        self.job.after_publish(out)
+        self.job.after_publish(out, behind)
 
     def draw(self, r) -> DrawnFrame:
         """What the window draws of the DepthResult *r* (its colours as the loop made them)."""

@@ -37,6 +37,11 @@ from stereorig.core.errors import StereorigError
 # at 1280x720: ~2 a second rather than every PROBE_EVERY-th frame, 7.5; ~9 ms at 640x360)
 MEASURE_SHARE = 0.08
 PROBE_SHARE = 0.05
+# when the workers are behind (a frame waits that none of them has taken as one is published),
+# the periodic work made after it gives way to that frame, but runs at least once in so many
+# seconds: the box 2.5 times a second, the routine probe once (a probe at the top of the range
+# never waits)
+GIVE_WAY_S = {"measure": 0.4, "probe": 1.0}
 
 NO_CALIBRATION = "no calibration: calibrate on the Calibrate step or load one (File menu)"
 
@@ -114,6 +119,9 @@ class DepthJob:
         self._since_probe = PROBE_EVERY  # frames since the last coarse probe (the first is probed)
         self._next_probe = -math.inf  # no probe before then (PROBE_SHARE)
         self._cost_ms = {"measure": 0.0, "probe": 0.0}  # the latest CPU ms of each (a worker's)
+        self._last_run = {"measure": -math.inf, "probe": -math.inf}  # when each last began
+        self.given_way = {"measure": 0, "probe": 0}  # times each gave way to a waiting frame
+        self.runs = {"measure": 0, "probe": 0}  # times each ran within its share (benchmarks)
         self.shares = {"measure": MEASURE_SHARE, "probe": PROBE_SHARE}
         self._probe = None  # (coarse disparity of the last probe, full-size pixels)
         self._follow(params)
@@ -201,6 +209,8 @@ class DepthJob:
         again before its share allows."""
         with self._lock:
             self._cost_ms[what] = cpu_s * 1e3
+            self._last_run[what] = max(self._last_run[what], started)
+            self.runs[what] += 1
             not_before = started + self._budget_period(what)
             if what == "measure":
                 self._next_measure = max(self._next_measure, not_before)
@@ -320,15 +330,34 @@ class DepthJob:
             self._keep(key, out, n)
         return out
 
-    def after_publish(self, out: DepthFrame):
+    def after_publish(self, out: DepthFrame, behind: bool = False):
         """The work left for after *out* is published, for the frames that follow: the
         measurement it went out without (``measure_after``), made on its frame for the next
         frames to carry, then the coarse probe of the range (``probe_after``). The live loop
-        calls it in the worker, once the frame is out (``Processor(after=...)``)."""
-        if out.measure_after is not None:
+        calls it in the worker, once the frame is out (``Processor(after=...)``). *behind*: a
+        frame is waiting that no worker has taken: then each gives way to it (is due again on
+        the next frame) unless it last ran GIVE_WAY_S ago or more. A probe for a frame at the
+        top of its range never gives way: the range must grow at once."""
+        if out.measure_after is not None and not self._gives_way("measure", behind):
             self._measure_later(out)
-        if out.probe_after is not None:
+        if out.probe_after is not None and not (not out.probe_after[3] and self._gives_way("probe", behind)):
             self._probe_scene(out.result, out.probe_after)
+
+    def _gives_way(self, what: str, behind: bool) -> bool:
+        """Whether *what* gives way to the frames now; if so it is due on the next one."""
+        if not behind:
+            return False
+        with self._lock:
+            now = self._clock()
+            if now - self._last_run[what] >= GIVE_WAY_S[what]:
+                return False
+            self.given_way[what] += 1
+            if what == "measure":
+                self._next_measure = min(self._next_measure, now)
+            else:
+                self._next_probe = min(self._next_probe, now)
+                self._since_probe = max(self._since_probe, PROBE_EVERY)
+        return True
 
     def _measure_later(self, out: DepthFrame):
         key, n = out.measure_after
@@ -366,19 +395,19 @@ class DepthJob:
             if rng is None:
                 return None
             self._since_probe += 1
-            probe = self._since_probe >= PROBE_EVERY or rng.at_top(r.disparity, 2 * k)
-            probe = probe and self._clock() >= self._next_probe
+            top = rng.at_top(r.disparity, 2 * k)
+            probe = (self._since_probe >= PROBE_EVERY or top) and self._clock() >= self._next_probe
             if probe:  # (the other worker waits for this probe's period too)
                 self._since_probe = 0
                 self._next_probe = self._clock() + self._budget_period("probe")
             self._set_range(rng, own, may_shrink=False)
             if self._probe is not None:  # the latest probe against this frame's range
                 r.beyond_range_px = count_beyond(self._probe[0], p.max_disparity, self._probe[1])[0]
-        return (rng, p, own) if probe and r.matched is not None else None
+        return (rng, p, own, top) if probe and r.matched is not None else None
 
     def _probe_scene(self, r: DepthResult, pending: tuple):
         """The coarse probe ``_follow_scene`` left for after the frame *r* is out."""
-        rng, p, own = pending
+        rng, p, own, _top = pending
         h, w = r.disparity.shape  # the frame's full size
         t, started = time.thread_time(), self._clock()
         coarse = live_probe(r.matched[0], r.matched[1], p, w)
