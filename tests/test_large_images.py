@@ -63,3 +63,22 @@ def test_the_matcher_refuses_what_memory_cannot_hold():
         check_matcher_memory(9000, 9000, 128, full, available=8 * 2**30)
     check_matcher_memory(640, 480, 128, full, available=8 * 2**30)  # a webcam image: fine
     check_matcher_memory(9000, 9000, 128, preset("fast"), available=8 * 2**30)  # 3way keeps rows
+
+
+def test_the_free_memory_is_read_only_for_a_matcher_that_could_need_it(monkeypatch):
+    """The live loop checks every frame: a small matcher does not ask the system (~0.25 ms a
+    frame); a large one still does, and is refused when the memory is not there."""
+    import psutil
+
+    asked = []
+
+    def few_bytes():
+        asked.append(1)
+        return type("vm", (), {"available": 64 * 2**20})()
+
+    monkeypatch.setattr(psutil, "virtual_memory", few_bytes)
+    check_matcher_memory(640, 360, 48, preset("fast"))
+    assert asked == []
+    with pytest.raises(MatcherError, match="GB are free"):
+        check_matcher_memory(1280, 720, 256, preset("quality"))
+    assert asked == [1]

@@ -251,6 +251,15 @@ def test_shown_stats_count_skipped_source_frames_and_latency():
     st.shown(201, t_capture=10.1, now=10.2)
     s = st.summary()
     assert s["skipped_pct"] == 0.0 and s["frames"] == 2 and abs(s["latency_ms_median"] - 200.0) < 1e-6
+    assert s["measured_per_s"] is None  # no measurements given
+
+
+def test_shown_stats_count_how_often_the_read_out_was_new():
+    """Frames carry the latest measurement; the HUD says how often it was a new one."""
+    st = ShownStats(window=2.0)
+    for i in range(61):  # 30 frames a second, measured on every 12th: 2.5 a second
+        st.shown(i, t_capture=i / 30, now=i / 30 + 0.05, measured=i - i % 12)
+    assert st.summary()["measured_per_s"] == pytest.approx(2.5, abs=0.01)
 
 
 def test_align_gauges_over_stills_are_the_median_of_the_pairs(shared):

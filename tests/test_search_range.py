@@ -155,3 +155,17 @@ def test_the_live_range_follows_a_synthetic_target_that_comes_closer():
     tops = [f.result.search_range[1] for f in later]
     # shrinks slowly: not in the first ~1 s, then within SHRINK_AFTER probes (measured 28 frames)
     assert tops[SHRINK_AFTER] == tops[0] and tops[-1] < tops[0], tops
+
+
+def test_the_keep_up_hint_names_the_disparities_searched_now():
+    """With the range following the scene the hint said "128 now" while 96 were searched: it
+    names the number searched; a fixed range, the number set."""
+    from stereorig.core.depth.live import keep_up_message, speed_advice
+    from stereorig.core.depth.matching import preset
+
+    auto = preset("fast", num_disparities=128)
+    assert auto.auto_range
+    assert "fewer disparities (96 searched now)" in keep_up_message(auto, 20.0, searched=96)
+    assert not any("disparities" in t for t in speed_advice(auto, searched=48))
+    fixed = preset("fast", num_disparities=128, auto_range=False)
+    assert "fewer disparities (128 searched now)" in keep_up_message(fixed, 20.0, searched=96)

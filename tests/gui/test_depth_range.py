@@ -334,6 +334,10 @@ def test_the_hud_reports_skipped_frames_and_latency(window, qtbot):
     assert s["frames"] >= 3 and 0.0 <= s["skipped_pct"] < 100.0  # 10-40 % skipped here (a benchmark figure)
     assert 5.0 < s["latency_ms_median"] < 1000.0
     assert "latency" in page.hud.text()
+    # how often the box's read-out is new: at most as often as frames are shown (at its rate,
+    # or less under load, when the refresh gives way to the frames)
+    assert s["measured_per_s"] is not None and 0.0 <= s["measured_per_s"] <= 31.0
+    qtbot.waitUntil(lambda: "read-out\u00a0" in page.hud.text(), timeout=5000)
     page.set_frozen(True)
     qtbot.wait(600)  # the HUD refreshes every 500 ms
     assert "skipped" not in page.hud.text()  # nothing is being shown: no stale figure
@@ -370,11 +374,12 @@ def test_a_matcher_that_cannot_keep_up_is_named_with_what_to_change(window, qtbo
     from stereorig.core.depth.matching import preset
 
     page = _depth(window, qtbot)
-    # 8-path SGBM with a left-right check at 640x480, 128 disparities: far slower than 30 fps here
-    page.matcher.set_params(preset("quality", num_disparities=128), emit=True)
+    # 8-path SGBM with a left-right check at 640x480, 128 disparities (a fixed range: the one
+    # that follows the scene searches 64 here): far slower than 30 fps here
+    page.matcher.set_params(preset("quality", num_disparities=128, auto_range=False), emit=True)
     qtbot.waitUntil(lambda: page.keep_up_hint.isVisible(), timeout=15000)
     text = page.keep_up_hint.text()
-    assert "cannot keep up" in text and "scale to 0.5" in text and "fewer disparities" in text
+    assert "cannot keep up" in text and "scale to 0.5" in text and "fewer disparities (128 searched now)" in text
     # block matching at half resolution on a 6 fps source: it keeps up even with a core busy
     # elsewhere (at 30 fps with a busy core it skipped 5-30 % of the frames, before and after
     # the box refinement changed: a benchmark figure, not a test), and the hint goes away

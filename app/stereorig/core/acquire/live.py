@@ -89,36 +89,44 @@ class RateMeter:
 
 class ShownStats:
     """What the technician needs to judge "keeps up": of the source frames in the last *window*
-    seconds, the share never shown (matched too late or dropped) and the grab-to-screen latency."""
+    seconds, the share never shown (matched too late or dropped) and the grab-to-screen latency;
+    and how often the box's read-out was new (frames carry the latest measurement: under load
+    it is refreshed less often than the picture)."""
 
     def __init__(self, window: float = 2.0):
         self.window = window
-        self._log: deque = deque()  # (t_shown, source index, latency s)
+        self._log: deque = deque()  # (t_shown, source index, latency s, index measured on)
 
     def reset(self):
         """Forget the log (after a pause, so that the pause is not counted as skipping)."""
         self._log.clear()
 
-    def shown(self, index: int, t_capture: float, now: float | None = None):
+    def shown(self, index: int, t_capture: float, now: float | None = None, measured: int | None = None):
+        """A frame shown; *measured*: the frame its measurement was made on."""
         now = time.monotonic() if now is None else now
-        self._log.append((now, int(index), max(0.0, now - t_capture)))
+        self._log.append((now, int(index), max(0.0, now - t_capture), measured))
         while self._log and now - self._log[0][0] > self.window:
             self._log.popleft()
 
     def summary(self) -> dict:
-        """frames (shown in the window), skipped_pct, latency_ms_median, latency_ms_p95 (None
-        with fewer than 2 frames)."""
+        """frames (shown in the window), skipped_pct, latency_ms_median, latency_ms_p95,
+        measured_per_s (new measurements shown a second) (None with fewer than 2 frames)."""
         if len(self._log) < 2:
             return {
                 "frames": len(self._log),
                 "skipped_pct": None,
                 "latency_ms_median": None,
                 "latency_ms_p95": None,
+                "measured_per_s": None,
             }
-        idx = [i for _, i, _ in self._log]
+        idx = [e[1] for e in self._log]
         shown = len(set(idx))
-        lat = sorted(1e3 * v for _, _, v in self._log)
+        lat = sorted(1e3 * e[2] for e in self._log)
+        span = self._log[-1][0] - self._log[0][0]
+        measured = [e[3] for e in self._log if e[3] is not None]
+        new = sum(1 for a, b in zip(measured, measured[1:]) if b != a)
         return {
+            "measured_per_s": new / span if measured and span > 0 else None,
             "frames": shown,
             "skipped_pct": 100.0 * (1.0 - shown / (max(idx) - min(idx) + 1)),
             "latency_ms_median": lat[len(lat) // 2],
@@ -332,9 +340,6 @@ class Processor:
         self._name = name
         self._pub_lock = threading.Lock()
         self._published = -1
-
-    def set_function(self, fn: Callable):
-        self.fn = fn
 
     def start(self):
         if any(t.is_alive() for t in self._threads):

@@ -480,13 +480,15 @@ def live_wall_step(roi, matched_step: int = 1) -> int:
     return max(int(matched_step), int(np.ceil(np.sqrt(max(1, w * h) / LIVE_WALL_PIXELS))))
 
 
-def speed_advice(params: MatcherParams) -> list[str]:
-    """The matcher changes that would make it faster, most effective first."""
+def speed_advice(params: MatcherParams, searched: int | None = None) -> list[str]:
+    """The matcher changes that would make it faster, most effective first. *searched*: the
+    disparities searched now, when the range follows the scene (else num_disparities)."""
     tips = []
     if params.scale > 0.5:
         tips.append("set scale to 0.5 (match at half resolution)")
-    if params.num_disparities > 64:
-        tips.append(f"fewer disparities ({params.num_disparities} now)")
+    n = params.num_disparities if searched is None or not params.auto_range else int(searched)
+    if n > 64:
+        tips.append(f"fewer disparities ({n} searched now)")
     if params.algorithm == "sgbm" and params.mode in ("hh", "sgbm", "hh4"):
         tips.append("the 3way mode")
     if params.lr_check:
@@ -496,9 +498,10 @@ def speed_advice(params: MatcherParams) -> list[str]:
     return tips
 
 
-def keep_up_message(params: MatcherParams, skipped_pct: float) -> str:
-    """The sentence the Depth step shows when the matcher skips too many source frames."""
-    tips = speed_advice(params)
+def keep_up_message(params: MatcherParams, skipped_pct: float, searched: int | None = None) -> str:
+    """The sentence the Depth step shows when the matcher skips too many source frames
+    (*searched*: as speed_advice)."""
+    tips = speed_advice(params, searched)
     head = f"The matcher cannot keep up with the source: {skipped_pct:.0f} % of the frames"
     if tips:
         return f"{head} of the last 2 s were skipped (never queued). Faster: " + "; ".join(tips[:3]) + "."

@@ -386,10 +386,17 @@ def matcher_bytes(width: int, height: int, num_disparities: int, params) -> int:
     return 2 * 2 * width * height * num_disparities
 
 
+SMALL_MATCHER_BYTES = 256 * 2**20  # a 1280x720 frame with 256 disparities in a full mode: 0.9 GB
+
+
 def check_matcher_memory(width: int, height: int, num_disparities: int, params, available: int | None = None):
     """MatcherError, before OpenCV tries, when the matcher would need more memory than there is
-    (a 30000x30000 image made SGBM ask for 18 EB and end in a traceback)."""
+    (a 30000x30000 image made SGBM ask for 18 EB and end in a traceback). Below
+    SMALL_MATCHER_BYTES the system is not asked (the live loop matches 30 frames a second, and
+    reading the free memory took a worker ~0.25 ms each time)."""
     need = matcher_bytes(width, height, num_disparities, params)
+    if available is None and need < SMALL_MATCHER_BYTES:
+        return
     if available is None:
         try:
             import psutil

@@ -260,7 +260,7 @@ class DepthPage(Page):
         self._shown = item
         self.last = item
         self._show(item)
-        self.shown_stats.shown(item.result.index, item.t_capture)
+        self.shown_stats.shown(item.result.index, item.t_capture, measured=item.measured_index)
         if self.on_shown is not None:
             self.on_shown(item)
 
@@ -332,7 +332,9 @@ class DepthPage(Page):
 
     def _update_keep_up_hint(self, sh: dict):
         """Say so when the matcher cannot keep up with the source, and what to change."""
-        self.readouts.update_keep_up_hint(None if self.frozen else sh["skipped_pct"], self.params)
+        self.readouts.update_keep_up_hint(
+            None if self.frozen else sh["skipped_pct"], self.params, self.job.searched_params.num_disparities
+        )
 
     # -- files ------------------------------------------------------------------------------
     def save_scene_dialog(self, folder: str | None = None):

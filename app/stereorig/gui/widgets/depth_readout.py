@@ -118,28 +118,32 @@ class DepthReadout(QtWidgets.QWidget):
         self.verdict.show()
 
     def show_hud(self, capture_fps: float, processing_fps: float, shown: dict, stages_ms: dict, recorder):
-        """The performance line: rates, skipped frames and latency (*shown*, ShownStats'
-        summary; left out when None), the stages' milliseconds, CPU, memory, the recording."""
+        """The performance line: rates, skipped frames, latency and how often the read-out is
+        new (*shown*, ShownStats' summary; left out when None), the stages' milliseconds, CPU,
+        memory, the recording."""
         st = process_stats()
         stages = "  ".join(f"{k} {v:.1f}" for k, v in stages_ms.items() if k != "grab")
         fields = [f"capture {capture_fps:5.1f} fps", f"processing {processing_fps:5.1f} fps"]
         if shown is not None and shown["skipped_pct"] is not None:
             skipped, latency = shown["skipped_pct"], shown["latency_ms_median"]
             fields += [f"skipped {skipped:4.1f} %", f"latency {latency:3.0f} ms"]
+            if shown.get("measured_per_s") is not None:  # under load, less often than the picture
+                fields.append(f"read-out {shown['measured_per_s']:.1f}/s")
         fields += [f"[ms] {stages}", f"CPU {st['cpu_percent']:.0f} %", f"memory {st['rss_mb']:.0f} MB"]
         if recorder:
             fields.append(f"recording: {recorder.written} written, {recorder.dropped} dropped")
         # a field never breaks inside ("CPU" and its value were wrapped onto two lines at 1366)
         self.hud.setText("  ".join(f.replace(" ", "\u00a0") for f in fields))
 
-    def update_keep_up_hint(self, skipped_pct: float | None, params):
+    def update_keep_up_hint(self, skipped_pct: float | None, params, searched: int | None = None):
         """Say so when the matcher cannot keep up with the source, and what to change (shown
-        above SKIP_HINT_ON % of the frames skipped, hidden again below SKIP_HINT_OFF %)."""
+        above SKIP_HINT_ON % of the frames skipped, hidden again below SKIP_HINT_OFF %).
+        *searched*: the disparities searched now (the range that follows the scene)."""
         hint = self.keep_up_hint
         if skipped_pct is None:
             hint.hide()
         elif skipped_pct >= self.SKIP_HINT_ON or (hint.isVisible() and skipped_pct > self.SKIP_HINT_OFF):
-            hint.setText(keep_up_message(params, skipped_pct))
+            hint.setText(keep_up_message(params, skipped_pct, searched))
             hint.show()
         else:
             hint.hide()
