@@ -379,7 +379,8 @@ def test_a_matcher_that_cannot_keep_up_is_named_with_what_to_change(window, qtbo
     page.matcher.set_params(preset("quality", num_disparities=128, auto_range=False), emit=True)
     qtbot.waitUntil(lambda: page.keep_up_hint.isVisible(), timeout=15000)
     text = page.keep_up_hint.text()
-    assert "cannot keep up" in text and "scale to 0.5" in text and "fewer disparities (128 searched now)" in text
+    assert "cannot keep up" in text and "scale to 0.5" in text
+    assert "fewer disparities (128 searched now)" in text
     # block matching at half resolution on a 6 fps source: it keeps up even with a core busy
     # elsewhere (at 30 fps with a busy core it skipped 5-30 % of the frames, before and after
     # the box refinement changed: a benchmark figure, not a test), and the hint goes away
