@@ -101,3 +101,47 @@ def test_the_live_cloud_is_made_on_a_grid_coarse_enough_for_the_3d_views_budget(
     np.testing.assert_array_equal(c.xyz, ref.xyz)
     assert cloud_step_for(r.disparity, full.geometry, 2, 10**6) == 2  # within it: the decimation asked for
     assert cloud_step_for(r.disparity, full.geometry, 2, None) == 2
+
+
+def test_the_loop_colours_with_the_range_chosen_and_names_it():
+    """The loop colours each frame with the Depth step's range (the one the frame was matched
+    over, its percentiles, or 0-64 px) and says which: the window draws those colours with
+    that range on the bar and recolours nothing (recolouring a 1280x720 frame's on the GUI
+    thread cost ~2 ms). With the range following the scene, the colours spanned the 96 px
+    searched while the bar said 0-128."""
+    from dataclasses import replace
+
+    from stereorig.core.acquire.synthetic import SyntheticRig
+    from stereorig.core.colour import FIXED_RANGE_PX, auto_range
+    from stereorig.core.depth.display import shown_colours, shown_range
+    from stereorig.core.depth.live import DepthJob
+    from stereorig.core.depth.matching import preset
+    from stereorig.core.depth.pipeline import PipelineOptions
+
+    src = SyntheticRig(width=640, height=360, paced=False)
+    frames = [src.read() for _ in range(8)]
+    user = preset("fast", num_disparities=32, scale=0.5)  # fewer than the scene needs: it grows
+    job = DepthJob(user, PipelineOptions(make_cloud=False))
+    job.set_calibration(src.true_calibration())
+    for f in frames[:6]:
+        out = job.run(f)
+    r = out.result
+    assert r.search_range[1] > 32  # the range has followed the scene
+    assert r.colour_mode == "matcher" and r.colour_range == tuple(float(v) for v in r.search_range)
+    colours, drange = shown_colours(r, "matcher", "turbo", user)
+    assert colours is r.colour and drange == r.colour_range  # drawn as made, labelled as made
+    k = r.matched_step
+    assert np.array_equal(colourise(r.disparity[::k, ::k], *r.search_range, "turbo"), r.colour)
+    for mode, expect in (("fixed", FIXED_RANGE_PX), ("auto", None)):
+        job.set_options(colour_range_mode=mode, colour_map="grey")
+        r2 = job.run(frames[6]).result
+        expect = expect or auto_range(r2.disparity)
+        assert (r2.colour_mode, r2.colour_map) == (mode, "grey") and r2.colour_range == expect
+        assert shown_colours(r2, mode, "grey", user)[0] is r2.colour
+    # a frame coloured before the choice changed is recoloured for the new one, with its range
+    colours, drange = shown_colours(r2, "matcher", "turbo", user)
+    assert colours is not r2.colour and drange == shown_range(r2, "matcher", "turbo", user)
+    assert drange == tuple(float(v) for v in r2.search_range)
+    assert np.array_equal(colours, colourise(r2.disparity[::k, ::k], *drange, "turbo"))
+    # the matcher's range without a search range (a result made elsewhere): the settings'
+    assert shown_range(replace(r2, search_range=None), "matcher", "turbo", user) == (0.0, 32.0)

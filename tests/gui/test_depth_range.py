@@ -586,11 +586,12 @@ def test_matched_at_half_scale_the_views_cover_the_full_grid_and_nothing_full_si
     for item in (page.left_view.image, page.disparity.image):
         rect = item.mapRectToParent(item.boundingRect())  # in the view's (full-size pixel) coordinates
         assert (rect.x(), rect.y(), rect.width(), rect.height()) == (0, 0, 640, 480)
-    page.range_mode.setCurrentIndex(2)  # a fixed range: recoloured on the GUI thread, still small
-    shown = page.last
-    qtbot.waitUntil(lambda: page.last is not shown, timeout=5000)
+    page.range_mode.setCurrentIndex(2)  # a fixed range: the loop colours with it, still small
+    qtbot.waitUntil(lambda: page.last.result.colour_mode == "fixed", timeout=5000)
+    assert page.last.result.colour_range == (0.0, 64.0) and page.disparity._range == (0.0, 64.0)
     item = page.disparity.image
-    assert item.image.shape[:2] == (240, 320)
+    h, w = item.image.shape[:2]
+    assert h <= 240 and w <= 320  # at most the matched size (drawn at the view's size)
     rect = item.mapRectToParent(item.boundingRect())
     assert (rect.width(), rect.height()) == (640, 480)
     qtbot.wait(500)

@@ -46,6 +46,27 @@ def auto_range(disp: np.ndarray) -> tuple[float, float]:
     return float(lo), float(max(hi, lo + 1e-3))
 
 
+# the colours' disparity range: the matcher's search range, the 1st-99th percentile of the map
+# shown, or fixed 0-64 px (the thesis' display); in the order the Depth step offers them
+RANGE_MODES = ("matcher", "auto", "fixed")
+FIXED_RANGE_PX = (0.0, 64.0)
+
+
+def colour_range(
+    mode: str, disparity: np.ndarray, params, searched: tuple | None = None
+) -> tuple[float, float]:
+    """The disparity range (px) the colours span for *mode* (one of RANGE_MODES). "matcher": the
+    range the map was matched over (*searched*, when the range follows the scene), else the
+    range *params* search."""
+    if mode == "auto":
+        return auto_range(disparity)
+    if mode == "fixed":
+        return FIXED_RANGE_PX
+    if searched is not None:
+        return (float(searched[0]), float(searched[1]))
+    return (float(params.min_disparity), float(params.max_disparity))
+
+
 def colourise(
     disp: np.ndarray, dmin: float | None = None, dmax: float | None = None, cmap: str = "turbo"
 ) -> np.ndarray:

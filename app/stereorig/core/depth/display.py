@@ -12,32 +12,34 @@ from dataclasses import dataclass, replace
 import cv2
 import numpy as np
 
-from stereorig.core.colour import auto_range, colourise
-
-# the colours' disparity range: the matcher's search range, the 1st-99th percentile of the map
-# shown, or fixed 0-64 px (the thesis' display); in the order the Depth step offers them
-RANGE_MODES = ("matcher", "auto", "fixed")
-FIXED_RANGE_PX = (0.0, 64.0)
+from stereorig.core.colour import colour_range, colourise
 
 
-def colour_range(mode: str, disparity: np.ndarray, params) -> tuple[float, float]:
-    """The disparity range (px) the colours span for *mode* (one of RANGE_MODES)."""
-    if mode == "auto":
-        return auto_range(disparity)
-    if mode == "fixed":
-        return FIXED_RANGE_PX
-    return (float(params.min_disparity), float(params.max_disparity))
+def _own_colours(result, mode: str, cmap: str) -> bool:
+    """Whether the live loop coloured *result* with the range *mode* and colour map *cmap*."""
+    return result.colour_range is not None and (result.colour_mode, result.colour_map) == (mode, cmap)
 
 
-def shown_colours(result, mode: str, drange: tuple[float, float], cmap: str) -> np.ndarray:
-    """The colours of *result* for the range *mode* (*drange*) and colour map *cmap*: the live
-    loop's when it made them so (the matcher's range, the same map), else recoloured here, on
-    the matched pixels when the loop matched at an exact fraction (every k-th pixel of the
-    enlarged disparity is one; a quarter of the work at 0.5)."""
-    if mode == "matcher" and result.colour_map == cmap:
-        return result.colour
+def shown_range(result, mode: str, cmap: str, params) -> tuple[float, float]:
+    """The disparity range (px) the colours of *result* span for the range *mode*: the one the
+    loop coloured it with when it did so, else (colour.colour_range) the range the frame was
+    matched over ("matcher": it follows the scene), its percentiles, or 0-64 px."""
+    if _own_colours(result, mode, cmap):
+        return result.colour_range
+    return colour_range(mode, result.disparity, params, result.search_range)
+
+
+def shown_colours(result, mode: str, cmap: str, params) -> tuple[np.ndarray, tuple[float, float]]:
+    """(colours, shown_range) of *result* for the range *mode* and colour map *cmap*: the live
+    loop's own when it made them so (it colours with the Depth step's choice:
+    PipelineOptions.colour_range_mode and colour_map), else recoloured here (a frame made
+    before the choice changed, a frozen one), on the matched pixels when the loop matched at an
+    exact fraction (every k-th pixel of the enlarged disparity is one; a quarter of the work)."""
+    drange = shown_range(result, mode, cmap, params)
+    if _own_colours(result, mode, cmap):
+        return result.colour, drange
     k = result.matched_step
-    return colourise(result.disparity[::k, ::k], *drange, cmap)
+    return colourise(result.disparity[::k, ::k], *drange, cmap), drange
 
 
 def distance_sigma_m(box) -> float:

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from stereorig.core.colour import colourise
+from stereorig.core.colour import RANGE_MODES, colour_range, colourise
 from stereorig.core.depth.matching import Matcher, MatcherParams
 from stereorig.core.depth.measure import RawViews
 from stereorig.core.depth.pointcloud import PointCloud, depth_from_disparity, make_cloud
@@ -43,6 +43,8 @@ class DepthResult:
     # pixels (full size) whose disparity lies beyond the range searched, from the live loop's
     # latest coarse probe (live.py; None: no probe yet, or the range is fixed and not probed)
     beyond_range_px: int | None = None
+    colour_range: tuple[float, float] | None = None  # the disparities (px) *colour* spans
+    colour_mode: str = "matcher"  # how that range was chosen (colour.RANGE_MODES, or "given")
 
     def _full(self) -> tuple:
         if self.full_views is None:  # two threads may both make it: the same images either way
@@ -74,8 +76,12 @@ class PipelineOptions:
     cloud_step: int = 2
     make_cloud: bool = True
     make_depth: bool = False  # depth can be derived from the disparity on demand
-    disparity_range: tuple[float, float] | None = None  # colour map range; None = automatic
+    disparity_range: tuple[float, float] | None = None  # colour map range; None: colour_range_mode
     colour_map: str = "turbo"  # a name from formats.COLOUR_MAPS
+    # the colours' range when disparity_range is None (colour.RANGE_MODES): the range the frame is
+    # matched over, the map's 1st-99th percentile, or 0-64 px (the Depth step's choice: colouring
+    # for it on the GUI thread cost ~2 ms a 1280x720 frame)
+    colour_range_mode: str = "matcher"
     x_range_m: tuple[float, float] | None = None  # cloud crop, rectified frame
     y_range_m: tuple[float, float] | None = None
     # a coarser grid than cloud_step when it would give more points (the live 3D view draws at
@@ -193,7 +199,11 @@ class DepthPipeline:
         )
         t3 = time.perf_counter()
         st["reconstruct"] = (t3 - t2) * 1e3
-        lo, hi = o.disparity_range or (self.params.min_disparity, self.params.max_disparity)
+        if o.disparity_range is not None:
+            (lo, hi), mode = o.disparity_range, "given"
+        else:
+            mode = o.colour_range_mode if o.colour_range_mode in RANGE_MODES else "matcher"
+            lo, hi = colour_range(mode, disp, self.params)
         # matched at a lower scale: the matched pixels are coloured, and the colours stay that
         # size (the view draws them over the full-size grid; enlarging them cost ~0.7 ms here
         # and the GUI thread's conversion 4x the pixels at 1280x720)
@@ -213,4 +223,6 @@ class DepthPipeline:
             full_views,
             (rgl, rgr),
             (self.params.min_disparity, self.params.max_disparity),
+            colour_range=(float(lo), float(hi)),
+            colour_mode=mode,
         )

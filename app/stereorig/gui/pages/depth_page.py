@@ -274,8 +274,8 @@ class DepthPage(Page):
         else:
             self.left_view.set_image(r.view, size=size)
         colour, drange = self.colours.colours(r, self.params)
-        # the loop's own colours are drawn as the worker made them; another range or map is
-        # coloured here (display.shown_colours)
+        # the loop's own colours are drawn as the worker made them (it colours with the range
+        # and map chosen); a frame made before they changed is recoloured here (shown_colours)
         rgb = d.colour if d is not None and colour is r.colour else None
         self.disparity.set_disparity(
             r.disparity, colour, self.job.geometry, drange, self.colours.cmap, rgb=rgb

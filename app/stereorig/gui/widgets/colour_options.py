@@ -1,13 +1,14 @@
 """ColourOptions: the Depth step's row of colour choices for the disparity: the colour map and
 the disparity range the colours span (the matcher's, automatic, or fixed 0-64 px). The live
-loop's depth job colours with the map chosen; ``colours`` gives what to draw for a frame."""
+loop's depth job colours with the map and the range chosen; ``colours`` gives what to draw for
+a frame (recoloured here only for a frame made before the choice changed, or a frozen one)."""
 
 from __future__ import annotations
 
 from PySide6 import QtWidgets
 
-from stereorig.core.colour import COLOUR_MAPS
-from stereorig.core.depth.display import RANGE_MODES, colour_range, shown_colours
+from stereorig.core.colour import COLOUR_MAPS, RANGE_MODES
+from stereorig.core.depth.display import shown_colours, shown_range
 
 
 class ColourOptions(QtWidgets.QWidget):
@@ -26,10 +27,11 @@ class ColourOptions(QtWidgets.QWidget):
             "Disparity range of the colours: the matcher's search range, the 1st-99th percentile of "
             "the current map, or fixed 0-64 px (the thesis' display)"
         )
+        self.range_mode.currentIndexChanged.connect(lambda _i: job.set_options(colour_range_mode=self.mode))
         for w in (QtWidgets.QLabel("Colours"), self.colour_map, self.range_mode):
             row.addWidget(w)
         row.addStretch(1)
-        job.set_options(colour_map=self.colour_map.currentText())
+        job.set_options(colour_map=self.colour_map.currentText(), colour_range_mode=self.mode)
 
     @property
     def mode(self) -> str:
@@ -40,13 +42,13 @@ class ColourOptions(QtWidgets.QWidget):
         return self.colour_map.currentText()
 
     def disparity_range(self, result, params) -> tuple[float, float]:
-        """The disparity range (px) the colours of *result* span."""
-        return colour_range(self.mode, result.disparity, params)
+        """The disparity range (px) the colours of *result* span as chosen now (the matcher's:
+        the range it was matched over)."""
+        return shown_range(result, self.mode, self.cmap, params)
 
     def colours(self, result, params):
         """(colours to draw, their disparity range) for a DepthResult."""
-        drange = self.disparity_range(result, params)
-        return shown_colours(result, self.mode, drange, self.cmap), drange
+        return shown_colours(result, self.mode, self.cmap, params)
 
     def settings(self) -> dict:
         return {"colour_map": self.cmap, "range_mode": self.range_mode.currentIndex()}
