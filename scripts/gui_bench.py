@@ -164,6 +164,12 @@ def main() -> int:
         action="store_true",
         help="search --disparities as given (Auto range off): what the range that follows the scene buys",
     )
+    ap.add_argument(
+        "--colour-range",
+        choices=("matcher", "auto", "fixed"),
+        default="matcher",
+        help="the Depth step's colour range (Range: matcher's, automatic, 0-64 px)",
+    )
     ap.add_argument("--profile", action="store_true", help="per-stage GUI thread timings")
     ap.add_argument("--cprofile", default=None, help="write the GUI thread's cProfile stats here")
     ap.add_argument(
@@ -232,6 +238,7 @@ def main() -> int:
         preset(args.preset, num_disparities=args.disparities, scale=args.scale, **auto), emit=True
     )
     page.cloud_rate.setValue(args.cloud_hz)
+    page.range_mode.setCurrentIndex(("matcher", "auto", "fixed").index(args.colour_range))
     win.steps.setCurrentRow(4)
     out: dict = {
         "size": args.size,
@@ -243,6 +250,7 @@ def main() -> int:
         "workers_nice": MainWindow.NICE,
         "workers": DepthPage.WORKERS,
         "auto_range": not args.fixed_range,
+        "colour_range": args.colour_range,
     }
     rec: dict = {}
 
