@@ -343,6 +343,32 @@ def test_the_hud_reports_skipped_frames_and_latency(window, qtbot):
     assert "skipped" not in page.hud.text()  # nothing is being shown: no stale figure
 
 
+def test_the_colour_range_is_the_loops_live_and_recolours_a_frozen_frame(window, qtbot):
+    """Live, the loop colours with the range chosen and the bar is labelled with the range the
+    colours span (with the range following the scene, the one searched, not the one set); a
+    frozen frame is recoloured when the range or map changes (it kept the old colours)."""
+    from stereorig.core.colour import colourise
+
+    page = _depth(window, qtbot)
+    r = page.last.result
+    assert r.colour_mode == "matcher" and page.disparity._range == tuple(float(v) for v in r.search_range)
+    page.range_mode.setCurrentIndex(2)  # 0-64 px
+    qtbot.waitUntil(lambda: page.last.result.colour_mode == "fixed", timeout=5000)
+    assert page.disparity._range == (0.0, 64.0)
+    page.set_frozen(True)
+    frozen = page.last.result
+    page.range_mode.setCurrentIndex(0)
+    assert page.last.result is frozen and page.disparity._range == tuple(float(v) for v in frozen.search_range)
+    k = frozen.matched_step
+    expect = colourise(frozen.disparity[::k, ::k], *frozen.search_range, page.colours.cmap)
+    assert np.array_equal(page.disparity.image.image, expect[..., ::-1])  # drawn as RGB
+    page.colour_map.setCurrentText("grey")
+    img = page.disparity.image.image
+    assert np.array_equal(img[..., 0], img[..., 2])
+    page.colour_map.setCurrentText("turbo")
+    page.set_frozen(False)
+
+
 @pytest.mark.slow
 def test_the_colour_map_choice_reaches_the_view_the_bar_and_the_saved_png(window, qtbot, tmp_path):
     import cv2

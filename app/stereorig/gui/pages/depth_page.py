@@ -77,6 +77,10 @@ class DepthPage(Page):
         # a second row: the window fits a 1366 px laptop screen
         self.colours = ColourOptions(job=self.job)
         self.colour_map, self.range_mode = self.colours.colour_map, self.colours.range_mode
+        # live frames come coloured as chosen; a frozen one is recoloured here (the choice did
+        # nothing until Resume)
+        self.colour_map.currentTextChanged.connect(self._recolour_frozen)
+        self.range_mode.currentIndexChanged.connect(self._recolour_frozen)
         main.addWidget(self.colours)
         split = QtWidgets.QSplitter(QtCore.Qt.Vertical)
         top = QtWidgets.QSplitter(QtCore.Qt.Horizontal)
@@ -304,6 +308,10 @@ class DepthPage(Page):
     def copy_measurements(self):
         lines = self.measurements.lines() + ([self.readouts.line()] if self.readouts.line() else [])
         QtWidgets.QApplication.clipboard().setText("\n".join(lines))
+
+    def _recolour_frozen(self, *_):
+        if self.frozen and self.last is not None:
+            self._show(self.last, full=True)
 
     def set_frozen(self, on: bool):
         self.frozen = on
