@@ -358,7 +358,8 @@ def test_the_colour_range_is_the_loops_live_and_recolours_a_frozen_frame(window,
     page.set_frozen(True)
     frozen = page.last.result
     page.range_mode.setCurrentIndex(0)
-    assert page.last.result is frozen and page.disparity._range == tuple(float(v) for v in frozen.search_range)
+    assert page.last.result is frozen
+    assert page.disparity._range == tuple(float(v) for v in frozen.search_range)
     k = frozen.matched_step
     expect = colourise(frozen.disparity[::k, ::k], *frozen.search_range, page.colours.cmap)
     assert np.array_equal(page.disparity.image.image, expect[..., ::-1])  # drawn as RGB
