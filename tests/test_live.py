@@ -113,10 +113,9 @@ def test_work_after_publishing_runs_for_a_stale_result_too():
 
 def test_after_work_is_told_when_a_frame_waits():
     """``after(out, behind)``: *behind* is True when a frame came while every worker was busy
-    and waits untaken, False when the inbox is empty."""
+    and waits untaken, False when the inbox is empty or a worker is waiting for a frame."""
     inbox = LatestSlot()
     told = []
-    release = threading.Event()
 
     def fn(item):
         if item == 0:
@@ -125,12 +124,17 @@ def test_after_work_is_told_when_a_frame_waits():
 
     def after(item, behind):
         told.append((item, behind))
-        release.set()
 
     proc = Processor(inbox, fn, workers=1, after=after)
     inbox.put(0)
     assert proc.run_once() and proc.run_once()
     assert told == [(0, True), (1, False)]
+    # a frame waiting while another worker waits for one is not behind: that one takes it now
+    inbox.put(2)
+    proc._idle = 1  # (a worker blocked in take(): the state the live loop's workers count)
+    assert not proc._behind()
+    proc._idle = 0
+    assert proc._behind()
 
 
 def test_one_worker_drops_instead_of_queueing():

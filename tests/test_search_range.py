@@ -169,3 +169,6 @@ def test_the_keep_up_hint_names_the_disparities_searched_now():
     assert not any("disparities" in t for t in speed_advice(auto, searched=48))
     fixed = preset("fast", num_disparities=128, auto_range=False)
     assert "fewer disparities (128 searched now)" in keep_up_message(fixed, 20.0, searched=96)
+    # the range grew past the one set for something near: fewer would not see it
+    near = keep_up_message(preset("fast", num_disparities=64), 20.0, searched=160)
+    assert "fewer disparities" not in near and "farther away (160 disparities searched now" in near

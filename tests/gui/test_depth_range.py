@@ -230,6 +230,16 @@ def test_range_check_record_a_row(window, qtbot):
     assert [r.real_m for r in page.rows] == [1.5, 2.5]
     for r in page.rows:
         assert r.measured_m == pytest.approx(r.real_m, rel=0.005) and r.frames == 3
+    # the colour bar spans what the colours do: the range searched, which follows the scene
+    # (it was labelled with the one set: here 16, where the scene needs more)
+    before = window.rig.matcher
+    window.rig.set_matcher(replace(before, num_disparities=16))
+    since = page._shown.result.index
+    qtbot.waitUntil(lambda: page._shown.result.index > since + 3, timeout=10000)  # made with 16
+    shown = page._shown.result
+    assert page.job.params.num_disparities == 16 and shown.search_range[1] > 16
+    assert page.view._range == shown.colour_range == tuple(float(v) for v in shown.search_range)
+    window.rig.set_matcher(before)
 
 
 @pytest.mark.slow
@@ -334,9 +344,8 @@ def test_the_hud_reports_skipped_frames_and_latency(window, qtbot):
     assert s["frames"] >= 3 and 0.0 <= s["skipped_pct"] < 100.0  # 10-40 % skipped here (a benchmark figure)
     assert 5.0 < s["latency_ms_median"] < 1000.0
     assert "latency" in page.hud.text()
-    # how often the box's read-out is new: at most as often as frames are shown (at its rate,
-    # or less under load, when the refresh gives way to the frames)
-    assert s["measured_per_s"] is not None and 0.0 <= s["measured_per_s"] <= 31.0
+    # how often the box's read-out is new (counted in test_live; here: it is given)
+    assert s["measured_per_s"] is not None and s["measured_per_s"] >= 0.0
     qtbot.waitUntil(lambda: "read-out\u00a0" in page.hud.text(), timeout=5000)
     page.set_frozen(True)
     qtbot.wait(600)  # the HUD refreshes every 500 ms

@@ -311,8 +311,8 @@ class Processor:
     result in its worker once the result is out (or dropped as stale), outside the publishing
     lock: work the result's consumers do not wait for (the Depth step's periodic measurement
     and range probe, for the frames that follow). It is called ``after(out, behind)``:
-    *behind* is True when a frame is already waiting that no worker has taken (every worker
-    was busy when it came), so that work that can wait gives way to it."""
+    *behind* is True when a frame is waiting and no other worker is waiting for one (each was
+    busy when it came), so that work that can wait gives way to it."""
 
     def __init__(
         self,
@@ -340,6 +340,8 @@ class Processor:
         self._name = name
         self._pub_lock = threading.Lock()
         self._published = -1
+        self._idle = 0  # workers waiting in take()
+        self._idle_lock = threading.Lock()
 
     def start(self):
         if any(t.is_alive() for t in self._threads):
@@ -361,7 +363,13 @@ class Processor:
         # take() empties the inbox, so each frame goes to one worker; a frame that arrives while
         # every worker is busy replaces the waiting one (dropped, never queued)
         while not self._stop.is_set():
-            seq, item = self.inbox.take(timeout=0.1)
+            with self._idle_lock:
+                self._idle += 1
+            try:
+                seq, item = self.inbox.take(timeout=0.1)
+            finally:
+                with self._idle_lock:
+                    self._idle -= 1
             if item is not None:
                 self._handle(seq, item)
 
@@ -389,12 +397,18 @@ class Processor:
             self.on_result()
         if self.after is not None:
             try:
-                self.after(out, self.inbox.peek()[1] is not None)
+                self.after(out, self._behind())
             except StereorigError as e:
                 self.error = str(e)
             except Exception as e:
                 self.error = f"processing failed: {e}"
         return fresh
+
+    def _behind(self) -> bool:
+        """A frame waits and no worker is waiting for one (an idle one takes it at once)."""
+        with self._idle_lock:
+            idle = self._idle
+        return idle == 0 and self.inbox.peek()[1] is not None
 
     def run_once(self) -> bool:
         """Synchronous mode: process the item waiting in the inbox, if any, in this thread.

@@ -37,10 +37,11 @@ from stereorig.core.errors import StereorigError
 # at 1280x720: ~2 a second rather than every PROBE_EVERY-th frame, 7.5; ~9 ms at 640x360)
 MEASURE_SHARE = 0.08
 PROBE_SHARE = 0.05
-# when the workers are behind (a frame waits that none of them has taken as one is published),
-# the periodic work made after it gives way to that frame, but runs at least once in so many
-# seconds: the box 2.5 times a second, the routine probe once (a probe at the top of the range
-# never waits)
+# when the workers are behind (a frame waits and no worker is waiting for one, as a frame is
+# published), the periodic work made after it gives way to that frame unless it last began so
+# many seconds ago: under load the box is refreshed about every 0.4 s and the routine probe
+# about once a second (a little later, by up to a frame, and never more often than its share
+# allows); a probe for a frame at the top of the range never gives way, but keeps to its share
 GIVE_WAY_S = {"measure": 0.4, "probe": 1.0}
 
 NO_CALIBRATION = "no calibration: calibrate on the Calibrate step or load one (File menu)"
@@ -335,9 +336,9 @@ class DepthJob:
         measurement it went out without (``measure_after``), made on its frame for the next
         frames to carry, then the coarse probe of the range (``probe_after``). The live loop
         calls it in the worker, once the frame is out (``Processor(after=...)``). *behind*: a
-        frame is waiting that no worker has taken: then each gives way to it (is due again on
-        the next frame) unless it last ran GIVE_WAY_S ago or more. A probe for a frame at the
-        top of its range never gives way: the range must grow at once."""
+        frame is waiting and no worker is waiting for one: then each gives way to it (is due
+        again on the next frame) unless it last began GIVE_WAY_S ago or more. A probe for a
+        frame at the top of its range never gives way: the range must grow at once."""
         if out.measure_after is not None and not self._gives_way("measure", behind):
             self._measure_later(out)
         if out.probe_after is not None and not (not out.probe_after[3] and self._gives_way("probe", behind)):
@@ -487,7 +488,9 @@ def speed_advice(params: MatcherParams, searched: int | None = None) -> list[str
     if params.scale > 0.5:
         tips.append("set scale to 0.5 (match at half resolution)")
     n = params.num_disparities if searched is None or not params.auto_range else int(searched)
-    if n > 64:
+    if params.auto_range and n > params.num_disparities:  # the range grew for something near
+        tips.append(f"move what is nearest farther away ({n} disparities searched now for it)")
+    elif n > 64:
         tips.append(f"fewer disparities ({n} searched now)")
     if params.algorithm == "sgbm" and params.mode in ("hh", "sgbm", "hh4"):
         tips.append("the 3way mode")

@@ -125,7 +125,9 @@ class RangePage(Page):
             return
         self._shown = item
         r, m = item.result, item.box
-        lo, hi = float(self.job.params.min_disparity), float(self.job.params.max_disparity)
+        # the range the loop coloured over: the one searched (it follows the scene), not the one set
+        p = self.job.params
+        lo, hi = r.colour_range or (float(p.min_disparity), float(p.max_disparity))
         self.view.set_disparity(r.disparity, r.colour, self.job.geometry, (lo, hi))
         why = item.box_problem or "no valid disparity in the box"
         self.live.setText(
