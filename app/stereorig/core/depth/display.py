@@ -35,9 +35,9 @@ def shown_colours(result, mode: str, cmap: str, params) -> tuple[np.ndarray, tup
     PipelineOptions.colour_range_mode and colour_map), else recoloured here (a frame made
     before the choice changed, a frozen one), on the matched pixels when the loop matched at an
     exact fraction (every k-th pixel of the enlarged disparity is one; a quarter of the work)."""
-    drange = shown_range(result, mode, cmap, params)
     if _own_colours(result, mode, cmap):
-        return result.colour, drange
+        return result.colour, result.colour_range
+    drange = colour_range(mode, result.disparity, params, result.search_range)
     k = result.matched_step
     return colourise(result.disparity[::k, ::k], *drange, cmap), drange
 

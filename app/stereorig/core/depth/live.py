@@ -341,8 +341,10 @@ class DepthJob:
         frame at the top of its range never gives way: the range must grow at once."""
         if out.measure_after is not None and not self._gives_way("measure", behind):
             self._measure_later(out)
-        if out.probe_after is not None and not (not out.probe_after[3] and self._gives_way("probe", behind)):
-            self._probe_scene(out.result, out.probe_after)
+        if out.probe_after is not None:
+            at_top = out.probe_after[3]
+            if at_top or not self._gives_way("probe", behind):
+                self._probe_scene(out.result, out.probe_after)
 
     def _gives_way(self, what: str, behind: bool) -> bool:
         """Whether *what* gives way to the frames now; if so it is due on the next one."""

@@ -126,9 +126,7 @@ class RangePage(Page):
         self._shown = item
         r, m = item.result, item.box
         # the range the loop coloured over: the one searched (it follows the scene), not the one set
-        p = self.job.params
-        lo, hi = r.colour_range or (float(p.min_disparity), float(p.max_disparity))
-        self.view.set_disparity(r.disparity, r.colour, self.job.geometry, (lo, hi))
+        self.view.set_disparity(r.disparity, r.colour, self.job.geometry, r.colour_range)
         why = item.box_problem or "no valid disparity in the box"
         self.live.setText(
             f"live: depth {m.depth_m:.4f} ± {m.uncertainty_m:.4f} m, {100 * m.valid_fraction:.0f} % valid"
